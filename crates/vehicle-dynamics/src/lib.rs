@@ -1,0 +1,77 @@
+//! # vehicle-dynamics
+//!
+//! Fossen's 6-DOF model of a marine vehicle in SNAME notation, its kinematic transform J(η), and
+//! the factorisation of its system matrices into unknown constant arrays times computable
+//! state-dependent arrays, as used by Jordán & Bustamante's digital adaptive controller
+//! (the "paper": *A digital version of the adaptive speed-gradient-based control for complex
+//! vehicle dynamics*, eqs 1–5).
+//!
+//! The crate is useful on its own: load a published vehicle from a RON file, simulate it, and
+//! implement [`VehicleModel`] for your own vehicle.
+//!
+//! ```
+//! use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, Vehicle, VehicleModel};
+//!
+//! let text = r#"(
+//!     name: "Example box", source: "documentation example",
+//!     mass: 10.0, inertia_cg: Diagonal((0.2, 0.3, 0.4)), r_g: (0.0, 0.0, 0.0),
+//!     added_mass: Diagonal((2.0, 4.0, 6.0, 0.1, 0.1, 0.1)),
+//!     linear_damping: Diagonal((5.0, 5.0, 5.0, 0.5, 0.5, 0.5)),
+//!     quadratic_damping: Diagonal((50.0, 50.0, 50.0, 1.0, 1.0, 1.0)),
+//!     weight: 98.1, buoyancy: 97.0, r_b: (0.0, 0.0, -0.02),
+//! )"#;
+//! let vehicle = Vehicle::from_ron_str(text, "example.ron")?;
+//! let plant = Plant::new(&vehicle);
+//! let mut x = State::new(Eta::zeros(), Nu::zeros());
+//! for k in 0..100 {
+//!     x = plant.step(k as f64 * 0.1, &x, &Tau::zeros(), 0.1, 4)?;
+//! }
+//! // Slightly heavy (W > B): it sinks, +z is down in NED.
+//! assert!(x.eta.z() > 0.0 && x.nu.w() > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! ## Conventions (stated once)
+//!
+//! * η = [x, y, z, φ, θ, ψ]ᵀ in the earth-fixed north-east-down frame; ν = [u, v, w, p, q, r]ᵀ and
+//!   τ = [X, Y, Z, K, M, N]ᵀ in the body frame, forward-starboard-down ([`Eta`], [`Nu`], [`Tau`]).
+//! * Equation of motion in **Fossen's sign**: M ν̇ + C(ν)ν + D(|ν|)ν + g(η) = τ + τ_c, so
+//!   [`VehicleModel::restoring`] is the left-hand-side g(η). The paper's eq (1) writes
+//!   ν̇ = M⁻¹(−Cν − Dν + g + τ_c + τ): its g is our −g. The factorisation (5) is written for the
+//!   paper's sign ([`factorised`]). A heavy vehicle at rest sinks (a test says so).
+//! * Hydrodynamic coefficients are magnitudes: M = M_RB + M_A with M_A ⪰ 0, and D(|ν|) ⪰ 0.
+//!
+//! ## Map of the paper
+//!
+//! | paper | here |
+//! |---|---|
+//! | eq (1), M, C(ν), D(\|ν\|), g(η) | [`VehicleModel`], [`Vehicle`], [`rigid_body`], [`hydrodynamics`], [`restoring`] |
+//! | eq (2), J(η) | [`kinematics`], [`Plant`] |
+//! | eqs (3)–(5), constant arrays | [`FactorisedParameters`] |
+//! | eqs (3)–(5), computable arrays | [`regressors`] |
+//! | Fig. 1 disturbances τ_c, ν_c | [`disturbance`], [`Plant::with_disturbances`] |
+#![deny(missing_docs)]
+
+pub mod actuation;
+pub mod disturbance;
+pub mod factorised;
+pub mod hydrodynamics;
+pub mod integrate;
+pub mod kinematics;
+pub mod math;
+pub mod params;
+pub mod plant;
+pub mod restoring;
+pub mod rigid_body;
+pub mod state;
+pub mod vehicle;
+
+pub use actuation::ActuatedDofs;
+pub use disturbance::{Constant, TimeFunction, Zero};
+pub use factorised::{FactorisedParameters, regressors};
+pub use kinematics::{KinematicsError, j_inverse, j_matrix};
+pub use math::{Matrix3, Matrix6, Vector3, Vector6};
+pub use params::{PhysicalError, VehicleError, VehicleParams};
+pub use plant::Plant;
+pub use state::{Eta, Nu, State, Tau};
+pub use vehicle::{Vehicle, VehicleModel};

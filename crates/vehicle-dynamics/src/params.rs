@@ -1,0 +1,457 @@
+//! Vehicle parameter files (RON) and their validation.
+//!
+//! A vehicle file is a [`VehicleParams`] written in [RON](https://docs.rs/ron). Every field is
+//! required unless marked optional, and unknown fields are errors (a misspelt `mas:` is reported
+//! as such, not silently ignored). Sign conventions: SI units, body frame forward-starboard-down,
+//! NED earth frame, hydrodynamic coefficients as **magnitudes** — the added-mass matrix is added to
+//! the rigid-body one (M = M_RB + M_A, M_A positive semi-definite) and damping dissipates
+//! (D(|ν|) positive semi-definite). Files that break these conventions are refused by
+//! [`VehicleParams::validate`] with the field and the number that broke it.
+//!
+//! ```ron
+//! (
+//!     name: "Example box",
+//!     source: "made up for the documentation",
+//!     conversions: [],
+//!     mass: 10.0,
+//!     inertia_cg: Diagonal((0.2, 0.3, 0.4)),
+//!     r_g: (0.0, 0.0, 0.0),
+//!     added_mass: Diagonal((2.0, 4.0, 6.0, 0.1, 0.1, 0.1)),
+//!     linear_damping: Diagonal((5.0, 5.0, 5.0, 0.5, 0.5, 0.5)),
+//!     quadratic_damping: Diagonal((50.0, 50.0, 50.0, 1.0, 1.0, 1.0)),
+//!     weight: 98.1,
+//!     buoyancy: 98.1,
+//!     r_b: (0.0, 0.0, -0.02),
+//! )
+//! ```
+
+use crate::math::{Matrix3, Matrix6, Vector3, min_symmetric_eigenvalue};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// A 3×3 matrix in a vehicle file: `Diagonal((a, b, c))` or `Full(((…), (…), (…)))` by rows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Matrix3Spec {
+    /// Only the diagonal; the off-diagonal entries are zero.
+    Diagonal([f64; 3]),
+    /// All entries, row by row.
+    Full([[f64; 3]; 3]),
+}
+
+/// A 6×6 matrix in a vehicle file: `Diagonal((…6 values…))` or `Full(((…), …))` by rows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "a configuration value, read once"
+)]
+pub enum Matrix6Spec {
+    /// Only the diagonal; the off-diagonal entries are zero.
+    Diagonal([f64; 6]),
+    /// All 36 entries, row by row.
+    Full([[f64; 6]; 6]),
+}
+
+/// The six quadratic-damping arrays D_qi of the paper's eq (4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "a configuration value, read once"
+)]
+pub enum QuadraticDampingSpec {
+    /// The usual diagonal model: `Diagonal((d₁, …, d₆))` means D_qi has the single entry dᵢ at
+    /// (i, i), i.e. the drag in DOF i is dᵢ |νᵢ| νᵢ.
+    Diagonal([f64; 6]),
+    /// Six full matrices D_q1 … D_q6 (each a [`Matrix6Spec`]); D_qi multiplies |νᵢ|.
+    PerDof([Matrix6Spec; 6]),
+}
+
+impl Matrix3Spec {
+    /// The matrix.
+    pub fn to_matrix(&self) -> Matrix3 {
+        match self {
+            Self::Diagonal(d) => Matrix3::from_diagonal(&Vector3::from(*d)),
+            Self::Full(rows) => Matrix3::from_fn(|i, j| rows[i][j]),
+        }
+    }
+    fn values(&self) -> Vec<f64> {
+        match self {
+            Self::Diagonal(d) => d.to_vec(),
+            Self::Full(rows) => rows.iter().flatten().copied().collect(),
+        }
+    }
+}
+
+impl Matrix6Spec {
+    /// The matrix.
+    pub fn to_matrix(&self) -> Matrix6 {
+        match self {
+            Self::Diagonal(d) => Matrix6::from_diagonal(&crate::math::Vector6::from(*d)),
+            Self::Full(rows) => Matrix6::from_fn(|i, j| rows[i][j]),
+        }
+    }
+    /// The spec of a matrix, written in full.
+    pub fn from_matrix(m: &Matrix6) -> Self {
+        Self::Full(core::array::from_fn(|i| {
+            core::array::from_fn(|j| m[(i, j)])
+        }))
+    }
+    fn values(&self) -> Vec<f64> {
+        match self {
+            Self::Diagonal(d) => d.to_vec(),
+            Self::Full(rows) => rows.iter().flatten().copied().collect(),
+        }
+    }
+}
+
+impl QuadraticDampingSpec {
+    /// The six matrices D_q1 … D_q6.
+    pub fn to_matrices(&self) -> [Matrix6; 6] {
+        match self {
+            Self::Diagonal(d) => crate::hydrodynamics::diagonal_quadratic_damping(d),
+            Self::PerDof(specs) => core::array::from_fn(|i| specs[i].to_matrix()),
+        }
+    }
+}
+
+/// The published parameters of a vehicle, as written in a vehicle file (see the module docs for
+/// the format and conventions). Fields are public so that a study can perturb them (e.g. a Monte
+/// Carlo sweep); [`crate::Vehicle::from_params`] validates them again.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleParams {
+    /// A short human-readable name.
+    pub name: String,
+    /// The citation of the published numbers.
+    pub source: String,
+    /// Every conversion applied to the published numbers (frames, signs, units, symmetrisation).
+    #[serde(default)]
+    pub conversions: Vec<String>,
+    /// Dry mass m (kg), > 0.
+    pub mass: f64,
+    /// Inertia tensor about the centre of gravity, body axes (kg m²); symmetric positive definite.
+    pub inertia_cg: Matrix3Spec,
+    /// Centre of gravity r_g relative to the body origin, body FRD axes (m).
+    pub r_g: [f64; 3],
+    /// Added-mass matrix M_A (magnitudes: M = M_RB + M_A), symmetric positive semi-definite.
+    pub added_mass: Matrix6Spec,
+    /// Linear damping D_l of eq (4) (magnitudes), positive semi-definite.
+    pub linear_damping: Matrix6Spec,
+    /// Quadratic damping D_qi of eq (4) (magnitudes), each positive semi-definite.
+    pub quadratic_damping: QuadraticDampingSpec,
+    /// Weight W = m g (N), ≥ 0.
+    pub weight: f64,
+    /// Buoyancy B = ρ g ∇ (N), ≥ 0.
+    pub buoyancy: f64,
+    /// Centre of buoyancy r_b relative to the body origin, body FRD axes (m).
+    pub r_b: [f64; 3],
+}
+
+/// Where a parse error was found: a 1-based line and column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.line, self.column)
+    }
+}
+
+/// Why a vehicle file or parameter set was refused.
+#[derive(Debug, Error)]
+pub enum VehicleError {
+    /// The file could not be read.
+    #[error("cannot read vehicle file {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The text is not a valid vehicle file (syntax, a missing or unknown field, a wrong type).
+    #[error("{origin}:{location}: {message}")]
+    Parse {
+        /// The file name (or the name given to [`VehicleParams::from_ron_str`]).
+        origin: String,
+        /// Line and column of the error.
+        location: Location,
+        /// What the RON parser said.
+        message: String,
+    },
+    /// The numbers parse but are not a physical vehicle.
+    #[error("{origin}: {problem}")]
+    Invalid {
+        /// The file name, or `<parameters>` for values built in code.
+        origin: String,
+        /// What is wrong, with the field and the value.
+        problem: PhysicalError,
+    },
+}
+
+/// A physically invalid parameter: which field, and the number that broke it.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PhysicalError {
+    /// A NaN or infinite entry.
+    #[error("field `{field}` has a non-finite value {value}")]
+    NonFinite {
+        /// The field (with the entry, e.g. `added_mass[2][3]`).
+        field: String,
+        /// The value.
+        value: f64,
+    },
+    /// A quantity that must be positive (mass) is not.
+    #[error("field `{field}` must be > 0, got {value}")]
+    NotPositive {
+        /// The field.
+        field: String,
+        /// The value.
+        value: f64,
+    },
+    /// A quantity that must be ≥ 0 (weight, buoyancy) is negative.
+    #[error("field `{field}` must be ≥ 0, got {value}")]
+    Negative {
+        /// The field.
+        field: String,
+        /// The value.
+        value: f64,
+    },
+    /// A matrix that must be symmetric is not.
+    #[error(
+        "field `{field}` must be symmetric: entry ({row},{col}) = {upper} but ({col},{row}) = {lower} \
+         (indices from 0; symmetrise it and say so in `conversions`)"
+    )]
+    NotSymmetric {
+        /// The field.
+        field: String,
+        /// Row of the worst pair.
+        row: usize,
+        /// Column of the worst pair.
+        col: usize,
+        /// The entry (row, col).
+        upper: f64,
+        /// The entry (col, row).
+        lower: f64,
+    },
+    /// A matrix that must be positive definite is not.
+    #[error("{what} must be positive definite, but its smallest eigenvalue is {min_eigenvalue:e}")]
+    NotPositiveDefinite {
+        /// The field or derived matrix (e.g. `M = M_RB + M_A`).
+        what: String,
+        /// The smallest eigenvalue.
+        min_eigenvalue: f64,
+    },
+    /// A matrix that must be positive semi-definite (damping, added mass) is not.
+    #[error(
+        "{what} must be positive semi-definite ({hint}), but the smallest eigenvalue of its symmetric part is {min_eigenvalue:e}"
+    )]
+    NotPositiveSemiDefinite {
+        /// The field (e.g. `quadratic_damping[2]`).
+        what: String,
+        /// The smallest eigenvalue of the symmetric part.
+        min_eigenvalue: f64,
+        /// The convention that was probably broken.
+        hint: &'static str,
+    },
+}
+
+const SYMMETRY_TOL: f64 = 1e-9;
+const DAMPING_HINT: &str = "damping coefficients are magnitudes: the drag force is −D(|ν|)ν";
+const ADDED_MASS_HINT: &str = "added-mass coefficients are magnitudes: M = M_RB + M_A";
+
+impl VehicleParams {
+    /// Parses a vehicle file's text. `origin` names it in error messages (usually the path).
+    ///
+    /// # Errors
+    /// [`VehicleError::Parse`] with line and column for malformed text, a missing field, an unknown
+    /// field or a wrong type. The values are *not* validated here; see [`VehicleParams::validate`].
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, VehicleError> {
+        ron::from_str(text).map_err(|e| VehicleError::Parse {
+            origin: origin.to_owned(),
+            location: Location {
+                line: e.span.start.line,
+                column: e.span.start.col,
+            },
+            message: e.code.to_string(),
+        })
+    }
+
+    /// Reads and parses a vehicle file (not validated; [`crate::Vehicle::from_file`] does both).
+    ///
+    /// # Errors
+    /// [`VehicleError::Io`] or [`VehicleError::Parse`].
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, VehicleError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| VehicleError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_ron_str(&text, &path.display().to_string())
+    }
+
+    /// The parameters as RON text (pretty-printed), the inverse of [`VehicleParams::from_ron_str`].
+    ///
+    /// # Errors
+    /// Only if serialisation fails, which it does not for finite numbers.
+    pub fn to_ron_string(&self) -> Result<String, ron::Error> {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+    }
+
+    /// Checks that the parameters describe a physical vehicle: finite numbers; m > 0; W, B ≥ 0; the
+    /// inertia tensor symmetric positive definite; M_A symmetric positive semi-definite;
+    /// M = M_RB + M_A positive definite; D_l and every D_qi positive semi-definite (symmetric part).
+    ///
+    /// # Errors
+    /// The first [`PhysicalError`] found, naming the field and the value.
+    pub fn validate(&self) -> Result<(), PhysicalError> {
+        self.check_finite()?;
+        if self.mass <= 0.0 {
+            return Err(PhysicalError::NotPositive {
+                field: "mass".into(),
+                value: self.mass,
+            });
+        }
+        for (field, value) in [("weight", self.weight), ("buoyancy", self.buoyancy)] {
+            if value < 0.0 {
+                return Err(PhysicalError::Negative {
+                    field: field.into(),
+                    value,
+                });
+            }
+        }
+        let inertia = self.inertia_cg.to_matrix();
+        check_symmetric3("inertia_cg", &inertia)?;
+        let min = inertia
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        if min <= 0.0 {
+            return Err(PhysicalError::NotPositiveDefinite {
+                what: "field `inertia_cg`".into(),
+                min_eigenvalue: min,
+            });
+        }
+        let ma = self.added_mass.to_matrix();
+        check_symmetric6("added_mass", &ma)?;
+        check_psd("field `added_mass`", &ma, ADDED_MASS_HINT)?;
+        check_psd(
+            "field `linear_damping`",
+            &self.linear_damping.to_matrix(),
+            DAMPING_HINT,
+        )?;
+        for (i, dq) in self.quadratic_damping.to_matrices().iter().enumerate() {
+            check_psd(
+                &format!("field `quadratic_damping` (D_q{})", i + 1),
+                dq,
+                DAMPING_HINT,
+            )?;
+        }
+        let m = self.rigid_body_mass_matrix() + ma;
+        let min = min_symmetric_eigenvalue(&m);
+        if min <= 0.0 || m.cholesky().is_none() {
+            return Err(PhysicalError::NotPositiveDefinite {
+                what: "the mass matrix M = M_RB + M_A".into(),
+                min_eigenvalue: min,
+            });
+        }
+        Ok(())
+    }
+
+    /// M_RB of these parameters (Fossen 2011 eq 3.44).
+    pub fn rigid_body_mass_matrix(&self) -> Matrix6 {
+        crate::rigid_body::mass_matrix_rigid_body(
+            self.mass,
+            &Vector3::from(self.r_g),
+            &self.inertia_cg.to_matrix(),
+        )
+    }
+
+    fn check_finite(&self) -> Result<(), PhysicalError> {
+        let mut fields: Vec<(String, Vec<f64>)> = vec![
+            ("mass".into(), vec![self.mass]),
+            ("weight".into(), vec![self.weight]),
+            ("buoyancy".into(), vec![self.buoyancy]),
+            ("r_g".into(), self.r_g.to_vec()),
+            ("r_b".into(), self.r_b.to_vec()),
+            ("inertia_cg".into(), self.inertia_cg.values()),
+            ("added_mass".into(), self.added_mass.values()),
+            ("linear_damping".into(), self.linear_damping.values()),
+        ];
+        match &self.quadratic_damping {
+            QuadraticDampingSpec::Diagonal(d) => {
+                fields.push(("quadratic_damping".into(), d.to_vec()));
+            }
+            QuadraticDampingSpec::PerDof(specs) => {
+                for (i, s) in specs.iter().enumerate() {
+                    fields.push((format!("quadratic_damping[{i}]"), s.values()));
+                }
+            }
+        }
+        for (field, values) in fields {
+            if let Some((k, &value)) = values.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                let field = if values.len() > 1 {
+                    format!("{field} (entry {k})")
+                } else {
+                    field
+                };
+                return Err(PhysicalError::NonFinite { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_symmetric6(field: &str, m: &Matrix6) -> Result<(), PhysicalError> {
+    check_symmetric_slice(field, 6, |i, j| m[(i, j)], m.amax())
+}
+
+fn check_symmetric3(field: &str, m: &Matrix3) -> Result<(), PhysicalError> {
+    check_symmetric_slice(field, 3, |i, j| m[(i, j)], m.amax())
+}
+
+fn check_symmetric_slice(
+    field: &str,
+    n: usize,
+    at: impl Fn(usize, usize) -> f64,
+    scale: f64,
+) -> Result<(), PhysicalError> {
+    let tol = SYMMETRY_TOL * scale.max(1.0);
+    let mut worst: Option<(usize, usize, f64)> = None;
+    for i in 0..n {
+        for j in (i + 1)..n {
+            let d = (at(i, j) - at(j, i)).abs();
+            if d > tol && worst.is_none_or(|(_, _, w)| d > w) {
+                worst = Some((i, j, d));
+            }
+        }
+    }
+    match worst {
+        None => Ok(()),
+        Some((row, col, _)) => Err(PhysicalError::NotSymmetric {
+            field: field.into(),
+            row,
+            col,
+            upper: at(row, col),
+            lower: at(col, row),
+        }),
+    }
+}
+
+fn check_psd(what: &str, m: &Matrix6, hint: &'static str) -> Result<(), PhysicalError> {
+    let min = min_symmetric_eigenvalue(m);
+    let tol = 1e-12 * m.amax().max(1.0);
+    if min < -tol {
+        return Err(PhysicalError::NotPositiveSemiDefinite {
+            what: what.into(),
+            min_eigenvalue: min,
+            hint,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,211 @@
+//! The [`VehicleModel`] trait (any vehicle) and [`Vehicle`], Fossen's 6-DOF model built from a
+//! validated [`VehicleParams`].
+
+use crate::hydrodynamics::damping_matrix;
+use crate::math::{Matrix6, Vector3, Vector6};
+use crate::params::{PhysicalError, VehicleError, VehicleParams};
+use crate::restoring::restoring_forces;
+use crate::rigid_body::coriolis_from_mass_matrix;
+use crate::state::{Eta, Nu};
+use std::path::Path;
+
+/// The kinetics of a vehicle in Fossen's form, M ν̇ + C(ν)ν + D(|ν|)ν + g(η) = τ_total
+/// (the paper's eq 1 with g of the opposite sign, see [`crate::restoring`]).
+///
+/// Implement it for any vehicle — an AUV with a lift model, a surface craft whose restoring
+/// forces act only in heave, roll and pitch, a vehicle with fewer actuated DOF (combine with
+/// [`crate::ActuatedDofs`]) — and the rest of the toolkit (the [`crate::Plant`], the sampled-data
+/// models of `ab-sampled`, the case study) works with it unchanged. Only [`VehicleModel::mass_matrix`],
+/// [`VehicleModel::inverse_mass_matrix`] and the three force terms are required.
+pub trait VehicleModel {
+    /// The constant inertia matrix M = M_RB + M_A (symmetric positive definite).
+    fn mass_matrix(&self) -> &Matrix6;
+    /// M⁻¹, computed once.
+    fn inverse_mass_matrix(&self) -> &Matrix6;
+    /// The Coriolis–centripetal matrix C(ν) (skew-symmetric for a physical vehicle).
+    fn coriolis(&self, nu: &Nu) -> Matrix6;
+    /// The damping matrix D(|ν|) (positive semi-definite for a physical vehicle).
+    fn damping(&self, nu: &Nu) -> Matrix6;
+    /// Fossen's restoring vector g(η), on the left-hand side of the equation of motion.
+    fn restoring(&self, eta: &Eta) -> Vector6;
+
+    /// ν̇ = M⁻¹(τ_total − C(ν)ν − D(|ν|)ν − g(η)) (paper eq 1), where τ_total = τ + τ_c is the sum
+    /// of the control force and any disturbance force, both in the body frame.
+    fn acceleration(&self, eta: &Eta, nu: &Nu, tau_total: &Vector6) -> Vector6 {
+        let n = nu.as_vector();
+        self.inverse_mass_matrix()
+            * (tau_total - self.coriolis(nu) * n - self.damping(nu) * n - self.restoring(eta))
+    }
+
+    /// The kinetic energy ½ νᵀ M ν (J).
+    fn kinetic_energy(&self, nu: &Nu) -> f64 {
+        0.5 * nu.as_vector().dot(&(self.mass_matrix() * nu.as_vector()))
+    }
+}
+
+impl<V: VehicleModel + ?Sized> VehicleModel for &V {
+    fn mass_matrix(&self) -> &Matrix6 {
+        (**self).mass_matrix()
+    }
+    fn inverse_mass_matrix(&self) -> &Matrix6 {
+        (**self).inverse_mass_matrix()
+    }
+    fn coriolis(&self, nu: &Nu) -> Matrix6 {
+        (**self).coriolis(nu)
+    }
+    fn damping(&self, nu: &Nu) -> Matrix6 {
+        (**self).damping(nu)
+    }
+    fn restoring(&self, eta: &Eta) -> Vector6 {
+        (**self).restoring(eta)
+    }
+}
+
+/// Fossen's 6-DOF rigid body in water with added mass, linear and quadratic damping and
+/// hydrostatics, from validated parameters. Construct with [`Vehicle::from_file`],
+/// [`Vehicle::from_ron_str`] or [`Vehicle::from_params`].
+#[derive(Clone, Debug)]
+pub struct Vehicle {
+    params: VehicleParams,
+    m_rb: Matrix6,
+    m_a: Matrix6,
+    m: Matrix6,
+    m_inv: Matrix6,
+    d_l: Matrix6,
+    d_q: [Matrix6; 6],
+    r_g: Vector3,
+    r_b: Vector3,
+}
+
+impl Vehicle {
+    /// Validates `params` and builds the model.
+    ///
+    /// # Errors
+    /// [`VehicleError::Invalid`] (origin `<parameters>`) naming the field and the value.
+    pub fn from_params(params: VehicleParams) -> Result<Self, VehicleError> {
+        Self::build(params, "<parameters>")
+    }
+
+    /// Parses and validates a vehicle file's text; `origin` names it in error messages.
+    ///
+    /// # Errors
+    /// [`VehicleError::Parse`] with line:column, or [`VehicleError::Invalid`].
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, VehicleError> {
+        Self::build(VehicleParams::from_ron_str(text, origin)?, origin)
+    }
+
+    /// Reads, parses and validates a vehicle file.
+    ///
+    /// # Errors
+    /// [`VehicleError::Io`], [`VehicleError::Parse`] with file, line and column, or
+    /// [`VehicleError::Invalid`] with file, field and value.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, VehicleError> {
+        let path = path.as_ref();
+        Self::build(VehicleParams::from_file(path)?, &path.display().to_string())
+    }
+
+    fn build(params: VehicleParams, origin: &str) -> Result<Self, VehicleError> {
+        let invalid = |problem: PhysicalError| VehicleError::Invalid {
+            origin: origin.to_owned(),
+            problem,
+        };
+        params.validate().map_err(invalid)?;
+        let m_rb = params.rigid_body_mass_matrix();
+        let m_a = params.added_mass.to_matrix();
+        // Symmetrise within the validated tolerance so that C(ν) is exactly skew-symmetric.
+        let m_a = 0.5 * (m_a + m_a.transpose());
+        let m = m_rb + m_a;
+        let m_inv = m.cholesky().map(|c| c.inverse()).ok_or_else(|| {
+            invalid(PhysicalError::NotPositiveDefinite {
+                what: "the mass matrix M = M_RB + M_A".into(),
+                min_eigenvalue: crate::math::min_symmetric_eigenvalue(&m),
+            })
+        })?;
+        Ok(Self {
+            m_rb,
+            m_a,
+            m,
+            m_inv,
+            d_l: params.linear_damping.to_matrix(),
+            d_q: params.quadratic_damping.to_matrices(),
+            r_g: Vector3::from(params.r_g),
+            r_b: Vector3::from(params.r_b),
+            params,
+        })
+    }
+
+    /// The parameters this model was built from.
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+    /// The vehicle's name.
+    pub fn name(&self) -> &str {
+        &self.params.name
+    }
+    /// M_RB (Fossen 2011 eq 3.44).
+    pub fn rigid_body_mass_matrix(&self) -> &Matrix6 {
+        &self.m_rb
+    }
+    /// M_A (symmetric).
+    pub fn added_mass_matrix(&self) -> &Matrix6 {
+        &self.m_a
+    }
+    /// D_l of eq (4).
+    pub fn linear_damping(&self) -> &Matrix6 {
+        &self.d_l
+    }
+    /// D_q1 … D_q6 of eq (4).
+    pub fn quadratic_damping(&self) -> &[Matrix6; 6] {
+        &self.d_q
+    }
+    /// Weight W (N).
+    pub fn weight(&self) -> f64 {
+        self.params.weight
+    }
+    /// Buoyancy B (N).
+    pub fn buoyancy(&self) -> f64 {
+        self.params.buoyancy
+    }
+    /// Centre of gravity (body, m).
+    pub fn r_g(&self) -> &Vector3 {
+        &self.r_g
+    }
+    /// Centre of buoyancy (body, m).
+    pub fn r_b(&self) -> &Vector3 {
+        &self.r_b
+    }
+    /// C_RB(ν) (Fossen 2011 Theorem 3.2 applied to M_RB).
+    pub fn coriolis_rigid_body(&self, nu: &Nu) -> Matrix6 {
+        coriolis_from_mass_matrix(&self.m_rb, nu)
+    }
+    /// C_A(ν) (Fossen 2011 eq 6.43, the same formula applied to M_A).
+    pub fn coriolis_added_mass(&self, nu: &Nu) -> Matrix6 {
+        coriolis_from_mass_matrix(&self.m_a, nu)
+    }
+}
+
+impl VehicleModel for Vehicle {
+    fn mass_matrix(&self) -> &Matrix6 {
+        &self.m
+    }
+    fn inverse_mass_matrix(&self) -> &Matrix6 {
+        &self.m_inv
+    }
+    /// C(ν) = C_RB(ν) + C_A(ν), computed in one pass as C of M = M_RB + M_A (the formula is
+    /// linear in M).
+    fn coriolis(&self, nu: &Nu) -> Matrix6 {
+        coriolis_from_mass_matrix(&self.m, nu)
+    }
+    fn damping(&self, nu: &Nu) -> Matrix6 {
+        damping_matrix(&self.d_l, &self.d_q, nu)
+    }
+    fn restoring(&self, eta: &Eta) -> Vector6 {
+        restoring_forces(
+            self.params.weight,
+            self.params.buoyancy,
+            &self.r_g,
+            &self.r_b,
+            eta,
+        )
+    }
+}

@@ -1,0 +1,27 @@
+#![allow(dead_code, missing_docs)]
+use std::path::PathBuf;
+use vehicle_dynamics::Vehicle;
+
+pub fn fixtures_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/vehicles")
+}
+
+/// Every shipped vehicle file, by file name.
+pub fn shipped() -> Vec<(String, Vehicle)> {
+    let mut files: Vec<_> = std::fs::read_dir(fixtures_dir())
+        .expect("fixtures/vehicles exists")
+        .map(|e| e.expect("readable entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    files
+        .into_iter()
+        .map(|p| {
+            let v = Vehicle::from_file(&p).unwrap_or_else(|e| panic!("{e}"));
+            (
+                p.file_name().expect("file").to_string_lossy().into_owned(),
+                v,
+            )
+        })
+        .collect()
+}

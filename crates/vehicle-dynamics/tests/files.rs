@@ -1,0 +1,233 @@
+//! Vehicle files: every fixture loads; every kind of bad file is refused with a clear message.
+mod common;
+
+use vehicle_dynamics::{PhysicalError, Vehicle, VehicleError, VehicleParams};
+
+const GOOD: &str = r#"(
+    name: "test box",
+    source: "test",
+    conversions: [],
+    mass: 10.0,
+    inertia_cg: Diagonal((0.2, 0.3, 0.4)),
+    r_g: (0.0, 0.0, 0.0),
+    added_mass: Diagonal((2.0, 4.0, 6.0, 0.1, 0.1, 0.1)),
+    linear_damping: Diagonal((5.0, 5.0, 5.0, 0.5, 0.5, 0.5)),
+    quadratic_damping: Diagonal((50.0, 50.0, 50.0, 1.0, 1.0, 1.0)),
+    weight: 98.1,
+    buoyancy: 98.0,
+    r_b: (0.0, 0.0, -0.02),
+)"#;
+
+fn refuse(text: &str) -> String {
+    match Vehicle::from_ron_str(text, "bad.ron") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn every_fixture_loads_with_a_citation_and_conversions() {
+    let all = common::shipped();
+    assert_eq!(all.len(), 3, "three vehicles are shipped");
+    for (file, v) in all {
+        assert!(v.params().source.len() > 40, "{file}: cite the source");
+        assert!(
+            !v.params().conversions.is_empty(),
+            "{file}: state the conversions"
+        );
+    }
+}
+
+#[test]
+fn the_good_text_loads_and_round_trips() {
+    let v = Vehicle::from_ron_str(GOOD, "good.ron").expect("valid");
+    let text = v.params().to_ron_string().expect("serialises");
+    let back = VehicleParams::from_ron_str(&text, "round-trip").expect("parses");
+    assert_eq!(&back, v.params());
+}
+
+#[test]
+fn syntax_error_names_file_line_and_column() {
+    let text = GOOD.replace("mass: 10.0,", "mass: 10.0.0,");
+    let msg = refuse(&text);
+    assert!(msg.starts_with("bad.ron:5:"), "{msg}");
+}
+
+#[test]
+fn unknown_field_is_an_error_with_its_position() {
+    let text = GOOD.replace("mass: 10.0,", "mas: 10.0,");
+    let e = Vehicle::from_ron_str(&text, "bad.ron").expect_err("misspelt");
+    match &e {
+        VehicleError::Parse {
+            location, message, ..
+        } => {
+            assert_eq!(location.line, 5, "{e}");
+            assert!(message.contains("mas"), "{e}");
+        }
+        other => panic!("wrong error {other}"),
+    }
+}
+
+#[test]
+fn missing_field_is_an_error() {
+    let text = GOOD.replace("    buoyancy: 98.0,\n", "");
+    let msg = refuse(&text);
+    assert!(msg.contains("buoyancy"), "{msg}");
+}
+
+#[test]
+fn file_errors_name_the_path() {
+    let dir = std::env::temp_dir().join(format!("vd-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("broken.ron");
+    std::fs::write(&path, GOOD.replace("weight: 98.1,", "weight: ,")).expect("write");
+    let msg = Vehicle::from_file(&path).expect_err("broken").to_string();
+    assert!(msg.contains("broken.ron:11:"), "{msg}");
+    let msg = Vehicle::from_file(dir.join("absent.ron"))
+        .expect_err("absent")
+        .to_string();
+    assert!(msg.contains("absent.ron"), "{msg}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn physical(text: &str) -> PhysicalError {
+    match Vehicle::from_ron_str(text, "bad.ron") {
+        Err(VehicleError::Invalid { problem, origin }) => {
+            assert_eq!(origin, "bad.ron");
+            problem
+        }
+        Err(other) => panic!("expected a physical error, got {other}"),
+        Ok(_) => panic!("accepted"),
+    }
+}
+
+#[test]
+fn non_positive_mass_is_refused() {
+    let p = physical(&GOOD.replace("mass: 10.0,", "mass: -1.0,"));
+    assert_eq!(
+        p,
+        PhysicalError::NotPositive {
+            field: "mass".into(),
+            value: -1.0
+        }
+    );
+}
+
+#[test]
+fn non_finite_numbers_are_refused() {
+    let p = physical(&GOOD.replace(
+        "(2.0, 4.0, 6.0, 0.1, 0.1, 0.1)",
+        "(2.0, 4.0, NaN, 0.1, 0.1, 0.1)",
+    ));
+    assert!(
+        matches!(&p, PhysicalError::NonFinite { field, .. } if field == "added_mass (entry 2)"),
+        "{p}"
+    );
+    let p = physical(&GOOD.replace("weight: 98.1", "weight: inf"));
+    assert!(
+        matches!(&p, PhysicalError::NonFinite { field, .. } if field == "weight"),
+        "{p}"
+    );
+}
+
+#[test]
+fn negative_damping_is_refused_with_the_eigenvalue() {
+    let p = physical(&GOOD.replace(
+        "(5.0, 5.0, 5.0, 0.5, 0.5, 0.5)",
+        "(5.0, -5.0, 5.0, 0.5, 0.5, 0.5)",
+    ));
+    match &p {
+        PhysicalError::NotPositiveSemiDefinite {
+            what,
+            min_eigenvalue,
+            ..
+        } => {
+            assert!(what.contains("linear_damping"), "{p}");
+            assert!((min_eigenvalue + 5.0).abs() < 1e-9, "{p}");
+        }
+        other => panic!("{other}"),
+    }
+    assert!(p.to_string().contains("-5e0"), "{p}");
+    let p = physical(&GOOD.replace(
+        "(50.0, 50.0, 50.0, 1.0, 1.0, 1.0)",
+        "(50.0, 50.0, 50.0, 1.0, -1.0, 1.0)",
+    ));
+    assert!(p.to_string().contains("D_q5"), "{p}");
+}
+
+#[test]
+fn subtracted_added_mass_is_refused() {
+    // A common transcription bug: SNAME derivatives (X_u̇ = −2) pasted as magnitudes.
+    let p = physical(&GOOD.replace(
+        "(2.0, 4.0, 6.0, 0.1, 0.1, 0.1)",
+        "(-2.0, -4.0, -6.0, -0.1, -0.1, -0.1)",
+    ));
+    assert!(
+        matches!(&p, PhysicalError::NotPositiveSemiDefinite { what, .. } if what.contains("added_mass")),
+        "{p}"
+    );
+}
+
+#[test]
+fn non_positive_definite_inertia_is_refused() {
+    let p = physical(&GOOD.replace("Diagonal((0.2, 0.3, 0.4))", "Diagonal((0.2, 0.0, 0.4))"));
+    assert!(
+        matches!(&p, PhysicalError::NotPositiveDefinite { what, min_eigenvalue } if what.contains("inertia_cg") && *min_eigenvalue == 0.0),
+        "{p}"
+    );
+}
+
+#[test]
+fn asymmetric_added_mass_is_refused_with_the_entries() {
+    let full = "Full(((2.0, 0.5, 0.0, 0.0, 0.0, 0.0), (0.4, 4.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 6.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.1, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.1, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.1)))";
+    let p = physical(&GOOD.replace("Diagonal((2.0, 4.0, 6.0, 0.1, 0.1, 0.1))", full));
+    assert_eq!(
+        p,
+        PhysicalError::NotSymmetric {
+            field: "added_mass".into(),
+            row: 0,
+            col: 1,
+            upper: 0.5,
+            lower: 0.4
+        }
+    );
+}
+
+#[test]
+fn negative_buoyancy_is_refused() {
+    let p = physical(&GOOD.replace("buoyancy: 98.0", "buoyancy: -98.0"));
+    assert_eq!(
+        p,
+        PhysicalError::Negative {
+            field: "buoyancy".into(),
+            value: -98.0
+        }
+    );
+}
+
+#[test]
+fn indefinite_inertia_with_positive_diagonal_is_refused_with_its_eigenvalue() {
+    // Positive diagonal, but the products of inertia make it indefinite: eigenvalues 0.25 ± 0.3.
+    // (M = M_RB + M_A is then checked too, but M_RB ≻ 0 and M_A ⪰ 0 already imply M ≻ 0.)
+    let mut p = VehicleParams::from_ron_str(GOOD, "good").expect("parses");
+    p.inertia_cg = vehicle_dynamics::params::Matrix3Spec::Full([
+        [0.25, 0.3, 0.0],
+        [0.3, 0.25, 0.0],
+        [0.0, 0.0, 0.4],
+    ]);
+    let e = Vehicle::from_params(p).expect_err("indefinite");
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("<parameters>: field `inertia_cg` must be positive definite"),
+        "{msg}"
+    );
+    match e {
+        VehicleError::Invalid {
+            problem: PhysicalError::NotPositiveDefinite { min_eigenvalue, .. },
+            ..
+        } => {
+            assert!((min_eigenvalue + 0.05).abs() < 1e-12, "{min_eigenvalue}");
+        }
+        other => panic!("{other}"),
+    }
+}

@@ -1,0 +1,236 @@
+//! Physical properties of the model, for every shipped vehicle.
+mod common;
+
+use proptest::prelude::*;
+use vehicle_dynamics::integrate::rk4_substeps;
+use vehicle_dynamics::{
+    Eta, FactorisedParameters, Matrix6, Nu, Plant, State, Tau, Vector6, Vehicle, VehicleModel,
+    VehicleParams,
+};
+
+fn nu_strategy() -> impl Strategy<Value = Nu> {
+    (
+        prop::array::uniform3(-2.0..2.0f64),
+        prop::array::uniform3(-1.5..1.5f64),
+    )
+        .prop_map(|(l, a)| Nu::new(l[0], l[1], l[2], a[0], a[1], a[2]))
+}
+
+fn eta_strategy() -> impl Strategy<Value = Eta> {
+    (
+        prop::array::uniform3(-50.0..50.0f64),
+        -3.1..3.1f64,
+        -1.4..1.4f64,
+        -3.1..3.1f64,
+    )
+        .prop_map(|(p, phi, theta, psi)| Eta::new(p[0], p[1], p[2], phi, theta, psi))
+}
+
+fn tau_strategy() -> impl Strategy<Value = Vector6> {
+    prop::array::uniform6(-100.0..100.0f64).prop_map(Vector6::from)
+}
+
+proptest! {
+    #[test]
+    fn coriolis_does_no_work(nu in nu_strategy()) {
+        for (name, v) in common::shipped() {
+            let n = nu.as_vector();
+            let c = v.coriolis(&nu);
+            let scale = (v.mass_matrix().amax() * n.norm_squared() * n.norm()).max(1e-300);
+            prop_assert!((n.dot(&(c * n))).abs() / scale < 1e-14, "{name}: νᵀCν = {}", n.dot(&(c * n)));
+            let rb = v.coriolis_rigid_body(&nu);
+            let a = v.coriolis_added_mass(&nu);
+            prop_assert!((n.dot(&(rb * n))).abs() / scale < 1e-14, "{name}: νᵀC_RBν ≠ 0");
+            prop_assert!((n.dot(&(a * n))).abs() / scale < 1e-14, "{name}: νᵀC_Aν ≠ 0");
+            // C = C_RB + C_A.
+            prop_assert!((c - rb - a).amax() <= 1e-12 * c.amax().max(1.0), "{name}: C ≠ C_RB + C_A");
+        }
+    }
+
+    #[test]
+    fn factorised_model_equals_direct_model(eta in eta_strategy(), nu in nu_strategy(), tau in tau_strategy()) {
+        for (name, v) in common::shipped() {
+            let f = FactorisedParameters::of(&v);
+            let direct = v.acceleration(&eta, &nu, &tau);
+            let factorised = f.acceleration(v.inverse_mass_matrix(), &eta, &nu, &tau);
+            let rel = (direct - factorised).norm() / direct.norm().max(1e-300);
+            prop_assert!(rel < 1e-12, "{name}: relative difference {rel:e}");
+            // And each factor on its own.
+            let cd = (f.coriolis_matrix(&nu) - v.coriolis(&nu)).amax();
+            prop_assert!(cd <= 1e-12 * v.coriolis(&nu).amax().max(1e-300), "{name}: C differs by {cd:e}");
+            let gd = (f.restoring_paper(&eta) + v.restoring(&eta)).norm();
+            prop_assert!(gd <= 1e-12 * v.restoring(&eta).norm().max(1.0), "{name}: B₁g₁ + B₂g₂ ≠ −g by {gd:e}");
+        }
+    }
+
+    #[test]
+    fn damping_dissipates(nu in nu_strategy()) {
+        for (name, v) in common::shipped() {
+            let n = nu.as_vector();
+            prop_assert!(n.dot(&(v.damping(&nu) * n)) >= 0.0, "{name}: νᵀDν < 0");
+        }
+    }
+}
+
+#[test]
+fn heavy_vehicle_at_rest_sinks_and_buoyant_one_rises() {
+    for (name, v) in common::shipped() {
+        let plant = Plant::new(&v);
+        let x = State::default();
+        let d = plant.derivative(0.0, &x, &Tau::zeros()).expect("level");
+        let net = v.weight() - v.buoyancy();
+        // ν̇_w has the sign of W − B (z is down); nothing else moves at level attitude with the CB
+        // straight above the CG.
+        assert!(d[8] * net > 0.0, "{name}: ẇ = {} with W − B = {net}", d[8]);
+        let x1 = plant
+            .step(0.0, &x, &Tau::zeros(), 1.0, 20)
+            .expect("regular");
+        assert!(
+            x1.eta.z() * net > 0.0,
+            "{name}: z after 1 s = {}",
+            x1.eta.z()
+        );
+    }
+}
+
+#[test]
+fn level_restoring_vector_and_righting_moments() {
+    for (name, v) in common::shipped() {
+        let g = v.restoring(&Eta::zeros());
+        let net = v.weight() - v.buoyancy();
+        assert!(
+            (g - Vector6::new(0.0, 0.0, -net, 0.0, 0.0, 0.0)).norm() < 1e-9,
+            "{name}: g(0) = {g}"
+        );
+        // Every shipped vehicle has its CB above its CG: a tilt is righted.
+        for angle in [0.2, -0.4] {
+            let roll = v.restoring(&Eta::new(0.0, 0.0, 0.0, angle, 0.0, 0.0));
+            assert!(
+                -roll[3] * angle < 0.0,
+                "{name}: roll {angle} gives moment {}",
+                -roll[3]
+            );
+            let pitch = v.restoring(&Eta::new(0.0, 0.0, 0.0, 0.0, angle, 0.0));
+            assert!(
+                -pitch[4] * angle < 0.0,
+                "{name}: pitch {angle} gives moment {}",
+                -pitch[4]
+            );
+        }
+    }
+}
+
+/// The vehicle without damping and restoring forces.
+fn conservative(v: &Vehicle) -> Vehicle {
+    let mut p: VehicleParams = v.params().clone();
+    p.linear_damping = vehicle_dynamics::params::Matrix6Spec::Diagonal([0.0; 6]);
+    p.quadratic_damping = vehicle_dynamics::params::QuadraticDampingSpec::Diagonal([0.0; 6]);
+    p.weight = 0.0;
+    p.buoyancy = 0.0;
+    Vehicle::from_params(p).expect("still valid")
+}
+
+fn integrate_nu(v: &Vehicle, nu0: Nu, t_end: f64, steps: usize) -> Vec<Nu> {
+    let mut out = vec![nu0];
+    let h = t_end / steps as f64;
+    let mut nu = *nu0.as_vector();
+    for k in 0..steps {
+        nu = rk4_substeps(
+            |_t, n: &Vector6| {
+                Ok::<_, ()>(v.acceleration(&Eta::zeros(), &Nu::from_vector(*n), &Vector6::zeros()))
+            },
+            k as f64 * h,
+            &nu,
+            h,
+            1,
+        )
+        .expect("infallible");
+        out.push(Nu::from_vector(nu));
+    }
+    out
+}
+
+#[test]
+fn without_damping_and_restoring_kinetic_energy_is_conserved() {
+    for (name, v) in common::shipped() {
+        let v = conservative(&v);
+        let nu0 = Nu::new(0.5, -0.2, 0.3, 0.4, -0.3, 0.6);
+        let traj = integrate_nu(&v, nu0, 10.0, 20_000);
+        let e0 = v.kinetic_energy(&nu0);
+        let worst = traj
+            .iter()
+            .map(|n| (v.kinetic_energy(n) - e0).abs() / e0)
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{name}: relative energy drift {worst:e}");
+        // …and the motion is not trivial: ν changes direction.
+        let last = traj.last().expect("non-empty");
+        assert!(
+            (last.as_vector() - nu0.as_vector()).norm() > 1e-2,
+            "{name}: ν did not change"
+        );
+    }
+}
+
+#[test]
+fn with_damping_kinetic_energy_decreases_monotonically() {
+    for (name, v) in common::shipped() {
+        let mut p = v.params().clone();
+        p.weight = 0.0;
+        p.buoyancy = 0.0;
+        let v = Vehicle::from_params(p).expect("valid");
+        let traj = integrate_nu(&v, Nu::new(0.5, -0.2, 0.3, 0.4, -0.3, 0.6), 20.0, 4000);
+        let energies: Vec<f64> = traj.iter().map(|n| v.kinetic_energy(n)).collect();
+        for (k, w) in energies.windows(2).enumerate() {
+            assert!(
+                w[1] <= w[0],
+                "{name}: energy rose at step {k}: {} → {}",
+                w[0],
+                w[1]
+            );
+        }
+        assert!(
+            energies[energies.len() - 1] < 0.5 * energies[0],
+            "{name}: barely damped"
+        );
+    }
+}
+
+#[test]
+fn mass_matrices_are_symmetric_positive_definite() {
+    for (name, v) in common::shipped() {
+        let m: &Matrix6 = v.mass_matrix();
+        assert_eq!(*m, m.transpose(), "{name}");
+        assert!(m.cholesky().is_some(), "{name}");
+        let id = m * v.inverse_mass_matrix();
+        assert!(
+            (id - Matrix6::identity()).amax() < 1e-12,
+            "{name}: M M⁻¹ ≠ I"
+        );
+        // Added mass adds to the rigid body mass (catches subtracted added mass).
+        for i in 0..6 {
+            assert!(
+                m[(i, i)] >= v.rigid_body_mass_matrix()[(i, i)],
+                "{name}: M_A subtracts in DOF {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rexrov_keeps_its_coupled_added_mass() {
+    let (_, v) = common::shipped()
+        .into_iter()
+        .find(|(n, _)| n.starts_with("rexrov"))
+        .expect("rexrov fixture");
+    let ma = v.added_mass_matrix();
+    assert!((ma[(0, 4)] + 165.54).abs() < 1e-12);
+    assert!((ma[(2, 5)] - 10.7745).abs() < 1e-12 && ma[(2, 5)] == ma[(5, 2)]);
+    // The coupling shows in the Coriolis forces: pure surge produces a pitch moment from the
+    // off-diagonal M_A (Munk-like), which a diagonal model would not.
+    let nu = Nu::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let f = v.coriolis(&nu) * nu.as_vector();
+    assert!(
+        f.fixed_rows::<3>(3).norm() > 1.0,
+        "coupled M_A must give moments in pure surge: {f}"
+    );
+}
