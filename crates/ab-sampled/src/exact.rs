@@ -1,0 +1,228 @@
+//! The exact sampled-data model (paper §3, after eq 7): the continuous plant (1)–(2) advanced over
+//! one period h with the input held (zero-order hold), accurately enough that its own error is
+//! negligible next to the Adams-Bashforth model errors ε of (11)–(12).
+//!
+//! # Why an adaptive Dormand–Prince 5(4) by default
+//! The plant is a 12-state ODE whose right-hand side costs ~100 ns. Its damping |νᵢ|νᵢ is only C¹:
+//! where a velocity component crosses zero, the second derivative of the right-hand side jumps,
+//! and a fixed-step method loses its order in that step. Measured on the BlueROV2 (see the tests):
+//! fixed-step RK4 with 0.01 s substeps errs by ~2e-7 per 0.1 s period on a vigorous trajectory
+//! (1 m/s, 0.8 rad/s), far from the 1e-9 target, mostly in the steps that contain a zero
+//! crossing. The embedded Dormand–Prince pair
+//! ([`vehicle_dynamics::integrate::dormand_prince`]) estimates its error in every step and
+//! shortens the steps only around the crossings, which holds 1e-9 per period at a few microseconds.
+//! The fixed-step RK4 ([`Method::Rk4`]) stays available — it is cheaper and fine for smooth
+//! problems and for plain simulation. Both are hand-written on nalgebra stack vectors and allocate
+//! nothing. (A general ODE crate brings a heavy dependency for one 12-state system, and
+//! `ode_solvers` was found to return wrong one-period outputs in an earlier prototype.)
+//!
+//! [`ExactSampler::advance_with_estimate`] measures the sampler's own error: step halving for RK4
+//! (Richardson: the error of the fine solution is ≈ 1/15 of the difference), a 1000× tighter
+//! tolerance for Dormand–Prince.
+
+use crate::SampledError;
+use nalgebra::SVector;
+use vehicle_dynamics::integrate::{AdaptiveError, AdaptiveSettings, dormand_prince, rk4_substeps};
+use vehicle_dynamics::{Plant, State, Tau, TimeFunction, VehicleModel};
+
+/// The integration method of an [`ExactSampler`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Classical RK4 with ⌈h / max_substep⌉ equal substeps per period.
+    Rk4 {
+        /// The longest substep (s).
+        max_substep: f64,
+    },
+    /// Adaptive Dormand–Prince 5(4), absolute and relative tolerance `tolerance` per step.
+    DormandPrince {
+        /// atol = rtol of the local error test.
+        tolerance: f64,
+    },
+}
+
+/// Advances a [`Plant`] over one sampling period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExactSampler {
+    /// How.
+    pub method: Method,
+}
+
+impl Default for ExactSampler {
+    /// Dormand–Prince 5(4) with tolerance 1e-12 (≤ 1e-9 per 0.1 s period on the case-study
+    /// vehicle, measured by the tests).
+    fn default() -> Self {
+        Self {
+            method: Method::DormandPrince { tolerance: 1e-12 },
+        }
+    }
+}
+
+/// The outcome of [`ExactSampler::advance_with_estimate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimatedStep {
+    /// The state at t + h, exactly as [`ExactSampler::advance`] returns it.
+    pub state: State,
+    /// An estimate of the error of `state` (max norm over the 12 components), from a second,
+    /// more accurate integration: for RK4 with half the substep, the Richardson estimate
+    /// |x_fine − x| · 16/15 ≈ |x_fine − x|; for Dormand–Prince with a 1000× tighter tolerance,
+    /// |x_tight − x|.
+    pub error_estimate: f64,
+}
+
+impl ExactSampler {
+    /// Fixed-step RK4 with substeps of at most `max_substep` seconds.
+    ///
+    /// # Errors
+    /// [`SampledError::InvalidStep`] unless `max_substep` is finite and > 0.
+    pub fn rk4(max_substep: f64) -> Result<Self, SampledError> {
+        check_step(max_substep)?;
+        Ok(Self {
+            method: Method::Rk4 { max_substep },
+        })
+    }
+
+    /// Adaptive Dormand–Prince 5(4) with the given tolerance.
+    ///
+    /// # Errors
+    /// [`SampledError::InvalidStep`] unless `tolerance` is finite and > 0.
+    pub fn dormand_prince(tolerance: f64) -> Result<Self, SampledError> {
+        check_step(tolerance)?;
+        Ok(Self {
+            method: Method::DormandPrince { tolerance },
+        })
+    }
+
+    /// x(t + h) from x(t) with τ held over [t, t + h) (zero-order hold): one period of the exact
+    /// sampled-data model.
+    ///
+    /// # Errors
+    /// [`SampledError::InvalidStep`] for h ≤ 0 or not finite; [`SampledError::Kinematics`] at the
+    /// Euler singularity; [`SampledError::NonFinite`] if the state blows up;
+    /// [`SampledError::StepLimit`] if the adaptive integrator cannot meet its tolerance.
+    pub fn advance<V, Tc, Vc>(
+        &self,
+        plant: &Plant<V, Tc, Vc>,
+        t: f64,
+        x: &State,
+        tau: &Tau,
+        h: f64,
+    ) -> Result<State, SampledError>
+    where
+        V: VehicleModel,
+        Tc: TimeFunction,
+        Vc: TimeFunction,
+    {
+        self.integrate(plant, t, x, |_| *tau, h, self.method)
+    }
+
+    /// x(t + h) from x(t) with a time-varying input τ(s), s ∈ [t, t + h] (no hold): used to study
+    /// the model errors with a smooth input.
+    ///
+    /// # Errors
+    /// As [`ExactSampler::advance`].
+    pub fn advance_with_input<V, Tc, Vc>(
+        &self,
+        plant: &Plant<V, Tc, Vc>,
+        t: f64,
+        x: &State,
+        tau: impl Fn(f64) -> Tau,
+        h: f64,
+    ) -> Result<State, SampledError>
+    where
+        V: VehicleModel,
+        Tc: TimeFunction,
+        Vc: TimeFunction,
+    {
+        self.integrate(plant, t, x, tau, h, self.method)
+    }
+
+    /// As [`ExactSampler::advance`], integrating a second time more accurately to estimate the
+    /// error of the result.
+    ///
+    /// # Errors
+    /// As [`ExactSampler::advance`].
+    pub fn advance_with_estimate<V, Tc, Vc>(
+        &self,
+        plant: &Plant<V, Tc, Vc>,
+        t: f64,
+        x: &State,
+        tau: &Tau,
+        h: f64,
+    ) -> Result<EstimatedStep, SampledError>
+    where
+        V: VehicleModel,
+        Tc: TimeFunction,
+        Vc: TimeFunction,
+    {
+        let finer = match self.method {
+            Method::Rk4 { max_substep } => Method::Rk4 {
+                max_substep: 0.5 * max_substep,
+            },
+            Method::DormandPrince { tolerance } => Method::DormandPrince {
+                tolerance: 1e-3 * tolerance,
+            },
+        };
+        let coarse = self.integrate(plant, t, x, |_| *tau, h, self.method)?;
+        let fine = self.integrate(plant, t, x, |_| *tau, h, finer)?;
+        let error_estimate = (fine.to_vector() - coarse.to_vector()).amax() / 15.0;
+        Ok(EstimatedStep {
+            state: fine,
+            error_estimate,
+        })
+    }
+
+    fn integrate<V, Tc, Vc>(
+        &self,
+        plant: &Plant<V, Tc, Vc>,
+        t: f64,
+        x: &State,
+        tau: impl Fn(f64) -> Tau,
+        h: f64,
+        method: Method,
+    ) -> Result<State, SampledError>
+    where
+        V: VehicleModel,
+        Tc: TimeFunction,
+        Vc: TimeFunction,
+    {
+        check_step(h)?;
+        let f = |s: f64, y: &SVector<f64, 12>| {
+            plant
+                .derivative(s, &State::from_vector(y), &tau(s))
+                .map_err(|source| SampledError::Kinematics { t: s, source })
+        };
+        let y = match method {
+            Method::Rk4 { max_substep } => {
+                let n = ((h / max_substep).ceil() as usize).max(1);
+                rk4_substeps(f, t, &x.to_vector(), h, n)?
+            }
+            Method::DormandPrince { tolerance } => {
+                let settings = AdaptiveSettings {
+                    atol: tolerance,
+                    rtol: tolerance,
+                    first_step: h,
+                    max_steps: 100_000,
+                };
+                match dormand_prince(f, t, &x.to_vector(), h, &settings) {
+                    Ok((y, _)) => y,
+                    Err(AdaptiveError::Rhs(e)) => return Err(e),
+                    Err(AdaptiveError::StepLimit { t }) => {
+                        return Err(SampledError::StepLimit { t });
+                    }
+                }
+            }
+        };
+        let out = State::from_vector(&y);
+        if !out.is_finite() {
+            return Err(SampledError::NonFinite { t: t + h });
+        }
+        Ok(out)
+    }
+}
+
+pub(crate) fn check_step(h: f64) -> Result<(), SampledError> {
+    if !(h.is_finite() && h > 0.0) {
+        return Err(SampledError::InvalidStep { h });
+    }
+    Ok(())
+}

@@ -1,0 +1,125 @@
+//! The exact sampled-data model's own error is negligible: ≤ 1e-9 per 0.1 s period on the
+//! case-study vehicle, measured against a far tighter integration, and its error estimate tells
+//! the truth.
+
+use ab_sampled::study::multisine_input;
+use ab_sampled::{ExactSampler, SampledError};
+use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, Vehicle};
+
+fn bluerov2() -> Vehicle {
+    Vehicle::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/vehicles/bluerov2_heavy_vonbenzon2022.ron"
+    ))
+    .expect("fixture loads")
+}
+
+#[test]
+fn default_sampler_error_per_period_is_below_1e_9() {
+    let v = bluerov2();
+    let plant = Plant::new(&v);
+    let h = 0.1;
+    let default = ExactSampler::default();
+    let reference = ExactSampler::dormand_prince(1e-15).expect("valid");
+    // A vigorous trajectory: 1 m/s surge, fast turns, full-size forces, held per period.
+    let input = multisine_input(2.0);
+    let mut x = State::new(
+        Eta::new(0.0, 0.0, 10.0, 0.2, -0.1, 0.0),
+        Nu::new(1.0, -0.3, 0.2, 0.5, -0.4, 0.8),
+    );
+    let mut worst = 0.0f64;
+    let mut worst_rel = 0.0f64;
+    let mut worst_ratio: f64 = 1.0;
+    for n in 0..100 {
+        let t = n as f64 * h;
+        let tau: Tau = input(t);
+        let a = default
+            .advance_with_estimate(&plant, t, &x, &tau, h)
+            .expect("regular");
+        let coarse = default.advance(&plant, t, &x, &tau, h).expect("regular");
+        let r = reference.advance(&plant, t, &x, &tau, h).expect("regular");
+        let err = (coarse.to_vector() - r.to_vector()).amax();
+        let increment = (r.to_vector() - x.to_vector()).amax();
+        worst = worst.max(err);
+        worst_rel = worst_rel.max(err / increment);
+        // The estimate is of the fine (2n) solution; the coarse error is ≈ 16× it.
+        let fine_err = (a.state.to_vector() - r.to_vector()).amax();
+        if fine_err > 1e-13 {
+            worst_ratio =
+                worst_ratio.max((a.error_estimate / fine_err).max(fine_err / a.error_estimate));
+        }
+        x = r;
+    }
+    assert!(worst < 1e-9, "absolute error per period {worst:e}");
+    assert!(
+        worst_rel < 1e-9,
+        "error relative to the state increment {worst_rel:e}"
+    );
+    // The estimate is right within a factor of 3.
+    assert!(worst_ratio < 3.0, "estimate off by a factor {worst_ratio}");
+    println!(
+        "default sampler: worst error per period {worst:.2e} (relative to the increment {worst_rel:.2e}), estimate within ×{worst_ratio:.2}"
+    );
+}
+
+#[test]
+fn bad_periods_are_refused() {
+    let v = bluerov2();
+    let plant = Plant::new(&v);
+    for h in [0.0, -0.1, f64::NAN, f64::INFINITY] {
+        let e = ExactSampler::default().advance(&plant, 0.0, &State::default(), &Tau::zeros(), h);
+        assert!(
+            matches!(e, Err(SampledError::InvalidStep { .. })),
+            "{h}: {e:?}"
+        );
+    }
+    assert!(ExactSampler::rk4(0.0).is_err());
+    assert!(ExactSampler::dormand_prince(f64::NAN).is_err());
+}
+
+#[test]
+fn the_euler_singularity_is_reported_with_its_time() {
+    let v = bluerov2();
+    let plant = Plant::new(&v);
+    let x = State::new(
+        Eta::new(0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        Nu::zeros(),
+    );
+    let e = ExactSampler::default()
+        .advance(&plant, 3.0, &x, &Tau::zeros(), 0.1)
+        .expect_err("singular");
+    assert!(
+        matches!(e, SampledError::Kinematics { t, .. } if t == 3.0),
+        "{e}"
+    );
+    assert!(
+        e.to_string()
+            .starts_with("at t = 3 s: Euler-angle singularity"),
+        "{e}"
+    );
+}
+
+#[test]
+fn rk4_step_halving_estimate_is_honest_too() {
+    let v = bluerov2();
+    let plant = Plant::new(&v);
+    let rk4 = ExactSampler::rk4(0.01).expect("valid");
+    let reference = ExactSampler::dormand_prince(1e-15).expect("valid");
+    let x = State::new(
+        Eta::new(0.0, 0.0, 10.0, 0.2, -0.1, 0.0),
+        Nu::new(0.4, -0.3, 0.2, 0.3, -0.2, 0.2),
+    );
+    let tau = Tau::new(10.0, 5.0, -5.0, 0.5, 0.2, -0.3);
+    let a = rk4
+        .advance_with_estimate(&plant, 0.0, &x, &tau, 0.1)
+        .expect("regular");
+    let r = reference
+        .advance(&plant, 0.0, &x, &tau, 0.1)
+        .expect("regular");
+    let err = (a.state.to_vector() - r.to_vector()).amax();
+    assert!(
+        err > 0.0 && a.error_estimate / err < 3.0 && err / a.error_estimate < 3.0,
+        "{err:e} vs {:e}",
+        a.error_estimate
+    );
+}
