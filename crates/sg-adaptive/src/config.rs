@@ -1,0 +1,486 @@
+//! Controller configuration (RON) and its validation against the paper's stability conditions
+//! (38)–(39).
+//!
+//! ```ron
+//! (
+//!     order: 1,                 // s, the Adams-Bashforth order
+//!     period: 0.1,              // h (s)
+//!     k_p: Scalar(5.0),         // K_p of (14): Scalar, Diagonal((…6…)) or Full(((…), …))
+//!     k_v: Scalar(10.0),        // K_v of (18)
+//!     gamma: Grouped(           // Γ_i of (28), per group of U_i or PerMatrix([…15…])
+//!         coriolis: Scalar(200.0),          // Γ₁ … Γ₆
+//!         linear_damping: Scalar(200.0),    // Γ₇
+//!         quadratic_damping: Scalar(200.0), // Γ₈ … Γ₁₃
+//!         restoring: MassScaled(20.0),     // Γ₁₄, Γ₁₅ = γ M Mᵀ
+//!     ),
+//! )
+//! ```
+//!
+//! Every other field has a default: `input_model: Paper`, `tau2: MinNormTau2`,
+//! `step_bound: 1.0`, `saturation: None`, `initial_estimates: None` (all U_i = 0),
+//! `discriminant_tolerance: 1e-9`.
+
+use ab_sampled::{AbCoefficients, InputModel};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+use thiserror::Error;
+use vehicle_dynamics::params::Matrix6Spec;
+use vehicle_dynamics::{Matrix6, Vector6};
+
+use crate::N_ADAPTIVE;
+use crate::quadratic::Tau2Rule;
+
+/// A gain matrix in a configuration file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "a configuration value, read once"
+)]
+pub enum Gain {
+    /// γ I.
+    Scalar(f64),
+    /// diag(γ₁, …, γ₆).
+    Diagonal([f64; 6]),
+    /// A full symmetric matrix, by rows.
+    Full([[f64; 6]; 6]),
+    /// γ M Mᵀ, for Γ₁₄ and Γ₁₅: U₁₄ and U₁₅ act through M⁻¹ in (19), and this scaling makes their
+    /// translational and rotational rows adapt at the same rate (only for Γ).
+    MassScaled(f64),
+}
+
+impl Gain {
+    /// The matrix, given M (used by [`Gain::MassScaled`]).
+    pub fn to_matrix(&self, mass: &Matrix6) -> Matrix6 {
+        match self {
+            Self::Scalar(g) => Matrix6::identity() * *g,
+            Self::Diagonal(d) => Matrix6::from_diagonal(&Vector6::from(*d)),
+            Self::Full(rows) => Matrix6::from_fn(|i, j| rows[i][j]),
+            Self::MassScaled(g) => mass * mass.transpose() * *g,
+        }
+    }
+}
+
+/// The adaptation gains Γ₁ … Γ₁₅ of (28).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "a configuration value, read once"
+)]
+pub enum GammaSpec {
+    /// One gain per group of adaptive matrices.
+    Grouped {
+        /// Γ₁ … Γ₆ (Coriolis, U₁…U₆).
+        coriolis: Gain,
+        /// Γ₇ (linear damping, U₇).
+        linear_damping: Gain,
+        /// Γ₈ … Γ₁₃ (quadratic damping, U₈…U₁₃).
+        quadratic_damping: Gain,
+        /// Γ₁₄, Γ₁₅ (restoring, U₁₄, U₁₅).
+        restoring: Gain,
+    },
+    /// One gain per adaptive matrix, Γ₁ … Γ₁₅ in order.
+    PerMatrix(Vec<Gain>),
+}
+
+impl GammaSpec {
+    /// The default gains, tuned on the BlueROV2 (see `docs/derivation.md`): γ = 200 for the
+    /// Coriolis and damping groups, Γ₁₄,₁₅ = 20 M Mᵀ for the restoring group (its regressors
+    /// g₁, g₂ are ~10× larger than ν-products at ROV speeds, so a smaller γ balances the groups).
+    pub fn default_gains() -> Self {
+        Self::Grouped {
+            coriolis: Gain::Scalar(200.0),
+            linear_damping: Gain::Scalar(200.0),
+            quadratic_damping: Gain::Scalar(200.0),
+            restoring: Gain::MassScaled(20.0),
+        }
+    }
+
+    /// No adaptation (every Γᵢ = 0): U stays at its initial value.
+    pub fn off() -> Self {
+        Self::Grouped {
+            coriolis: Gain::Scalar(0.0),
+            linear_damping: Gain::Scalar(0.0),
+            quadratic_damping: Gain::Scalar(0.0),
+            restoring: Gain::Scalar(0.0),
+        }
+    }
+
+    fn per_matrix(&self) -> Result<Vec<Gain>, ConfigError> {
+        match self {
+            Self::PerMatrix(v) => {
+                if v.len() != N_ADAPTIVE {
+                    return Err(ConfigError::WrongCount {
+                        field: "gamma",
+                        expected: N_ADAPTIVE,
+                        got: v.len(),
+                    });
+                }
+                Ok(v.clone())
+            }
+            Self::Grouped {
+                coriolis,
+                linear_damping,
+                quadratic_damping,
+                restoring,
+            } => {
+                let mut v = vec![coriolis.clone(); 6];
+                v.push(linear_damping.clone());
+                v.extend(std::iter::repeat_n(quadratic_damping.clone(), 6));
+                v.push(restoring.clone());
+                v.push(restoring.clone());
+                Ok(v)
+            }
+        }
+    }
+}
+
+fn default_step_bound() -> f64 {
+    1.0
+}
+fn default_discriminant_tolerance() -> f64 {
+    1e-9
+}
+
+/// The controller's configuration. Construct in code or read from RON
+/// ([`ControllerConfig::from_ron_str`], [`ControllerConfig::from_file`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// s, the Adams-Bashforth order (1 ≤ s ≤ 12).
+    pub order: usize,
+    /// h, the sampling period (s).
+    pub period: f64,
+    /// How the held input is credited in the ν model (see `ab_sampled::InputModel`). For s = 1
+    /// the two are the same.
+    #[serde(default)]
+    pub input_model: InputModel,
+    /// K_p of (14), symmetric with eigenvalues in [0, 2/a₁) (38).
+    pub k_p: Gain,
+    /// K_v of (18), symmetric with eigenvalues in [0, 2/a₁) (39).
+    pub k_v: Gain,
+    /// Γ₁ … Γ₁₅ of (28), each symmetric positive semi-definite.
+    pub gamma: GammaSpec,
+    /// The bound κ_max on the normalised adaptation step (see `docs/derivation.md`): one update
+    /// may shrink the next one-step prediction error by at most the factor (1 − κ_max), 0 < κ_max < 2.
+    #[serde(default = "default_step_bound")]
+    pub step_bound: f64,
+    /// How τ₂ is chosen.
+    #[serde(default)]
+    pub tau2: Tau2Rule,
+    /// Optional actuator limits |τᵢ| ≤ limitᵢ (N, N m).
+    #[serde(default)]
+    pub saturation: Option<[f64; 6]>,
+    /// Optional initial U₁ … U₁₅ (default: all zero — nothing known but M).
+    #[serde(default)]
+    pub initial_estimates: Option<Vec<Matrix6Spec>>,
+    /// |D| below this fraction of b̄ᵀb̄ + 4ā|c̄| is reported as rounding noise in the diagnostics
+    /// (the branch is still taken by the sign of D).
+    #[serde(default = "default_discriminant_tolerance")]
+    pub discriminant_tolerance: f64,
+}
+
+impl ControllerConfig {
+    /// The paper's case-study settings: s = 1, h = 0.1 s, with K_p = 5I, K_v = 10I (inside
+    /// (38)–(39): 2/a₁ = 20; a₁K_v = 1 makes the ṽ loop dead-beat) and the default gains.
+    pub fn case_study() -> Self {
+        Self {
+            order: 1,
+            period: 0.1,
+            input_model: InputModel::Paper,
+            k_p: Gain::Scalar(5.0),
+            k_v: Gain::Scalar(10.0),
+            gamma: GammaSpec::default_gains(),
+            step_bound: default_step_bound(),
+            tau2: Tau2Rule::default(),
+            saturation: None,
+            initial_estimates: None,
+            discriminant_tolerance: default_discriminant_tolerance(),
+        }
+    }
+
+    /// Parses RON; `origin` names the text in errors.
+    ///
+    /// # Errors
+    /// [`ConfigError::Parse`] with line and column. Values are checked by
+    /// [`crate::Controller::new`].
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        ron::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })
+    }
+
+    /// Reads and parses a RON file.
+    ///
+    /// # Errors
+    /// [`ConfigError::Io`] or [`ConfigError::Parse`].
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_ron_str(&text, &path.display().to_string())
+    }
+
+    /// Validates everything and resolves the gains to matrices.
+    pub(crate) fn resolve(&self, mass: &Matrix6) -> Result<Resolved, ConfigError> {
+        let coeffs =
+            AbCoefficients::new(self.order).map_err(|e| ConfigError::Sampled(e.to_string()))?;
+        if !(self.period.is_finite() && self.period > 0.0) {
+            return Err(ConfigError::Sampled(format!(
+                "the period h must be finite and > 0, got {}",
+                self.period
+            )));
+        }
+        let a1 = coeffs.a(1, self.period);
+        let k_p = check_stability_gain("K_p", "(38)", &self.k_p, a1)?;
+        let k_v = check_stability_gain("K_v", "(39)", &self.k_v, a1)?;
+        let gammas = self.gamma.per_matrix()?;
+        let mut gamma = [Matrix6::zeros(); N_ADAPTIVE];
+        for (i, g) in gammas.iter().enumerate() {
+            let m = g.to_matrix(mass);
+            let name = format!("Γ{}", i + 1);
+            check_finite_symmetric(&name, &m)?;
+            let eig = eigenvalues(&m);
+            if let Some(&bad) = eig.iter().find(|&&e| e < -1e-12 * m.amax().max(1.0)) {
+                return Err(ConfigError::NotPositiveSemiDefinite {
+                    name,
+                    eigenvalues: eig,
+                    offending: bad,
+                });
+            }
+            gamma[i] = m;
+        }
+        if !(self.step_bound > 0.0 && self.step_bound < 2.0) {
+            return Err(ConfigError::StepBound {
+                value: self.step_bound,
+            });
+        }
+        if let Some(limits) = &self.saturation
+            && let Some((i, &l)) = limits
+                .iter()
+                .enumerate()
+                .find(|(_, l)| !(l.is_finite() && **l > 0.0))
+        {
+            return Err(ConfigError::Saturation { dof: i, value: l });
+        }
+        let mut initial = [Matrix6::zeros(); N_ADAPTIVE];
+        if let Some(list) = &self.initial_estimates {
+            if list.len() != N_ADAPTIVE {
+                return Err(ConfigError::WrongCount {
+                    field: "initial_estimates",
+                    expected: N_ADAPTIVE,
+                    got: list.len(),
+                });
+            }
+            for (i, spec) in list.iter().enumerate() {
+                initial[i] = spec.to_matrix();
+                if !initial[i].iter().all(|x| x.is_finite()) {
+                    return Err(ConfigError::NonFinite {
+                        name: format!("initial_estimates[{i}] (U{})", i + 1),
+                    });
+                }
+            }
+        }
+        if !(self.discriminant_tolerance.is_finite() && self.discriminant_tolerance >= 0.0) {
+            return Err(ConfigError::NonFinite {
+                name: "discriminant_tolerance".into(),
+            });
+        }
+        Ok(Resolved {
+            k_p,
+            k_v,
+            gamma,
+            initial,
+        })
+    }
+}
+
+pub(crate) struct Resolved {
+    pub k_p: Matrix6,
+    pub k_v: Matrix6,
+    pub gamma: [Matrix6; N_ADAPTIVE],
+    pub initial: [Matrix6; N_ADAPTIVE],
+}
+
+/// Six eigenvalues, printed compactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Eigenvalues(pub [f64; 6]);
+
+impl fmt::Display for Eigenvalues {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("[")?;
+        for (i, e) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{e:.6}")?;
+        }
+        f.write_str("]")
+    }
+}
+
+impl Eigenvalues {
+    fn iter(&self) -> std::slice::Iter<'_, f64> {
+        self.0.iter()
+    }
+}
+
+fn eigenvalues(m: &Matrix6) -> Eigenvalues {
+    let e = (0.5 * (m + m.transpose())).symmetric_eigenvalues();
+    let mut v: [f64; 6] = core::array::from_fn(|i| e[i]);
+    v.sort_by(f64::total_cmp);
+    Eigenvalues(v)
+}
+
+fn check_finite_symmetric(name: &str, m: &Matrix6) -> Result<(), ConfigError> {
+    if !m.iter().all(|x| x.is_finite()) {
+        return Err(ConfigError::NonFinite { name: name.into() });
+    }
+    let asym = (m - m.transpose()).amax();
+    if asym > 1e-12 * m.amax().max(1.0) {
+        return Err(ConfigError::NotSymmetric {
+            name: name.into(),
+            asymmetry: asym,
+        });
+    }
+    Ok(())
+}
+
+fn check_stability_gain(
+    name: &'static str,
+    eq: &'static str,
+    gain: &Gain,
+    a1: f64,
+) -> Result<Matrix6, ConfigError> {
+    if matches!(gain, Gain::MassScaled(_)) {
+        return Err(ConfigError::MassScaledNotAllowed { name });
+    }
+    let m = gain.to_matrix(&Matrix6::identity());
+    check_finite_symmetric(name, &m)?;
+    let eig = eigenvalues(&m);
+    let bound = 2.0 / a1;
+    if let Some(&bad) = eig.iter().find(|&&e| e < 0.0 || e >= bound) {
+        return Err(ConfigError::StabilityCondition {
+            name,
+            equation: eq,
+            eigenvalues: eig,
+            offending: bad,
+            bound,
+            a1,
+        });
+    }
+    Ok(m)
+}
+
+/// Why a configuration was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read controller configuration {path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The reason.
+        message: String,
+    },
+    /// Malformed RON, an unknown or a missing field.
+    #[error("{origin}:{line}:{column}: {message}")]
+    Parse {
+        /// The file name.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser said.
+        message: String,
+    },
+    /// A gain violates the stability condition (38) or (39).
+    #[error(
+        "{name} violates the stability condition {equation}: its eigenvalues {eigenvalues} must lie in \
+         [0, 2/a₁) = [0, {bound}) (a₁ = {a1}); {offending} does not"
+    )]
+    StabilityCondition {
+        /// `K_p` or `K_v`.
+        name: &'static str,
+        /// `(38)` or `(39)`.
+        equation: &'static str,
+        /// All eigenvalues, ascending.
+        eigenvalues: Eigenvalues,
+        /// The first eigenvalue outside the interval.
+        offending: f64,
+        /// 2/a₁.
+        bound: f64,
+        /// a₁ = h β₀.
+        a1: f64,
+    },
+    /// A Γᵢ with a negative eigenvalue.
+    #[error(
+        "{name} must be positive semi-definite (28): its eigenvalues are {eigenvalues}; {offending} < 0"
+    )]
+    NotPositiveSemiDefinite {
+        /// Γᵢ.
+        name: String,
+        /// All eigenvalues, ascending.
+        eigenvalues: Eigenvalues,
+        /// The negative one.
+        offending: f64,
+    },
+    /// A gain that must be symmetric is not.
+    #[error("{name} must be symmetric; max |A − Aᵀ| = {asymmetry:e}")]
+    NotSymmetric {
+        /// Which.
+        name: String,
+        /// max |A − Aᵀ|.
+        asymmetry: f64,
+    },
+    /// A NaN or infinite entry.
+    #[error("{name} has a non-finite entry")]
+    NonFinite {
+        /// Which.
+        name: String,
+    },
+    /// `MassScaled` given for K_p or K_v.
+    #[error("{name}: MassScaled(γ) is meant for the adaptation gains Γᵢ only")]
+    MassScaledNotAllowed {
+        /// Which.
+        name: &'static str,
+    },
+    /// A list with the wrong number of entries.
+    #[error("`{field}` needs {expected} entries (U₁ … U₁₅), got {got}")]
+    WrongCount {
+        /// Which field.
+        field: &'static str,
+        /// 15.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
+    /// The normalisation bound is outside (0, 2).
+    #[error(
+        "step_bound κ_max must lie in (0, 2) for the normalised adaptation to contract, got {value}"
+    )]
+    StepBound {
+        /// The value.
+        value: f64,
+    },
+    /// An actuator limit that is not a finite positive number.
+    #[error("saturation limit of DOF {dof} must be finite and > 0, got {value}")]
+    Saturation {
+        /// 0-based DOF.
+        dof: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The order or the period is not usable.
+    #[error("{0}")]
+    Sampled(String),
+    /// The mass matrix given to the controller is not symmetric positive definite.
+    #[error("the mass matrix M must be symmetric positive definite: {0}")]
+    Mass(String),
+}

@@ -1,0 +1,65 @@
+//! The per-step path allocates nothing: a counting global allocator around 200 controller steps.
+#![allow(
+    unsafe_code,
+    reason = "a global allocator is an unsafe trait; this one only forwards to System"
+)]
+
+use sg_adaptive::{Controller, ControllerConfig, Measurement, ReferencePoint};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use vehicle_dynamics::{Eta, Matrix6, Nu, Vector6};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is forwarded unchanged to the system allocator, which upholds the contract.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn controller_steps_do_not_allocate() {
+    let mass = Matrix6::from_diagonal(&Vector6::new(19.86, 20.62, 32.18, 0.449, 0.365, 0.592));
+    for order in [1, 4] {
+        let mut cfg = ControllerConfig::case_study();
+        cfg.order = order;
+        cfg.period = 0.05;
+        cfg.k_p = sg_adaptive::Gain::Scalar(2.0);
+        cfg.k_v = sg_adaptive::Gain::Scalar(5.0);
+        let mut c = Controller::new(&cfg, &mass).expect("valid");
+        let reference = |t: f64| ReferencePoint {
+            eta: Eta::new(0.3 * t, 0.1 * t.sin(), 5.0, 0.0, 0.0, 0.2 * t.sin()),
+            eta_dot: Vector6::new(0.3, 0.1 * t.cos(), 0.0, 0.0, 0.0, 0.2 * t.cos()),
+        };
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let mut sum = 0.0;
+        for n in 0..200 {
+            let t = n as f64 * 0.05;
+            let m = Measurement {
+                eta: Eta::new(0.3 * t + 0.01, 0.0, 5.0, 0.0, 0.0, 0.0),
+                nu: Nu::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.0),
+            };
+            let out = c
+                .step(&m, &reference(t), &reference(t + 0.05))
+                .expect("step");
+            sum += out.tau.surge();
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert!(sum.is_finite());
+        assert_eq!(
+            after - before,
+            0,
+            "s = {order}: {} allocations in 200 steps",
+            after - before
+        );
+    }
+}
