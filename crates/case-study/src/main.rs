@@ -1,10 +1,114 @@
-//! `cargo run --release -p case-study`: not implemented yet.
+//! `cargo run --release -p case-study [-- --scenario FILE --out DIR]`
+use case_study::report::{grid_figure, markdown, run_studies};
+use case_study::{Outcome, RunOptions, Scenario, output, plots, run_scenario, summarise};
+use clap::Parser;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Runs the paper's §7 case study (or a scenario file) and writes the samples, the summary, the
+/// figures and the report of baselines, ablation, (h, s) grid, noise and a second vehicle.
+///
+/// Exit status: 0 on success, 1 if the main run diverged (the outputs and the cause are still
+/// written), 2 if the scenario is invalid (nothing runs) or the outputs cannot be written.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about)]
+struct Args {
+    /// A scenario file (RON). Default: the embedded paper scenario (crates/case-study/scenarios/paper.ron).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// The output folder (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "out/case-study")]
+    out: PathBuf,
+    /// Only the main run: skip the studies of the report (baselines, ablation, grid, noise, RexROV).
+    #[arg(long)]
+    no_studies: bool,
+    /// Skip the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
 fn main() -> ExitCode {
-    eprintln!(
-        "case-study: the paper's section-7 run is not implemented yet (it depends on the sg-adaptive \
-         controller). Meanwhile try: cargo run --release -p vehicle-dynamics --example free_motion"
+    let args = Args::parse();
+    let scenario = match &args.scenario {
+        None => Scenario::paper(),
+        Some(p) => Scenario::from_file(p),
+    };
+    let scenario = match scenario {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&scenario, &args) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let started = std::time::Instant::now();
+    let result = run_scenario(scenario, RunOptions::default()).map_err(|e| e.to_string())?;
+    let summary = summarise(&result, scenario.spec.residual_band);
+    output::write_atomic(
+        &args.out.join("samples.csv"),
+        output::records_csv(&result.records).as_bytes(),
+    )?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    output::write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
+    println!(
+        "{}: {} samples in {:.2} s",
+        scenario.spec.name,
+        result.records.len(),
+        started.elapsed().as_secs_f64()
     );
-    ExitCode::from(2)
+    match &summary.outcome {
+        Outcome::Completed => println!("  completed"),
+        Outcome::Diverged { t, cause } => println!("  DIVERGED at t = {t:.2} s: {cause}"),
+    }
+    if let Some(t) = summary.transient {
+        println!(
+            "  transient (‖η̃‖ enters and stays below {:e}): {t:.1} s",
+            summary.residual_band
+        );
+    }
+    if let Some(s) = &summary.steady {
+        println!(
+            "  steady state: median ‖η̃‖ {:.2e}, max {:.2e}; median ‖ṽ‖ {:.2e}",
+            s.eta_err.median, s.eta_err.max, s.v_err.median
+        );
+    }
+    println!(
+        "  optimal τ₂ share: transient {:.2}, steady {:.2}; peak ‖τ‖ {:.1}",
+        summary.branches_transient.optimal_fraction,
+        summary.branches_steady.optimal_fraction,
+        summary.peak_tau
+    );
+    if !args.no_figures {
+        plots::run_figures(&args.out, &result.records, "case study")?;
+    }
+    if !args.no_studies {
+        let studies = run_studies(scenario)?;
+        output::write_atomic(
+            &args.out.join("report.md"),
+            markdown(scenario, &summary, &studies).as_bytes(),
+        )?;
+        let json = serde_json::to_string_pretty(&studies).map_err(|e| e.to_string())?;
+        output::write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
+        if !args.no_figures {
+            grid_figure(&args.out, &studies)?;
+        }
+    }
+    println!(
+        "  wrote {} in {:.2} s",
+        args.out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(matches!(summary.outcome, Outcome::Completed))
 }

@@ -16,7 +16,7 @@
 //! )
 //! ```
 //!
-//! Every other field has a default: `input_model: Paper`, `tau2: MinNormTau2`,
+//! Every other field has a default: `input_model: ZeroOrderHold` (the same as the paper's for s = 1), `tau2: MinNormTau2`,
 //! `step_bound: 1.0`, `saturation: None`, `initial_estimates: None` (all U_i = 0),
 //! `discriminant_tolerance: 1e-9`.
 
@@ -50,6 +50,16 @@ pub enum Gain {
 }
 
 impl Gain {
+    /// The gain times `factor`.
+    pub fn scaled(&self, factor: f64) -> Self {
+        match self {
+            Self::Scalar(g) => Self::Scalar(g * factor),
+            Self::Diagonal(d) => Self::Diagonal(d.map(|x| x * factor)),
+            Self::Full(rows) => Self::Full(rows.map(|r| r.map(|x| x * factor))),
+            Self::MassScaled(g) => Self::MassScaled(g * factor),
+        }
+    }
+
     /// The matrix, given M (used by [`Gain::MassScaled`]).
     pub fn to_matrix(&self, mass: &Matrix6) -> Matrix6 {
         match self {
@@ -96,6 +106,26 @@ impl GammaSpec {
         }
     }
 
+    /// Every Γᵢ times `factor`. The regressor sums ψ scale with h (a_i = hβ), so one update moves
+    /// the prediction by ∝ γh²: to keep the adaptation per period the same when h changes from h₀
+    /// to h, scale the gains by (h₀/h)².
+    pub fn scaled(&self, factor: f64) -> Self {
+        match self {
+            Self::Grouped {
+                coriolis,
+                linear_damping,
+                quadratic_damping,
+                restoring,
+            } => Self::Grouped {
+                coriolis: coriolis.scaled(factor),
+                linear_damping: linear_damping.scaled(factor),
+                quadratic_damping: quadratic_damping.scaled(factor),
+                restoring: restoring.scaled(factor),
+            },
+            Self::PerMatrix(v) => Self::PerMatrix(v.iter().map(|g| g.scaled(factor)).collect()),
+        }
+    }
+
     /// No adaptation (every Γᵢ = 0): U stays at its initial value.
     pub fn off() -> Self {
         Self::Grouped {
@@ -135,8 +165,14 @@ impl GammaSpec {
     }
 }
 
+fn default_input_model() -> InputModel {
+    InputModel::ZeroOrderHold
+}
 fn default_step_bound() -> f64 {
     1.0
+}
+fn default_true() -> bool {
+    true
 }
 fn default_discriminant_tolerance() -> f64 {
     1e-9
@@ -152,8 +188,9 @@ pub struct ControllerConfig {
     /// h, the sampling period (s).
     pub period: f64,
     /// How the held input is credited in the ν model (see `ab_sampled::InputModel`). For s = 1
-    /// the two are the same.
-    #[serde(default)]
+    /// the two are the same. Default: the ZOH-consistent model, since a digital controller holds
+    /// its output (for s ≥ 2 the paper's (10) credits past inputs that no longer act).
+    #[serde(default = "default_input_model")]
     pub input_model: InputModel,
     /// K_p of (14), symmetric with eigenvalues in [0, 2/a₁) (38).
     pub k_p: Gain,
@@ -165,6 +202,10 @@ pub struct ControllerConfig {
     /// may shrink the next one-step prediction error by at most the factor (1 − κ_max), 0 < κ_max < 2.
     #[serde(default = "default_step_bound")]
     pub step_bound: f64,
+    /// Normalise the adaptation step by κ (default true). `false` gives the paper's plain law
+    /// (28), U ← U − Γ ∂ΔQ/∂U, which diverges when κ ≥ 2 (an ablation; not for use).
+    #[serde(default = "default_true")]
+    pub normalised: bool,
     /// How τ₂ is chosen.
     #[serde(default)]
     pub tau2: Tau2Rule,
@@ -187,11 +228,12 @@ impl ControllerConfig {
         Self {
             order: 1,
             period: 0.1,
-            input_model: InputModel::Paper,
+            input_model: default_input_model(),
             k_p: Gain::Scalar(5.0),
             k_v: Gain::Scalar(10.0),
             gamma: GammaSpec::default_gains(),
             step_bound: default_step_bound(),
+            normalised: true,
             tau2: Tau2Rule::default(),
             saturation: None,
             initial_estimates: None,

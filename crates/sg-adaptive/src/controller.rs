@@ -135,6 +135,7 @@ pub struct Controller {
     tau2_rule: Tau2Rule,
     saturation: Option<[f64; 6]>,
     step_bound: f64,
+    normalised: bool,
     discriminant_tolerance: f64,
     // startup[k - 1][..k] = β of order k.
     startup: [[f64; MAX_ORDER]; MAX_ORDER],
@@ -200,6 +201,7 @@ impl Controller {
             tau2_rule: config.tau2,
             saturation: config.saturation,
             step_bound: config.step_bound,
+            normalised: config.normalised,
             discriminant_tolerance: config.discriminant_tolerance,
             startup,
             mass: *mass,
@@ -296,7 +298,7 @@ impl Controller {
                 * (0..N_ADAPTIVE)
                     .map(|k| norms[k] * self.gamma_effect[k])
                     .sum::<f64>();
-            step_scale = if kappa > self.step_bound {
+            step_scale = if self.normalised && kappa > self.step_bound {
                 self.step_bound / kappa
             } else {
                 1.0

@@ -1,0 +1,69 @@
+//! Output files, written atomically: each goes to a temporary file in the same folder and is
+//! renamed into place only when complete, so a failed run never leaves a half-written file.
+
+use crate::simulate::Record;
+use sg_adaptive::Branch;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+/// Writes `bytes` to `path` atomically (temporary file + rename).
+///
+/// # Errors
+/// An I/O error naming the file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot write {}: {e}", path.display())
+    })
+}
+
+/// The CSV of every sample: t, η, η_r, ν, ν_r, τ, Q, ‖η̃‖, ‖ṽ‖, branch.
+pub fn records_csv(records: &[Record]) -> String {
+    let mut s = String::with_capacity(records.len() * 400);
+    let names = |p: &str, n: [&str; 6]| n.map(|x| format!("{p}{x}")).join(",");
+    let eta = ["x", "y", "z", "phi", "theta", "psi"];
+    let nu = ["u", "v", "w", "p", "q", "r"];
+    let tau = ["X", "Y", "Z", "K", "M", "N"];
+    let _ = writeln!(
+        s,
+        "t,{},{},{},{},{},Q,eta_err,v_err,branch",
+        names("", eta),
+        names("ref_", eta),
+        names("", nu),
+        names("ref_", nu),
+        names("tau_", tau)
+    );
+    for r in records {
+        let _ = write!(s, "{}", r.t);
+        for v in r
+            .eta
+            .iter()
+            .chain(&r.eta_r)
+            .chain(&r.nu)
+            .chain(&r.nu_r)
+            .chain(&r.tau)
+        {
+            let _ = write!(s, ",{v:e}");
+        }
+        let branch = match r.branch {
+            Some(Branch::Optimal) => "optimal",
+            Some(Branch::Suboptimal) => "suboptimal",
+            Some(Branch::Off) => "off",
+            None => "",
+        };
+        let _ = writeln!(s, ",{:e},{:e},{:e},{branch}", r.q, r.eta_err, r.v_err);
+    }
+    s
+}

@@ -1,0 +1,524 @@
+//! Scenarios in RON: the plant, the controller configuration and the reference path, built from
+//! segments a user can write.
+//!
+//! The reference η_r(t) is a chain of segments from a start pose. Each `Move` blends from the pose
+//! where the previous segment ended to its target with the minimum-jerk profile
+//! σ(u) = 10u³ − 15u⁴ + 6u⁵, u = (t − t₀)/T: η_r, η̇_r and η̈_r are continuous (C², zero velocity and
+//! acceleration at both ends) and η̇_r is analytic. `Hold` keeps the pose. `Sway` adds a smooth
+//! oscillation (e.g. of roll and pitch) on top of a held pose, tapered in and out so the chain stays
+//! C².
+
+use crate::SetupError;
+use serde::{Deserialize, Serialize};
+use sg_adaptive::{ControllerConfig, ReferencePoint};
+use std::path::{Path, PathBuf};
+use vehicle_dynamics::{Eta, Vector6, Vehicle, VehicleParams};
+
+/// The shipped vehicles, by name.
+pub const BUILTIN_VEHICLES: &[(&str, &str)] = &[
+    (
+        "bluerov2_heavy_vonbenzon2022",
+        include_str!("../../../fixtures/vehicles/bluerov2_heavy_vonbenzon2022.ron"),
+    ),
+    (
+        "bluerov2_heavy_wu2018",
+        include_str!("../../../fixtures/vehicles/bluerov2_heavy_wu2018.ron"),
+    ),
+    (
+        "rexrov_berg2012",
+        include_str!("../../../fixtures/vehicles/rexrov_berg2012.ron"),
+    ),
+];
+
+/// The paper's case study, embedded.
+pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/paper.ron");
+
+/// Where a vehicle comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum VehicleSource {
+    /// A shipped vehicle by name (see [`BUILTIN_VEHICLES`]).
+    Builtin(String),
+    /// A vehicle file; a relative path is taken from the scenario file's folder.
+    File(PathBuf),
+}
+
+/// One piece of the reference path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Segment {
+    /// Keep the current pose for `duration` seconds.
+    Hold {
+        /// Seconds.
+        duration: f64,
+    },
+    /// Minimum-jerk blend to `to` = [x, y, z, φ, θ, ψ] over `duration` seconds.
+    Move {
+        /// Target pose (m, rad).
+        to: [f64; 6],
+        /// Seconds.
+        duration: f64,
+    },
+    /// Hold the pose with a smooth oscillation added: amplitude `amplitude` (per DOF), period
+    /// `period` (s), tapered in and out by sin²(πu) so that the ends are at rest.
+    Sway {
+        /// Amplitude per DOF (m, rad).
+        amplitude: [f64; 6],
+        /// Oscillation period (s).
+        period: f64,
+        /// Seconds.
+        duration: f64,
+    },
+}
+
+impl Segment {
+    fn duration(&self) -> f64 {
+        match self {
+            Self::Hold { duration } | Self::Move { duration, .. } | Self::Sway { duration, .. } => {
+                *duration
+            }
+        }
+    }
+}
+
+/// The reference path of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathSpec {
+    /// The pose at t = 0 (m, rad).
+    pub start: [f64; 6],
+    /// The segments, in order.
+    pub segments: Vec<Segment>,
+}
+
+/// Gaussian measurement noise on η and ν (per DOF standard deviations).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    /// σ of the η measurement (m, rad).
+    pub eta_sigma: [f64; 6],
+    /// σ of the ν measurement (m/s, rad/s).
+    pub nu_sigma: [f64; 6],
+    /// Seed of the ChaCha8 generator.
+    pub seed: u64,
+}
+
+/// When a run is declared diverged.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// ‖η̃‖ beyond this (m and rad together) ends the run.
+    pub max_path_error: f64,
+    /// ‖ν‖ beyond this ends the run.
+    pub max_speed: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_path_error: 20.0,
+            max_speed: 10.0,
+        }
+    }
+}
+
+fn default_band() -> f64 {
+    1e-2
+}
+fn default_tolerance() -> f64 {
+    1e-12
+}
+
+/// A scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// A title.
+    pub name: String,
+    /// The plant.
+    pub vehicle: VehicleSource,
+    /// What the controller is told M is (default: the plant's own M). The controller never sees
+    /// anything else of the vehicle.
+    #[serde(default)]
+    pub controller_mass_from: Option<VehicleSource>,
+    /// The controller's configuration (see `sg_adaptive::ControllerConfig`).
+    pub controller: ControllerConfig,
+    /// The reference path.
+    pub path: PathSpec,
+    /// The vehicle's initial pose minus the reference's at t = 0.
+    #[serde(default)]
+    pub initial_offset: [f64; 6],
+    /// The vehicle's initial velocity ν(0).
+    #[serde(default)]
+    pub initial_velocity: [f64; 6],
+    /// Measurement noise (default: none).
+    #[serde(default)]
+    pub noise: Option<NoiseSpec>,
+    /// Divergence limits.
+    #[serde(default)]
+    pub limits: Limits,
+    /// The residual band of ‖η̃‖ whose entry ends the transient.
+    #[serde(default = "default_band")]
+    pub residual_band: f64,
+    /// Tolerance of the exact plant integration (Dormand–Prince).
+    #[serde(default = "default_tolerance")]
+    pub plant_tolerance: f64,
+}
+
+/// A validated scenario, ready to run.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// The specification it came from.
+    pub spec: ScenarioSpec,
+    /// The plant.
+    pub vehicle: Vehicle,
+    /// The M the controller is given.
+    pub controller_mass: vehicle_dynamics::Matrix6,
+    /// The reference.
+    pub reference: Reference,
+}
+
+fn load_vehicle(source: &VehicleSource, base: Option<&Path>) -> Result<Vehicle, SetupError> {
+    match source {
+        VehicleSource::Builtin(name) => {
+            let (_, text) = BUILTIN_VEHICLES
+                .iter()
+                .find(|(n, _)| n == name)
+                .ok_or_else(|| SetupError::UnknownVehicle {
+                    name: name.clone(),
+                    known: BUILTIN_VEHICLES
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            Ok(Vehicle::from_ron_str(
+                text,
+                &format!("builtin vehicle {name}"),
+            )?)
+        }
+        VehicleSource::File(p) => {
+            let path = match base {
+                Some(b) if p.is_relative() => b.join(p),
+                _ => p.clone(),
+            };
+            Ok(Vehicle::from_file(path)?)
+        }
+    }
+}
+
+impl Scenario {
+    /// The embedded paper case study.
+    ///
+    /// # Errors
+    /// Never for the shipped text (a test says so).
+    pub fn paper() -> Result<Self, SetupError> {
+        Self::from_ron_str(DEFAULT_SCENARIO, "<embedded paper scenario>", None)
+    }
+
+    /// Parses and validates a scenario; relative vehicle paths are taken from `base`.
+    ///
+    /// # Errors
+    /// [`SetupError`] naming the file, line:column or field, and the value.
+    pub fn from_ron_str(text: &str, origin: &str, base: Option<&Path>) -> Result<Self, SetupError> {
+        let spec: ScenarioSpec = ron::from_str(text).map_err(|e| SetupError::Parse {
+            origin: origin.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        Self::from_spec(spec, origin, base)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    ///
+    /// # Errors
+    /// As [`Scenario::from_ron_str`], or the file cannot be read.
+    pub fn from_file(path: &Path) -> Result<Self, SetupError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SetupError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_ron_str(&text, &path.display().to_string(), path.parent())
+    }
+
+    /// Validates a specification built in code (`origin` names it in errors).
+    ///
+    /// # Errors
+    /// As [`Scenario::from_ron_str`].
+    pub fn from_spec(
+        spec: ScenarioSpec,
+        origin: &str,
+        base: Option<&Path>,
+    ) -> Result<Self, SetupError> {
+        let vehicle = load_vehicle(&spec.vehicle, base)?;
+        let controller_mass = match &spec.controller_mass_from {
+            None => *vehicle_dynamics::VehicleModel::mass_matrix(&vehicle),
+            Some(src) => *vehicle_dynamics::VehicleModel::mass_matrix(&load_vehicle(src, base)?),
+        };
+        let invalid = |field: &str, problem: String| SetupError::Invalid {
+            origin: origin.to_owned(),
+            field: field.to_owned(),
+            problem,
+        };
+        // The controller configuration is validated by building a controller once.
+        sg_adaptive::Controller::new(&spec.controller, &controller_mass)
+            .map_err(|e| invalid("controller", e.to_string()))?;
+        let h = spec.controller.period;
+        if spec.path.segments.is_empty() {
+            return Err(invalid(
+                "path.segments",
+                "at least one segment is needed".into(),
+            ));
+        }
+        if spec.path.start.iter().any(|x| !x.is_finite()) {
+            return Err(invalid(
+                "path.start",
+                format!("non-finite entry in {:?}", spec.path.start),
+            ));
+        }
+        for (i, seg) in spec.path.segments.iter().enumerate() {
+            let d = seg.duration();
+            if !(d.is_finite() && d > 0.0) {
+                return Err(invalid(
+                    &format!("path.segments[{i}].duration"),
+                    format!("must be finite and > 0, got {d}"),
+                ));
+            }
+            match seg {
+                Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
+                    return Err(invalid(
+                        &format!("path.segments[{i}].to"),
+                        format!("non-finite entry in {to:?}"),
+                    ));
+                }
+                Segment::Move { to, .. } if to[4].abs() >= 1.4 => {
+                    return Err(invalid(
+                        &format!("path.segments[{i}].to"),
+                        format!(
+                            "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < 1.4",
+                            to[4]
+                        ),
+                    ));
+                }
+                Segment::Sway {
+                    period, amplitude, ..
+                } => {
+                    if !(period.is_finite() && *period >= 4.0 * h) {
+                        return Err(invalid(
+                            &format!("path.segments[{i}].period"),
+                            format!(
+                                "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
+                                4.0 * h
+                            ),
+                        ));
+                    }
+                    if amplitude.iter().any(|x| !x.is_finite()) {
+                        return Err(invalid(
+                            &format!("path.segments[{i}].amplitude"),
+                            "non-finite entry".into(),
+                        ));
+                    }
+                }
+                _ => {}
+            }
+        }
+        for (field, v) in [
+            ("initial_offset", &spec.initial_offset),
+            ("initial_velocity", &spec.initial_velocity),
+        ] {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(field, format!("non-finite entry in {v:?}")));
+            }
+        }
+        if let Some(n) = &spec.noise
+            && n.eta_sigma
+                .iter()
+                .chain(&n.nu_sigma)
+                .any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(invalid(
+                "noise",
+                "standard deviations must be finite and ≥ 0".into(),
+            ));
+        }
+        if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
+            return Err(invalid(
+                "residual_band",
+                format!("must be > 0, got {}", spec.residual_band),
+            ));
+        }
+        if !(spec.plant_tolerance.is_finite() && spec.plant_tolerance > 0.0) {
+            return Err(invalid(
+                "plant_tolerance",
+                format!("must be > 0, got {}", spec.plant_tolerance),
+            ));
+        }
+        if !(spec.limits.max_path_error > 0.0 && spec.limits.max_speed > 0.0) {
+            return Err(invalid("limits", "limits must be > 0".into()));
+        }
+        let reference = Reference::new(&spec.path);
+        Ok(Self {
+            spec,
+            vehicle,
+            controller_mass,
+            reference,
+        })
+    }
+
+    /// The number of sampling periods of a run.
+    pub fn steps(&self) -> usize {
+        (self.reference.duration() / self.spec.controller.period).floor() as usize
+    }
+
+    /// The vehicle's parameters (for studies that perturb them).
+    pub fn vehicle_params(&self) -> &VehicleParams {
+        self.vehicle.params()
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Piece {
+    t0: f64,
+    duration: f64,
+    from: Vector6,
+    kind: PieceKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum PieceKind {
+    Hold,
+    Move(Vector6),
+    Sway { amplitude: Vector6, period: f64 },
+}
+
+/// The reference η_r(t), η̇_r(t) of a [`PathSpec`]; after the last segment the final pose is held.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    pieces: Vec<Piece>,
+    end: Vector6,
+    duration: f64,
+}
+
+impl Reference {
+    /// Builds the reference (the spec is assumed valid).
+    pub fn new(path: &PathSpec) -> Self {
+        let mut t = 0.0;
+        let mut pose = Vector6::from(path.start);
+        let mut pieces = Vec::with_capacity(path.segments.len());
+        for seg in &path.segments {
+            let (kind, next) = match seg {
+                Segment::Hold { .. } => (PieceKind::Hold, pose),
+                Segment::Move { to, .. } => {
+                    (PieceKind::Move(Vector6::from(*to)), Vector6::from(*to))
+                }
+                Segment::Sway {
+                    amplitude, period, ..
+                } => (
+                    PieceKind::Sway {
+                        amplitude: Vector6::from(*amplitude),
+                        period: *period,
+                    },
+                    pose,
+                ),
+            };
+            pieces.push(Piece {
+                t0: t,
+                duration: seg.duration(),
+                from: pose,
+                kind,
+            });
+            t += seg.duration();
+            pose = next;
+        }
+        Self {
+            pieces,
+            end: pose,
+            duration: t,
+        }
+    }
+
+    /// The length of the path (s).
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// η_r(t) and η̇_r(t).
+    pub fn at(&self, t: f64) -> ReferencePoint {
+        let piece = self.pieces.iter().rev().find(|p| t >= p.t0);
+        let Some(p) = piece.filter(|p| t < p.t0 + p.duration) else {
+            let pose = if t < 0.0 {
+                self.pieces.first().map_or(self.end, |p| p.from)
+            } else {
+                self.end
+            };
+            return ReferencePoint {
+                eta: Eta::from_vector(pose),
+                eta_dot: Vector6::zeros(),
+            };
+        };
+        let u = (t - p.t0) / p.duration;
+        match &p.kind {
+            PieceKind::Hold => ReferencePoint {
+                eta: Eta::from_vector(p.from),
+                eta_dot: Vector6::zeros(),
+            },
+            PieceKind::Move(to) => {
+                let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+                let ds = 30.0 * u * u * (1.0 - u) * (1.0 - u) / p.duration;
+                ReferencePoint {
+                    eta: Eta::from_vector(p.from + (to - p.from) * s),
+                    eta_dot: (to - p.from) * ds,
+                }
+            }
+            PieceKind::Sway { amplitude, period } => {
+                let tau = t - p.t0;
+                let w = 2.0 * std::f64::consts::PI / period;
+                let taper = (std::f64::consts::PI * u).sin().powi(2);
+                let dtaper =
+                    std::f64::consts::PI / p.duration * (2.0 * std::f64::consts::PI * u).sin();
+                let (sw, cw) = (w * tau).sin_cos();
+                ReferencePoint {
+                    eta: Eta::from_vector(p.from + amplitude * (taper * sw)),
+                    eta_dot: amplitude * (dtaper * sw + taper * w * cw),
+                }
+            }
+        }
+    }
+
+    /// |η̇_r(t)| of the linear part: whether the reference is moving.
+    pub fn speed(&self, t: f64) -> f64 {
+        self.at(t).eta_dot.fixed_rows::<3>(0).norm()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_scenario_is_valid() {
+        let s = Scenario::paper().unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            (150.0..=260.0).contains(&s.reference.duration()),
+            "{}",
+            s.reference.duration()
+        );
+    }
+
+    #[test]
+    fn the_reference_velocity_is_the_derivative_of_the_position_and_is_continuous() {
+        let s = Scenario::paper().unwrap_or_else(|e| panic!("{e}"));
+        let r = &s.reference;
+        let dt = 1e-5;
+        let mut t = 0.013;
+        let mut prev = r.at(0.0).eta_dot;
+        while t < r.duration() {
+            let fd = (r.at(t + dt).eta.as_vector() - r.at(t - dt).eta.as_vector()) / (2.0 * dt);
+            let an = r.at(t).eta_dot;
+            assert!((fd - an).amax() < 1e-6, "t = {t}: {fd} vs {an}");
+            // C¹ (and C², by construction): no jump in velocity between 0.05 s samples.
+            assert!((an - prev).amax() < 0.05, "velocity jump at {t}");
+            prev = an;
+            t += 0.05;
+        }
+    }
+}

@@ -1,0 +1,280 @@
+//! The closed loop: the exact sampled plant under a digital control law, with optional measurement
+//! noise, divergence detection and per-sample records.
+
+use crate::scenario::Scenario;
+use ab_sampled::ExactSampler;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use serde::Serialize;
+use sg_adaptive::{Branch, Controller, ControllerConfig, Measurement, ReferencePoint};
+use vehicle_dynamics::{
+    Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, j_inverse, j_matrix,
+};
+
+/// What a control law produced at one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawOutput {
+    /// τ_n.
+    pub tau: Tau,
+    /// Which τ₂ branch (speed-gradient laws only).
+    pub branch: Option<Branch>,
+    /// The discriminant was rounding noise.
+    pub discriminant_is_noise: bool,
+    /// ‖U‖ (adaptive laws only).
+    pub u_norm: f64,
+}
+
+/// A digital control law: one output per sampling period.
+pub trait ControlLaw {
+    /// The sampling period h (s).
+    fn period(&self) -> f64;
+    /// Computes τ_n from the measurement and the reference at t_n and t_{n+1}.
+    ///
+    /// # Errors
+    /// A human-readable cause.
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        now: &ReferencePoint,
+        next: &ReferencePoint,
+    ) -> Result<LawOutput, String>;
+}
+
+/// The speed-gradient controller as a [`ControlLaw`].
+#[derive(Debug)]
+pub struct SgLaw(pub Controller);
+
+impl ControlLaw for SgLaw {
+    fn period(&self) -> f64 {
+        self.0.period()
+    }
+    fn step(
+        &mut self,
+        _t: f64,
+        m: &Measurement,
+        now: &ReferencePoint,
+        next: &ReferencePoint,
+    ) -> Result<LawOutput, String> {
+        let o = self.0.step(m, now, next).map_err(|e| e.to_string())?;
+        Ok(LawOutput {
+            tau: o.tau,
+            branch: Some(o.diagnostics.branch),
+            discriminant_is_noise: o.diagnostics.discriminant_is_noise,
+            u_norm: o.diagnostics.u_norm,
+        })
+    }
+}
+
+/// One sample of a run (t = t_n; τ is held over [t_n, t_{n+1})).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Record {
+    /// t_n (s).
+    pub t: f64,
+    /// True η.
+    pub eta: [f64; 6],
+    /// η_r.
+    pub eta_r: [f64; 6],
+    /// True ν.
+    pub nu: [f64; 6],
+    /// The reference velocity in the body frame, J(η)⁻¹η̇_r.
+    pub nu_r: [f64; 6],
+    /// τ_n.
+    pub tau: [f64; 6],
+    /// ‖η̃‖ of (13), true state.
+    pub eta_err: f64,
+    /// ‖ṽ‖ of (14), true state, with the scenario's K_p.
+    pub v_err: f64,
+    /// Q of (15), true state.
+    pub q: f64,
+    /// The τ₂ branch (speed-gradient laws).
+    pub branch: Option<Branch>,
+    /// The discriminant was rounding noise.
+    pub discriminant_is_noise: bool,
+    /// ‖U‖.
+    pub u_norm: f64,
+    /// |η̇_r| of the linear part (m/s): 0 while holding.
+    pub ref_speed: f64,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Outcome {
+    /// The whole path was flown.
+    Completed,
+    /// The run was stopped at `t` for `cause`.
+    Diverged {
+        /// When (s).
+        t: f64,
+        /// Why.
+        cause: String,
+    },
+}
+
+/// A finished run.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// Every sample up to the end (or the divergence).
+    pub records: Vec<Record>,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The sampling period.
+    pub h: f64,
+}
+
+/// Options of a run that are not part of the scenario.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunOptions {
+    /// Stop after this time instead of the path's end.
+    pub duration: Option<f64>,
+}
+
+/// Runs `law` on the scenario's plant. Never panics on a diverging run: the result says when and
+/// why it stopped.
+pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOptions) -> RunResult {
+    let spec = &scenario.spec;
+    let h = law.period();
+    let plant = Plant::new(&scenario.vehicle);
+    let sampler = ExactSampler {
+        method: ab_sampled::Method::DormandPrince {
+            tolerance: spec.plant_tolerance,
+        },
+    };
+    let reference = &scenario.reference;
+    let duration = options.duration.unwrap_or(reference.duration());
+    let steps = (duration / h + 1e-9).floor() as usize;
+    let k_p = spec.controller.k_p.to_matrix(&Matrix6::identity());
+    let r0 = reference.at(0.0);
+    let mut x = State::new(
+        Eta::from_vector(r0.eta.as_vector() + Vector6::from(spec.initial_offset)),
+        Nu::from_vector(Vector6::from(spec.initial_velocity)),
+    );
+    let mut rng = spec
+        .noise
+        .as_ref()
+        .map(|n| ChaCha8Rng::seed_from_u64(n.seed));
+    let mut records = Vec::with_capacity(steps);
+    let diverged = |t: f64, cause: String, records: Vec<Record>| RunResult {
+        records,
+        outcome: Outcome::Diverged { t, cause },
+        h,
+    };
+    for n in 0..steps {
+        let t = n as f64 * h;
+        let now = reference.at(t);
+        let next = reference.at(t + h);
+        if !x.is_finite() {
+            return diverged(t, "the state became non-finite".into(), records);
+        }
+        let eta_tilde = x.eta.as_vector() - now.eta.as_vector();
+        let speed = x.nu.as_vector().norm();
+        if eta_tilde.norm() > spec.limits.max_path_error {
+            return diverged(
+                t,
+                format!(
+                    "‖η̃‖ = {:.3e} exceeds the limit {}",
+                    eta_tilde.norm(),
+                    spec.limits.max_path_error
+                ),
+                records,
+            );
+        }
+        if speed > spec.limits.max_speed {
+            return diverged(
+                t,
+                format!(
+                    "‖ν‖ = {speed:.3e} exceeds the limit {}",
+                    spec.limits.max_speed
+                ),
+                records,
+            );
+        }
+        let (j_inv, _) = match (j_inverse(&x.eta), j_matrix(&x.eta)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => return diverged(t, e.to_string(), records),
+        };
+        let mut measurement = Measurement {
+            eta: x.eta,
+            nu: x.nu,
+        };
+        if let (Some(noise), Some(rng)) = (&spec.noise, rng.as_mut()) {
+            let mut e = *x.eta.as_vector();
+            let mut v = *x.nu.as_vector();
+            for i in 0..6 {
+                let a: f64 = rng.sample(StandardNormal);
+                let b: f64 = rng.sample(StandardNormal);
+                e[i] += noise.eta_sigma[i] * a;
+                v[i] += noise.nu_sigma[i] * b;
+            }
+            measurement = Measurement {
+                eta: Eta::from_vector(e),
+                nu: Nu::from_vector(v),
+            };
+        }
+        let out = match law.step(t, &measurement, &now, &next) {
+            Ok(o) => o,
+            Err(cause) => return diverged(t, format!("controller: {cause}"), records),
+        };
+        let v_tilde = x.nu.as_vector() - j_inv * (now.eta_dot - k_p * eta_tilde);
+        records.push(Record {
+            t,
+            eta: (*x.eta.as_vector()).into(),
+            eta_r: (*now.eta.as_vector()).into(),
+            nu: (*x.nu.as_vector()).into(),
+            nu_r: (j_inv * now.eta_dot).into(),
+            tau: (*out.tau.as_vector()).into(),
+            eta_err: eta_tilde.norm(),
+            v_err: v_tilde.norm(),
+            q: eta_tilde.norm_squared() + v_tilde.norm_squared(),
+            branch: out.branch,
+            discriminant_is_noise: out.discriminant_is_noise,
+            u_norm: out.u_norm,
+            ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
+        });
+        x = match sampler.advance(&plant, t, &x, &out.tau, h) {
+            Ok(x) => x,
+            Err(e) => return diverged(t, format!("plant: {e}"), records),
+        };
+    }
+    RunResult {
+        records,
+        outcome: Outcome::Completed,
+        h,
+    }
+}
+
+/// Runs the scenario's own speed-gradient controller (knowing only the scenario's controller M).
+///
+/// # Errors
+/// Only if the configuration is invalid, which [`Scenario`] validation already excludes.
+pub fn run_scenario(
+    scenario: &Scenario,
+    options: RunOptions,
+) -> Result<RunResult, sg_adaptive::ConfigError> {
+    run_config(
+        scenario,
+        &scenario.spec.controller,
+        &scenario.controller_mass,
+        options,
+    )
+}
+
+/// Runs the speed-gradient controller with another configuration or M on the scenario's plant.
+///
+/// # Errors
+/// An invalid configuration.
+pub fn run_config(
+    scenario: &Scenario,
+    config: &ControllerConfig,
+    mass: &Matrix6,
+    options: RunOptions,
+) -> Result<RunResult, sg_adaptive::ConfigError> {
+    let mut law = SgLaw(Controller::new(config, mass)?);
+    Ok(run_law(scenario, &mut law, options))
+}
+
+/// The plant's M (for the records of a study).
+pub fn plant_mass(scenario: &Scenario) -> Matrix6 {
+    *scenario.vehicle.mass_matrix()
+}

@@ -1,0 +1,172 @@
+//! The case study's runs: the paper's claims as closed-loop bounds, divergence reporting, and the
+//! command line.
+
+use case_study::simulate::run_config;
+use case_study::{Outcome, RunOptions, Scenario, run_scenario, summarise};
+use std::process::Command;
+
+#[test]
+fn the_paper_case_study_settles_fast_into_a_residual_of_order_1e_4() {
+    // The paper: a transient of about 5 s and a residual set of order 1e-4 (s = 1, h = 0.1 s,
+    // M known only, U = 0 at start). Bounds, not the measured figures: ≤ 5 s into ‖η̃‖ < 1e-2,
+    // and a steady median within [1e-5, 1e-3].
+    let s = Scenario::paper().expect("valid");
+    let run = run_scenario(&s, RunOptions::default()).expect("valid");
+    assert_eq!(run.outcome, Outcome::Completed);
+    let sum = summarise(&run, 1e-2);
+    let t = sum.transient.expect("settles");
+    assert!(t <= 5.0, "transient {t} s");
+    let med = sum.steady.expect("steady window").eta_err.median;
+    assert!((1e-5..1e-3).contains(&med), "median {med:e}");
+    // It flies the whole path.
+    assert!(run.records.last().expect("records").t > s.reference.duration() - 0.2);
+}
+
+#[test]
+fn a_diverging_run_ends_with_the_time_and_the_cause() {
+    let s = Scenario::paper().expect("valid");
+    let mut cfg = s.spec.controller.clone();
+    cfg.normalised = false; // the plain law (28) with these gains blows up within a second
+    let run =
+        run_config(&s, &cfg, &s.controller_mass, RunOptions::default()).expect("valid config");
+    match &run.outcome {
+        Outcome::Diverged { t, cause } => {
+            assert!(*t > 0.0 && *t < 10.0, "{t}");
+            assert!(
+                cause.contains("exceeds the limit") || cause.contains("non-finite"),
+                "{cause}"
+            );
+        }
+        Outcome::Completed => panic!("expected a divergence"),
+    }
+    let sum = summarise(&run, 1e-2);
+    assert!(sum.transient.is_none());
+}
+
+fn exe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_case-study"))
+}
+
+#[test]
+fn the_command_line_writes_every_output_and_refuses_bad_scenarios() {
+    let dir = std::env::temp_dir().join(format!("cs-cli-{}", std::process::id()));
+    let out = exe()
+        .args(["--no-studies", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "samples.csv",
+        "summary.json",
+        "fig2_path.svg",
+        "fig2_path.png",
+        "fig3_eta.png",
+        "fig4_nu.png",
+        "errors.png",
+        "tau.png",
+        "branches.png",
+    ] {
+        let p = dir.join(f);
+        assert!(
+            p.metadata().map(|m| m.len() > 100).unwrap_or(false),
+            "{f} missing or empty"
+        );
+    }
+    // No temporary files are left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let csv = std::fs::read_to_string(dir.join("samples.csv")).expect("csv");
+    assert!(
+        csv.starts_with("t,x,y,z,phi,theta,psi,ref_x"),
+        "{}",
+        &csv[..80]
+    );
+    assert!(csv.lines().count() > 2000);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("json"))
+            .expect("valid JSON");
+    assert!(json["transient"].as_f64().is_some(), "{json}");
+
+    let bad = dir.join("bad.ron");
+    std::fs::write(&bad, "(name: \"x\",").expect("write");
+    let out = exe()
+        .arg("--scenario")
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.join("never"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.ron:1:"), "{err}");
+    assert!(
+        !dir.join("never").exists(),
+        "nothing may be written for an invalid scenario"
+    );
+
+    // A diverging run: outputs and the cause are still written, and the exit status is 1.
+    let diverging = dir.join("diverging.ron");
+    std::fs::write(
+        &diverging,
+        case_study::scenario::DEFAULT_SCENARIO.replacen(
+            "period: 0.1,",
+            "period: 0.1,\n        normalised: false,",
+            1,
+        ),
+    )
+    .expect("write");
+    let out = exe()
+        .arg("--scenario")
+        .arg(&diverging)
+        .args(["--no-studies", "--no-figures", "--out"])
+        .arg(dir.join("div"))
+        .output()
+        .expect("runs");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("DIVERGED at t = "));
+    let json = std::fs::read_to_string(dir.join("div/summary.json")).expect("summary written");
+    assert!(
+        json.contains("Diverged") && json.contains("cause"),
+        "{json}"
+    );
+
+    let help = exe().arg("--help").output().expect("runs");
+    let text = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        text.contains("--scenario") && text.contains("--out") && text.contains("Exit status"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn atomic_writes_leave_nothing_on_failure() {
+    let dir = std::env::temp_dir().join(format!("cs-atomic-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let target = dir.join("missing-folder").join("x.csv");
+    assert!(case_study::output::write_atomic(&target, b"data").is_err());
+    assert!(!target.exists());
+    let ok = dir.join("y.csv");
+    case_study::output::write_atomic(&ok, b"data").expect("writes");
+    assert_eq!(std::fs::read(&ok).expect("read"), b"data");
+    assert_eq!(
+        std::fs::read_dir(&dir).expect("dir").count(),
+        1,
+        "only y.csv"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
