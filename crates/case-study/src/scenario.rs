@@ -123,8 +123,46 @@ impl Default for Limits {
 fn default_band() -> f64 {
     1e-2
 }
-fn default_tolerance() -> f64 {
-    1e-12
+
+/// How the plant is integrated over each period (the exact sampled-data model).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PlantIntegrator {
+    /// Adaptive Dormand–Prince 5(4) with this tolerance (default 1e-12: ≤ 1e-9 per period).
+    DormandPrince {
+        /// atol = rtol.
+        tolerance: f64,
+    },
+    /// Fixed-step RK4 with substeps of at most `max_substep` seconds (cheaper, less accurate
+    /// where a velocity crosses zero).
+    Rk4 {
+        /// Seconds.
+        max_substep: f64,
+    },
+}
+
+impl Default for PlantIntegrator {
+    fn default() -> Self {
+        Self::DormandPrince { tolerance: 1e-12 }
+    }
+}
+
+impl PlantIntegrator {
+    /// The sampler.
+    pub fn sampler(&self) -> ab_sampled::ExactSampler {
+        ab_sampled::ExactSampler {
+            method: match *self {
+                Self::DormandPrince { tolerance } => ab_sampled::Method::DormandPrince { tolerance },
+                Self::Rk4 { max_substep } => ab_sampled::Method::Rk4 { max_substep },
+            },
+        }
+    }
+    fn is_valid(&self) -> bool {
+        let v = match *self {
+            Self::DormandPrince { tolerance } => tolerance,
+            Self::Rk4 { max_substep } => max_substep,
+        };
+        v.is_finite() && v > 0.0
+    }
 }
 
 /// A scenario file.
@@ -158,9 +196,9 @@ pub struct ScenarioSpec {
     /// The residual band of ‖η̃‖ whose entry ends the transient.
     #[serde(default = "default_band")]
     pub residual_band: f64,
-    /// Tolerance of the exact plant integration (Dormand–Prince).
-    #[serde(default = "default_tolerance")]
-    pub plant_tolerance: f64,
+    /// How the plant is integrated over each period.
+    #[serde(default)]
+    pub plant: PlantIntegrator,
 }
 
 /// A validated scenario, ready to run.
@@ -346,10 +384,10 @@ impl Scenario {
                 format!("must be > 0, got {}", spec.residual_band),
             ));
         }
-        if !(spec.plant_tolerance.is_finite() && spec.plant_tolerance > 0.0) {
+        if !spec.plant.is_valid() {
             return Err(invalid(
-                "plant_tolerance",
-                format!("must be > 0, got {}", spec.plant_tolerance),
+                "plant",
+                format!("tolerance or substep must be finite and > 0, got {:?}", spec.plant),
             ));
         }
         if !(spec.limits.max_path_error > 0.0 && spec.limits.max_speed > 0.0) {

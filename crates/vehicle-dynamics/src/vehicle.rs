@@ -29,12 +29,22 @@ pub trait VehicleModel {
     /// Fossen's restoring vector g(η), on the left-hand side of the equation of motion.
     fn restoring(&self, eta: &Eta) -> Vector6;
 
+    /// The Coriolis–centripetal force C(ν)ν. The default multiplies [`VehicleModel::coriolis`] by
+    /// ν; implementations may override it with a cheaper closed form.
+    fn coriolis_force(&self, nu: &Nu) -> Vector6 {
+        self.coriolis(nu) * nu.as_vector()
+    }
+
+    /// The damping force D(|ν|)ν. The default multiplies [`VehicleModel::damping`] by ν.
+    fn damping_force(&self, nu: &Nu) -> Vector6 {
+        self.damping(nu) * nu.as_vector()
+    }
+
     /// ν̇ = M⁻¹(τ_total − C(ν)ν − D(|ν|)ν − g(η)) (paper eq 1), where τ_total = τ + τ_c is the sum
     /// of the control force and any disturbance force, both in the body frame.
     fn acceleration(&self, eta: &Eta, nu: &Nu, tau_total: &Vector6) -> Vector6 {
-        let n = nu.as_vector();
         self.inverse_mass_matrix()
-            * (tau_total - self.coriolis(nu) * n - self.damping(nu) * n - self.restoring(eta))
+            * (tau_total - self.coriolis_force(nu) - self.damping_force(nu) - self.restoring(eta))
     }
 
     /// The kinetic energy ½ νᵀ M ν (J).
@@ -59,6 +69,15 @@ impl<V: VehicleModel + ?Sized> VehicleModel for &V {
     fn restoring(&self, eta: &Eta) -> Vector6 {
         (**self).restoring(eta)
     }
+    fn coriolis_force(&self, nu: &Nu) -> Vector6 {
+        (**self).coriolis_force(nu)
+    }
+    fn damping_force(&self, nu: &Nu) -> Vector6 {
+        (**self).damping_force(nu)
+    }
+    fn acceleration(&self, eta: &Eta, nu: &Nu, tau_total: &Vector6) -> Vector6 {
+        (**self).acceleration(eta, nu, tau_total)
+    }
 }
 
 /// Fossen's 6-DOF rigid body in water with added mass, linear and quadratic damping and
@@ -73,6 +92,8 @@ pub struct Vehicle {
     m_inv: Matrix6,
     d_l: Matrix6,
     d_q: [Matrix6; 6],
+    // Some(d) when every D_qi has only its (i, i) entry: the drag is then d ⊙ |ν| ⊙ ν.
+    d_q_diagonal: Option<Vector6>,
     r_g: Vector3,
     r_b: Vector3,
 }
@@ -121,13 +142,20 @@ impl Vehicle {
                 min_eigenvalue: crate::math::min_symmetric_eigenvalue(&m),
             })
         })?;
+        let d_q = params.quadratic_damping.to_matrices();
+        let d_q_diagonal = d_q
+            .iter()
+            .enumerate()
+            .all(|(i, d)| d.iter().enumerate().all(|(k, x)| *x == 0.0 || k == i * 6 + i))
+            .then(|| Vector6::from_fn(|i, _| d_q[i][(i, i)]));
         Ok(Self {
             m_rb,
             m_a,
             m,
             m_inv,
             d_l: params.linear_damping.to_matrix(),
-            d_q: params.quadratic_damping.to_matrices(),
+            d_q,
+            d_q_diagonal,
             r_g: Vector3::from(params.r_g),
             r_b: Vector3::from(params.r_b),
             params,
@@ -198,6 +226,31 @@ impl VehicleModel for Vehicle {
     }
     fn damping(&self, nu: &Nu) -> Matrix6 {
         damping_matrix(&self.d_l, &self.d_q, nu)
+    }
+    /// C(ν)ν in closed form: with [a; b] = Mν, C(ν)ν = [−a × ν₂; −a × ν₁ − b × ν₂]
+    /// (Fossen 2011 Theorem 3.2 multiplied out).
+    fn coriolis_force(&self, nu: &Nu) -> Vector6 {
+        let mv = self.m * nu.as_vector();
+        let a = Vector3::new(mv[0], mv[1], mv[2]);
+        let b = Vector3::new(mv[3], mv[4], mv[5]);
+        let (n1, n2) = (nu.linear(), nu.angular());
+        let f = -a.cross(&n2);
+        let m = -a.cross(&n1) - b.cross(&n2);
+        Vector6::new(f[0], f[1], f[2], m[0], m[1], m[2])
+    }
+    /// D(|ν|)ν = D_lν + Σ D_qi|νᵢ|ν, element-wise for the diagonal quadratic model.
+    fn damping_force(&self, nu: &Nu) -> Vector6 {
+        let n = nu.as_vector();
+        match &self.d_q_diagonal {
+            Some(d) => self.d_l * n + d.component_mul(&n.abs()).component_mul(n),
+            None => {
+                let mut f = self.d_l * n;
+                for (i, dq) in self.d_q.iter().enumerate() {
+                    f += dq * n * n[i].abs();
+                }
+                f
+            }
+        }
     }
     fn restoring(&self, eta: &Eta) -> Vector6 {
         restoring_forces(

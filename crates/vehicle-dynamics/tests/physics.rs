@@ -234,3 +234,16 @@ fn rexrov_keeps_its_coupled_added_mass() {
         "coupled M_A must give moments in pure surge: {f}"
     );
 }
+
+proptest! {
+    #[test]
+    fn closed_form_forces_equal_the_matrix_products(nu in nu_strategy()) {
+        for (name, v) in common::shipped() {
+            let n = nu.as_vector();
+            let c = v.coriolis_force(&nu) - v.coriolis(&nu) * n;
+            prop_assert!(c.amax() <= 1e-12 * (v.coriolis(&nu) * n).amax().max(1e-12), "{name}: C(ν)ν differs by {}", c.amax());
+            let d = v.damping_force(&nu) - v.damping(&nu) * n;
+            prop_assert!(d.amax() <= 1e-12 * (v.damping(&nu) * n).amax().max(1e-12), "{name}: D(ν)ν differs by {}", d.amax());
+        }
+    }
+}
