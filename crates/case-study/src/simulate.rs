@@ -136,11 +136,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let spec = &scenario.spec;
     let h = law.period();
     let plant = Plant::new(&scenario.vehicle);
-    let sampler = ExactSampler {
-        method: ab_sampled::Method::DormandPrince {
-            tolerance: spec.plant_tolerance,
-        },
-    };
+    let sampler: ExactSampler = spec.plant.sampler();
     let reference = &scenario.reference;
     let duration = options.duration.unwrap_or(reference.duration());
     let steps = (duration / h + 1e-9).floor() as usize;
