@@ -151,7 +151,9 @@ impl PlantIntegrator {
     pub fn sampler(&self) -> ab_sampled::ExactSampler {
         ab_sampled::ExactSampler {
             method: match *self {
-                Self::DormandPrince { tolerance } => ab_sampled::Method::DormandPrince { tolerance },
+                Self::DormandPrince { tolerance } => {
+                    ab_sampled::Method::DormandPrince { tolerance }
+                }
                 Self::Rk4 { max_substep } => ab_sampled::Method::Rk4 { max_substep },
             },
         }
@@ -387,7 +389,10 @@ impl Scenario {
         if !spec.plant.is_valid() {
             return Err(invalid(
                 "plant",
-                format!("tolerance or substep must be finite and > 0, got {:?}", spec.plant),
+                format!(
+                    "tolerance or substep must be finite and > 0, got {:?}",
+                    spec.plant
+                ),
             ));
         }
         if !(spec.limits.max_path_error > 0.0 && spec.limits.max_speed > 0.0) {

@@ -146,7 +146,11 @@ impl Vehicle {
         let d_q_diagonal = d_q
             .iter()
             .enumerate()
-            .all(|(i, d)| d.iter().enumerate().all(|(k, x)| *x == 0.0 || k == i * 6 + i))
+            .all(|(i, d)| {
+                d.iter()
+                    .enumerate()
+                    .all(|(k, x)| *x == 0.0 || k == i * 6 + i)
+            })
             .then(|| Vector6::from_fn(|i, _| d_q[i][(i, i)]));
         Ok(Self {
             m_rb,

@@ -1,0 +1,158 @@
+//! The Monte Carlo sweep engine behind `cargo xtask montecarlo` (a release binary; the xtask
+//! only builds and runs it).
+use case_study::montecarlo::{SweepOptions, SweepSpec, merge, sweep};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Reproducible parallel Monte Carlo parameter-uncertainty sweeps of the case study.
+///
+/// Each run's factors come from (seed, run index) alone: the outputs (runs.csv, summary.json,
+/// figures) are bit-identical for any --threads, any sharding and any interruption. Exit status:
+/// 0 on success (whatever the runs' outcomes), 2 on an invalid spec or an I/O error.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// A sweep spec (RON). Default: the paper's case study with the default uncertainties.
+    #[arg(long, value_name = "FILE")]
+    spec: Option<PathBuf>,
+    /// Runs (overrides the spec).
+    #[arg(long, value_name = "N")]
+    runs: Option<usize>,
+    /// Master seed (overrides the spec).
+    #[arg(long, value_name = "S")]
+    seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "T", default_value_t = 0)]
+    threads: usize,
+    /// Output folder; an interrupted sweep in it is resumed.
+    #[arg(long, value_name = "DIR", default_value = "out/montecarlo")]
+    out: PathBuf,
+    /// Run only the runs whose index ≡ K (mod N); combine the shards with `merge`.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Stop after this many chunks (a test of resumption).
+    #[arg(long, hide = true)]
+    stop_after_chunks: Option<usize>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Combine complete shard folders into one result, identical to the unsharded sweep.
+    Merge {
+        /// The shard folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the merged result.
+        #[arg(long, value_name = "DIR", default_value = "out/montecarlo")]
+        out: PathBuf,
+    },
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("--shard takes K/N, got {s:?}"))?;
+    let k = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("--shard: K must be a whole number, got {k:?}"))?;
+    let n = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("--shard: N must be a whole number, got {n:?}"))?;
+    Ok((k, n))
+}
+
+fn rss_mb() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match args.command {
+        Some(Command::Merge { dirs, out }) => {
+            merge(&dirs, &out).map(|n| println!("merged {n} runs into {}", out.display()))
+        }
+        None => run(args.run),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(a: RunArgs) -> Result<(), String> {
+    let (spec, dir) = match &a.spec {
+        None => (SweepSpec::paper(), None),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            (
+                SweepSpec::from_ron_str(&text, &p.display().to_string())?,
+                p.parent().map(|d| d.to_path_buf()),
+            )
+        }
+    };
+    let runs = a.runs.unwrap_or(spec.runs);
+    let seed = a.seed.unwrap_or(spec.seed);
+    let shard = a
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()?
+        .unwrap_or((0, 1));
+    let options = SweepOptions {
+        threads: a.threads,
+        shard,
+        out: a.out.clone(),
+        progress: true,
+        stop_after_chunks: a.stop_after_chunks,
+        panic_in_run: None,
+    };
+    let r = sweep(&spec, seed, runs, dir.as_deref(), &options)?;
+    let threads = if a.threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        a.threads
+    };
+    println!(
+        "{} runs in {:.2} s ({:.1} runs/s, {threads} threads){}; peak RSS {}",
+        r.runs_done,
+        r.seconds,
+        r.runs_done as f64 / r.seconds.max(1e-9),
+        if r.runs_resumed > 0 {
+            format!(", {} resumed from a checkpoint", r.runs_resumed)
+        } else {
+            String::new()
+        },
+        rss_mb().map_or("unknown".into(), |m| format!("{m:.1} MB"))
+    );
+    if !r.complete {
+        println!("stopped early: run the same command again to resume");
+    } else if shard.1 > 1 {
+        println!(
+            "shard {}/{} complete in {}",
+            shard.0,
+            shard.1,
+            a.out.display()
+        );
+    } else if let Ok(s) = std::fs::read_to_string(a.out.join("summary.json")) {
+        println!("{s}");
+    }
+    Ok(())
+}

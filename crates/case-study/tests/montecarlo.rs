@@ -1,0 +1,204 @@
+//! Monte Carlo sweeps: bit-identical for any thread count, sharding or interruption; a failing run
+//! never ends the sweep; and, when a Slurm cluster is up, a job array gives the same result.
+
+use case_study::montecarlo::{SweepOptions, SweepSpec, merge, sweep};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("cs-mc-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn small_spec() -> SweepSpec {
+    let mut s = SweepSpec::paper();
+    s.chunk = 3;
+    s
+}
+
+fn options(out: &Path, threads: usize, shard: (usize, usize)) -> SweepOptions {
+    SweepOptions {
+        threads,
+        shard,
+        out: out.to_path_buf(),
+        progress: false,
+        stop_after_chunks: None,
+        panic_in_run: None,
+    }
+}
+
+fn read(dir: &Path, f: &str) -> Vec<u8> {
+    std::fs::read(dir.join(f)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(f).display()))
+}
+
+const RUNS: usize = 10;
+
+#[test]
+fn one_thread_and_two_threads_give_identical_results() {
+    let spec = small_spec();
+    let (a, b) = (tmp("t1"), tmp("t2"));
+    sweep(&spec, 42, RUNS, None, &options(&a, 1, (0, 1))).expect("sweep");
+    sweep(&spec, 42, RUNS, None, &options(&b, 2, (0, 1))).expect("sweep");
+    for f in ["runs.csv", "summary.json", "checkpoint.json"] {
+        assert_eq!(
+            read(&a, f),
+            read(&b, f),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    let csv = String::from_utf8(read(&a, "runs.csv")).expect("utf8");
+    assert_eq!(csv.lines().count(), RUNS + 1);
+    // Different seeds give different factors.
+    let c = tmp("t3");
+    sweep(&spec, 43, RUNS, None, &options(&c, 2, (0, 1))).expect("sweep");
+    assert_ne!(read(&a, "runs.csv"), read(&c, "runs.csv"));
+    for d in [a, b, c] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}
+
+#[test]
+fn merged_shards_equal_the_unsharded_sweep_and_an_interrupted_sweep_resumes() {
+    let spec = small_spec();
+    let whole = tmp("whole");
+    sweep(&spec, 7, RUNS, None, &options(&whole, 2, (0, 1))).expect("sweep");
+    let shards: Vec<PathBuf> = (0..3).map(|k| tmp(&format!("shard{k}"))).collect();
+    for (k, d) in shards.iter().enumerate() {
+        sweep(&spec, 7, RUNS, None, &options(d, 1, (k, 3))).expect("shard");
+    }
+    let merged = tmp("merged");
+    // An incomplete set is refused.
+    assert!(merge(&shards[..2], &merged).is_err());
+    assert_eq!(merge(&shards, &merged).expect("merge"), RUNS);
+    for f in ["runs.csv", "summary.json", "checkpoint.json"] {
+        assert_eq!(
+            read(&whole, f),
+            read(&merged, f),
+            "{f}: merged shards differ from the unsharded sweep"
+        );
+    }
+    // Interrupted after one chunk, then resumed: the same result.
+    let resumed = tmp("resumed");
+    let mut o = options(&resumed, 2, (0, 1));
+    o.stop_after_chunks = Some(1);
+    let r = sweep(&spec, 7, RUNS, None, &o).expect("partial");
+    assert!(!r.complete && r.runs_done == 3);
+    // A torn last line (a kill during a write) is dropped on resume.
+    let mut csv = std::fs::OpenOptions::new()
+        .append(true)
+        .open(resumed.join("runs.csv"))
+        .expect("open");
+    std::io::Write::write_all(&mut csv, b"99,99,1.0,conv").expect("write");
+    o.stop_after_chunks = None;
+    let r = sweep(&spec, 7, RUNS, None, &o).expect("resume");
+    assert!(
+        r.complete && r.runs_resumed == 3 && r.runs_done == RUNS - 3,
+        "{r:?}"
+    );
+    for f in ["runs.csv", "summary.json", "checkpoint.json"] {
+        assert_eq!(
+            read(&whole, f),
+            read(&resumed, f),
+            "{f}: the resumed sweep differs"
+        );
+    }
+    // Another sweep in the same folder is refused, not mixed in.
+    assert!(sweep(&spec, 8, RUNS, None, &o).is_err());
+    for d in shards.into_iter().chain([whole, merged, resumed]) {
+        std::fs::remove_dir_all(d).ok();
+    }
+}
+
+#[test]
+fn a_panicking_run_is_recorded_and_the_sweep_goes_on() {
+    let spec = small_spec();
+    let d = tmp("panic");
+    let mut o = options(&d, 2, (0, 1));
+    o.panic_in_run = Some(4);
+    sweep(&spec, 1, 6, None, &o).expect("the sweep survives");
+    let csv = String::from_utf8(read(&d, "runs.csv")).expect("utf8");
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with("4,"))
+        .expect("run 4 recorded");
+    assert!(
+        row.contains(",failed,") && row.contains("panic: injected fault in run 4"),
+        "{row}"
+    );
+    assert_eq!(
+        csv.lines().filter(|l| l.contains(",converged,")).count(),
+        5,
+        "{csv}"
+    );
+    let summary = String::from_utf8(read(&d, "summary.json")).expect("utf8");
+    assert!(summary.contains("\"success_rate\": 0.8333"), "{summary}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn bad_specs_are_refused_with_the_position() {
+    let e = SweepSpec::from_ron_str(
+        "(scenario: Paper, uncertainty: (added_mas: None))",
+        "mc.ron",
+    )
+    .expect_err("typo");
+    assert!(e.starts_with("mc.ron:1:") && e.contains("added_mas"), "{e}");
+    let e = SweepSpec::from_ron_str(
+        "(scenario: Paper, uncertainty: (added_mass: Some(Uniform(lo: 1.2, hi: 0.8))))",
+        "mc.ron",
+    )
+    .expect_err("bounds");
+    assert!(e.contains("lo < hi"), "{e}");
+    let e = SweepSpec::from_ron_str(
+        "(scenario: Paper, uncertainty: (linear_damping: Some(Uniform(lo: -1.0, hi: 2.0))))",
+        "mc.ron",
+    )
+    .expect_err("negative");
+    assert!(e.contains("> 0"), "{e}");
+}
+
+/// End to end on a real Slurm cluster: `.ci/run` starts one and sets MC_SLURM_TEST=1. Skips
+/// itself, saying so, anywhere else.
+#[test]
+fn a_slurm_job_array_gives_the_local_result() {
+    if std::env::var("MC_SLURM_TEST").as_deref() != Ok("1") {
+        eprintln!(
+            "skipped: no Slurm cluster (set MC_SLURM_TEST=1 with SLURM_CONF pointing at one; .ci/run does)"
+        );
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let script = root.join("scripts/slurm/montecarlo.sbatch");
+    let bin = Path::new(env!("CARGO_BIN_EXE_montecarlo"));
+    let work = tmp("slurm");
+    std::fs::create_dir_all(&work).expect("dir");
+    let status = std::process::Command::new("timeout")
+        .args(["300", "bash"])
+        .arg(root.join("scripts/slurm/submit.sh"))
+        .env("MC_BIN", bin)
+        .env("MC_SBATCH", &script)
+        .env("MC_WORK", &work)
+        .env("MC_SHARDS", "4")
+        .env("MC_RUNS", "12")
+        .env("MC_SEED", "5")
+        .env("MC_WAIT", "1")
+        .status()
+        .expect("submit.sh runs");
+    assert!(
+        status.success(),
+        "the Slurm job array failed: see {}/logs",
+        work.display()
+    );
+    let local = work.join("local");
+    let mut spec = SweepSpec::paper();
+    spec.chunk = 256;
+    sweep(&spec, 5, 12, None, &options(&local, 2, (0, 1))).expect("local sweep");
+    for f in ["runs.csv", "summary.json"] {
+        assert_eq!(
+            read(&local, f),
+            read(&work.join("merged"), f),
+            "{f}: Slurm result differs from the local run"
+        );
+    }
+    std::fs::remove_dir_all(&work).ok();
+}
