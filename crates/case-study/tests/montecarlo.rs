@@ -202,3 +202,12 @@ fn a_slurm_job_array_gives_the_local_result() {
     }
     std::fs::remove_dir_all(&work).ok();
 }
+
+#[test]
+fn the_example_spec_file_is_the_default_sweep() {
+    let text = include_str!("../scenarios/montecarlo.ron");
+    assert_eq!(
+        SweepSpec::from_ron_str(text, "montecarlo.ron").expect("valid"),
+        SweepSpec::paper()
+    );
+}

@@ -19,7 +19,8 @@ use crate::regressor::{Psi, pack};
 use ab_sampled::{History, InputModel, MAX_ORDER};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-use vehicle_dynamics::{Eta, KinematicsError, Matrix6, Nu, Tau, Vector6, j_inverse, j_matrix};
+use vehicle_dynamics::kinematics::j_matrix_and_inverse;
+use vehicle_dynamics::{Eta, KinematicsError, Matrix6, Nu, Tau, Vector6, j_inverse};
 
 /// A sample of the reference path: η_r and η̇_r at one instant (NED).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -144,6 +145,8 @@ pub struct Controller {
     k_p: Matrix6,
     k_v: Matrix6,
     gamma: [Matrix6; N_ADAPTIVE],
+    // Some(γ) when Γ_k = γI (then Γ_k l = γ l, without the matrix product).
+    gamma_scalar: [Option<f64>; N_ADAPTIVE],
     // ‖Γ̃_k‖₂: Γ_k for k ≤ 13, M⁻¹Γ_k M⁻ᵀ for 14, 15 (their effect on Ĝ).
     gamma_effect: [f64; N_ADAPTIVE],
     u: [Matrix6; N_ADAPTIVE],
@@ -194,7 +197,12 @@ impl Controller {
                 spectral_norm_sym(&(m_inv * r.gamma[k] * m_inv.transpose()))
             }
         });
+        let gamma_scalar = core::array::from_fn(|k| {
+            let g = r.gamma[k][(0, 0)];
+            (r.gamma[k] == Matrix6::identity() * g).then_some(g)
+        });
         Ok(Self {
+            gamma_scalar,
             order: config.order,
             h: config.period,
             input_model: config.input_model,
@@ -276,8 +284,8 @@ impl Controller {
         let eta = measurement.eta.as_vector();
         let nu = measurement.nu.as_vector();
         let kin = |which| move |source| ControlError::Kinematics { which, source };
-        let j_n = j_matrix(&measurement.eta).map_err(kin("measured pose"))?;
-        let j_n_inv = j_inverse(&measurement.eta).map_err(kin("measured pose"))?;
+        let (j_n, j_n_inv) =
+            j_matrix_and_inverse(&measurement.eta).map_err(kin("measured pose"))?;
 
         // (13)–(15).
         let eta_tilde = eta - reference_now.eta.as_vector();
@@ -286,13 +294,15 @@ impl Controller {
         let q = eta_tilde.norm_squared() + v_tilde.norm_squared();
 
         // (28): the delayed speed-gradient update, from the ṽ_{n+1} of the previous step.
-        let mut u = self.u;
+        // The update is rank one per matrix: ΔU_k = −σΓ_k ∂ΔQ/∂U_k = v_k ψ_kᵀ with
+        // v_k = 2σ Γ_k r (2σ Γ_k M⁻ᵀ r for U₁₄, U₁₅). It is applied at the commit below; until
+        // then its effect on Σ a_i Ĝ is added as Σ_k v_k (ψ_k,prev · ψ_k).
+        let mut update: Option<([Vector6; N_ADAPTIVE], Psi)> = None;
         let (mut kappa, mut step_scale, mut delta_q, mut prediction_error) = (0.0, 1.0, None, None);
         if let Some(p) = &self.pending {
             delta_q = Some(q - p.q);
             prediction_error = Some(v_tilde - p.saturation_offset - p.predicted_v);
             let residual = v_tilde - p.saturation_offset;
-            let grad = p.psi.gradient(&residual, &self.m_inv);
             let norms = p.psi.norms_squared();
             kappa = 2.0
                 * (0..N_ADAPTIVE)
@@ -303,24 +313,34 @@ impl Controller {
             } else {
                 1.0
             };
-            for k in 0..N_ADAPTIVE {
-                u[k] -= step_scale * (self.gamma[k] * grad[k]);
-            }
+            // −σΓ_k ∂ΔQ/∂U_k = 2σ Γ_k l_k ψ_kᵀ.
+            let l = p.psi.gradient_factors(&residual, &self.m_inv);
+            let v: [Vector6; N_ADAPTIVE] = core::array::from_fn(|k| match self.gamma_scalar[k] {
+                Some(g) => (2.0 * step_scale * g) * l[k],
+                None => (2.0 * step_scale) * (self.gamma[k] * l[k]),
+            });
+            update = Some((v, p.psi));
         }
 
         // The histories with the sample at t_n (committed only if the step succeeds).
-        let mut regressors = self.regressors;
-        regressors.push(pack(&measurement.eta, &measurement.nu));
-        let mut h_hist = self.h_hist;
-        h_hist.push(j_n * nu);
-        let k_eff = self.order.min(regressors.len()).max(1);
+        // The histories are pushed only when the step succeeds; until then the new sample is passed
+        // as the newest explicitly.
+        let new_regressors = pack(&measurement.eta, &measurement.nu);
+        let new_h = j_n * nu;
+        let k_eff = self.order.min(self.regressors.len() + 1).max(1);
         let beta = &self.startup[k_eff - 1][..k_eff];
         let h = self.h;
         let a1 = h * beta[0];
-        let psi = Psi::from_history(beta, h, &regressors);
+        let psi = Psi::from_history(beta, h, &new_regressors, &self.regressors);
 
         // (7): the predicted pose at t_{n+1}, its error and reference velocity.
-        let eta_next = eta + ab_sampled::ab_increment(beta, h, &h_hist);
+        let mut h_sum = beta[0] * new_h;
+        for (j, b) in beta.iter().enumerate().skip(1) {
+            if let Some(x) = self.h_hist.get(j - 1) {
+                h_sum += *b * x;
+            }
+        }
+        let eta_next = eta + h * h_sum;
         let eta_next = Eta::from_vector(eta_next);
         let eta_tilde_next = eta_next.as_vector() - reference_next.eta.as_vector();
         let j_next_inv = j_inverse(&eta_next).map_err(kin("predicted pose"))?;
@@ -341,7 +361,20 @@ impl Controller {
         };
 
         // (18)–(19): g M⁻¹τ₁ = −g K_v ṽ − ν_r,n + ν_r,n+1 − Σ a_i Ĝ − P.
-        let g_hat = psi.weighted_estimate(&u, &self.m_inv);
+        let mut g_hat = psi.weighted_estimate(&self.u, &self.m_inv);
+        if let Some((v, prev)) = &update {
+            let mut inner = Vector6::zeros();
+            let mut outer = Vector6::zeros();
+            for (k, (vk, (pk, qk))) in v.iter().zip(prev.0.iter().zip(&psi.0)).enumerate() {
+                let c = pk.dot(qk);
+                if k < 13 {
+                    inner += c * vk;
+                } else {
+                    outer += c * vk;
+                }
+            }
+            g_hat += inner + self.m_inv * outer;
+        }
         let tau1 = self.mass
             * ((-gain * (self.k_v * v_tilde) - nu_ref + nu_ref_next - g_hat - past) / gain);
 
@@ -368,7 +401,9 @@ impl Controller {
             }
         }
         if !applied.iter().all(|x| x.is_finite()) {
-            return Err(ControlError::NonFiniteOutput { u_norm: u_norm(&u) });
+            return Err(ControlError::NonFiniteOutput {
+                u_norm: u_norm(&self.u),
+            });
         }
         let quad_forms = eta_tilde
             .dot(&(a1 * self.k_p * (a1 * self.k_p - 2.0 * Matrix6::identity()) * eta_tilde))
@@ -379,9 +414,13 @@ impl Controller {
         // Commit.
         let minv_applied = self.m_inv * applied;
         self.inputs.push(minv_applied);
-        self.regressors = regressors;
-        self.h_hist = h_hist;
-        self.u = u;
+        self.regressors.push(new_regressors);
+        self.h_hist.push(new_h);
+        if let Some((v, prev)) = &update {
+            for (uk, (vk, pk)) in self.u.iter_mut().zip(v.iter().zip(&prev.0)) {
+                uk.ger(1.0, vk, pk, 1.0);
+            }
+        }
         self.pending = Some(Pending {
             psi,
             saturation_offset: gain * (self.m_inv * (applied - commanded)),

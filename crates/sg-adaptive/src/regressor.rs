@@ -48,11 +48,22 @@ pub(crate) fn phi(packed: &SVector<f64, 24>) -> [Vector6; N_ADAPTIVE] {
 pub struct Psi(pub [Vector6; N_ADAPTIVE]);
 
 impl Psi {
-    /// ψ from the newest samples of `history` with coefficients a_i = h β_{i−1}.
-    pub(crate) fn from_history(beta: &[f64], h: f64, history: &History<24>) -> Self {
+    /// ψ with coefficients a_i = h β_{i−1} over the samples `newest` (t_n) and then those of
+    /// `older` (t_{n−1}, t_{n−2}, …).
+    pub(crate) fn from_history(
+        beta: &[f64],
+        h: f64,
+        newest: &SVector<f64, 24>,
+        older: &History<24>,
+    ) -> Self {
         let mut psi = [Vector6::zeros(); N_ADAPTIVE];
         for (j, b) in beta.iter().enumerate() {
-            if let Some(sample) = history.get(j) {
+            let sample = if j == 0 {
+                Some(newest)
+            } else {
+                older.get(j - 1)
+            };
+            if let Some(sample) = sample {
                 let p = phi(sample);
                 for k in 0..N_ADAPTIVE {
                     psi[k] += (h * b) * p[k];
@@ -72,13 +83,17 @@ impl Psi {
     }
 
     /// The gradient of |r − Σ a_i Ĝ(U)|² with respect to each U_k at the current U, given the
-    /// residual r (the predicted ṽ_{n+1}): −2 r ψ_kᵀ for k ≤ 13 and −2 M⁻ᵀ r ψ_kᵀ for U₁₄, U₁₅.
-    pub fn gradient(&self, residual: &Vector6, m_inv: &Matrix6) -> [Matrix6; N_ADAPTIVE] {
+    /// residual r (the predicted ṽ_{n+1}), in rank-one form: ∂/∂U_k = −2 l_k ψ_kᵀ with l_k = r for
+    /// k ≤ 13 and l_k = M⁻ᵀ r for U₁₄, U₁₅. Returns l₁ … l₁₅.
+    pub fn gradient_factors(&self, residual: &Vector6, m_inv: &Matrix6) -> [Vector6; N_ADAPTIVE] {
         let mt_r = m_inv.transpose() * residual;
-        core::array::from_fn(|k| {
-            let left = if k < 13 { residual } else { &mt_r };
-            -2.0 * left * self.0[k].transpose()
-        })
+        core::array::from_fn(|k| if k < 13 { *residual } else { mt_r })
+    }
+
+    /// The same gradient as full matrices, −2 l_k ψ_kᵀ (see [`Psi::gradient_factors`]).
+    pub fn gradient(&self, residual: &Vector6, m_inv: &Matrix6) -> [Matrix6; N_ADAPTIVE] {
+        let l = self.gradient_factors(residual, m_inv);
+        core::array::from_fn(|k| -2.0 * l[k] * self.0[k].transpose())
     }
 
     /// |ψ_k|² for each k.

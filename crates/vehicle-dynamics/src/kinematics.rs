@@ -158,6 +158,48 @@ pub fn j_inverse(eta: &Eta) -> Result<Matrix6, KinematicsError> {
     Ok(j)
 }
 
+/// J(η) and J(η)⁻¹ together, from one evaluation of the trigonometric functions.
+///
+/// # Errors
+/// As [`attitude_transform_zyx`].
+pub fn j_matrix_and_inverse(eta: &Eta) -> Result<(Matrix6, Matrix6), KinematicsError> {
+    let (phi, theta, psi) = (eta.phi(), eta.theta(), eta.psi());
+    check_angles(phi, theta, psi)?;
+    let (sphi, cphi) = phi.sin_cos();
+    let (sth, cth) = theta.sin_cos();
+    let r = rotation_zyx(phi, theta, psi);
+    let tth = sth / cth;
+    let t = Matrix3::new(
+        1.0,
+        sphi * tth,
+        cphi * tth,
+        0.0,
+        cphi,
+        -sphi,
+        0.0,
+        sphi / cth,
+        cphi / cth,
+    );
+    let t_inv = Matrix3::new(
+        1.0,
+        0.0,
+        -sth,
+        0.0,
+        cphi,
+        cth * sphi,
+        0.0,
+        -sphi,
+        cth * cphi,
+    );
+    let mut j = Matrix6::zeros();
+    let mut ji = Matrix6::zeros();
+    j.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+    j.fixed_view_mut::<3, 3>(3, 3).copy_from(&t);
+    ji.fixed_view_mut::<3, 3>(0, 0).copy_from(&r.transpose());
+    ji.fixed_view_mut::<3, 3>(3, 3).copy_from(&t_inv);
+    Ok((j, ji))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -300,6 +342,25 @@ mod tests {
         let j =
             j_matrix(&Eta::new(0.0, 0.0, 0.0, 0.0, theta, 0.0)).expect("just outside the margin");
         assert!(j.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn the_combined_transform_equals_the_separate_ones() {
+        let eta = Eta::new(1.0, 2.0, 3.0, 0.3, -0.7, 2.1);
+        let (j, ji) = j_matrix_and_inverse(&eta).expect("regular");
+        assert_eq!(j, j_matrix(&eta).expect("regular"));
+        assert_eq!(ji, j_inverse(&eta).expect("regular"));
+        assert!(
+            j_matrix_and_inverse(&Eta::new(
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                std::f64::consts::FRAC_PI_2,
+                0.0
+            ))
+            .is_err()
+        );
     }
 
     #[test]

@@ -1,0 +1,167 @@
+//! Benchmarks (divan): one controller step (s = 1 and s = 4), one exact plant period, the
+//! Adams-Bashforth prediction, one closed-loop step and one full case-study run. The allocation
+//! profiler shows that the per-step paths allocate nothing.
+//!
+//! `cargo xtask bench` (or `cargo bench -p case-study --bench steps`). Not part of CI.
+
+use ab_sampled::{AbModel, ExactSampler, InputModel, Method, StateSample};
+use case_study::{RunOptions, Scenario, run_scenario};
+use divan::{Bencher, black_box};
+use sg_adaptive::{Controller, ControllerConfig, Gain, Measurement};
+use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, VehicleModel};
+
+#[global_allocator]
+static ALLOC: divan::AllocProfiler = divan::AllocProfiler::system();
+
+fn main() {
+    divan::main();
+}
+
+fn scenario() -> Scenario {
+    Scenario::paper().expect("the embedded scenario is valid")
+}
+
+fn state() -> State {
+    State::new(
+        Eta::new(1.0, 2.0, 10.0, 0.05, -0.05, 0.5),
+        Nu::new(0.4, 0.05, 0.2, 0.02, -0.03, 0.1),
+    )
+}
+
+/// The controller and the plant state after 25 s of the real closed loop (histories full, U
+/// adapted, the vehicle in a transect), and the time.
+fn warm_loop(order: usize) -> (Controller, State, Scenario, f64) {
+    let s = scenario();
+    let mut cfg: ControllerConfig = s.spec.controller.clone();
+    cfg.order = order;
+    if order > 1 {
+        cfg.period = 0.05;
+        cfg.input_model = InputModel::ZeroOrderHold;
+        cfg.k_p = Gain::Scalar(2.0);
+        cfg.k_v = Gain::Scalar(5.0);
+    }
+    let h = cfg.period;
+    let mut c = Controller::new(&cfg, &s.controller_mass).expect("valid");
+    let plant = Plant::new(&s.vehicle);
+    let sampler = s.spec.plant.sampler();
+    let r0 = s.reference.at(0.0);
+    let mut x = State::new(r0.eta, Nu::zeros());
+    let steps = (25.0 / h) as usize;
+    for k in 0..steps {
+        let t = k as f64 * h;
+        let m = Measurement {
+            eta: x.eta,
+            nu: x.nu,
+        };
+        let tau = c
+            .step(&m, &s.reference.at(t), &s.reference.at(t + h))
+            .expect("step")
+            .tau;
+        x = sampler.advance(&plant, t, &x, &tau, h).expect("plant");
+    }
+    (c, x, s, steps as f64 * h)
+}
+
+#[divan::bench(args = [1, 4])]
+fn controller_step(bencher: Bencher, order: usize) {
+    let (c, x, s, t) = warm_loop(order);
+    let h = c.period();
+    let (r0, r1) = (s.reference.at(t), s.reference.at(t + h));
+    let m = Measurement {
+        eta: x.eta,
+        nu: x.nu,
+    };
+    bencher
+        .with_inputs(|| c.clone())
+        .bench_local_refs(|c| black_box(c.step(black_box(&m), &r0, &r1)).map(|o| o.tau));
+}
+
+fn samplers() -> [(&'static str, ExactSampler); 3] {
+    [
+        (
+            "dormand_prince_1e-12",
+            ExactSampler {
+                method: Method::DormandPrince { tolerance: 1e-12 },
+            },
+        ),
+        (
+            "dormand_prince_1e-10",
+            ExactSampler {
+                method: Method::DormandPrince { tolerance: 1e-10 },
+            },
+        ),
+        (
+            "rk4_0.02",
+            ExactSampler {
+                method: Method::Rk4 { max_substep: 0.02 },
+            },
+        ),
+    ]
+}
+
+#[divan::bench(args = ["dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
+fn plant_period(bencher: Bencher, which: &str) {
+    let s = scenario();
+    let plant = Plant::new(&s.vehicle);
+    let sampler = samplers()
+        .into_iter()
+        .find(|(n, _)| *n == which)
+        .map(|(_, x)| x)
+        .expect("known");
+    let x = state();
+    let tau = Tau::new(30.0, 2.0, 40.0, 0.1, -0.5, 0.2);
+    bencher.bench_local(|| {
+        black_box(sampler.advance(&plant, 0.0, black_box(&x), &tau, 0.1)).map(|x| x.nu.u())
+    });
+}
+
+#[divan::bench(args = [1, 4])]
+fn ab_prediction(bencher: Bencher, order: usize) {
+    let s = scenario();
+    let plant = Plant::new(&s.vehicle);
+    let mut model = AbModel::new(order, 0.1, InputModel::ZeroOrderHold).expect("valid");
+    let x = state();
+    let sample = StateSample::of_plant(&plant, 0.0, &x).expect("regular");
+    let u = s.vehicle.inverse_mass_matrix() * Tau::new(30.0, 2.0, 40.0, 0.1, -0.5, 0.2).as_vector();
+    for _ in 0..order {
+        model.push_sample(&sample);
+        model.record_input(&u);
+    }
+    model.push_sample(&sample);
+    bencher.bench_local(|| black_box(model.predict(black_box(&u))).map(|p| p.nu.u()));
+}
+
+/// One closed-loop period of the case study at t = 25 s (descent): the controller step (with its
+/// adaptation) and the exact plant period.
+#[divan::bench(args = ["dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
+fn closed_loop_step(bencher: Bencher, which: &str) {
+    let (c, x, s, t) = warm_loop(1);
+    let plant = Plant::new(&s.vehicle);
+    let sampler = samplers()
+        .into_iter()
+        .find(|(n, _)| *n == which)
+        .map(|(_, x)| x)
+        .expect("known");
+    let (r0, r1) = (s.reference.at(t), s.reference.at(t + 0.1));
+    bencher.with_inputs(|| c.clone()).bench_local_refs(|c| {
+        let m = Measurement {
+            eta: x.eta,
+            nu: x.nu,
+        };
+        let tau = c
+            .step(&m, &r0, &r1)
+            .map(|o| o.tau)
+            .unwrap_or_else(|_| Tau::zeros());
+        black_box(sampler.advance(&plant, t, black_box(&x), &tau, 0.1)).map(|x| x.nu.u())
+    });
+}
+
+/// The whole 205 s case study (2050 periods, records included), with the case study's
+/// Dormand–Prince 1e-12 plant.
+#[divan::bench(sample_count = 10)]
+fn full_case_study_run(bencher: Bencher) {
+    let s = scenario();
+    bencher.bench_local(|| {
+        black_box(run_scenario(&s, RunOptions::default())).map(|r| r.records.len())
+    });
+}
