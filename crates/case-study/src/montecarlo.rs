@@ -1000,7 +1000,7 @@ fn read_columns(path: &Path, n_factors: usize, expected_rows: usize) -> Result<C
                 v.push(x);
             }
         }
-        if c.runs % stride == 0
+        if c.runs.is_multiple_of(stride)
             && let Some(r) = num(c_med)
         {
             c.scatter.push((
