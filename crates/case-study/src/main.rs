@@ -27,6 +27,14 @@ struct Args {
     no_figures: bool,
 }
 
+/// println! that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 fn main() -> ExitCode {
     let args = Args::parse();
     let scenario = match &args.scenario {
@@ -62,29 +70,31 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     )?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     output::write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
-    println!(
+    say!(
         "{}: {} samples in {:.2} s",
         scenario.spec.name,
         result.records.len(),
         started.elapsed().as_secs_f64()
     );
     match &summary.outcome {
-        Outcome::Completed => println!("  completed"),
-        Outcome::Diverged { t, cause } => println!("  DIVERGED at t = {t:.2} s: {cause}"),
+        Outcome::Completed => say!("  completed"),
+        Outcome::Diverged { t, cause } => say!("  DIVERGED at t = {t:.2} s: {cause}"),
     }
     if let Some(t) = summary.transient {
-        println!(
+        say!(
             "  transient (‖η̃‖ enters and stays below {:e}): {t:.1} s",
             summary.residual_band
         );
     }
     if let Some(s) = &summary.steady {
-        println!(
+        say!(
             "  steady state: median ‖η̃‖ {:.2e}, max {:.2e}; median ‖ṽ‖ {:.2e}",
-            s.eta_err.median, s.eta_err.max, s.v_err.median
+            s.eta_err.median,
+            s.eta_err.max,
+            s.v_err.median
         );
     }
-    println!(
+    say!(
         "  optimal τ₂ share: transient {:.2}, steady {:.2}; peak ‖τ‖ {:.1}",
         summary.branches_transient.optimal_fraction,
         summary.branches_steady.optimal_fraction,
@@ -105,7 +115,7 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
             grid_figure(&args.out, &studies)?;
         }
     }
-    println!(
+    say!(
         "  wrote {} in {:.2} s",
         args.out.display(),
         started.elapsed().as_secs_f64()

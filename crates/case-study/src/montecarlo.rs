@@ -617,8 +617,10 @@ pub struct SweepReport {
     pub runs_done: usize,
     /// Runs already done by an earlier, interrupted call.
     pub runs_resumed: usize,
-    /// Wall time (s).
+    /// Wall time (s), summary and figures included.
     pub seconds: f64,
+    /// Wall time of the runs alone (s), without the final summary and figures.
+    pub run_seconds: f64,
     /// The sweep (this shard) is complete.
     pub complete: bool,
 }
@@ -736,10 +738,12 @@ pub fn sweep(
     for (c, chunk) in todo.chunks(spec.chunk).enumerate() {
         if options.stop_after_chunks.is_some_and(|m| c >= m) {
             bar.finish_and_clear();
+            let seconds = started.elapsed().as_secs_f64();
             return Ok(SweepReport {
                 runs_done: done,
                 runs_resumed: resumed,
-                seconds: started.elapsed().as_secs_f64(),
+                seconds,
+                run_seconds: seconds,
                 complete: false,
             });
         }
@@ -770,6 +774,7 @@ pub fn sweep(
         bar.inc(results.len() as u64);
     }
     bar.finish_and_clear();
+    let run_seconds = started.elapsed().as_secs_f64();
     if n == 1 {
         finalize(out, spec)?;
     }
@@ -777,6 +782,7 @@ pub fn sweep(
         runs_done: done,
         runs_resumed: resumed,
         seconds: started.elapsed().as_secs_f64(),
+        run_seconds,
         complete: true,
     })
 }

@@ -57,6 +57,14 @@ enum Command {
     },
 }
 
+/// println! that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (k, n) = s
         .split_once('/')
@@ -83,7 +91,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     let result = match args.command {
         Some(Command::Merge { dirs, out }) => {
-            merge(&dirs, &out).map(|n| println!("merged {n} runs into {}", out.display()))
+            merge(&dirs, &out).map(|n| say!("merged {n} runs into {}", out.display()))
         }
         None => run(args.run),
     };
@@ -130,11 +138,12 @@ fn run(a: RunArgs) -> Result<(), String> {
     } else {
         a.threads
     };
-    println!(
-        "{} runs in {:.2} s ({:.1} runs/s, {threads} threads){}; peak RSS {}",
+    say!(
+        "{} runs in {:.2} s ({:.1} runs/s, {threads} threads; {:.2} s with the summary and figures){}; peak RSS {}",
         r.runs_done,
+        r.run_seconds,
+        r.runs_done as f64 / r.run_seconds.max(1e-9),
         r.seconds,
-        r.runs_done as f64 / r.seconds.max(1e-9),
         if r.runs_resumed > 0 {
             format!(", {} resumed from a checkpoint", r.runs_resumed)
         } else {
@@ -143,16 +152,16 @@ fn run(a: RunArgs) -> Result<(), String> {
         rss_mb().map_or("unknown".into(), |m| format!("{m:.1} MB"))
     );
     if !r.complete {
-        println!("stopped early: run the same command again to resume");
+        say!("stopped early: run the same command again to resume");
     } else if shard.1 > 1 {
-        println!(
+        say!(
             "shard {}/{} complete in {}",
             shard.0,
             shard.1,
             a.out.display()
         );
     } else if let Ok(s) = std::fs::read_to_string(a.out.join("summary.json")) {
-        println!("{s}");
+        say!("{s}");
     }
     Ok(())
 }
