@@ -16,14 +16,9 @@ use vehicle_dynamics::{
 /// U_{7+i}* = M⁻¹D_qi, U₁₄* = B₁, U₁₅* = B₂ (see `docs/derivation.md`), for a vehicle whose
 /// parameters are known (a nominal model).
 pub fn ideal_estimates(vehicle: &Vehicle) -> Vec<Matrix6> {
-    let f = FactorisedParameters::of(vehicle);
-    let m_inv = vehicle.inverse_mass_matrix();
-    let mut u: Vec<Matrix6> = f.coriolis.iter().map(|c| -(m_inv * c)).collect();
-    u.push(m_inv * f.linear_damping);
-    u.extend(f.quadratic_damping.iter().map(|d| m_inv * d));
-    u.push(f.b1);
-    u.push(f.b2);
-    u
+    FactorisedParameters::of(vehicle)
+        .ideal_adaptive_arrays(vehicle.inverse_mass_matrix())
+        .to_vec()
 }
 
 /// A PID on the earth-frame pose error with computed-inertia scaling and restoring-force

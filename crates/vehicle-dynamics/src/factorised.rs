@@ -89,6 +89,21 @@ impl FactorisedParameters {
         }
     }
 
+    /// The 15 arrays of eq (8) in the form the estimate (19) uses them, in its order:
+    /// −M⁻¹C₁ … −M⁻¹C₆ (so that (19)'s +Σ νᵢUᵢν is −M⁻¹C(ν)ν), M⁻¹D_l, M⁻¹D_q1 … M⁻¹D_q6, B₁, B₂
+    /// (B₁ and B₂ stay outside M⁻¹, which (19) applies itself). These are the ideal values U*
+    /// of the paper's (31)–(35) (see `docs/derivation.md`): a model-based controller or a test
+    /// oracle can use them; the adaptive controller is never given them.
+    pub fn ideal_adaptive_arrays(&self, inverse_mass: &Matrix6) -> [Matrix6; 15] {
+        core::array::from_fn(|k| match k {
+            0..=5 => -(inverse_mass * self.coriolis[k]),
+            6 => inverse_mass * self.linear_damping,
+            7..=12 => inverse_mass * self.quadratic_damping[k - 7],
+            13 => self.b1,
+            _ => self.b2,
+        })
+    }
+
     /// C(ν) = Σ C_i .× C_νi(ν) (eq 3).
     pub fn coriolis_matrix(&self, nu: &Nu) -> Matrix6 {
         let mut c = Matrix6::zeros();

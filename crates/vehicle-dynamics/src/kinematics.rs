@@ -77,6 +77,35 @@ pub fn rotation_zyx(phi: f64, theta: f64, psi: f64) -> Matrix3 {
     )
 }
 
+fn t_zyx(sphi: f64, cphi: f64, sth: f64, cth: f64) -> Matrix3 {
+    let tth = sth / cth;
+    Matrix3::new(
+        1.0,
+        sphi * tth,
+        cphi * tth,
+        0.0,
+        cphi,
+        -sphi,
+        0.0,
+        sphi / cth,
+        cphi / cth,
+    )
+}
+
+fn t_zyx_inverse(sphi: f64, cphi: f64, sth: f64, cth: f64) -> Matrix3 {
+    Matrix3::new(
+        1.0,
+        0.0,
+        -sth,
+        0.0,
+        cphi,
+        cth * sphi,
+        0.0,
+        -sphi,
+        cth * cphi,
+    )
+}
+
 /// T_zyx(φ, θ): body rates [p, q, r] to Euler-angle rates [φ̇, θ̇, ψ̇] (Fossen 2011 eq 2.29),
 ///
 /// $$ T = \begin{bmatrix} 1 & s\varphi t\theta & c\varphi t\theta \\\\ 0 & c\varphi & -s\varphi \\\\ 0 & s\varphi/c\theta & c\varphi/c\theta \end{bmatrix}. $$
@@ -88,18 +117,7 @@ pub fn attitude_transform_zyx(phi: f64, theta: f64) -> Result<Matrix3, Kinematic
     check_angles(phi, theta, 0.0)?;
     let (sphi, cphi) = phi.sin_cos();
     let (sth, cth) = theta.sin_cos();
-    let tth = sth / cth;
-    Ok(Matrix3::new(
-        1.0,
-        sphi * tth,
-        cphi * tth,
-        0.0,
-        cphi,
-        -sphi,
-        0.0,
-        sphi / cth,
-        cphi / cth,
-    ))
+    Ok(t_zyx(sphi, cphi, sth, cth))
 }
 
 /// T_zyx(φ, θ)⁻¹: Euler-angle rates to body rates (Fossen 2011 eq 2.30),
@@ -115,17 +133,7 @@ pub fn attitude_transform_zyx_inverse(phi: f64, theta: f64) -> Result<Matrix3, K
     check_angles(phi, theta, 0.0)?;
     let (sphi, cphi) = phi.sin_cos();
     let (sth, cth) = theta.sin_cos();
-    Ok(Matrix3::new(
-        1.0,
-        0.0,
-        -sth,
-        0.0,
-        cphi,
-        cth * sphi,
-        0.0,
-        -sphi,
-        cth * cphi,
-    ))
+    Ok(t_zyx_inverse(sphi, cphi, sth, cth))
 }
 
 /// J(η) = blockdiag(R_zyx, T_zyx) of the paper's eq (2) (Fossen 2011 eq 2.40).
@@ -133,14 +141,7 @@ pub fn attitude_transform_zyx_inverse(phi: f64, theta: f64) -> Result<Matrix3, K
 /// # Errors
 /// As [`attitude_transform_zyx`].
 pub fn j_matrix(eta: &Eta) -> Result<Matrix6, KinematicsError> {
-    let (phi, theta, psi) = (eta.phi(), eta.theta(), eta.psi());
-    check_angles(phi, theta, psi)?;
-    let mut j = Matrix6::zeros();
-    j.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&rotation_zyx(phi, theta, psi));
-    j.fixed_view_mut::<3, 3>(3, 3)
-        .copy_from(&attitude_transform_zyx(phi, theta)?);
-    Ok(j)
+    j_matrix_and_inverse(eta).map(|(j, _)| j)
 }
 
 /// J(η)⁻¹ = blockdiag(R_zyxᵀ, T_zyx⁻¹), used by the path errors of the paper's eq (14).
@@ -148,14 +149,7 @@ pub fn j_matrix(eta: &Eta) -> Result<Matrix6, KinematicsError> {
 /// # Errors
 /// As [`attitude_transform_zyx`].
 pub fn j_inverse(eta: &Eta) -> Result<Matrix6, KinematicsError> {
-    let (phi, theta, psi) = (eta.phi(), eta.theta(), eta.psi());
-    check_angles(phi, theta, psi)?;
-    let mut j = Matrix6::zeros();
-    j.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&rotation_zyx(phi, theta, psi).transpose());
-    j.fixed_view_mut::<3, 3>(3, 3)
-        .copy_from(&attitude_transform_zyx_inverse(phi, theta)?);
-    Ok(j)
+    j_matrix_and_inverse(eta).map(|(_, ji)| ji)
 }
 
 /// J(η) and J(η)⁻¹ together, from one evaluation of the trigonometric functions.
@@ -168,35 +162,14 @@ pub fn j_matrix_and_inverse(eta: &Eta) -> Result<(Matrix6, Matrix6), KinematicsE
     let (sphi, cphi) = phi.sin_cos();
     let (sth, cth) = theta.sin_cos();
     let r = rotation_zyx(phi, theta, psi);
-    let tth = sth / cth;
-    let t = Matrix3::new(
-        1.0,
-        sphi * tth,
-        cphi * tth,
-        0.0,
-        cphi,
-        -sphi,
-        0.0,
-        sphi / cth,
-        cphi / cth,
-    );
-    let t_inv = Matrix3::new(
-        1.0,
-        0.0,
-        -sth,
-        0.0,
-        cphi,
-        cth * sphi,
-        0.0,
-        -sphi,
-        cth * cphi,
-    );
     let mut j = Matrix6::zeros();
     let mut ji = Matrix6::zeros();
     j.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
-    j.fixed_view_mut::<3, 3>(3, 3).copy_from(&t);
+    j.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&t_zyx(sphi, cphi, sth, cth));
     ji.fixed_view_mut::<3, 3>(0, 0).copy_from(&r.transpose());
-    ji.fixed_view_mut::<3, 3>(3, 3).copy_from(&t_inv);
+    ji.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&t_zyx_inverse(sphi, cphi, sth, cth));
     Ok((j, ji))
 }
 

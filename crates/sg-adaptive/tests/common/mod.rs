@@ -99,14 +99,9 @@ pub fn run_with(
 /// U* of the paper's (31)–(35), consistent with (19): U_k* = −M⁻¹C_k, U₇* = M⁻¹D_l,
 /// U_{7+i}* = M⁻¹D_qi, U₁₄* = B₁, U₁₅* = B₂ (test oracle: uses the true parameters).
 pub fn ideal_estimates(vehicle: &Vehicle) -> Vec<Matrix6> {
-    let f = FactorisedParameters::of(vehicle);
-    let m_inv = vehicle.inverse_mass_matrix();
-    let mut u: Vec<Matrix6> = f.coriolis.iter().map(|c| -(m_inv * c)).collect();
-    u.push(m_inv * f.linear_damping);
-    u.extend(f.quadratic_damping.iter().map(|d| m_inv * d));
-    u.push(f.b1);
-    u.push(f.b2);
-    u
+    FactorisedParameters::of(vehicle)
+        .ideal_adaptive_arrays(vehicle.inverse_mass_matrix())
+        .to_vec()
 }
 
 pub fn median(mut v: Vec<f64>) -> f64 {
