@@ -26,6 +26,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Method::DormandPrince { tolerance: 1e-12 },
         ),
         (
+            "Dormand–Prince 3e-12",
+            Method::DormandPrince { tolerance: 3e-12 },
+        ),
+        (
+            "Dormand–Prince 5e-12",
+            Method::DormandPrince { tolerance: 5e-12 },
+        ),
+        (
             "Dormand–Prince 1e-11",
             Method::DormandPrince { tolerance: 1e-11 },
         ),

@@ -64,6 +64,10 @@ pub fn rotation_zyx(phi: f64, theta: f64, psi: f64) -> Matrix3 {
     let (sphi, cphi) = phi.sin_cos();
     let (sth, cth) = theta.sin_cos();
     let (spsi, cpsi) = psi.sin_cos();
+    rotation_from_trig(sphi, cphi, sth, cth, spsi, cpsi)
+}
+
+fn rotation_from_trig(sphi: f64, cphi: f64, sth: f64, cth: f64, spsi: f64, cpsi: f64) -> Matrix3 {
     Matrix3::new(
         cpsi * cth,
         -spsi * cphi + cpsi * sth * sphi,
@@ -152,6 +156,23 @@ pub fn j_inverse(eta: &Eta) -> Result<Matrix6, KinematicsError> {
     j_matrix_and_inverse(eta).map(|(_, ji)| ji)
 }
 
+/// R_zyx(φ, θ, ψ) and T_zyx(φ, θ) from one evaluation of the trigonometric functions: the blocks of
+/// J(η), for a caller that multiplies by them block by block.
+///
+/// # Errors
+/// As [`attitude_transform_zyx`].
+pub fn rotation_and_attitude_transform(eta: &Eta) -> Result<(Matrix3, Matrix3), KinematicsError> {
+    let (phi, theta, psi) = (eta.phi(), eta.theta(), eta.psi());
+    check_angles(phi, theta, psi)?;
+    let (sphi, cphi) = phi.sin_cos();
+    let (sth, cth) = theta.sin_cos();
+    let (spsi, cpsi) = psi.sin_cos();
+    Ok((
+        rotation_from_trig(sphi, cphi, sth, cth, spsi, cpsi),
+        t_zyx(sphi, cphi, sth, cth),
+    ))
+}
+
 /// J(η) and J(η)⁻¹ together, from one evaluation of the trigonometric functions.
 ///
 /// # Errors
@@ -161,7 +182,8 @@ pub fn j_matrix_and_inverse(eta: &Eta) -> Result<(Matrix6, Matrix6), KinematicsE
     check_angles(phi, theta, psi)?;
     let (sphi, cphi) = phi.sin_cos();
     let (sth, cth) = theta.sin_cos();
-    let r = rotation_zyx(phi, theta, psi);
+    let (spsi, cpsi) = psi.sin_cos();
+    let r = rotation_from_trig(sphi, cphi, sth, cth, spsi, cpsi);
     let mut j = Matrix6::zeros();
     let mut ji = Matrix6::zeros();
     j.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);

@@ -9,7 +9,7 @@
 
 use crate::disturbance::{TimeFunction, Zero};
 use crate::integrate::rk4_substeps;
-use crate::kinematics::{KinematicsError, j_matrix};
+use crate::kinematics::{KinematicsError, rotation_and_attitude_transform};
 use crate::state::{State, Tau};
 use crate::vehicle::VehicleModel;
 use nalgebra::SVector;
@@ -56,12 +56,19 @@ impl<V: VehicleModel, Tc: TimeFunction, Vc: TimeFunction> Plant<V, Tc, Vc> {
         x: &State,
         tau: &Tau,
     ) -> Result<SVector<f64, 12>, KinematicsError> {
-        let j = j_matrix(&x.eta)?;
-        let eta_dot = j * (x.nu.as_vector() + self.nu_c.value(t));
+        let (r, t_att) = rotation_and_attitude_transform(&x.eta)?;
+        let nu_k = x.nu.as_vector() + self.nu_c.value(t);
+        let lin = r * nu_k.fixed_rows::<3>(0);
+        let ang = t_att * nu_k.fixed_rows::<3>(3);
+        // k(η) = R_zyxᵀ e₃: the last row of R.
+        let k = crate::math::Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]);
         let tau_total = tau.as_vector() + self.tau_c.value(t);
-        let nu_dot = self.vehicle.acceleration(&x.eta, &x.nu, &tau_total);
+        let nu_dot = self
+            .vehicle
+            .acceleration_with_gravity_direction(&x.eta, &x.nu, &tau_total, &k);
         let mut d = SVector::<f64, 12>::zeros();
-        d.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
+        d.fixed_rows_mut::<3>(0).copy_from(&lin);
+        d.fixed_rows_mut::<3>(3).copy_from(&ang);
         d.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
         Ok(d)
     }

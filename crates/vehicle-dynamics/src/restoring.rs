@@ -28,10 +28,27 @@ pub fn gravity_direction_body(phi: f64, theta: f64) -> Vector3 {
 /// It sits on the left-hand side of the equation of motion: a heavy vehicle (W > B) at level
 /// attitude has g₃ = −(W − B) < 0, so the net force −g pushes it down (+z in NED).
 pub fn restoring_forces(w: f64, b: f64, r_g: &Vector3, r_b: &Vector3, eta: &Eta) -> Vector6 {
-    let k = gravity_direction_body(eta.phi(), eta.theta());
+    restoring_forces_from_direction(
+        w,
+        b,
+        r_g,
+        r_b,
+        &gravity_direction_body(eta.phi(), eta.theta()),
+    )
+}
+
+/// [`restoring_forces`] given the body-frame gravity direction k = [−sθ, cθsφ, cθcφ]ᵀ (e.g. the
+/// last row of R_zyx, already computed by the kinematics): −[(W − B)k; (W r_g − B r_b) × k].
+pub fn restoring_forces_from_direction(
+    w: f64,
+    b: f64,
+    r_g: &Vector3,
+    r_b: &Vector3,
+    k: &Vector3,
+) -> Vector6 {
     let rho = w * r_g - b * r_b;
     let f = (w - b) * k;
-    let m = rho.cross(&k);
+    let m = rho.cross(k);
     -Vector6::new(f[0], f[1], f[2], m[0], m[1], m[2])
 }
 

@@ -47,6 +47,21 @@ pub trait VehicleModel {
             * (tau_total - self.coriolis_force(nu) - self.damping_force(nu) - self.restoring(eta))
     }
 
+    /// [`VehicleModel::acceleration`] for a caller that already has the body-frame gravity
+    /// direction k(η) = [−sθ, cθsφ, cθcφ]ᵀ (the plant does, from J(η)). The default ignores k
+    /// and calls [`VehicleModel::acceleration`]; [`Vehicle`] uses it to skip recomputing the
+    /// trigonometric functions.
+    fn acceleration_with_gravity_direction(
+        &self,
+        eta: &Eta,
+        nu: &Nu,
+        tau_total: &Vector6,
+        k: &Vector3,
+    ) -> Vector6 {
+        let _ = k;
+        self.acceleration(eta, nu, tau_total)
+    }
+
     /// The kinetic energy ½ νᵀ M ν (J).
     fn kinetic_energy(&self, nu: &Nu) -> f64 {
         0.5 * nu.as_vector().dot(&(self.mass_matrix() * nu.as_vector()))
@@ -77,6 +92,15 @@ impl<V: VehicleModel + ?Sized> VehicleModel for &V {
     }
     fn acceleration(&self, eta: &Eta, nu: &Nu, tau_total: &Vector6) -> Vector6 {
         (**self).acceleration(eta, nu, tau_total)
+    }
+    fn acceleration_with_gravity_direction(
+        &self,
+        eta: &Eta,
+        nu: &Nu,
+        tau_total: &Vector6,
+        k: &Vector3,
+    ) -> Vector6 {
+        (**self).acceleration_with_gravity_direction(eta, nu, tau_total, k)
     }
 }
 
@@ -264,5 +288,21 @@ impl VehicleModel for Vehicle {
             &self.r_b,
             eta,
         )
+    }
+    fn acceleration_with_gravity_direction(
+        &self,
+        _eta: &Eta,
+        nu: &Nu,
+        tau_total: &Vector6,
+        k: &Vector3,
+    ) -> Vector6 {
+        let g = crate::restoring::restoring_forces_from_direction(
+            self.params.weight,
+            self.params.buoyancy,
+            &self.r_g,
+            &self.r_b,
+            k,
+        );
+        self.m_inv * (tau_total - self.coriolis_force(nu) - self.damping_force(nu) - g)
     }
 }
