@@ -2,19 +2,22 @@
 //! one period h with the input held (zero-order hold), accurately enough that its own error is
 //! negligible next to the Adams-Bashforth model errors ε of (11)–(12).
 //!
-//! # Why an adaptive Dormand–Prince 5(4) by default
-//! The plant is a 12-state ODE whose right-hand side costs ~100 ns. Its damping |νᵢ|νᵢ is only C¹:
+//! # Why an adaptive 8th-order pair (DOP853) by default
+//! The plant is a 12-state ODE whose right-hand side costs ~80 ns. Its damping |νᵢ|νᵢ is only C¹:
 //! where a velocity component crosses zero, the second derivative of the right-hand side jumps,
-//! and a fixed-step method loses its order in that step. Measured on the BlueROV2 (see the tests):
-//! fixed-step RK4 with 0.01 s substeps errs by ~2e-7 per 0.1 s period on a vigorous trajectory
-//! (1 m/s, 0.8 rad/s), far from the 1e-9 target, mostly in the steps that contain a zero
-//! crossing. The embedded Dormand–Prince pair
-//! ([`vehicle_dynamics::integrate::dormand_prince`]) estimates its error in every step and
-//! shortens the steps only around the crossings, which holds 1e-9 per period at a few microseconds.
-//! The fixed-step RK4 ([`Method::Rk4`]) stays available — it is cheaper and fine for smooth
-//! problems and for plain simulation. Both are hand-written on nalgebra stack vectors and allocate
-//! nothing. (A general ODE crate brings a heavy dependency for one 12-state system, and
-//! `ode_solvers` was found to return wrong one-period outputs in an earlier prototype.)
+//! and a fixed-step method loses its order in that step. Measured on the BlueROV2 (the tests and
+//! `case-study`'s `plant_accuracy` example): fixed-step RK4 with 0.01 s substeps errs by up to
+//! ~1e-6 per 0.1 s period along the case study (2e-7 on a vigorous test trajectory), far from the
+//! 1e-9 target, in the periods that contain a zero crossing or the start-up from rest. An embedded
+//! pair estimates its error in every step and shortens the steps only there. Dormand–Prince 5(4)
+//! ([`vehicle_dynamics::integrate::dormand_prince`]) holds 1e-9 at tolerance 3e-12 for ~4.4 µs
+//! per period; DOP853 ([`vehicle_dynamics::integrate::dop853`]) takes far longer steps between
+//! the kinks and holds it at tolerance 3e-13 for ~3.5 µs, so it is the default. The fixed-step
+//! RK4 ([`Method::Rk4`]) stays available: cheaper, and fine for smooth problems and plain
+//! simulation. All are hand-written on nalgebra stack vectors and allocate nothing. (A general ODE
+//! crate brings a heavy dependency for one 12-state system; the DOP853 port of one such crate
+//! prints c₁₂ = 0 instead of 1, wrong for a time-dependent right-hand side — the likely cause of
+//! the wrong one-period outputs an earlier prototype saw.)
 //!
 //! [`ExactSampler::advance_with_estimate`] measures the sampler's own error: step halving for RK4
 //! (Richardson: the error of the fine solution is ≈ 1/15 of the difference), a 1000× tighter
@@ -22,7 +25,9 @@
 
 use crate::SampledError;
 use nalgebra::SVector;
-use vehicle_dynamics::integrate::{AdaptiveError, AdaptiveSettings, dormand_prince, rk4_substeps};
+use vehicle_dynamics::integrate::{
+    AdaptiveError, AdaptiveSettings, dop853, dormand_prince, rk4_substeps,
+};
 use vehicle_dynamics::{Plant, State, Tau, TimeFunction, VehicleModel};
 
 /// The integration method of an [`ExactSampler`].
@@ -38,6 +43,11 @@ pub enum Method {
         /// atol = rtol of the local error test.
         tolerance: f64,
     },
+    /// Adaptive DOP853 (8th order, Hairer's error estimate), tolerance `tolerance` per step.
+    Dop853 {
+        /// atol = rtol of the local error test.
+        tolerance: f64,
+    },
 }
 
 /// Advances a [`Plant`] over one sampling period.
@@ -48,11 +58,11 @@ pub struct ExactSampler {
 }
 
 impl Default for ExactSampler {
-    /// Dormand–Prince 5(4) with tolerance 1e-12 (≤ 1e-9 per 0.1 s period on the case-study
-    /// vehicle, measured by the tests).
+    /// DOP853 with tolerance 3e-13: ≤ 1e-9 per 0.1 s period on the case-study vehicle (measured by
+    /// the tests and by `case-study`'s `plant_accuracy` example), at ~3.5 µs per period.
     fn default() -> Self {
         Self {
-            method: Method::DormandPrince { tolerance: 1e-12 },
+            method: Method::Dop853 { tolerance: 3e-13 },
         }
     }
 }
@@ -161,6 +171,9 @@ impl ExactSampler {
             Method::DormandPrince { tolerance } => Method::DormandPrince {
                 tolerance: 1e-3 * tolerance,
             },
+            Method::Dop853 { tolerance } => Method::Dop853 {
+                tolerance: 1e-3 * tolerance,
+            },
         };
         let coarse = self.integrate(plant, t, x, |_| *tau, h, self.method)?;
         let fine = self.integrate(plant, t, x, |_| *tau, h, finer)?;
@@ -204,6 +217,21 @@ impl ExactSampler {
                     max_steps: 100_000,
                 };
                 match dormand_prince(f, t, &x.to_vector(), h, &settings) {
+                    Ok((y, _)) => y,
+                    Err(AdaptiveError::Rhs(e)) => return Err(e),
+                    Err(AdaptiveError::StepLimit { t }) => {
+                        return Err(SampledError::StepLimit { t });
+                    }
+                }
+            }
+            Method::Dop853 { tolerance } => {
+                let settings = AdaptiveSettings {
+                    atol: tolerance,
+                    rtol: tolerance,
+                    first_step: h,
+                    max_steps: 100_000,
+                };
+                match dop853(f, t, &x.to_vector(), h, &settings) {
                     Ok((y, _)) => y,
                     Err(AdaptiveError::Rhs(e)) => return Err(e),
                     Err(AdaptiveError::StepLimit { t }) => {

@@ -76,8 +76,9 @@ fn controller_step(bencher: Bencher, order: usize) {
         .bench_local_refs(|c| black_box(c.step(black_box(&m), &r0, &r1)).map(|o| o.tau));
 }
 
-fn samplers() -> [(&'static str, ExactSampler); 3] {
+fn samplers() -> [(&'static str, ExactSampler); 4] {
     [
+        ("dop853_3e-13", ExactSampler::default()),
         (
             "dormand_prince_1e-12",
             ExactSampler {
@@ -99,7 +100,7 @@ fn samplers() -> [(&'static str, ExactSampler); 3] {
     ]
 }
 
-#[divan::bench(args = ["dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
+#[divan::bench(args = ["dop853_3e-13", "dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
 fn plant_period(bencher: Bencher, which: &str) {
     let s = scenario();
     let plant = Plant::new(&s.vehicle);
@@ -133,7 +134,7 @@ fn ab_prediction(bencher: Bencher, order: usize) {
 
 /// One closed-loop period of the case study at t = 25 s (descent): the controller step (with its
 /// adaptation) and the exact plant period.
-#[divan::bench(args = ["dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
+#[divan::bench(args = ["dop853_3e-13", "dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
 fn closed_loop_step(bencher: Bencher, which: &str) {
     let (c, x, s, t) = warm_loop(1);
     let plant = Plant::new(&s.vehicle);
@@ -156,8 +157,8 @@ fn closed_loop_step(bencher: Bencher, which: &str) {
     });
 }
 
-/// The whole 205 s case study (2050 periods, records included), with the case study's
-/// Dormand–Prince 1e-12 plant.
+/// The whole 205 s case study (2050 periods, records included), with the case study's plant
+/// integrator (DOP853 at 3e-13).
 #[divan::bench(sample_count = 10)]
 fn full_case_study_run(bencher: Bencher) {
     let s = scenario();

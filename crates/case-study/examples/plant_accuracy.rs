@@ -21,6 +21,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "integrator", "max error", "median error", "µs/period"
     );
     for (name, m) in [
+        ("DOP853 1e-13", Method::Dop853 { tolerance: 1e-13 }),
+        ("DOP853 3e-13", Method::Dop853 { tolerance: 3e-13 }),
+        ("DOP853 5e-13", Method::Dop853 { tolerance: 5e-13 }),
+        ("DOP853 1e-12", Method::Dop853 { tolerance: 1e-12 }),
+        ("DOP853 1e-11", Method::Dop853 { tolerance: 1e-11 }),
+        ("DOP853 1e-10", Method::Dop853 { tolerance: 1e-10 }),
+        ("DOP853 1e-9", Method::Dop853 { tolerance: 1e-9 }),
         (
             "Dormand–Prince 1e-12",
             Method::DormandPrince { tolerance: 1e-12 },

@@ -185,9 +185,9 @@ pub struct SweepSpec {
     /// The master seed (the command line may override it).
     #[serde(default)]
     pub seed: u64,
-    /// The plant integrator of every run (default: RK4 with 0.02 s substeps — its error per period,
-    /// ≲ 1e-6, is 100× below the residual being measured, at a tenth of the cost of the
-    /// case study's 1e-12 Dormand–Prince).
+    /// The plant integrator of every run (default: the case study's, DOP853 at 3e-13; RK4 with
+    /// 0.02 s substeps is ~2× cheaper per run and its error, ≲ 2e-5 per period, is still below the
+    /// residual being measured).
     #[serde(default = "default_sweep_plant")]
     pub plant: PlantIntegrator,
     /// The uncertain groups.
@@ -198,7 +198,7 @@ pub struct SweepSpec {
 }
 
 fn default_sweep_plant() -> PlantIntegrator {
-    PlantIntegrator::Rk4 { max_substep: 0.02 }
+    PlantIntegrator::default()
 }
 
 impl SweepSpec {

@@ -127,8 +127,13 @@ fn default_band() -> f64 {
 /// How the plant is integrated over each period (the exact sampled-data model).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum PlantIntegrator {
-    /// Adaptive Dormand–Prince 5(4) with this tolerance (default 1e-12: ≤ 1e-9 per period).
+    /// Adaptive Dormand–Prince 5(4) with this tolerance (3e-12 holds ≤ 1e-9 per period).
     DormandPrince {
+        /// atol = rtol.
+        tolerance: f64,
+    },
+    /// Adaptive DOP853 (8th order) with this tolerance.
+    Dop853 {
         /// atol = rtol.
         tolerance: f64,
     },
@@ -141,8 +146,9 @@ pub enum PlantIntegrator {
 }
 
 impl Default for PlantIntegrator {
+    /// DOP853 at 3e-13 (≤ 1e-9 per period along the case study), as `ab_sampled::ExactSampler`.
     fn default() -> Self {
-        Self::DormandPrince { tolerance: 1e-12 }
+        Self::Dop853 { tolerance: 3e-13 }
     }
 }
 
@@ -154,13 +160,14 @@ impl PlantIntegrator {
                 Self::DormandPrince { tolerance } => {
                     ab_sampled::Method::DormandPrince { tolerance }
                 }
+                Self::Dop853 { tolerance } => ab_sampled::Method::Dop853 { tolerance },
                 Self::Rk4 { max_substep } => ab_sampled::Method::Rk4 { max_substep },
             },
         }
     }
     fn is_valid(&self) -> bool {
         let v = match *self {
-            Self::DormandPrince { tolerance } => tolerance,
+            Self::DormandPrince { tolerance } | Self::Dop853 { tolerance } => tolerance,
             Self::Rk4 { max_substep } => max_substep,
         };
         v.is_finite() && v > 0.0

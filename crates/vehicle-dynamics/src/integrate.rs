@@ -204,6 +204,164 @@ pub fn dormand_prince<const N: usize, E>(
     Ok((x, stats))
 }
 
+/// The DOP853 tableau (Dormand & Prince; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.10),
+/// as published in Hairer's `dop853.f`. Note c₁₂ = 1 (some ports print 0 there, which is wrong
+/// for a non-autonomous right-hand side; the test below would catch it).
+mod dop853_tableau {
+    // Dormand & Prince's DOP853 coefficients (Hairer, Nørsett & Wanner, Solving ODEs I, §II.10).
+    #[rustfmt::skip]
+    pub(super) const A: [[f64; 12]; 12] = [
+        [0.0; 12],
+        [5.26001519587677318785587544488E-2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.97250569845378994544595329183E-2, 5.91751709536136983633785987549E-2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [2.95875854768068491816892993775E-2, 0.0, 8.87627564304205475450678981324E-2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [2.41365134159266685502369798665E-1, 0.0, -8.84549479328286085344864962717E-1, 9.24834003261792003115737966543E-1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.7037037037037037037037037037E-2, 0.0, 0.0, 1.70828608729473871279604482173E-1, 1.25467687566822425016691814123E-1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.7109375E-2, 0.0, 0.0, 1.70252211019544039314978060272E-1, 6.02165389804559606850219397283E-2, -1.7578125E-2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.70920001185047927108779319836E-2, 0.0, 0.0, 1.70383925712239993810214054705E-1, 1.07262030446373284651809199168E-1, -1.53194377486244017527936158236E-2, 8.27378916381402288758473766002E-3, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [6.24110958716075717114429577812E-1, 0.0, 0.0, -3.36089262944694129406857109825E0, -8.68219346841726006818189891453E-1, 2.75920996994467083049415600797E1, 2.01540675504778934086186788979E1, -4.34898841810699588477366255144E1, 0.0, 0.0, 0.0, 0.0],
+        [4.77662536438264365890433908527E-1, 0.0, 0.0, -2.48811461997166764192642586468E0, -5.90290826836842996371446475743E-1, 2.12300514481811942347288949897E1, 1.52792336328824235832596922938E1, -3.32882109689848629194453265587E1, -2.03312017085086261358222928593E-2, 0.0, 0.0, 0.0],
+        [-9.3714243008598732571704021658E-1, 0.0, 0.0, 5.18637242884406370830023853209E0, 1.09143734899672957818500254654E0, -8.14978701074692612513997267357E0, -1.85200656599969598641566180701E1, 2.27394870993505042818970056734E1, 2.49360555267965238987089396762E0, -3.0467644718982195003823669022E0, 0.0, 0.0],
+        [2.27331014751653820792359768449E0, 0.0, 0.0, -1.05344954667372501984066689879E1, -2.00087205822486249909675718444E0, -1.79589318631187989172765950534E1, 2.79488845294199600508499808837E1, -2.85899827713502369474065508674E0, -8.87285693353062954433549289258E0, 1.23605671757943030647266201528E1, 6.43392746015763530355970484046E-1, 0.0],
+    ];
+    pub(super) const C: [f64; 12] = [
+        0.0,
+        0.526001519587677318785587544488E-01,
+        0.789002279381515978178381316732E-01,
+        0.118350341907227396726757197510E+00,
+        0.281649658092772603273242802490E+00,
+        0.333333333333333333333333333333E+00,
+        0.25E+00,
+        0.307692307692307692307692307692E+00,
+        0.651282051282051282051282051282E+00,
+        0.6E+00,
+        0.857142857142857142857142857142E+00,
+        1.0,
+    ];
+    pub(super) const B: [f64; 12] = [
+        5.42937341165687622380535766363E-2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        4.45031289275240888144113950566E0,
+        1.89151789931450038304281599044E0,
+        -5.8012039600105847814672114227E0,
+        3.1116436695781989440891606237E-1,
+        -1.52160949662516078556178806805E-1,
+        2.01365400804030348374776537501E-1,
+        4.47106157277725905176885569043E-2,
+    ];
+    pub(super) const BHH: [f64; 3] = [
+        0.244094488188976377952755905512E+00,
+        0.733846688281611857341361741547E+00,
+        0.220588235294117647058823529412E-01,
+    ];
+    pub(super) const E: [f64; 12] = [
+        0.1312004499419488073250102996E-01,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -0.1225156446376204440720569753E+01,
+        -0.4957589496572501915214079952E+00,
+        0.1664377182454986536961530415E+01,
+        -0.3503288487499736816886487290E+00,
+        0.3341791187130174790297318841E+00,
+        0.8192320648511571246570742613E-01,
+        -0.2235530786388629525884427845E-01,
+    ];
+}
+
+/// Integrates ẋ = f(t, x) from t to t + h with the DOP853 embedded pair (8th order, error
+/// estimated with its 5th- and 3rd-order embedded formulas as in Hairer's code, RMS norm of
+/// err_i / (atol + rtol·max(|x_i|, |x_new,i|))), landing exactly on t + h. Twelve stages per step;
+/// nothing is allocated. For smooth right-hand sides at tight tolerances it takes far fewer steps
+/// than [`dormand_prince`].
+///
+/// # Errors
+/// [`AdaptiveError::Rhs`] with the first error of `f`, or [`AdaptiveError::StepLimit`].
+pub fn dop853<const N: usize, E>(
+    mut f: impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    settings: &AdaptiveSettings,
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>> {
+    use dop853_tableau::{A, B, BHH, C, E};
+    let t_end = t0 + h;
+    let mut t = t0;
+    let mut x = *x0;
+    let mut dt = settings.first_step.min(h);
+    let mut stats = AdaptiveStats::default();
+    let mut k = [SVector::<f64, N>::zeros(); 12];
+    k[0] = f(t, &x).map_err(AdaptiveError::Rhs)?;
+    stats.evaluations += 1;
+    let mut attempts = 0;
+    while t < t_end {
+        attempts += 1;
+        if attempts > settings.max_steps || dt <= 1e-14 * t_end.abs().max(1.0) {
+            return Err(AdaptiveError::StepLimit { t });
+        }
+        let last = t + dt >= t_end - 1e-12 * dt;
+        if last {
+            dt = t_end - t;
+        }
+        for s in 1..12 {
+            let mut y = x;
+            for j in 0..s {
+                if A[s][j] != 0.0 {
+                    y += (dt * A[s][j]) * k[j];
+                }
+            }
+            k[s] = f(t + C[s] * dt, &y).map_err(AdaptiveError::Rhs)?;
+        }
+        stats.evaluations += 11;
+        let mut incr = SVector::<f64, N>::zeros();
+        let mut err5 = SVector::<f64, N>::zeros();
+        for s in 0..12 {
+            if B[s] != 0.0 {
+                incr += B[s] * k[s];
+            }
+            if E[s] != 0.0 {
+                err5 += E[s] * k[s];
+            }
+        }
+        let x_new = x + dt * incr;
+        let err3 = incr - BHH[0] * k[0] - BHH[1] * k[8] - BHH[2] * k[11];
+        let (mut e5, mut e3) = (0.0f64, 0.0f64);
+        for i in 0..N {
+            let sc = settings.atol + settings.rtol * x[i].abs().max(x_new[i].abs());
+            e5 += (err5[i] / sc).powi(2);
+            e3 += (err3[i] / sc).powi(2);
+        }
+        let mut deno = e5 + 0.01 * e3;
+        if deno <= 0.0 {
+            deno = 1.0;
+        }
+        let err = dt.abs() * e5 * (1.0 / (deno * N as f64)).sqrt();
+        if !err.is_finite() {
+            stats.rejected += 1;
+            dt *= 0.2;
+            continue;
+        }
+        // Hairer's controller: h_new = h / clamp(err^(1/8) / 0.9, 1/6, 3).
+        let fac = (err.powf(0.125) / 0.9).clamp(1.0 / 6.0, 1.0 / 0.333);
+        if err <= 1.0 {
+            stats.accepted += 1;
+            t = if last { t_end } else { t + dt };
+            x = x_new;
+            k[0] = f(t, &x).map_err(AdaptiveError::Rhs)?;
+            stats.evaluations += 1;
+            dt /= fac;
+        } else {
+            stats.rejected += 1;
+            dt /= fac.max(1.0);
+        }
+    }
+    Ok((x, stats))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,6 +381,47 @@ mod tests {
             let err = (x - SVector::<f64, 2>::new(1f64.cos(), -1f64.sin())).amax();
             assert!(err < 10.0 * tol, "tol {tol}: error {err:e} ({stats:?})");
         }
+    }
+
+    #[test]
+    fn dop853_meets_its_tolerance_is_eighth_order_and_handles_time_dependence() {
+        // Non-autonomous: ẋ = [cos t, −x₁ + sin t], exact x₁ = sin t, x₂ = ∫(sin t − sin t)… use
+        // ẋ₁ = cos t, ẋ₂ = x₁ → x₁ = sin t, x₂ = 1 − cos t.
+        let f = |t: f64, x: &SVector<f64, 2>| Ok::<_, ()>(SVector::<f64, 2>::new(t.cos(), x[0]));
+        let x0 = SVector::<f64, 2>::zeros();
+        let exact = SVector::<f64, 2>::new(2f64.sin(), 1.0 - 2f64.cos());
+        for tol in [1e-6, 1e-9, 1e-12] {
+            let s = AdaptiveSettings {
+                atol: tol,
+                rtol: tol,
+                ..AdaptiveSettings::default()
+            };
+            let (x, stats) = dop853(f, 0.0, &x0, 2.0, &s).expect("smooth");
+            assert!(
+                (x - exact).amax() < 10.0 * tol,
+                "tol {tol}: error {:e} ({stats:?})",
+                (x - exact).amax()
+            );
+        }
+        // Eighth order: with the error control switched off (huge tolerance) and a fixed first
+        // step, one step's error on the oscillator shrinks 2⁹ = 512× when the step is halved.
+        let g = |_t: f64, x: &SVector<f64, 2>| Ok::<_, ()>(SVector::<f64, 2>::new(x[1], -x[0]));
+        let one_step = |h: f64| {
+            let s = AdaptiveSettings {
+                atol: 1e30,
+                rtol: 0.0,
+                first_step: h,
+                max_steps: 10,
+            };
+            let (x, _) = dop853(g, 0.0, &SVector::<f64, 2>::new(1.0, 0.0), h, &s).expect("smooth");
+            (x - SVector::<f64, 2>::new(h.cos(), -h.sin())).amax()
+        };
+        let ratio = one_step(0.8) / one_step(0.4);
+        assert!(
+            (ratio.log2() - 9.0).abs() < 0.7,
+            "local order {}",
+            ratio.log2()
+        );
     }
 
     #[test]
