@@ -207,6 +207,11 @@ pub fn dormand_prince<const N: usize, E>(
 /// The DOP853 tableau (Dormand & Prince; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.10),
 /// as published in Hairer's `dop853.f`. Note c₁₂ = 1 (some ports print 0 there, which is wrong
 /// for a non-autonomous right-hand side; the test below would catch it).
+#[allow(
+    clippy::excessive_precision,
+    clippy::unreadable_literal,
+    reason = "the published tableau, digit for digit"
+)]
 mod dop853_tableau {
     // Dormand & Prince's DOP853 coefficients (Hairer, Nørsett & Wanner, Solving ODEs I, §II.10).
     #[rustfmt::skip]
