@@ -38,6 +38,89 @@ pub struct GridCell {
     pub summary: Summary,
 }
 
+/// How well a trajectory excites the 540 adaptive parameters: the singular values of the stacked
+/// regressor Φ (6 rows per sample, one column per entry of U₁ … U₁₅), computed with faer.
+#[derive(Clone, Debug, Serialize)]
+pub struct Identifiability {
+    /// Rows of Φ (6 × samples used).
+    pub rows: usize,
+    /// Parameters (540).
+    pub parameters: usize,
+    /// Columns of Φ that are zero along the whole trajectory (never excited).
+    pub zero_columns: usize,
+    /// Singular values of Φ with unit-norm nonzero columns, largest first.
+    pub singular_values: Vec<f64>,
+    /// Numerical rank: singular values above 1e-10 of the largest.
+    pub rank: usize,
+    /// Singular values below 1e-6 of the largest (weakly excited directions).
+    pub weak_directions: usize,
+}
+
+/// The identifiability study of the run's trajectory (every `stride`-th sample).
+///
+/// # Errors
+/// If the SVD fails.
+pub fn identifiability(
+    records: &[crate::simulate::Record],
+    mass: &vehicle_dynamics::Matrix6,
+    stride: usize,
+) -> Result<Identifiability, String> {
+    use sg_adaptive::regressor::phi_of;
+    use vehicle_dynamics::{Eta, Nu};
+    let m_inv = mass.try_inverse().ok_or("M is singular")?;
+    let samples: Vec<_> = records.iter().step_by(stride.max(1)).collect();
+    let rows = 6 * samples.len();
+    let n = sg_adaptive::N_ADAPTIVE * 36;
+    let mut phi_mat = faer::Mat::<f64>::zeros(rows, n);
+    for (s, r) in samples.iter().enumerate() {
+        let phi = phi_of(&Eta::from(r.eta), &Nu::from(r.nu));
+        for (k, p) in phi.iter().enumerate() {
+            for i in 0..6 {
+                for j in 0..6 {
+                    let col = k * 36 + i * 6 + j;
+                    if k < 13 {
+                        // ∂Ĝ_i/∂U_k[i][j] = φ_k[j].
+                        phi_mat[(6 * s + i, col)] = p[j];
+                    } else {
+                        // Ĝ = M⁻¹U φ: ∂Ĝ_r/∂U[i][j] = M⁻¹[r][i] φ[j].
+                        for rr in 0..6 {
+                            phi_mat[(6 * s + rr, col)] += m_inv[(rr, i)] * p[j];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut zero_columns = 0;
+    let mut kept = Vec::new();
+    for c in 0..n {
+        let norm = (0..rows)
+            .map(|r| phi_mat[(r, c)] * phi_mat[(r, c)])
+            .sum::<f64>()
+            .sqrt();
+        if norm == 0.0 {
+            zero_columns += 1;
+        } else {
+            kept.push((c, norm));
+        }
+    }
+    let scaled =
+        faer::Mat::<f64>::from_fn(rows, kept.len(), |r, j| phi_mat[(r, kept[j].0)] / kept[j].1);
+    let sv = scaled
+        .as_ref()
+        .singular_values()
+        .map_err(|e| format!("SVD failed: {e:?}"))?;
+    let top = sv.first().copied().unwrap_or(0.0);
+    Ok(Identifiability {
+        rows,
+        parameters: n,
+        zero_columns,
+        rank: sv.iter().filter(|s| **s > 1e-10 * top).count(),
+        weak_directions: sv.iter().filter(|s| **s < 1e-6 * top).count(),
+        singular_values: sv,
+    })
+}
+
 /// Everything the report contains, also written as `studies.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Studies {
@@ -53,6 +136,8 @@ pub struct Studies {
     pub second_vehicle: Vec<Row>,
     /// The τ₂ branch statistics against K_v.
     pub branches_vs_k_v: Vec<Row>,
+    /// How well the case study excites the adaptive parameters.
+    pub identifiability: Identifiability,
 }
 
 fn builtin(name: &str) -> Result<Vehicle, String> {
@@ -226,6 +311,8 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
         c.k_v = Gain::Scalar(k_v);
         branches_vs_k_v.push(row(&format!("K_v = {k_v}"), &go(&c, mass)?, band));
     }
+    let main = go(cfg, mass)?;
+    let identifiability = identifiability(&main.records, mass, 2)?;
     Ok(Studies {
         baselines,
         ablation,
@@ -233,6 +320,7 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
         noise,
         second_vehicle,
         branches_vs_k_v,
+        identifiability,
     })
 }
 
@@ -353,6 +441,32 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     }
     let _ = writeln!(s, "\n## Measurement noise\n\n{}", table(&st.noise));
     let _ = writeln!(s, "## A second vehicle\n\n{}", table(&st.second_vehicle));
+    let id = &st.identifiability;
+    let top = id.singular_values.first().copied().unwrap_or(0.0);
+    let smallest = id
+        .singular_values
+        .iter()
+        .rev()
+        .find(|x| **x > 1e-10 * top)
+        .copied()
+        .unwrap_or(0.0);
+    let _ = writeln!(s, "## Identifiability of the 540 adaptive parameters\n");
+    let _ = writeln!(
+        s,
+        "The stacked regressor Φ of the run ({} rows: 6 per sample, every 2nd sample; {} columns: the entries of U₁ … U₁₅), \
+         singular values by faer after scaling each nonzero column to unit norm: {} columns are never excited (zero along the whole path), \
+         the numerical rank of the other {} is {}, σ_max/σ_min over the rank is {:.1e}, and {} directions have σ < 1e-6 σ_max. \
+         Part of the null space is structural — the Coriolis regressors νₖν make U_k's column j and U_j's column k act on the same product νₖν_j, \
+         which alone accounts for 6 × 15 = 90 directions — so no trajectory determines all of U: the adaptation fits the one-step prediction, \
+         and U need not converge to U*.\n",
+        id.rows,
+        id.parameters,
+        id.zero_columns,
+        id.parameters - id.zero_columns,
+        id.rank,
+        top / smallest.max(1e-300),
+        id.weak_directions
+    );
     let _ = writeln!(s, "## Optimal and suboptimal τ₂ against K_v\n");
     let _ = writeln!(
         s,

@@ -170,3 +170,17 @@ fn atomic_writes_leave_nothing_on_failure() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_adaptive_parameters_are_not_all_identifiable_from_the_path() {
+    // Structure, not tuning: g₁ = [k; 0] and g₂ = [0; k] leave 2 × 18 entries of U₁₄, U₁₅ without
+    // a regressor, and νₖν_j = ν_jνₖ makes 6 × 15 pairs of Coriolis entries act identically, so
+    // the rank of the stacked regressor is at most 540 − 36 − 90 = 414.
+    let s = Scenario::paper().expect("valid");
+    let run = run_scenario(&s, RunOptions::default()).expect("valid");
+    let id = case_study::report::identifiability(&run.records, &s.controller_mass, 4).expect("svd");
+    assert_eq!(id.parameters, 540);
+    assert_eq!(id.zero_columns, 36);
+    assert!(id.rank <= 414 && id.rank > 300, "rank {}", id.rank);
+    assert!(id.singular_values.windows(2).all(|w| w[0] >= w[1]), "sorted");
+}

@@ -43,6 +43,11 @@ pub(crate) fn phi(packed: &SVector<f64, 24>) -> [Vector6; N_ADAPTIVE] {
     })
 }
 
+/// The 15 regressor vectors φ₁ … φ₁₅ of (19) at (η, ν) (see the module docs).
+pub fn phi_of(eta: &Eta, nu: &Nu) -> [Vector6; N_ADAPTIVE] {
+    phi(&pack(eta, nu))
+}
+
 /// ψ_k = Σ_i a_i φ_{k, n−i+1}: the regressors weighted by the Adams-Bashforth coefficients.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Psi(pub [Vector6; N_ADAPTIVE]);
