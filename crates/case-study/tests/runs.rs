@@ -182,5 +182,8 @@ fn the_adaptive_parameters_are_not_all_identifiable_from_the_path() {
     assert_eq!(id.parameters, 540);
     assert_eq!(id.zero_columns, 36);
     assert!(id.rank <= 414 && id.rank > 300, "rank {}", id.rank);
-    assert!(id.singular_values.windows(2).all(|w| w[0] >= w[1]), "sorted");
+    assert!(
+        id.singular_values.windows(2).all(|w| w[0] >= w[1]),
+        "sorted"
+    );
 }
