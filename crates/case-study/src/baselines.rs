@@ -72,6 +72,7 @@ impl ControlLaw for PidLaw {
             tau: Tau::from_vector(tau),
             branch: None,
             discriminant_is_noise: false,
+            saturated: false,
             u_norm: 0.0,
         })
     }

@@ -406,7 +406,8 @@ pub struct RunRow {
     pub index: u64,
     /// The sampled factors.
     pub factors: Vec<f64>,
-    /// converged, not_settled, diverged or failed.
+    /// converged, not_settled, saturated (completed with the actuator limits active; `time` is
+    /// the first saturated sample), diverged or failed.
     pub outcome: &'static str,
     /// When a diverged run stopped (s).
     pub time: Option<f64>,
@@ -554,10 +555,20 @@ fn run_one(
             row.cause = cause.clone();
         }
         Outcome::Completed => {
-            row.outcome = if sum.transient.is_some() {
-                "converged"
+            if let Some(first) = run.records.iter().find(|r| r.saturated) {
+                let steps = run.records.iter().filter(|r| r.saturated).count();
+                row.outcome = "saturated";
+                row.time = Some(first.t);
+                row.cause = format!(
+                    "actuator limits active in {steps} of {} periods",
+                    run.records.len()
+                );
             } else {
-                "not_settled"
+                row.outcome = if sum.transient.is_some() {
+                    "converged"
+                } else {
+                    "not_settled"
+                };
             }
         }
     }
@@ -976,10 +987,16 @@ fn read_columns(path: &Path, n_factors: usize, expected_rows: usize) -> Result<C
     );
     let stride = expected_rows.div_ceil(MAX_SCATTER).max(1);
     let mut c = Columns {
-        outcomes: ["converged", "not_settled", "diverged", "failed"]
-            .iter()
-            .map(|s| ((*s).to_owned(), 0))
-            .collect(),
+        outcomes: [
+            "converged",
+            "not_settled",
+            "saturated",
+            "diverged",
+            "failed",
+        ]
+        .iter()
+        .map(|s| ((*s).to_owned(), 0))
+        .collect(),
         runs: 0,
         transient: Vec::new(),
         residual_median: Vec::new(),

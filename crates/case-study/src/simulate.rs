@@ -21,6 +21,8 @@ pub struct LawOutput {
     pub branch: Option<Branch>,
     /// The discriminant was rounding noise.
     pub discriminant_is_noise: bool,
+    /// The actuator limits clipped τ.
+    pub saturated: bool,
     /// ‖U‖ (adaptive laws only).
     pub u_norm: f64,
 }
@@ -62,6 +64,7 @@ impl ControlLaw for SgLaw {
             tau: o.tau,
             branch: Some(o.diagnostics.branch),
             discriminant_is_noise: o.diagnostics.discriminant_is_noise,
+            saturated: o.diagnostics.saturated,
             u_norm: o.diagnostics.u_norm,
         })
     }
@@ -92,6 +95,8 @@ pub struct Record {
     pub branch: Option<Branch>,
     /// The discriminant was rounding noise.
     pub discriminant_is_noise: bool,
+    /// The actuator limits clipped τ.
+    pub saturated: bool,
     /// ‖U‖.
     pub u_norm: f64,
     /// |η̇_r| of the linear part (m/s): 0 while holding.
@@ -225,6 +230,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
             q: eta_tilde.norm_squared() + v_tilde.norm_squared(),
             branch: out.branch,
             discriminant_is_noise: out.discriminant_is_noise,
+            saturated: out.saturated,
             u_norm: out.u_norm,
             ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
         });

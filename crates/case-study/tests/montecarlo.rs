@@ -211,3 +211,28 @@ fn the_example_spec_file_is_the_default_sweep() {
         SweepSpec::paper()
     );
 }
+
+#[test]
+fn runs_that_hit_the_actuator_limits_are_reported_as_saturated() {
+    // A scenario whose controller may use at most 20 N / 1 N m: the start from an offset saturates.
+    let dir = tmp("sat");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let scenario = case_study::scenario::DEFAULT_SCENARIO.replacen(
+        "period: 0.1,",
+        "period: 0.1,\n        saturation: Some((20.0, 20.0, 20.0, 1.0, 1.0, 1.0)),",
+        1,
+    );
+    std::fs::write(dir.join("sat.ron"), scenario).expect("write");
+    let mut spec = small_spec();
+    spec.scenario = case_study::montecarlo::BaseScenario::File("sat.ron".into());
+    let out = dir.join("out");
+    sweep(&spec, 3, 3, Some(&dir), &options(&out, 2, (0, 1))).expect("sweep");
+    let csv = String::from_utf8(read(&out, "runs.csv")).expect("utf8");
+    for line in csv.lines().skip(1) {
+        assert!(
+            line.contains(",saturated,") && line.contains("actuator limits active in"),
+            "{line}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
