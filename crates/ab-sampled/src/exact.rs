@@ -209,42 +209,48 @@ impl ExactSampler {
                 let n = ((h / max_substep).ceil() as usize).max(1);
                 rk4_substeps(f, t, &x.to_vector(), h, n)?
             }
-            Method::DormandPrince { tolerance } => {
-                let settings = AdaptiveSettings {
-                    atol: tolerance,
-                    rtol: tolerance,
-                    first_step: h,
-                    max_steps: 100_000,
-                };
-                match dormand_prince(f, t, &x.to_vector(), h, &settings) {
-                    Ok((y, _)) => y,
-                    Err(AdaptiveError::Rhs(e)) => return Err(e),
-                    Err(AdaptiveError::StepLimit { t }) => {
-                        return Err(SampledError::StepLimit { t });
-                    }
-                }
-            }
-            Method::Dop853 { tolerance } => {
-                let settings = AdaptiveSettings {
-                    atol: tolerance,
-                    rtol: tolerance,
-                    first_step: h,
-                    max_steps: 100_000,
-                };
-                match dop853(f, t, &x.to_vector(), h, &settings) {
-                    Ok((y, _)) => y,
-                    Err(AdaptiveError::Rhs(e)) => return Err(e),
-                    Err(AdaptiveError::StepLimit { t }) => {
-                        return Err(SampledError::StepLimit { t });
-                    }
-                }
-            }
+            Method::DormandPrince { tolerance } => adaptive_result(dormand_prince(
+                f,
+                t,
+                &x.to_vector(),
+                h,
+                &adaptive_settings(tolerance, h),
+            ))?,
+            Method::Dop853 { tolerance } => adaptive_result(dop853(
+                f,
+                t,
+                &x.to_vector(),
+                h,
+                &adaptive_settings(tolerance, h),
+            ))?,
         };
         let out = State::from_vector(&y);
         if !out.is_finite() {
             return Err(SampledError::NonFinite { t: t + h });
         }
         Ok(out)
+    }
+}
+
+fn adaptive_settings(tolerance: f64, h: f64) -> AdaptiveSettings {
+    AdaptiveSettings {
+        atol: tolerance,
+        rtol: tolerance,
+        first_step: h,
+        max_steps: 100_000,
+    }
+}
+
+fn adaptive_result(
+    r: Result<
+        (SVector<f64, 12>, vehicle_dynamics::integrate::AdaptiveStats),
+        AdaptiveError<SampledError>,
+    >,
+) -> Result<SVector<f64, 12>, SampledError> {
+    match r {
+        Ok((y, _)) => Ok(y),
+        Err(AdaptiveError::Rhs(e)) => Err(e),
+        Err(AdaptiveError::StepLimit { t }) => Err(SampledError::StepLimit { t }),
     }
 }
 

@@ -8,9 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::Serialize;
 use sg_adaptive::{Branch, Controller, ControllerConfig, Measurement, ReferencePoint};
-use vehicle_dynamics::{
-    Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, j_inverse, j_matrix,
-};
+use vehicle_dynamics::{Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, j_inverse};
 
 /// What a control law produced at one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -191,9 +189,9 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                 records,
             );
         }
-        let (j_inv, _) = match (j_inverse(&x.eta), j_matrix(&x.eta)) {
-            (Ok(a), Ok(b)) => (a, b),
-            (Err(e), _) | (_, Err(e)) => return diverged(t, e.to_string(), records),
+        let j_inv = match j_inverse(&x.eta) {
+            Ok(j) => j,
+            Err(e) => return diverged(t, e.to_string(), records),
         };
         let mut measurement = Measurement {
             eta: x.eta,
