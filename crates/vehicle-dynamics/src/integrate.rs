@@ -89,6 +89,79 @@ pub enum AdaptiveError<E> {
     },
 }
 
+/// One attempted step of an embedded pair: the candidate state, its error norm (≤ 1 accepts) and,
+/// for a first-same-as-last pair, f at the candidate.
+struct Trial<const N: usize> {
+    x_new: SVector<f64, N>,
+    err: f64,
+    k_end: Option<SVector<f64, N>>,
+}
+
+/// The step-size loop shared by the embedded pairs: step limits, landing exactly on t + h,
+/// rejection of non-finite error estimates, acceptance at err ≤ 1 and the pair's own step-size
+/// rule `next_dt(dt, err, accepted)`. `trial` takes f, (t, x), f(t, x) and dt; it makes
+/// `stages` evaluations of f.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "a private driver with one caller per pair"
+)]
+fn embedded_pair<const N: usize, E, F>(
+    mut f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    settings: &AdaptiveSettings,
+    stages: usize,
+    mut trial: impl FnMut(&mut F, f64, &SVector<f64, N>, &SVector<f64, N>, f64) -> Result<Trial<N>, E>,
+    next_dt: impl Fn(f64, f64, bool) -> f64,
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    let t_end = t0 + h;
+    let mut t = t0;
+    let mut x = *x0;
+    let mut dt = settings.first_step.min(h);
+    let mut stats = AdaptiveStats::default();
+    let mut k_start = f(t, &x).map_err(AdaptiveError::Rhs)?;
+    stats.evaluations += 1;
+    let mut attempts = 0;
+    while t < t_end {
+        attempts += 1;
+        if attempts > settings.max_steps || dt <= 1e-14 * t_end.abs().max(1.0) {
+            return Err(AdaptiveError::StepLimit { t });
+        }
+        let last = t + dt >= t_end - 1e-12 * dt;
+        if last {
+            dt = t_end - t;
+        }
+        let step = trial(&mut f, t, &x, &k_start, dt).map_err(AdaptiveError::Rhs)?;
+        stats.evaluations += stages;
+        if !step.err.is_finite() {
+            stats.rejected += 1;
+            dt *= 0.2;
+            continue;
+        }
+        if step.err <= 1.0 {
+            stats.accepted += 1;
+            t = if last { t_end } else { t + dt };
+            x = step.x_new;
+            k_start = match step.k_end {
+                Some(k) => k,
+                None => {
+                    stats.evaluations += 1;
+                    f(t, &x).map_err(AdaptiveError::Rhs)?
+                }
+            };
+            dt = next_dt(dt, step.err, true);
+        } else {
+            stats.rejected += 1;
+            dt = next_dt(dt, step.err, false);
+        }
+    }
+    Ok((x, stats))
+}
+
 /// Integrates ẋ = f(t, x) from t to t + h with the Dormand–Prince 5(4) embedded pair (Dormand &
 /// Prince 1980; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.5), local extrapolation (the
 /// fifth-order solution is propagated), and the standard step-size controller on the max norm of
@@ -100,13 +173,16 @@ pub enum AdaptiveError<E> {
 ///
 /// # Errors
 /// [`AdaptiveError::Rhs`] with the first error of `f`, or [`AdaptiveError::StepLimit`].
-pub fn dormand_prince<const N: usize, E>(
-    mut f: impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+pub fn dormand_prince<const N: usize, E, F>(
+    f: F,
     t0: f64,
     x0: &SVector<f64, N>,
     h: f64,
     settings: &AdaptiveSettings,
-) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>> {
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
     // Butcher tableau of DOPRI5.
     const C2: f64 = 1.0 / 5.0;
     const C3: f64 = 3.0 / 10.0;
@@ -140,68 +216,47 @@ pub fn dormand_prince<const N: usize, E>(
     const E6: f64 = 22.0 / 525.0;
     const E7: f64 = -1.0 / 40.0;
 
-    let t_end = t0 + h;
-    let mut t = t0;
-    let mut x = *x0;
-    let mut dt = settings.first_step.min(h);
-    let mut stats = AdaptiveStats::default();
-    let mut k1 = f(t, &x).map_err(AdaptiveError::Rhs)?;
-    stats.evaluations += 1;
-    let mut attempts = 0;
-    while t < t_end {
-        attempts += 1;
-        if attempts > settings.max_steps || dt <= 1e-14 * t_end.abs().max(1.0) {
-            return Err(AdaptiveError::StepLimit { t });
-        }
-        let last = t + dt >= t_end - 1e-12 * dt;
-        if last {
-            dt = t_end - t;
-        }
-        let k2 = f(t + C2 * dt, &(x + dt * (A21 * k1))).map_err(AdaptiveError::Rhs)?;
-        let k3 = f(t + C3 * dt, &(x + dt * (A31 * k1 + A32 * k2))).map_err(AdaptiveError::Rhs)?;
-        let k4 = f(t + C4 * dt, &(x + dt * (A41 * k1 + A42 * k2 + A43 * k3)))
-            .map_err(AdaptiveError::Rhs)?;
+    let trial = |f: &mut F, t: f64, x: &SVector<f64, N>, k1: &SVector<f64, N>, dt: f64| {
+        let k1 = *k1;
+        let k2 = f(t + C2 * dt, &(x + dt * (A21 * k1)))?;
+        let k3 = f(t + C3 * dt, &(x + dt * (A31 * k1 + A32 * k2)))?;
+        let k4 = f(t + C4 * dt, &(x + dt * (A41 * k1 + A42 * k2 + A43 * k3)))?;
         let k5 = f(
             t + C5 * dt,
             &(x + dt * (A51 * k1 + A52 * k2 + A53 * k3 + A54 * k4)),
-        )
-        .map_err(AdaptiveError::Rhs)?;
+        )?;
         let k6 = f(
             t + dt,
             &(x + dt * (A61 * k1 + A62 * k2 + A63 * k3 + A64 * k4 + A65 * k5)),
-        )
-        .map_err(AdaptiveError::Rhs)?;
+        )?;
         let x_new = x + dt * (B1 * k1 + B3 * k3 + B4 * k4 + B5 * k5 + B6 * k6);
-        let k7 = f(t + dt, &x_new).map_err(AdaptiveError::Rhs)?;
-        stats.evaluations += 6;
+        let k7 = f(t + dt, &x_new)?;
         let err_vec = dt * (E1 * k1 + E3 * k3 + E4 * k4 + E5 * k5 + E6 * k6 + E7 * k7);
         let mut err = 0.0f64;
         for i in 0..N {
             let sc = settings.atol + settings.rtol * x[i].abs().max(x_new[i].abs());
             err = err.max(err_vec[i].abs() / sc);
         }
-        if !err.is_finite() {
-            stats.rejected += 1;
-            dt *= 0.2;
-            continue;
-        }
+        // First same as last: k7 is f at the new point.
+        Ok(Trial {
+            x_new,
+            err,
+            k_end: Some(k7),
+        })
+    };
+    let next_dt = |dt: f64, err: f64, accepted: bool| {
         let factor = if err == 0.0 {
             5.0
         } else {
             (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
         };
-        if err <= 1.0 {
-            stats.accepted += 1;
-            t = if last { t_end } else { t + dt };
-            x = x_new;
-            k1 = k7; // first same as last
-            dt *= factor;
+        if accepted {
+            dt * factor
         } else {
-            stats.rejected += 1;
-            dt *= factor.min(1.0);
+            dt * factor.min(1.0)
         }
-    }
-    Ok((x, stats))
+    };
+    embedded_pair(f, t0, x0, h, settings, 6, trial, next_dt)
 }
 
 /// The DOP853 tableau (Dormand & Prince; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.10),
@@ -286,42 +341,29 @@ mod dop853_tableau {
 ///
 /// # Errors
 /// [`AdaptiveError::Rhs`] with the first error of `f`, or [`AdaptiveError::StepLimit`].
-pub fn dop853<const N: usize, E>(
-    mut f: impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+pub fn dop853<const N: usize, E, F>(
+    f: F,
     t0: f64,
     x0: &SVector<f64, N>,
     h: f64,
     settings: &AdaptiveSettings,
-) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>> {
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
     use dop853_tableau::{A, B, BHH, C, E};
-    let t_end = t0 + h;
-    let mut t = t0;
-    let mut x = *x0;
-    let mut dt = settings.first_step.min(h);
-    let mut stats = AdaptiveStats::default();
-    let mut k = [SVector::<f64, N>::zeros(); 12];
-    k[0] = f(t, &x).map_err(AdaptiveError::Rhs)?;
-    stats.evaluations += 1;
-    let mut attempts = 0;
-    while t < t_end {
-        attempts += 1;
-        if attempts > settings.max_steps || dt <= 1e-14 * t_end.abs().max(1.0) {
-            return Err(AdaptiveError::StepLimit { t });
-        }
-        let last = t + dt >= t_end - 1e-12 * dt;
-        if last {
-            dt = t_end - t;
-        }
+    let trial = |f: &mut F, t: f64, x: &SVector<f64, N>, k0: &SVector<f64, N>, dt: f64| {
+        let mut k = [SVector::<f64, N>::zeros(); 12];
+        k[0] = *k0;
         for s in 1..12 {
-            let mut y = x;
+            let mut y = *x;
             for j in 0..s {
                 if A[s][j] != 0.0 {
                     y += (dt * A[s][j]) * k[j];
                 }
             }
-            k[s] = f(t + C[s] * dt, &y).map_err(AdaptiveError::Rhs)?;
+            k[s] = f(t + C[s] * dt, &y)?;
         }
-        stats.evaluations += 11;
         let mut incr = SVector::<f64, N>::zeros();
         let mut err5 = SVector::<f64, N>::zeros();
         for s in 0..12 {
@@ -345,26 +387,22 @@ pub fn dop853<const N: usize, E>(
             deno = 1.0;
         }
         let err = dt.abs() * e5 * (1.0 / (deno * N as f64)).sqrt();
-        if !err.is_finite() {
-            stats.rejected += 1;
-            dt *= 0.2;
-            continue;
-        }
-        // Hairer's controller: h_new = h / clamp(err^(1/8) / 0.9, 1/6, 3).
+        Ok(Trial {
+            x_new,
+            err,
+            k_end: None,
+        })
+    };
+    // Hairer's controller: h_new = h / clamp(err^(1/8) / 0.9, 1/6, 3).
+    let next_dt = |dt: f64, err: f64, accepted: bool| {
         let fac = (err.powf(0.125) / 0.9).clamp(1.0 / 6.0, 1.0 / 0.333);
-        if err <= 1.0 {
-            stats.accepted += 1;
-            t = if last { t_end } else { t + dt };
-            x = x_new;
-            k[0] = f(t, &x).map_err(AdaptiveError::Rhs)?;
-            stats.evaluations += 1;
-            dt /= fac;
+        if accepted {
+            dt / fac
         } else {
-            stats.rejected += 1;
-            dt /= fac.max(1.0);
+            dt / fac.max(1.0)
         }
-    }
-    Ok((x, stats))
+    };
+    embedded_pair(f, t0, x0, h, settings, 11, trial, next_dt)
 }
 
 #[cfg(test)]
