@@ -58,62 +58,52 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         ..smooth_in
     };
 
-    println!(
-        "{}",
-        convergence_study(
-            &format!(
+    let cases = [
+        (
+            format!(
                 "## 1. Smooth problem: {}, smooth input, model (6)",
                 smooth.name()
             ),
-            &Plant::new(&smooth),
-            &sampler,
+            &smooth,
             &smooth_in,
-            &orders,
-            &hs,
-            InputModel::Paper
-        )?
-    );
-    println!(
-        "{}",
-        convergence_study(
-            &format!("## 2. {}, smooth input, model (6)", real.name()),
-            &Plant::new(&real),
-            &sampler,
+            InputModel::Paper,
+        ),
+        (
+            format!("## 2. {}, smooth input, model (6)", real.name()),
+            &real,
             &smooth_in,
-            &orders,
-            &hs,
-            InputModel::Paper
-        )?
-    );
-    println!(
-        "{}",
-        convergence_study(
-            &format!(
+            InputModel::Paper,
+        ),
+        (
+            format!(
                 "## 3a. {}, zero-order-held input, the paper's model (6)",
                 real.name()
             ),
-            &Plant::new(&real),
-            &sampler,
+            &real,
             &held_in,
-            &orders,
-            &hs,
-            InputModel::Paper
-        )?
-    );
-    println!(
-        "{}",
-        convergence_study(
-            &format!(
+            InputModel::Paper,
+        ),
+        (
+            format!(
                 "## 3b. {}, zero-order-held input, ZOH-consistent model (AB on Ḡ, input h M⁻¹τ_n)",
                 real.name()
             ),
-            &Plant::new(&real),
-            &sampler,
+            &real,
             &held_in,
+            InputModel::ZeroOrderHold,
+        ),
+    ];
+    for (title, vehicle, trajectory, model) in cases {
+        let table = convergence_study(
+            &title,
+            &Plant::new(vehicle),
+            &sampler,
+            trajectory,
             &orders,
             &hs,
-            InputModel::ZeroOrderHold
-        )?
-    );
+            model,
+        )?;
+        println!("{table}");
+    }
     Ok(())
 }
