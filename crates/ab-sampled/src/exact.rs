@@ -10,8 +10,8 @@
 //! ~1e-6 per 0.1 s period along the case study (2e-7 on a vigorous test trajectory), far from the
 //! 1e-9 target, in the periods that contain a zero crossing or the start-up from rest. An embedded
 //! pair estimates its error in every step and shortens the steps only there. Dormand–Prince 5(4)
-//! ([`vehicle_dynamics::integrate::dormand_prince`]) holds 1e-9 at tolerance 3e-12 for ~4.4 µs
-//! per period; DOP853 ([`vehicle_dynamics::integrate::dop853`]) takes far longer steps between
+//! ([`rk_integrators::dormand_prince`]) holds 1e-9 at tolerance 3e-12 for ~4.4 µs
+//! per period; DOP853 ([`rk_integrators::dop853`]) takes far longer steps between
 //! the kinks and holds it at tolerance 3e-13 for ~3.5 µs, so it is the default. The fixed-step
 //! RK4 ([`Method::Rk4`]) stays available: cheaper, and fine for smooth problems and plain
 //! simulation. All are hand-written on nalgebra stack vectors and allocate nothing. (A general ODE
@@ -25,9 +25,7 @@
 
 use crate::SampledError;
 use nalgebra::SVector;
-use vehicle_dynamics::integrate::{
-    AdaptiveError, AdaptiveSettings, dop853, dormand_prince, rk4_substeps,
-};
+use rk_integrators::{AdaptiveError, AdaptiveSettings, dop853, dormand_prince, rk4_substeps};
 use vehicle_dynamics::{Plant, State, Tau, TimeFunction, VehicleModel};
 
 /// The integration method of an [`ExactSampler`].
@@ -242,10 +240,7 @@ fn adaptive_settings(tolerance: f64, h: f64) -> AdaptiveSettings {
 }
 
 fn adaptive_result(
-    r: Result<
-        (SVector<f64, 12>, vehicle_dynamics::integrate::AdaptiveStats),
-        AdaptiveError<SampledError>,
-    >,
+    r: Result<(SVector<f64, 12>, rk_integrators::AdaptiveStats), AdaptiveError<SampledError>>,
 ) -> Result<SVector<f64, 12>, SampledError> {
     match r {
         Ok((y, _)) => Ok(y),

@@ -6,7 +6,7 @@
 //! **local model errors** ε between them.
 //!
 //! ```
-//! use ab_sampled::{AbModel, ExactSampler, InputModel, StateSample};
+//! use ab_sampled::{AbModel, ExactSampler, InputModel, sample_plant};
 //! use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, Vehicle, VehicleModel};
 //! # let text = r#"( name: "box", source: "doc", mass: 10.0, inertia_cg: Diagonal((0.2, 0.3, 0.4)),
 //! #   r_g: (0.0, 0.0, 0.0), added_mass: Diagonal((2.0, 4.0, 6.0, 0.1, 0.1, 0.1)),
@@ -16,17 +16,17 @@
 //! let vehicle = Vehicle::from_ron_str(text, "box.ron")?;
 //! let plant = Plant::new(&vehicle);
 //! let (h, sampler) = (0.1, ExactSampler::default());
-//! let mut model = AbModel::new(2, h, InputModel::ZeroOrderHold)?;
+//! let mut model = AbModel::<6>::new(2, h, InputModel::ZeroOrderHold)?;
 //! let mut x = State::new(Eta::zeros(), Nu::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.1));
 //! let tau = Tau::new(5.0, 0.0, 0.0, 0.0, 0.0, 0.2);
 //! let minv_tau = vehicle.inverse_mass_matrix() * tau.as_vector();
 //! let mut worst = 0.0f64;
 //! for n in 0..50 {
 //!     let t = n as f64 * h;
-//!     model.push_sample(&StateSample::of_plant(&plant, t, &x)?);
-//!     let predicted = model.predict(&minv_tau)?;        // eqs (6)-(7)
+//!     let sample = sample_plant(&plant, t, &x)?;         // eqs (8)-(9)
+//!     let predicted = model.stage(sample).predict(&minv_tau); // eqs (6)-(7)
 //!     x = sampler.advance(&plant, t, &x, &tau, h)?;      // the exact sampled-data model
-//!     model.record_input(&minv_tau);
+//!     model.commit(sample, &minv_tau);
 //!     let eps_nu = x.nu.as_vector() - predicted.nu.as_vector(); // eq (11)
 //!     worst = worst.max(eps_nu.amax());
 //! }
@@ -38,25 +38,59 @@
 //! |---|---|
 //! | a_i, b_i (after (7)) | [`AbCoefficients`] (exact fractions, any order ≤ [`MAX_ORDER`]) |
 //! | exact sampled-data model | [`ExactSampler`] |
-//! | (6), (7), (10) | [`AbModel::predict`], [`AbModel::nu_increment_parts`], [`InputModel`] |
-//! | (8), (9) samples G, H | [`StateSample`] |
+//! | (6), (7), (10) | [`Staged::predict`], [`Staged::eta_next`], [`Staged::input_term`], [`InputModel`] (from `ab-model`) |
+//! | (8), (9) samples G, H | [`sample_plant`], [`StateSample`] |
 //! | (11), (12) ε | [`study::local_errors`], [`study::convergence_study`] |
 //!
 //! `cargo run --release -p ab-sampled --example convergence` prints the convergence tables.
 #![deny(missing_docs)]
 
-pub mod coefficients;
 pub mod exact;
-pub mod history;
-pub mod model;
 pub mod study;
 
-pub use coefficients::{AbCoefficients, MAX_ORDER, Rational};
+pub use ab_model::{
+    AbCoefficients, AbError, AbModel, History, InputModel, InputTerm, MAX_ORDER, Prediction,
+    Rational, Sample, Staged, StateSample, ab_increment,
+};
+/// The plant-free Adams-Bashforth layer (re-exported from `ab-model`).
+pub use ab_model::{coefficients, history, model};
 pub use exact::{EstimatedStep, ExactSampler, Method};
-pub use history::History;
-pub use model::{AbModel, InputModel, Prediction, StateSample, ab_increment};
 
-use vehicle_dynamics::KinematicsError;
+use vehicle_dynamics::{KinematicsError, Plant, State, Tau, TimeFunction, VehicleModel, j_matrix};
+
+/// Samples a plant at t_n for the Adams-Bashforth model: Ḡ from the plant's right-hand side with
+/// τ = 0 (eq 8 without the input, disturbances included), H = J(η)ν (eq 9; the current ν_c is not
+/// part of the model).
+///
+/// # Errors
+/// At the Euler singularity.
+pub fn sample_plant<V, Tc, Vc>(
+    plant: &Plant<V, Tc, Vc>,
+    t: f64,
+    x: &State,
+) -> Result<StateSample, KinematicsError>
+where
+    V: VehicleModel,
+    Tc: TimeFunction,
+    Vc: TimeFunction,
+{
+    let d = plant.derivative(t, x, &Tau::zeros())?;
+    Ok(StateSample {
+        eta: x.eta,
+        nu: x.nu,
+        h: j_matrix(&x.eta)? * x.nu.as_vector(),
+        data: d.fixed_rows::<6>(6).into_owned(),
+    })
+}
+
+impl From<AbError> for SampledError {
+    fn from(e: AbError) -> Self {
+        match e {
+            AbError::InvalidOrder { order, max } => Self::InvalidOrder { order, max },
+            AbError::InvalidStep { h } => Self::InvalidStep { h },
+        }
+    }
+}
 
 /// Why a sampled-data computation could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -75,9 +109,6 @@ pub enum SampledError {
         /// The value given.
         h: f64,
     },
-    /// A prediction was asked for before the first sample.
-    #[error("no sample yet: push the sample at t_n before predicting t_(n+1)")]
-    EmptyHistory,
     /// The kinematics failed (Euler singularity) at time `t`.
     #[error("at t = {t} s: {source}")]
     Kinematics {

@@ -21,7 +21,8 @@
 
 use crate::SampledError;
 use crate::exact::ExactSampler;
-use crate::model::{AbModel, InputModel, StateSample};
+use crate::model::{AbModel, InputModel};
+use crate::sample_plant;
 use std::fmt;
 use vehicle_dynamics::params::{Matrix6Spec, QuadraticDampingSpec};
 use vehicle_dynamics::{Plant, State, Tau, TimeFunction, Vector6, VehicleModel, VehicleParams};
@@ -93,7 +94,7 @@ where
     Vc: TimeFunction,
     F: Fn(f64) -> Tau,
 {
-    let mut model = AbModel::new(s, h, input_model)?;
+    let mut model = AbModel::<6>::new(s, h, input_model)?;
     let steps = (trajectory.duration / h).round() as usize;
     let m_inv = *plant.vehicle.inverse_mass_matrix();
     let mut x = trajectory.x0;
@@ -101,17 +102,17 @@ where
     for n in 0..steps {
         let t = n as f64 * h;
         let tau = (trajectory.input)(t);
-        let sample = StateSample::of_plant(plant, t, &x)
-            .map_err(|source| SampledError::Kinematics { t, source })?;
-        model.push_sample(&sample);
+        let sample =
+            sample_plant(plant, t, &x).map_err(|source| SampledError::Kinematics { t, source })?;
         let minv_tau = m_inv * tau.as_vector();
-        let order = model.effective_order();
-        let prediction = model.predict(&minv_tau)?;
+        let staged = model.stage(sample);
+        let order = staged.effective_order();
+        let prediction = staged.predict(&minv_tau);
         let next = match trajectory.kind {
             InputKind::Held => sampler.advance(plant, t, &x, &tau, h)?,
             InputKind::Smooth => sampler.advance_with_input(plant, t, &x, &trajectory.input, h)?,
         };
-        model.record_input(&minv_tau);
+        model.commit(sample, &minv_tau);
         out.push(LocalError {
             t: t + h,
             order,

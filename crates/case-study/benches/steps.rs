@@ -1,10 +1,11 @@
-//! Benchmarks (divan): one controller step (s = 1 and s = 4), one exact plant period, the
+//! Benchmarks (divan): one controller step (s = 1 and s = 4; with its diagnostics, `step`, and
+//! without, `step_lean`), one exact plant period, the
 //! Adams-Bashforth prediction, one closed-loop step and one full case-study run. The allocation
 //! profiler shows that the per-step paths allocate nothing.
 //!
 //! `cargo xtask bench` (or `cargo bench -p case-study --bench steps`). Not part of CI.
 
-use ab_sampled::{AbModel, ExactSampler, InputModel, Method, StateSample};
+use ab_sampled::{AbModel, ExactSampler, InputModel, Method, sample_plant};
 use case_study::{RunOptions, Scenario, run_scenario};
 use divan::{Bencher, black_box};
 use sg_adaptive::{Controller, ControllerConfig, Gain, Measurement};
@@ -76,6 +77,21 @@ fn controller_step(bencher: Bencher, order: usize) {
         .bench_local_refs(|c| black_box(c.step(black_box(&m), &r0, &r1)).map(|o| o.tau));
 }
 
+/// The same step without the diagnostics (`Controller::step_lean`): the same τ, bit for bit.
+#[divan::bench(args = [1, 4])]
+fn controller_step_lean(bencher: Bencher, order: usize) {
+    let (c, x, s, t) = warm_loop(order);
+    let h = c.period();
+    let (r0, r1) = (s.reference.at(t), s.reference.at(t + h));
+    let m = Measurement {
+        eta: x.eta,
+        nu: x.nu,
+    };
+    bencher
+        .with_inputs(|| c.clone())
+        .bench_local_refs(|c| black_box(c.step_lean(black_box(&m), &r0, &r1)).map(|o| o.tau));
+}
+
 fn samplers() -> [(&'static str, ExactSampler); 4] {
     [
         ("dop853_3e-13", ExactSampler::default()),
@@ -120,16 +136,18 @@ fn plant_period(bencher: Bencher, which: &str) {
 fn ab_prediction(bencher: Bencher, order: usize) {
     let s = scenario();
     let plant = Plant::new(&s.vehicle);
-    let mut model = AbModel::new(order, 0.1, InputModel::ZeroOrderHold).expect("valid");
+    let mut model = AbModel::<6>::new(order, 0.1, InputModel::ZeroOrderHold).expect("valid");
     let x = state();
-    let sample = StateSample::of_plant(&plant, 0.0, &x).expect("regular");
+    let sample = sample_plant(&plant, 0.0, &x).expect("regular");
     let u = s.vehicle.inverse_mass_matrix() * Tau::new(30.0, 2.0, 40.0, 0.1, -0.5, 0.2).as_vector();
     for _ in 0..order {
-        model.push_sample(&sample);
-        model.record_input(&u);
+        model.commit(sample, &u);
     }
-    model.push_sample(&sample);
-    bencher.bench_local(|| black_box(model.predict(black_box(&u))).map(|p| p.nu.u()));
+    bencher.bench_local(|| {
+        black_box(model.stage(black_box(sample)).predict(black_box(&u)))
+            .nu
+            .u()
+    });
 }
 
 /// One closed-loop period of the case study at t = 25 s (descent): the controller step (with its

@@ -20,13 +20,12 @@
 //! `step_bound: 1.0`, `saturation: None`, `initial_estimates: None` (all U_i = 0),
 //! `discriminant_tolerance: 1e-9`.
 
-use ab_sampled::{AbCoefficients, InputModel};
+use ab_model::{AbCoefficients, InputModel};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
 use thiserror::Error;
-use vehicle_dynamics::params::Matrix6Spec;
-use vehicle_dynamics::{Matrix6, Vector6};
+use vehicle_kinematics::{Matrix6, Matrix6Spec, Vector6};
 
 use crate::N_ADAPTIVE;
 use crate::quadratic::Tau2Rule;
@@ -187,7 +186,7 @@ pub struct ControllerConfig {
     pub order: usize,
     /// h, the sampling period (s).
     pub period: f64,
-    /// How the held input is credited in the ν model (see `ab_sampled::InputModel`). For s = 1
+    /// How the held input is credited in the ν model (see `ab_model::InputModel`). For s = 1
     /// the two are the same. Default: the ZOH-consistent model, since a digital controller holds
     /// its output (for s ≥ 2 the paper's (10) credits past inputs that no longer act).
     #[serde(default = "default_input_model")]

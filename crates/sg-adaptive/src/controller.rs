@@ -1,27 +1,48 @@
 //! The digital speed-gradient adaptive controller: one [`Controller::step`] per sampling period.
 //!
 //! What it is given — structurally, by its constructor and its step — is the inertia matrix M, the
-//! configuration (gains), the reference and the measured η, ν. It never sees C, D or g: the only
-//! model knowledge beyond M is the set of *computable* regressors of `vehicle_dynamics::regressors`.
+//! configuration (gains), the reference and the measured η, ν. It never sees C, D or g: the crate
+//! depends on `vehicle-kinematics` and `ab-model` only, neither of which can evaluate a plant, and
+//! the only model knowledge beyond M is the set of *computable* regressors of
+//! `vehicle_kinematics::regressors`.
 //!
-//! The step at t_n (see `docs/derivation.md` for every equation):
-//! 1. path errors (13)–(14) and Q (15);
-//! 2. the delayed speed-gradient update (28) of U₁ … U₁₅ from the ṽ measured now, which is the
-//!    ṽ_{n+1} of the previous step, normalised so that one update contracts the prediction error
-//!    by at most the factor (1 − κ_max);
-//! 3. the Adams-Bashforth prediction (7) of η_{n+1}, J_{n+1} and the reference velocity at t_{n+1};
-//! 4. τ₁ (18) with Σ a_i Ĝ (19), τ₂ from (27) or (42), τ = τ₁ + τ₂ (17), optional saturation.
+//! # Settings and state
+//! Following argmin's split of a solver's settings from its state, a [`Controller`] is its
+//! [`Settings`] (the validated configuration, M, M⁻¹ and what follows from them — fixed for the
+//! controller's life) and its [`ControllerState`] (U₁ … U₁₅, the Adams-Bashforth model with its
+//! histories, the pending speed-gradient update — what a period moves forward).
+//!
+//! # One period
+//! [`Controller::step`] reads as the paper's sequence (see `docs/derivation.md` for every
+//! equation); each step is a small function named after its equations:
+//! 1. [`Settings::path_errors`] — η̃, ṽ and Q, (13)–(15);
+//! 2. [`Settings::speed_gradient_update`] — the delayed update (28) of U₁ … U₁₅ from the ṽ
+//!    measured now, which is the ṽ_{n+1} of the previous period, normalised so that one update
+//!    contracts the prediction error by at most the factor (1 − κ_max);
+//! 3. the sample at t_n staged in the [`AbModel`]: the η prediction (7) and the input terms of
+//!    the ν model (10) come from `ab-model`, the one implementation of those equations;
+//!    [`Settings::predicted_reference`] — η̃_{n+1} and ν_{r,n+1} from (7) and (14);
+//! 4. [`Settings::estimate_g`] — Σ aᵢ Ĝ of (19) with this period's update;
+//!    [`Settings::tau1`] — τ₁ of (18);
+//! 5. [`Settings::quadratic`] — ā, b̄, c̄ of (24)–(26); [`choose_tau2`] — τ₂ of (27)/(42);
+//! 6. [`Settings::saturate`] — the optional actuator limits;
+//! 7. the commit: the update applied, the sample and the applied input stored.
+//!
+//! Nothing is written to the state before every fallible step has succeeded, so a failed step
+//! leaves the controller as it was. The diagnostics that only a reader needs (‖U‖, the predicted
+//! ΔQ's quadratic forms) are computed by [`Controller::step`] and skipped by
+//! [`Controller::step_lean`]; both give bit-identical τ.
 
 use crate::N_ADAPTIVE;
 use crate::config::{ConfigError, ControllerConfig};
-use crate::quadratic::{Branch, Quadratic, Tau2Rule, choose_tau2};
+use crate::quadratic::{Branch, Quadratic, Tau2, Tau2Rule, choose_tau2};
 use crate::regressor::{Psi, pack};
-use ab_sampled::{History, InputModel, MAX_ORDER};
+use ab_model::{AbModel, InputModel, InputTerm, Sample, Staged};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-use vehicle_dynamics::kinematics::j_matrix_and_inverse;
-use vehicle_dynamics::{Eta, KinematicsError, Matrix6, Nu, Tau, Vector6, j_inverse};
-
+use vehicle_kinematics::{
+    Eta, KinematicsError, Matrix6, Nu, Tau, Vector6, j_inverse, j_matrix_and_inverse,
+};
 /// A sample of the reference path: η_r and η̇_r at one instant (NED).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReferencePoint {
@@ -117,29 +138,76 @@ pub enum ControlError {
     },
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Pending {
-    psi: Psi,
-    /// g M⁻¹(τ_applied − τ_commanded): what the saturation added to ṽ_{n+1}.
-    saturation_offset: Vector6,
-    /// The ṽ_{n+1} predicted with e = 0: (I − gK_v)ṽ_n + g x.
-    predicted_v: Vector6,
-    q: f64,
+/// τ of one period without the diagnostics ([`Controller::step_lean`]): what a vehicle computer or
+/// a Monte Carlo sweep needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeanOutput {
+    /// τ_n to hold over [t_n, t_{n+1}) (after the optional saturation).
+    pub tau: Tau,
+    /// Which branch τ₂ came from.
+    pub branch: Branch,
+    /// The saturation clipped τ.
+    pub saturated: bool,
 }
 
-/// The controller: M, the gains and the adaptive state, moved through [`Controller::step`].
+/// The path errors of (13)–(15) at t_n, from the measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathErrors {
+    /// η̃ = η − η_r (13).
+    pub eta_tilde: Vector6,
+    /// ν_r = J(η)⁻¹(η̇_r − K_p η̃), the reference velocity of (14).
+    pub nu_ref: Vector6,
+    /// ṽ = ν − ν_r (14).
+    pub v_tilde: Vector6,
+    /// Q = |η̃|² + |ṽ|² (15).
+    pub q: f64,
+}
+
+/// η̃_{n+1} and ν_{r,n+1} at t_{n+1}, from the predicted pose (7).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PredictedReference {
+    /// η̃_{n+1} = η_{n+1} − η_r(t_{n+1}).
+    pub eta_tilde: Vector6,
+    /// ν_{r,n+1} = J(η_{n+1})⁻¹(η̇_r(t_{n+1}) − K_p η̃_{n+1}).
+    pub nu_ref: Vector6,
+}
+
+/// The speed-gradient update (28) made at t_n, in rank-one form: ΔU_k = v_k ψ_{k,n−1}ᵀ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Update {
+    /// v_k = 2σ Γ_k l_k (see [`Psi::gradient_factors`]).
+    pub v: [Vector6; N_ADAPTIVE],
+    /// ψ of the previous period, the other factor.
+    pub psi: Psi,
+    /// κ = 2 Σ_k |ψ_k|² ‖Γ̃_k‖.
+    pub kappa: f64,
+    /// σ = min(1, κ_max/κ) (1 when not normalised).
+    pub step_scale: f64,
+}
+
+/// What the previous period left for this one's delayed update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pending {
+    /// ψ at t_{n−1}.
+    pub psi: Psi,
+    /// g M⁻¹(τ_applied − τ_commanded): what the saturation added to ṽ_{n+1}.
+    pub saturation_offset: Vector6,
+    /// The ṽ_{n+1} predicted with e = 0: (I − gK_v)ṽ_n + g x.
+    pub predicted_v: Vector6,
+    /// Q at t_{n−1}.
+    pub q: f64,
+}
+
+/// The fixed part of a controller: the validated configuration, M, M⁻¹ and what follows from
+/// them. Built once by [`Controller::new`]; never changed by a step.
 #[derive(Clone, Debug)]
-pub struct Controller {
-    order: usize,
+pub struct Settings {
     h: f64,
-    input_model: InputModel,
     tau2_rule: Tau2Rule,
     saturation: Option<[f64; 6]>,
     step_bound: f64,
     normalised: bool,
     discriminant_tolerance: f64,
-    // startup[k - 1][..k] = β of order k.
-    startup: [[f64; MAX_ORDER]; MAX_ORDER],
     mass: Matrix6,
     m_inv: Matrix6,
     k_p: Matrix6,
@@ -149,12 +217,47 @@ pub struct Controller {
     gamma_scalar: [Option<f64>; N_ADAPTIVE],
     // ‖Γ̃_k‖₂: Γ_k for k ≤ 13, M⁻¹Γ_k M⁻ᵀ for 14, 15 (their effect on Ĝ).
     gamma_effect: [f64; N_ADAPTIVE],
+}
+
+/// The evolving part of a controller: what one period moves forward.
+#[derive(Clone, Debug)]
+pub struct ControllerState {
     u: [Matrix6; N_ADAPTIVE],
-    regressors: History<24>,
-    h_hist: History<6>,
-    inputs: History<6>,
+    /// The Adams-Bashforth model (7)/(10); its per-sample data are the packed regressors of (19).
+    model: AbModel<24>,
     pending: Option<Pending>,
     steps: u64,
+}
+
+impl ControllerState {
+    /// U₁ … U₁₅.
+    pub fn estimates(&self) -> &[Matrix6; N_ADAPTIVE] {
+        &self.u
+    }
+    /// The Adams-Bashforth model with its histories.
+    pub fn model(&self) -> &AbModel<24> {
+        &self.model
+    }
+    /// What the last period left for the next update (None before the first step).
+    pub fn pending(&self) -> Option<&Pending> {
+        self.pending.as_ref()
+    }
+    /// How many steps have been taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// ‖U‖: the Frobenius norm over all 15 matrices.
+    pub fn u_norm(&self) -> f64 {
+        self.u.iter().map(|m| m.norm_squared()).sum::<f64>().sqrt()
+    }
+}
+
+/// The controller: its [`Settings`] and its [`ControllerState`], moved through
+/// [`Controller::step`].
+#[derive(Clone, Debug)]
+pub struct Controller {
+    settings: Settings,
+    state: ControllerState,
 }
 
 fn spectral_norm_sym(m: &Matrix6) -> f64 {
@@ -162,6 +265,224 @@ fn spectral_norm_sym(m: &Matrix6) -> f64 {
         .symmetric_eigenvalues()
         .iter()
         .fold(0.0f64, |a, e| a.max(e.abs()))
+}
+
+impl Settings {
+    /// The sampling period h.
+    pub fn period(&self) -> f64 {
+        self.h
+    }
+    /// The inertia matrix M the controller was given.
+    pub fn mass_matrix(&self) -> &Matrix6 {
+        &self.mass
+    }
+    /// K_p of (14), as used.
+    pub fn k_p(&self) -> &Matrix6 {
+        &self.k_p
+    }
+    /// K_v of (18), as used.
+    pub fn k_v(&self) -> &Matrix6 {
+        &self.k_v
+    }
+
+    /// η̃, ν_r, ṽ and Q at t_n (13)–(15), given J(η_{t_n})⁻¹ of the measured pose.
+    pub fn path_errors(
+        &self,
+        measurement: &Measurement,
+        reference: &ReferencePoint,
+        j_inv: &Matrix6,
+    ) -> PathErrors {
+        let eta_tilde = measurement.eta.as_vector() - reference.eta.as_vector();
+        let nu_ref = j_inv * (reference.eta_dot - self.k_p * eta_tilde);
+        let v_tilde = measurement.nu.as_vector() - nu_ref;
+        PathErrors {
+            eta_tilde,
+            nu_ref,
+            v_tilde,
+            q: eta_tilde.norm_squared() + v_tilde.norm_squared(),
+        }
+    }
+
+    /// The delayed speed-gradient update (28), from the ṽ measured now (the previous period's
+    /// ṽ_{n+1}): −σΓ_k ∂ΔQ/∂U_k = 2σ Γ_k l_k ψ_kᵀ, rank one per matrix, with the normalisation
+    /// σ = min(1, κ_max/κ) (see `docs/derivation.md`). None at the first step.
+    pub fn speed_gradient_update(
+        &self,
+        pending: Option<&Pending>,
+        errors: &PathErrors,
+    ) -> Option<Update> {
+        let p = pending?;
+        let residual = errors.v_tilde - p.saturation_offset;
+        let norms = p.psi.norms_squared();
+        let kappa = 2.0
+            * (0..N_ADAPTIVE)
+                .map(|k| norms[k] * self.gamma_effect[k])
+                .sum::<f64>();
+        let step_scale = if self.normalised && kappa > self.step_bound {
+            self.step_bound / kappa
+        } else {
+            1.0
+        };
+        let l = p.psi.gradient_factors(&residual, &self.m_inv);
+        let v = core::array::from_fn(|k| match self.gamma_scalar[k] {
+            Some(g) => (2.0 * step_scale * g) * l[k],
+            None => (2.0 * step_scale) * (self.gamma[k] * l[k]),
+        });
+        Some(Update {
+            v,
+            psi: p.psi,
+            kappa,
+            step_scale,
+        })
+    }
+
+    /// η̃_{n+1} and ν_{r,n+1} from the pose η_{n+1} of (7) and the reference at t_{n+1}.
+    ///
+    /// # Errors
+    /// [`KinematicsError`] when J(η_{n+1}) is singular.
+    pub fn predicted_reference(
+        &self,
+        eta_next: &Eta,
+        reference_next: &ReferencePoint,
+    ) -> Result<PredictedReference, KinematicsError> {
+        let eta_tilde = eta_next.as_vector() - reference_next.eta.as_vector();
+        let j_next_inv = j_inverse(eta_next)?;
+        Ok(PredictedReference {
+            eta_tilde,
+            nu_ref: j_next_inv * (reference_next.eta_dot - self.k_p * eta_tilde),
+        })
+    }
+
+    /// Σ aᵢ Ĝ_{t_{n−i+1}} of (19) = Σ_{k≤13} U_k ψ_k + M⁻¹(U₁₄ψ₁₄ + U₁₅ψ₁₅), with U after this
+    /// period's update (which is not applied to the state yet: its effect Σ_k v_k (ψ_{k,n−1}·ψ_k)
+    /// is added here).
+    pub fn estimate_g(
+        &self,
+        u: &[Matrix6; N_ADAPTIVE],
+        psi: &Psi,
+        update: Option<&Update>,
+    ) -> Vector6 {
+        let mut g_hat = psi.weighted_estimate(u, &self.m_inv);
+        if let Some(up) = update {
+            let mut inner = Vector6::zeros();
+            let mut outer = Vector6::zeros();
+            for (k, (vk, (pk, qk))) in up.v.iter().zip(up.psi.0.iter().zip(&psi.0)).enumerate() {
+                let c = pk.dot(qk);
+                if k < 13 {
+                    inner += c * vk;
+                } else {
+                    outer += c * vk;
+                }
+            }
+            g_hat += inner + self.m_inv * outer;
+        }
+        g_hat
+    }
+
+    /// τ₁ of (18) through the ν model (10): g M⁻¹τ₁ = −g K_v ṽ − ν_{r,n} + ν_{r,n+1} − Σ aᵢ Ĝ − P,
+    /// with g and P the input gain and the past-input term of (10).
+    pub fn tau1(
+        &self,
+        errors: &PathErrors,
+        next: &PredictedReference,
+        g_hat: &Vector6,
+        input: &InputTerm,
+    ) -> Vector6 {
+        let g = input.gain;
+        self.mass
+            * ((-g * (self.k_v * errors.v_tilde) - errors.nu_ref + next.nu_ref
+                - g_hat
+                - input.past)
+                / g)
+    }
+
+    /// (I − g K_v) ṽ: where ṽ_{n+1} goes with τ₂ = 0 and a perfect model (e = 0, ε = 0).
+    pub fn velocity_contraction(&self, errors: &PathErrors, gain: f64) -> Vector6 {
+        errors.v_tilde - gain * (self.k_v * errors.v_tilde)
+    }
+
+    /// The quadratic ā|x|² + b̄ᵀx + c̄ in x = M⁻¹τ₂ of (24)–(26), with a₁ of the pose model (7),
+    /// g the input gain of (10) (g = a₁ for the paper's model) and (I − gK_v)ṽ.
+    pub fn quadratic(
+        &self,
+        errors: &PathErrors,
+        next: &PredictedReference,
+        contraction_v: &Vector6,
+        gain: f64,
+        a1: f64,
+    ) -> Quadratic {
+        let contraction_eta = errors.eta_tilde - a1 * (self.k_p * errors.eta_tilde);
+        Quadratic {
+            a: gain * gain,
+            b: 2.0 * gain * contraction_v,
+            c: next.eta_tilde.norm_squared() - contraction_eta.norm_squared(),
+        }
+    }
+
+    /// The optional actuator limits |τᵢ| ≤ limitᵢ: the applied τ and whether it was clipped.
+    pub fn saturate(&self, commanded: Vector6) -> (Vector6, bool) {
+        let mut applied = commanded;
+        let mut saturated = false;
+        if let Some(limits) = &self.saturation {
+            for i in 0..6 {
+                let c = applied[i].clamp(-limits[i], limits[i]);
+                saturated |= c != applied[i];
+                applied[i] = c;
+            }
+        }
+        (applied, saturated)
+    }
+
+    /// The predicted ΔQ of (20)/(36) for the chosen τ₂ with e = 0 and ε = 0: the quadratic at x
+    /// plus the quadratic forms of (36) (a diagnostic).
+    pub fn delta_q_predicted(
+        &self,
+        errors: &PathErrors,
+        quad: &Quadratic,
+        x: &Vector6,
+        gain: f64,
+        a1: f64,
+    ) -> f64 {
+        let (e, v) = (&errors.eta_tilde, &errors.v_tilde);
+        let quad_forms = e.dot(&(a1 * self.k_p * (a1 * self.k_p - 2.0 * Matrix6::identity()) * e))
+            + v.dot(&(gain * self.k_v * (gain * self.k_v - 2.0 * Matrix6::identity()) * v));
+        quad.value(x) + quad_forms
+    }
+}
+
+/// Everything a period computed before its commit.
+struct Period {
+    errors: PathErrors,
+    update: Option<Update>,
+    sample: Sample<24>,
+    psi: Psi,
+    input: InputTerm,
+    a1: f64,
+    effective_order: usize,
+    contraction_v: Vector6,
+    quad: Quadratic,
+    tau1: Vector6,
+    tau2: Tau2,
+    commanded: Vector6,
+    applied: Vector6,
+    saturated: bool,
+}
+
+fn check_inputs(
+    measurement: &Measurement,
+    reference_now: &ReferencePoint,
+    reference_next: &ReferencePoint,
+) -> Result<(), ControlError> {
+    if !(measurement.eta.is_finite() && measurement.nu.is_finite()) {
+        return Err(ControlError::NonFinite {
+            what: "measurement",
+        });
+    }
+    let finite = |r: &ReferencePoint| r.eta.is_finite() && r.eta_dot.iter().all(|x| x.is_finite());
+    if !(finite(reference_now) && finite(reference_next)) {
+        return Err(ControlError::NonFinite { what: "reference" });
+    }
+    Ok(())
 }
 
 impl Controller {
@@ -184,12 +505,8 @@ impl Controller {
             .map(|c| c.inverse())
             .ok_or_else(|| ConfigError::Mass("the Cholesky factorisation failed".into()))?;
         let r = config.resolve(mass)?;
-        let mut startup = [[0.0; MAX_ORDER]; MAX_ORDER];
-        for (k, row) in startup.iter_mut().enumerate().take(config.order) {
-            let c = ab_sampled::AbCoefficients::new(k + 1)
-                .map_err(|e| ConfigError::Sampled(e.to_string()))?;
-            row[..=k].copy_from_slice(c.beta());
-        }
+        let model = AbModel::new(config.order, config.period, config.input_model)
+            .map_err(|e| ConfigError::Sampled(e.to_string()))?;
         let gamma_effect = core::array::from_fn(|k| {
             if k < 13 {
                 spectral_norm_sym(&r.gamma[k])
@@ -202,66 +519,78 @@ impl Controller {
             (r.gamma[k] == Matrix6::identity() * g).then_some(g)
         });
         Ok(Self {
-            gamma_scalar,
-            order: config.order,
-            h: config.period,
-            input_model: config.input_model,
-            tau2_rule: config.tau2,
-            saturation: config.saturation,
-            step_bound: config.step_bound,
-            normalised: config.normalised,
-            discriminant_tolerance: config.discriminant_tolerance,
-            startup,
-            mass: *mass,
-            m_inv,
-            k_p: r.k_p,
-            k_v: r.k_v,
-            gamma: r.gamma,
-            gamma_effect,
-            u: r.initial,
-            regressors: History::new(),
-            h_hist: History::new(),
-            inputs: History::new(),
-            pending: None,
-            steps: 0,
+            settings: Settings {
+                h: config.period,
+                tau2_rule: config.tau2,
+                saturation: config.saturation,
+                step_bound: config.step_bound,
+                normalised: config.normalised,
+                discriminant_tolerance: config.discriminant_tolerance,
+                mass: *mass,
+                m_inv,
+                k_p: r.k_p,
+                k_v: r.k_v,
+                gamma: r.gamma,
+                gamma_scalar,
+                gamma_effect,
+            },
+            state: ControllerState {
+                u: r.initial,
+                model,
+                pending: None,
+                steps: 0,
+            },
         })
+    }
+
+    /// The fixed settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The evolving state.
+    pub fn state(&self) -> &ControllerState {
+        &self.state
     }
 
     /// The current U₁ … U₁₅.
     pub fn estimates(&self) -> &[Matrix6; N_ADAPTIVE] {
-        &self.u
+        &self.state.u
     }
 
     /// The sampling period h.
     pub fn period(&self) -> f64 {
-        self.h
+        self.settings.h
     }
 
     /// The Adams-Bashforth order s.
     pub fn order(&self) -> usize {
-        self.order
+        self.state.model.order()
+    }
+
+    /// The input model of (10).
+    pub fn input_model(&self) -> InputModel {
+        self.state.model.input_model()
     }
 
     /// The inertia matrix the controller was given.
     pub fn mass_matrix(&self) -> &Matrix6 {
-        &self.mass
+        &self.settings.mass
     }
 
     /// How many steps have been taken.
     pub fn steps(&self) -> u64 {
-        self.steps
+        self.state.steps
     }
 
     /// Forgets the sample histories (not U): for a restart after a gap in the measurements.
     pub fn reset_history(&mut self) {
-        self.regressors.clear();
-        self.h_hist.clear();
-        self.inputs.clear();
-        self.pending = None;
+        self.state.model.reset();
+        self.state.pending = None;
     }
 
     /// One sampling period: from the measurement at t_n and the reference at t_n and t_{n+1}, the
-    /// control action τ_n to hold until t_{n+1}.
+    /// control action τ_n to hold until t_{n+1}, with every [`Diagnostics`].
     ///
     /// # Errors
     /// [`ControlError`]; the controller's state is then unchanged.
@@ -271,189 +600,145 @@ impl Controller {
         reference_now: &ReferencePoint,
         reference_next: &ReferencePoint,
     ) -> Result<ControlOutput, ControlError> {
-        if !(measurement.eta.is_finite() && measurement.nu.is_finite()) {
-            return Err(ControlError::NonFinite {
-                what: "measurement",
-            });
-        }
-        let finite =
-            |r: &ReferencePoint| r.eta.is_finite() && r.eta_dot.iter().all(|x| x.is_finite());
-        if !(finite(reference_now) && finite(reference_next)) {
-            return Err(ControlError::NonFinite { what: "reference" });
-        }
-        let eta = measurement.eta.as_vector();
-        let nu = measurement.nu.as_vector();
-        let kin = |which| move |source| ControlError::Kinematics { which, source };
-        let (j_n, j_n_inv) =
-            j_matrix_and_inverse(&measurement.eta).map_err(kin("measured pose"))?;
-
-        // (13)–(15).
-        let eta_tilde = eta - reference_now.eta.as_vector();
-        let nu_ref = j_n_inv * (reference_now.eta_dot - self.k_p * eta_tilde);
-        let v_tilde = nu - nu_ref;
-        let q = eta_tilde.norm_squared() + v_tilde.norm_squared();
-
-        // (28): the delayed speed-gradient update, from the ṽ_{n+1} of the previous step.
-        // The update is rank one per matrix: ΔU_k = −σΓ_k ∂ΔQ/∂U_k = v_k ψ_kᵀ with
-        // v_k = 2σ Γ_k r (2σ Γ_k M⁻ᵀ r for U₁₄, U₁₅). It is applied at the commit below; until
-        // then its effect on Σ a_i Ĝ is added as Σ_k v_k (ψ_k,prev · ψ_k).
-        let mut update: Option<([Vector6; N_ADAPTIVE], Psi)> = None;
-        let (mut kappa, mut step_scale, mut delta_q, mut prediction_error) = (0.0, 1.0, None, None);
-        if let Some(p) = &self.pending {
-            delta_q = Some(q - p.q);
-            prediction_error = Some(v_tilde - p.saturation_offset - p.predicted_v);
-            let residual = v_tilde - p.saturation_offset;
-            let norms = p.psi.norms_squared();
-            kappa = 2.0
-                * (0..N_ADAPTIVE)
-                    .map(|k| norms[k] * self.gamma_effect[k])
-                    .sum::<f64>();
-            step_scale = if self.normalised && kappa > self.step_bound {
-                self.step_bound / kappa
-            } else {
-                1.0
-            };
-            // −σΓ_k ∂ΔQ/∂U_k = 2σ Γ_k l_k ψ_kᵀ.
-            let l = p.psi.gradient_factors(&residual, &self.m_inv);
-            let v: [Vector6; N_ADAPTIVE] = core::array::from_fn(|k| match self.gamma_scalar[k] {
-                Some(g) => (2.0 * step_scale * g) * l[k],
-                None => (2.0 * step_scale) * (self.gamma[k] * l[k]),
-            });
-            update = Some((v, p.psi));
-        }
-
-        // The histories with the sample at t_n (committed only if the step succeeds).
-        // The histories are pushed only when the step succeeds; until then the new sample is passed
-        // as the newest explicitly.
-        let new_regressors = pack(&measurement.eta, &measurement.nu);
-        let new_h = j_n * nu;
-        let k_eff = self.order.min(self.regressors.len() + 1).max(1);
-        let beta = &self.startup[k_eff - 1][..k_eff];
-        let h = self.h;
-        let a1 = h * beta[0];
-        let psi = Psi::from_history(beta, h, &new_regressors, &self.regressors);
-
-        // (7): the predicted pose at t_{n+1}, its error and reference velocity.
-        let mut h_sum = beta[0] * new_h;
-        for (j, b) in beta.iter().enumerate().skip(1) {
-            if let Some(x) = self.h_hist.get(j - 1) {
-                h_sum += *b * x;
-            }
-        }
-        let eta_next = eta + h * h_sum;
-        let eta_next = Eta::from_vector(eta_next);
-        let eta_tilde_next = eta_next.as_vector() - reference_next.eta.as_vector();
-        let j_next_inv = j_inverse(&eta_next).map_err(kin("predicted pose"))?;
-        let nu_ref_next = j_next_inv * (reference_next.eta_dot - self.k_p * eta_tilde_next);
-
-        // The input gain g and the past-input term P of the ν model (10).
-        let (gain, past) = match self.input_model {
-            InputModel::Paper => {
-                let mut past = Vector6::zeros();
-                for (j, b) in beta.iter().enumerate().skip(1) {
-                    if let Some(x) = self.inputs.get(j - 1) {
-                        past += (h * b) * x;
-                    }
-                }
-                (a1, past)
-            }
-            InputModel::ZeroOrderHold => (h, Vector6::zeros()),
-        };
-
-        // (18)–(19): g M⁻¹τ₁ = −g K_v ṽ − ν_r,n + ν_r,n+1 − Σ a_i Ĝ − P.
-        let mut g_hat = psi.weighted_estimate(&self.u, &self.m_inv);
-        if let Some((v, prev)) = &update {
-            let mut inner = Vector6::zeros();
-            let mut outer = Vector6::zeros();
-            for (k, (vk, (pk, qk))) in v.iter().zip(prev.0.iter().zip(&psi.0)).enumerate() {
-                let c = pk.dot(qk);
-                if k < 13 {
-                    inner += c * vk;
-                } else {
-                    outer += c * vk;
-                }
-            }
-            g_hat += inner + self.m_inv * outer;
-        }
-        let tau1 = self.mass
-            * ((-gain * (self.k_v * v_tilde) - nu_ref + nu_ref_next - g_hat - past) / gain);
-
-        // (24)–(26) and τ₂ from (27)/(42).
-        let contraction_v = v_tilde - gain * (self.k_v * v_tilde);
-        let contraction_eta = eta_tilde - a1 * (self.k_p * eta_tilde);
-        let quad = Quadratic {
-            a: gain * gain,
-            b: 2.0 * gain * contraction_v,
-            c: eta_tilde_next.norm_squared() - contraction_eta.norm_squared(),
-        };
-        let discriminant = quad.discriminant();
-        let noise = discriminant.abs()
-            <= self.discriminant_tolerance * (quad.b.norm_squared() + 4.0 * quad.a * quad.c.abs());
-        let t2 = choose_tau2(&quad, self.tau2_rule, &self.mass, &tau1);
-        let commanded = tau1 + t2.tau2;
-        let mut applied = commanded;
-        let mut saturated = false;
-        if let Some(limits) = &self.saturation {
-            for i in 0..6 {
-                let c = applied[i].clamp(-limits[i], limits[i]);
-                saturated |= c != applied[i];
-                applied[i] = c;
-            }
-        }
-        if !applied.iter().all(|x| x.is_finite()) {
-            return Err(ControlError::NonFiniteOutput {
-                u_norm: u_norm(&self.u),
-            });
-        }
-        let quad_forms = eta_tilde
-            .dot(&(a1 * self.k_p * (a1 * self.k_p - 2.0 * Matrix6::identity()) * eta_tilde))
-            + v_tilde
-                .dot(&(gain * self.k_v * (gain * self.k_v - 2.0 * Matrix6::identity()) * v_tilde));
-        let delta_q_predicted = quad.value(&t2.x) + quad_forms;
-
-        // Commit.
-        let minv_applied = self.m_inv * applied;
-        self.inputs.push(minv_applied);
-        self.regressors.push(new_regressors);
-        self.h_hist.push(new_h);
-        if let Some((v, prev)) = &update {
-            for (uk, (vk, pk)) in self.u.iter_mut().zip(v.iter().zip(&prev.0)) {
-                uk.ger(1.0, vk, pk, 1.0);
-            }
-        }
-        self.pending = Some(Pending {
-            psi,
-            saturation_offset: gain * (self.m_inv * (applied - commanded)),
-            predicted_v: contraction_v + gain * t2.x,
-            q,
-        });
-        self.steps += 1;
+        let p = self.compute(measurement, reference_now, reference_next)?;
+        let s = &self.settings;
+        let pending = self.state.pending.as_ref();
+        let delta_q = pending.map(|old| p.errors.q - old.q);
+        let prediction_error =
+            pending.map(|old| p.errors.v_tilde - old.saturation_offset - old.predicted_v);
+        let discriminant = p.quad.discriminant();
+        let discriminant_is_noise = discriminant.abs()
+            <= s.discriminant_tolerance
+                * (p.quad.b.norm_squared() + 4.0 * p.quad.a * p.quad.c.abs());
+        let delta_q_predicted =
+            s.delta_q_predicted(&p.errors, &p.quad, &p.tau2.x, p.input.gain, p.a1);
+        self.commit(&p);
         Ok(ControlOutput {
-            tau: Tau::from_vector(applied),
+            tau: Tau::from_vector(p.applied),
             diagnostics: Diagnostics {
-                eta_tilde,
-                v_tilde,
-                q,
+                eta_tilde: p.errors.eta_tilde,
+                v_tilde: p.errors.v_tilde,
+                q: p.errors.q,
                 delta_q,
                 delta_q_predicted,
-                quadratic: quad,
+                quadratic: p.quad,
                 discriminant,
-                discriminant_is_noise: noise,
-                branch: t2.branch,
-                tau1,
-                tau2: t2.tau2,
-                tau_norm: applied.norm(),
-                saturated,
-                u_norm: u_norm(&self.u),
-                kappa,
-                step_scale,
+                discriminant_is_noise,
+                branch: p.tau2.branch,
+                tau1: p.tau1,
+                tau2: p.tau2.tau2,
+                tau_norm: p.applied.norm(),
+                saturated: p.saturated,
+                u_norm: self.state.u_norm(),
+                kappa: p.update.map_or(0.0, |u| u.kappa),
+                step_scale: p.update.map_or(1.0, |u| u.step_scale),
                 prediction_error,
-                effective_order: k_eff,
+                effective_order: p.effective_order,
             },
         })
     }
-}
 
-fn u_norm(u: &[Matrix6; N_ADAPTIVE]) -> f64 {
-    u.iter().map(|m| m.norm_squared()).sum::<f64>().sqrt()
+    /// [`Controller::step`] without the diagnostics that only a reader needs (‖U‖ over the 540
+    /// parameters, the predicted ΔQ's quadratic forms, the discriminant test): the same τ, bit for
+    /// bit, at a lower cost (see the `controller_step` benchmark of `case-study`).
+    ///
+    /// # Errors
+    /// As [`Controller::step`]; the state is then unchanged.
+    pub fn step_lean(
+        &mut self,
+        measurement: &Measurement,
+        reference_now: &ReferencePoint,
+        reference_next: &ReferencePoint,
+    ) -> Result<LeanOutput, ControlError> {
+        let p = self.compute(measurement, reference_now, reference_next)?;
+        self.commit(&p);
+        Ok(LeanOutput {
+            tau: Tau::from_vector(p.applied),
+            branch: p.tau2.branch,
+            saturated: p.saturated,
+        })
+    }
+
+    /// Steps 1–6 of the period (module docs); reads the state, writes nothing.
+    fn compute(
+        &self,
+        measurement: &Measurement,
+        reference_now: &ReferencePoint,
+        reference_next: &ReferencePoint,
+    ) -> Result<Period, ControlError> {
+        let kin = |which| move |source| ControlError::Kinematics { which, source };
+        let s = &self.settings;
+        check_inputs(measurement, reference_now, reference_next)?;
+        let (j, j_inv) = j_matrix_and_inverse(&measurement.eta).map_err(kin("measured pose"))?;
+        // 1. (13)–(15).
+        let errors = s.path_errors(measurement, reference_now, &j_inv);
+        // 2. (28), delayed and normalised.
+        let update = s.speed_gradient_update(self.state.pending.as_ref(), &errors);
+        // 3. The sample at t_n: its regressors (19) and H = J(η)ν (9); (7) and (10).
+        let sample = Sample {
+            eta: measurement.eta,
+            nu: measurement.nu,
+            h: j * measurement.nu.as_vector(),
+            data: pack(&measurement.eta, &measurement.nu),
+        };
+        let staged: Staged<'_, 24> = self.state.model.stage(sample);
+        let psi = Psi::from_weights(staged.weights());
+        let next = s
+            .predicted_reference(&staged.eta_next(), reference_next)
+            .map_err(kin("predicted pose"))?;
+        let input = staged.input_term();
+        let a1 = staged.a1();
+        // 4. (19) and (18).
+        let g_hat = s.estimate_g(&self.state.u, &psi, update.as_ref());
+        let tau1 = s.tau1(&errors, &next, &g_hat, &input);
+        // 5. (24)–(26), then (27)/(42).
+        let contraction_v = s.velocity_contraction(&errors, input.gain);
+        let quad = s.quadratic(&errors, &next, &contraction_v, input.gain, a1);
+        let tau2 = choose_tau2(&quad, s.tau2_rule, &s.mass, &tau1);
+        // 6. Saturation.
+        let commanded = tau1 + tau2.tau2;
+        let (applied, saturated) = s.saturate(commanded);
+        if !applied.iter().all(|x| x.is_finite()) {
+            return Err(ControlError::NonFiniteOutput {
+                u_norm: self.state.u_norm(),
+            });
+        }
+        Ok(Period {
+            errors,
+            update,
+            effective_order: staged.effective_order(),
+            sample,
+            psi,
+            input,
+            a1,
+            contraction_v,
+            quad,
+            tau1,
+            tau2,
+            commanded,
+            applied,
+            saturated,
+        })
+    }
+
+    /// Step 7: the update applied to U, the sample and the applied M⁻¹τ stored, the pending
+    /// update for the next period.
+    fn commit(&mut self, p: &Period) {
+        let s = &self.settings;
+        let st = &mut self.state;
+        st.model.commit(p.sample, &(s.m_inv * p.applied));
+        if let Some(up) = &p.update {
+            for (uk, (vk, pk)) in st.u.iter_mut().zip(up.v.iter().zip(&up.psi.0)) {
+                uk.ger(1.0, vk, pk, 1.0);
+            }
+        }
+        let gain = p.input.gain;
+        st.pending = Some(Pending {
+            psi: p.psi,
+            saturation_offset: gain * (s.m_inv * (p.applied - p.commanded)),
+            predicted_v: p.contraction_v + gain * p.tau2.x,
+            q: p.errors.q,
+        });
+        st.steps += 1;
+    }
 }

@@ -8,12 +8,28 @@
 //! inertia matrix M — nothing else of the vehicle. [`Controller::step`] takes the measured η, ν and
 //! the reference. The Coriolis, damping and restoring terms are estimated by 15 adaptive matrices
 //! U₁ … U₁₅ acting on regressors that are computed from the measured state alone
-//! (`vehicle_dynamics::regressors`). This crate does not use `vehicle_dynamics::Vehicle`,
-//! `VehicleParams` or `FactorisedParameters`; a test (`tests/tidy.rs`) keeps it so.
+//! ([`vehicle_kinematics::regressors`]).
+//!
+//! **Honest by construction.** The crate depends on `vehicle-kinematics` (η, ν, τ, J(η), the
+//! regressors) and `ab-model` (the Adams-Bashforth model (7)/(10)) — neither can evaluate a
+//! plant. No `Vehicle`, `VehicleParams`, `Plant`, `FactorisedParameters` or `ExactSampler` is in
+//! this crate's dependency closure, so none can be named from here; `tests/honesty.rs` checks the
+//! closure with `cargo metadata`, and this does not compile:
+//!
+//! ```compile_fail,E0432
+//! // The controller crate offers no path to the plant: the types it re-exports are kinematic.
+//! use sg_adaptive::kinematics::Plant;
+//! ```
+//!
+//! ```compile_fail,E0308
+//! // Nor can a vehicle be handed to the constructor (it takes the 6×6 M only).
+//! let vehicle = vehicle_dynamics::Vehicle::from_file("fixtures/vehicles/bluerov2_heavy_wu2018.ron").unwrap();
+//! let controller = sg_adaptive::Controller::new(&sg_adaptive::ControllerConfig::case_study(), &vehicle);
+//! ```
 //!
 //! ```
 //! use sg_adaptive::{Controller, ControllerConfig, Measurement, ReferencePoint};
-//! use vehicle_dynamics::{Eta, Matrix6, Nu, Vector6};
+//! use sg_adaptive::kinematics::{Eta, Matrix6, Nu, Vector6};
 //!
 //! let mass = Matrix6::from_diagonal(&Vector6::new(19.9, 20.6, 32.2, 0.45, 0.37, 0.59));
 //! let mut controller = Controller::new(&ControllerConfig::case_study(), &mass)?;
@@ -27,11 +43,12 @@
 //!
 //! | paper | here |
 //! |---|---|
-//! | (13)–(15) path errors, Q | [`Controller::step`], [`Diagnostics`] |
+//! | (13)–(15) path errors, Q | [`Settings::path_errors`], [`Diagnostics`] |
 //! | (16), (20) ΔQ | [`Diagnostics::delta_q`], [`Diagnostics::delta_q_predicted`] |
-//! | (17)–(19) τ₁, Ĝ | [`Controller::step`], [`regressor`] |
-//! | (21)–(27), (42) τ₂ | [`quadratic`] |
-//! | (28)–(29) adaptive laws | [`Controller::step`] (delayed gradient, normalised) |
+//! | (17)–(19) τ₁, Ĝ | [`Settings::tau1`], [`Settings::estimate_g`], [`regressor`] |
+//! | (24)–(27), (42) τ₂ | [`Settings::quadratic`], [`quadratic`] |
+//! | (7), (10) predictions | `ab_model::Staged` (via [`ControllerState::model`]) |
+//! | (28)–(29) adaptive laws | [`Settings::speed_gradient_update`] (delayed gradient, normalised) |
 //! | (38)–(39) gain conditions | [`ControllerConfig`] validation |
 //!
 //! The derivation actually implemented, and every typo of the printed text with its resolution,
@@ -43,11 +60,16 @@ pub mod controller;
 pub mod quadratic;
 pub mod regressor;
 
+/// The Adams-Bashforth model the controller predicts with (re-exported from `ab-model`).
+pub use ab_model;
 pub use config::{ConfigError, ControllerConfig, Gain, GammaSpec};
 pub use controller::{
-    ControlError, ControlOutput, Controller, Diagnostics, Measurement, ReferencePoint,
+    ControlError, ControlOutput, Controller, ControllerState, Diagnostics, LeanOutput, Measurement,
+    PathErrors, Pending, PredictedReference, ReferencePoint, Settings, Update,
 };
 pub use quadratic::{Branch, Quadratic, Tau2Rule};
+/// The kinematic types the controller works in (re-exported from `vehicle-kinematics`).
+pub use vehicle_kinematics as kinematics;
 
 /// The number of adaptive matrices U₁ … U₁₅ of (19).
 pub const N_ADAPTIVE: usize = 15;

@@ -12,7 +12,7 @@
 //! the ablations "always (42)" and "τ₂ = 0".
 
 use serde::{Deserialize, Serialize};
-use vehicle_dynamics::{Matrix6, Vector6};
+use vehicle_kinematics::{Matrix6, Vector6};
 
 /// How τ₂ is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -6,20 +6,19 @@
 //! \sum_{i=1}^{6} U_{7+i}|\nu_i|\nu + M^{-1}U_{14}g_1(\eta) + M^{-1}U_{15}g_2(\eta) =
 //! \sum_{k=1}^{13} U_k\,\varphi_k + M^{-1}\big(U_{14}\varphi_{14} + U_{15}\varphi_{15}\big), $$
 //!
-//! with C_νk(ν) = ν_k 𝟏 ([`vehicle_dynamics::regressors::coriolis_array`]) the regressor vectors
+//! with C_νk(ν) = ν_k 𝟏 ([`vehicle_kinematics::regressors::coriolis_array`]) the regressor vectors
 //! are φ_k = ν_k ν (k = 1…6), φ₇ = −ν, φ_{7+i} = −|νᵢ|ν, φ₁₄ = g₁(η), φ₁₅ = g₂(η): all computable
 //! from the measured state, no vehicle parameter. The control law needs Ĝ only through the
 //! Adams-Bashforth sum Σ_i a_i Ĝ_{t_{n−i+1}} = Σ_k U_k ψ_k (+ the M⁻¹ terms), with
 //! ψ_k = Σ_i a_i φ_{k, n−i+1} ([`Psi`]).
 
 use crate::N_ADAPTIVE;
-use ab_sampled::History;
 use nalgebra::SVector;
-use vehicle_dynamics::regressors::Regressors;
-use vehicle_dynamics::{Eta, Matrix6, Nu, Vector6};
+use vehicle_kinematics::regressors::Regressors;
+use vehicle_kinematics::{Eta, Matrix6, Nu, Vector6};
 
 /// The computable regressors of one sample packed as a 24-vector [ν; |ν|; g₁; g₂] for the
-/// fixed-size [`History`].
+/// Adams-Bashforth model's fixed-size history (`ab_model::AbModel<24>`).
 pub(crate) fn pack(eta: &Eta, nu: &Nu) -> SVector<f64, 24> {
     let r = Regressors::new(eta, nu);
     let mut x = SVector::<f64, 24>::zeros();
@@ -53,26 +52,16 @@ pub fn phi_of(eta: &Eta, nu: &Nu) -> [Vector6; N_ADAPTIVE] {
 pub struct Psi(pub [Vector6; N_ADAPTIVE]);
 
 impl Psi {
-    /// ψ with coefficients a_i = h β_{i−1} over the samples `newest` (t_n) and then those of
-    /// `older` (t_{n−1}, t_{n−2}, …).
-    pub(crate) fn from_history(
-        beta: &[f64],
-        h: f64,
-        newest: &SVector<f64, 24>,
-        older: &History<24>,
+    /// ψ_k = Σ_i a_i φ_k(sampleᵢ) from the Adams-Bashforth weights (a_i, packed sampleᵢ), newest
+    /// first (`ab_model::Staged::weights`).
+    pub(crate) fn from_weights<'a>(
+        weights: impl Iterator<Item = (f64, &'a SVector<f64, 24>)>,
     ) -> Self {
         let mut psi = [Vector6::zeros(); N_ADAPTIVE];
-        for (j, b) in beta.iter().enumerate() {
-            let sample = if j == 0 {
-                Some(newest)
-            } else {
-                older.get(j - 1)
-            };
-            if let Some(sample) = sample {
-                let p = phi(sample);
-                for k in 0..N_ADAPTIVE {
-                    psi[k] += (h * b) * p[k];
-                }
+        for (a, sample) in weights {
+            let p = phi(sample);
+            for k in 0..N_ADAPTIVE {
+                psi[k] += a * p[k];
             }
         }
         Self(psi)

@@ -8,6 +8,7 @@
 //! Prints, once a second, the kinetic energy ½νᵀMν, the attitude (degrees), the depth and the
 //! sink rate.
 
+use rk_integrators::rk4_step;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, Vehicle, VehicleModel};
@@ -37,6 +38,7 @@ fn main() -> ExitCode {
         Nu::new(0.0, 0.0, 0.0, 0.5, 0.0, 1.0),
     );
     let h = 0.01;
+    let tau = Tau::zeros();
     println!(
         "{:>6} {:>12} {:>9} {:>9} {:>9} {:>9} {:>10}",
         "t (s)", "energy (J)", "φ (°)", "θ (°)", "ψ (°)", "z (m)", "w (m/s)"
@@ -54,8 +56,8 @@ fn main() -> ExitCode {
                 x.nu.w()
             );
         }
-        x = match plant.step(t, &x, &Tau::zeros(), h, 1) {
-            Ok(x) => x,
+        x = match rk4_step(plant.right_hand_side(&tau), t, &x.to_vector(), h) {
+            Ok(y) => State::from_vector(&y),
             Err(e) => {
                 eprintln!("stopped at t = {t:.2} s: {e}");
                 return ExitCode::FAILURE;

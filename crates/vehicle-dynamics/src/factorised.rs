@@ -143,59 +143,6 @@ impl FactorisedParameters {
     }
 }
 
-/// The computable, state-dependent arrays of eqs (3)–(5). Nothing here takes a vehicle parameter:
-/// these are the regressors an adaptive controller may evaluate from measured η and ν.
-pub mod regressors {
-    use super::{Matrix6, Vector6};
-    use crate::restoring::gravity_direction_body;
-    use crate::state::{Eta, Nu};
-
-    /// C_νi(ν) = νᵢ 𝟏₆ₓ₆ of eq (3) (`i` from 0): the array whose element-wise product with C_i
-    /// gives C_i's contribution to C(ν).
-    pub fn coriolis_array(nu: &Nu, i: usize) -> Matrix6 {
-        Matrix6::from_element(nu[i])
-    }
-
-    /// |νᵢ| (`i` from 0), the factor of D_qi in eq (4).
-    pub fn abs_component(nu: &Nu, i: usize) -> f64 {
-        nu[i].abs()
-    }
-
-    /// g₁(η) = [k; 0] of eq (5), with k = [−sθ, cθsφ, cθcφ]ᵀ the body-frame gravity direction.
-    pub fn g1(eta: &Eta) -> Vector6 {
-        let k = gravity_direction_body(eta.phi(), eta.theta());
-        Vector6::new(k[0], k[1], k[2], 0.0, 0.0, 0.0)
-    }
-
-    /// g₂(η) = [0; k] of eq (5).
-    pub fn g2(eta: &Eta) -> Vector6 {
-        let k = gravity_direction_body(eta.phi(), eta.theta());
-        Vector6::new(0.0, 0.0, 0.0, k[0], k[1], k[2])
-    }
-
-    /// All computable regressors of one sample (η, ν), evaluated once: the inputs of the paper's
-    /// estimate (19).
-    #[derive(Clone, Copy, Debug, PartialEq)]
-    pub struct Regressors {
-        /// ν.
-        pub nu: Vector6,
-        /// [|ν₁|, …, |ν₆|].
-        pub abs_nu: Vector6,
-        /// g₁(η).
-        pub g1: Vector6,
-        /// g₂(η).
-        pub g2: Vector6,
-    }
-
-    impl Regressors {
-        /// Evaluates the regressors at (η, ν).
-        pub fn new(eta: &Eta, nu: &Nu) -> Self {
-            Self {
-                nu: *nu.as_vector(),
-                abs_nu: nu.as_vector().abs(),
-                g1: g1(eta),
-                g2: g2(eta),
-            }
-        }
-    }
-}
+/// The computable, state-dependent arrays of eqs (3)–(5), which take no vehicle parameter
+/// (re-exported from `vehicle-kinematics`, where a controller can use them without this crate).
+pub use vehicle_kinematics::regressors;

@@ -23,8 +23,12 @@
 //! let vehicle = Vehicle::from_ron_str(text, "example.ron")?;
 //! let plant = Plant::new(&vehicle);
 //! let mut x = State::new(Eta::zeros(), Nu::zeros());
+//! let tau = Tau::zeros();
+//! // The plant is a right-hand side; any integrator advances it (here RK4 from `rk-integrators`;
+//! // over a sampling period, `ab-sampled`'s ExactSampler).
 //! for k in 0..100 {
-//!     x = plant.step(k as f64 * 0.1, &x, &Tau::zeros(), 0.1, 4)?;
+//!     let y = rk_integrators::rk4_substeps(plant.right_hand_side(&tau), k as f64 * 0.1, &x.to_vector(), 0.1, 4)?;
+//!     x = State::from_vector(&y);
 //! }
 //! // Slightly heavy (W > B): it sinks, +z is down in NED.
 //! assert!(x.eta.z() > 0.0 && x.nu.w() > 0.0);
@@ -46,7 +50,8 @@
 //! | paper | here |
 //! |---|---|
 //! | eq (1), M, C(ν), D(\|ν\|), g(η) | [`VehicleModel`], [`Vehicle`], [`rigid_body`], [`hydrodynamics`], [`restoring`] |
-//! | eq (2), J(η) | [`kinematics`], [`Plant`] |
+//! | eq (2), J(η) | [`kinematics`] (from `vehicle-kinematics`), [`Plant`] |
+//! | eq (1)–(2) as an ODE | [`Plant::derivative`], [`Plant::right_hand_side`] |
 //! | eqs (3)–(5), constant arrays | [`FactorisedParameters`] |
 //! | eqs (3)–(5), computable arrays | [`regressors`] |
 //! | Fig. 1 disturbances τ_c, ν_c | [`disturbance`], [`Plant::with_disturbances`] |
@@ -56,22 +61,25 @@ pub mod actuation;
 pub mod disturbance;
 pub mod factorised;
 pub mod hydrodynamics;
-pub mod integrate;
-pub mod kinematics;
-pub mod math;
 pub mod params;
 pub mod plant;
 pub mod restoring;
 pub mod rigid_body;
-pub mod state;
 pub mod vehicle;
+
+/// J(η) (re-exported from `vehicle-kinematics`).
+pub use vehicle_kinematics::kinematics;
+/// Stack linear-algebra aliases and S(·) (re-exported from `vehicle-kinematics`).
+pub use vehicle_kinematics::math;
+/// η, ν, τ and the plant state (re-exported from `vehicle-kinematics`).
+pub use vehicle_kinematics::state;
 
 pub use actuation::ActuatedDofs;
 pub use disturbance::{Constant, TimeFunction, Zero};
 pub use factorised::{FactorisedParameters, regressors};
-pub use kinematics::{KinematicsError, j_inverse, j_matrix};
-pub use math::{Matrix3, Matrix6, Vector3, Vector6};
 pub use params::{PhysicalError, VehicleError, VehicleParams};
 pub use plant::Plant;
-pub use state::{Eta, Nu, State, Tau};
 pub use vehicle::{Vehicle, VehicleModel};
+pub use vehicle_kinematics::{Eta, Nu, State, Tau};
+pub use vehicle_kinematics::{KinematicsError, j_inverse, j_matrix, j_matrix_and_inverse};
+pub use vehicle_kinematics::{Matrix3, Matrix6, Vector3, Vector6};

@@ -31,27 +31,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// A 3×3 matrix in a vehicle file: `Diagonal((a, b, c))` or `Full(((…), (…), (…)))` by rows.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Matrix3Spec {
-    /// Only the diagonal; the off-diagonal entries are zero.
-    Diagonal([f64; 3]),
-    /// All entries, row by row.
-    Full([[f64; 3]; 3]),
-}
-
-/// A 6×6 matrix in a vehicle file: `Diagonal((…6 values…))` or `Full(((…), …))` by rows.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[allow(
-    clippy::large_enum_variant,
-    reason = "a configuration value, read once"
-)]
-pub enum Matrix6Spec {
-    /// Only the diagonal; the off-diagonal entries are zero.
-    Diagonal([f64; 6]),
-    /// All 36 entries, row by row.
-    Full([[f64; 6]; 6]),
-}
+pub use vehicle_kinematics::spec::{Matrix3Spec, Matrix6Spec};
 
 /// The six quadratic-damping arrays D_qi of the paper's eq (4).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,44 +45,6 @@ pub enum QuadraticDampingSpec {
     Diagonal([f64; 6]),
     /// Six full matrices D_q1 … D_q6 (each a [`Matrix6Spec`]); D_qi multiplies |νᵢ|.
     PerDof([Matrix6Spec; 6]),
-}
-
-impl Matrix3Spec {
-    /// The matrix.
-    pub fn to_matrix(&self) -> Matrix3 {
-        match self {
-            Self::Diagonal(d) => Matrix3::from_diagonal(&Vector3::from(*d)),
-            Self::Full(rows) => Matrix3::from_fn(|i, j| rows[i][j]),
-        }
-    }
-    fn values(&self) -> Vec<f64> {
-        match self {
-            Self::Diagonal(d) => d.to_vec(),
-            Self::Full(rows) => rows.iter().flatten().copied().collect(),
-        }
-    }
-}
-
-impl Matrix6Spec {
-    /// The matrix.
-    pub fn to_matrix(&self) -> Matrix6 {
-        match self {
-            Self::Diagonal(d) => Matrix6::from_diagonal(&crate::math::Vector6::from(*d)),
-            Self::Full(rows) => Matrix6::from_fn(|i, j| rows[i][j]),
-        }
-    }
-    /// The spec of a matrix, written in full.
-    pub fn from_matrix(m: &Matrix6) -> Self {
-        Self::Full(core::array::from_fn(|i| {
-            core::array::from_fn(|j| m[(i, j)])
-        }))
-    }
-    fn values(&self) -> Vec<f64> {
-        match self {
-            Self::Diagonal(d) => d.to_vec(),
-            Self::Full(rows) => rows.iter().flatten().copied().collect(),
-        }
-    }
 }
 
 impl QuadraticDampingSpec {

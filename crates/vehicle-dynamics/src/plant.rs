@@ -6,9 +6,12 @@
 //! with g(η) in Fossen's sign (the paper's +g on the right of (1) is this −g, see
 //! [`crate::restoring`]). The current ν_c enters the kinematics only, exactly as the paper's eq (2)
 //! writes it; the hydrodynamic forces see ν.
+//!
+//! The plant is a right-hand side only: it is advanced in time by an integrator of
+//! `rk-integrators`, and over one sampling period by `ab-sampled`'s `ExactSampler`, the one
+//! stepping API of the workspace.
 
 use crate::disturbance::{TimeFunction, Zero};
-use crate::integrate::rk4_substeps;
 use crate::kinematics::{KinematicsError, rotation_and_attitude_transform};
 use crate::state::{State, Tau};
 use crate::vehicle::VehicleModel;
@@ -73,27 +76,29 @@ impl<V: VehicleModel, Tc: TimeFunction, Vc: TimeFunction> Plant<V, Tc, Vc> {
         Ok(d)
     }
 
-    /// Advances the state from t to t + h with τ held constant (zero-order hold), by `substeps`
-    /// classical RK4 steps. For the accuracy of a sampled-data model, see `ab-sampled`'s exact
-    /// sampler, which also estimates its own error.
+    /// The right-hand side f(t, x) = [η̇; ν̇] with τ held, on the stacked 12-vector x = [η; ν]
+    /// ([`State::to_vector`]): the form the integrators of `rk-integrators` take.
     ///
-    /// # Errors
-    /// As [`Plant::derivative`].
-    pub fn step(
-        &self,
-        t: f64,
-        x: &State,
-        tau: &Tau,
-        h: f64,
-        substeps: usize,
-    ) -> Result<State, KinematicsError> {
-        let y = rk4_substeps(
-            |s, y: &SVector<f64, 12>| self.derivative(s, &State::from_vector(y), tau),
-            t,
-            &x.to_vector(),
-            h,
-            substeps,
-        )?;
-        Ok(State::from_vector(&y))
+    /// ```
+    /// # use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, Vehicle};
+    /// # let vehicle = Vehicle::from_ron_str(r#"( name: "box", source: "doc", mass: 10.0,
+    /// #   inertia_cg: Diagonal((0.2, 0.3, 0.4)), r_g: (0.0, 0.0, 0.0),
+    /// #   added_mass: Diagonal((2.0, 4.0, 6.0, 0.1, 0.1, 0.1)),
+    /// #   linear_damping: Diagonal((5.0, 5.0, 5.0, 0.5, 0.5, 0.5)),
+    /// #   quadratic_damping: Diagonal((50.0, 50.0, 50.0, 1.0, 1.0, 1.0)),
+    /// #   weight: 98.1, buoyancy: 98.1, r_b: (0.0, 0.0, -0.02) )"#, "box.ron")?;
+    /// let plant = Plant::new(&vehicle);
+    /// let x = State::new(Eta::zeros(), Nu::zeros());
+    /// let tau = Tau::new(10.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    /// // One second of surge thrust, 10 RK4 steps.
+    /// let y = rk_integrators::rk4_substeps(plant.right_hand_side(&tau), 0.0, &x.to_vector(), 1.0, 10)?;
+    /// assert!(State::from_vector(&y).nu.u() > 0.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn right_hand_side<'a>(
+        &'a self,
+        tau: &'a Tau,
+    ) -> impl Fn(f64, &SVector<f64, 12>) -> Result<SVector<f64, 12>, KinematicsError> + 'a {
+        move |t, y| self.derivative(t, &State::from_vector(y), tau)
     }
 }

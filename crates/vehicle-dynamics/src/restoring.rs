@@ -8,13 +8,7 @@
 use crate::math::{Vector3, Vector6};
 use crate::state::Eta;
 
-/// The direction of gravity in the body frame, k(φ, θ) = R_zyxᵀ [0, 0, 1]ᵀ =
-/// [−sin θ, cos θ sin φ, cos θ cos φ]ᵀ: a unit vector, pointing down.
-pub fn gravity_direction_body(phi: f64, theta: f64) -> Vector3 {
-    let (sphi, cphi) = phi.sin_cos();
-    let (sth, cth) = theta.sin_cos();
-    Vector3::new(-sth, cth * sphi, cth * cphi)
-}
+pub use vehicle_kinematics::regressors::gravity_direction_body;
 
 /// Fossen's restoring vector (2011 eq 4.6) for weight `w` and buoyancy `b` in newtons, centre of
 /// gravity `r_g` and centre of buoyancy `r_b` in the body frame:

@@ -1,6 +1,7 @@
 //! The crate serves vehicles other than the shipped ROVs: a user-defined surface craft,
 //! actuated in surge, sway and yaw only, implements `VehicleModel` and runs in the `Plant`.
 
+use rk_integrators::{rk4_step, rk4_substeps};
 use vehicle_dynamics::rigid_body::coriolis_from_mass_matrix;
 use vehicle_dynamics::{
     ActuatedDofs, Constant, Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, Zero,
@@ -53,9 +54,15 @@ fn a_user_defined_surface_craft_runs_and_reaches_its_steady_speed() {
     // Coriolis terms, and the destabilising Munk moment of an unrestrained yaw would turn the boat.)
     let mut x = State::new(Eta::new(0.0, 0.0, 0.1, 0.0, 0.0, 0.0), Nu::zeros());
     for k in 0..6000 {
-        x = plant
-            .step(k as f64 * 0.01, &x, &tau, 0.01, 1)
-            .expect("no singularity");
+        x = State::from_vector(
+            &rk4_step(
+                plant.right_hand_side(&tau),
+                k as f64 * 0.01,
+                &x.to_vector(),
+                0.01,
+            )
+            .expect("no singularity"),
+        );
     }
     // Surge settles at X / D_u = 2 m/s; the heave and pitch springs bring z and θ back to zero.
     assert!((x.nu.u() - 2.0).abs() < 1e-3, "u = {}, {x:?}", x.nu.u());
@@ -77,9 +84,17 @@ fn a_constant_cable_tug_and_a_current_act_as_the_paper_writes_them() {
     let boat = Boat::new();
     let current = Constant(Vector6::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.0));
     let plant = Plant::with_disturbances(&boat, Zero, current);
-    let x = plant
-        .step(0.0, &State::default(), &Tau::zeros(), 1.0, 10)
-        .expect("regular");
+    let tau = Tau::zeros();
+    let x = State::from_vector(
+        &rk4_substeps(
+            plant.right_hand_side(&tau),
+            0.0,
+            &State::default().to_vector(),
+            1.0,
+            10,
+        )
+        .expect("regular"),
+    );
     assert!((x.eta.x() - 0.3).abs() < 1e-12 && x.nu.u() == 0.0, "{x:?}");
     let tug = |t: f64| Vector6::new(0.0, 10.0 * t, 0.0, 0.0, 0.0, 0.0);
     let plant = Plant::with_disturbances(&boat, tug, Zero);

@@ -2,7 +2,7 @@
 mod common;
 
 use proptest::prelude::*;
-use vehicle_dynamics::integrate::rk4_substeps;
+use rk_integrators::rk4_substeps;
 use vehicle_dynamics::{
     Eta, FactorisedParameters, Matrix6, Nu, Plant, State, Tau, Vector6, Vehicle, VehicleModel,
     VehicleParams,
@@ -82,9 +82,11 @@ fn heavy_vehicle_at_rest_sinks_and_buoyant_one_rises() {
         // ν̇_w has the sign of W − B (z is down); nothing else moves at level attitude with the CB
         // straight above the CG.
         assert!(d[8] * net > 0.0, "{name}: ẇ = {} with W − B = {net}", d[8]);
-        let x1 = plant
-            .step(0.0, &x, &Tau::zeros(), 1.0, 20)
-            .expect("regular");
+        let tau = Tau::zeros();
+        let x1 = State::from_vector(
+            &rk4_substeps(plant.right_hand_side(&tau), 0.0, &x.to_vector(), 1.0, 20)
+                .expect("regular"),
+        );
         assert!(
             x1.eta.z() * net > 0.0,
             "{name}: z after 1 s = {}",

@@ -13,7 +13,7 @@
 //! are computed in exact rational arithmetic ([`Rational`], 128-bit), so the coefficients are the
 //! exact fractions of Butcher's table, rounded once to `f64`.
 
-use crate::SampledError;
+use crate::AbError;
 
 /// The largest order supported. The 128-bit rational arithmetic is exact far beyond it; the limit
 /// is set by the fixed-size history buffers (no heap allocation per step) and by stability: AB
@@ -99,10 +99,10 @@ impl AbCoefficients {
     /// The coefficients of order `s` (1 ≤ s ≤ [`MAX_ORDER`]).
     ///
     /// # Errors
-    /// [`SampledError::InvalidOrder`] for s = 0 or s > [`MAX_ORDER`].
-    pub fn new(s: usize) -> Result<Self, SampledError> {
+    /// [`AbError::InvalidOrder`] for s = 0 or s > [`MAX_ORDER`].
+    pub fn new(s: usize) -> Result<Self, AbError> {
         if s == 0 || s > MAX_ORDER {
-            return Err(SampledError::InvalidOrder {
+            return Err(AbError::InvalidOrder {
                 order: s,
                 max: MAX_ORDER,
             });
@@ -238,11 +238,11 @@ mod tests {
     fn invalid_orders_are_refused() {
         assert!(matches!(
             AbCoefficients::new(0),
-            Err(SampledError::InvalidOrder { order: 0, .. })
+            Err(AbError::InvalidOrder { order: 0, .. })
         ));
         assert!(matches!(
             AbCoefficients::new(MAX_ORDER + 1),
-            Err(SampledError::InvalidOrder { .. })
+            Err(AbError::InvalidOrder { .. })
         ));
         let msg = AbCoefficients::new(0).expect_err("zero").to_string();
         assert!(msg.contains("1 ≤ s ≤ 12"), "{msg}");

@@ -340,11 +340,40 @@ mod tests {
     }
 
     #[test]
-    fn the_combined_transform_equals_the_separate_ones() {
-        let eta = Eta::new(1.0, 2.0, 3.0, 0.3, -0.7, 2.1);
+    fn j_is_fossens_block_diagonal_and_its_inverse_is_the_numerical_inverse() {
+        // Independent oracles: the blocks of Fossen 2011 eq 2.40 written out by hand at
+        // (φ, θ, ψ) = (0.3, −0.7, 2.1), and nalgebra's LU inverse of J.
+        let (phi, theta, psi) = (0.3_f64, -0.7_f64, 2.1_f64);
+        let eta = Eta::new(1.0, 2.0, 3.0, phi, theta, psi);
         let (j, ji) = j_matrix_and_inverse(&eta).expect("regular");
-        assert_eq!(j, j_matrix(&eta).expect("regular"));
-        assert_eq!(ji, j_inverse(&eta).expect("regular"));
+        let (s, c, t) = (f64::sin, f64::cos, f64::tan);
+        let t_by_hand = Matrix3::new(
+            1.0,
+            s(phi) * t(theta),
+            c(phi) * t(theta),
+            0.0,
+            c(phi),
+            -s(phi),
+            0.0,
+            s(phi) / c(theta),
+            c(phi) / c(theta),
+        );
+        let r_first_column =
+            nalgebra::Vector3::new(c(psi) * c(theta), s(psi) * c(theta), -s(theta));
+        assert_relative_eq!(
+            j.fixed_view::<3, 3>(3, 3).into_owned(),
+            t_by_hand,
+            epsilon = 1e-15
+        );
+        assert_relative_eq!(
+            j.fixed_view::<3, 1>(0, 0).into_owned(),
+            r_first_column,
+            epsilon = 1e-15
+        );
+        assert_eq!(j.fixed_view::<3, 3>(0, 3).into_owned(), Matrix3::zeros());
+        assert_eq!(j.fixed_view::<3, 3>(3, 0).into_owned(), Matrix3::zeros());
+        let lu = j.lu().try_inverse().expect("invertible away from ±90°");
+        assert_relative_eq!(ji, lu, epsilon = 1e-14);
         assert!(
             j_matrix_and_inverse(&Eta::new(
                 0.0,

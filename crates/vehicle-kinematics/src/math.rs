@@ -18,12 +18,12 @@ pub fn skew(a: &Vector3) -> Matrix3 {
 }
 
 /// The 3×3 block (`row`, `col`) ∈ {0, 1}² of a 6×6 matrix.
-pub(crate) fn block(m: &Matrix6, row: usize, col: usize) -> Matrix3 {
+pub fn block(m: &Matrix6, row: usize, col: usize) -> Matrix3 {
     m.fixed_view::<3, 3>(3 * row, 3 * col).into_owned()
 }
 
 /// The symmetric part ½(A + Aᵀ).
-pub(crate) fn symmetric_part(m: &Matrix6) -> Matrix6 {
+pub fn symmetric_part(m: &Matrix6) -> Matrix6 {
     0.5 * (m + m.transpose())
 }
 

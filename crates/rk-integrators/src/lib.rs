@@ -1,5 +1,32 @@
-//! A fixed-step classical Runge–Kutta integrator on stack vectors (no heap allocation), used by
-//! [`crate::Plant::step`] and by the exact sampled-data model of `ab-sampled`.
+//! # rk-integrators
+//!
+//! Explicit Runge–Kutta integrators for ẋ = f(t, x) on nalgebra stack vectors: nothing is
+//! allocated, the right-hand side may fail (its first error is returned), and there is nothing
+//! marine in them. In this workspace they are the engine of `ab-sampled`'s exact sampled-data
+//! model (a vehicle's plant over one sampling period); any other ODE works the same way.
+//!
+//! | method | order | function | fixed-step form |
+//! |---|---|---|---|
+//! | classical RK4 (Butcher 2003 §23) | 4 | [`rk4_substeps`] | [`rk4_step`] |
+//! | Dormand–Prince 5(4) (Hairer, Nørsett & Wanner I §II.5) | 5 | [`dormand_prince`] | [`dormand_prince_fixed`] |
+//! | DOP853 (Hairer, Nørsett & Wanner I §II.10) | 8 | [`dop853`] | [`dop853_fixed`] |
+//!
+//! The orders are measured, not assumed: `tests/orders.rs` fits the log–log slope of the global
+//! error on textbook problems with known solutions (harmonic oscillator, a forced oscillator,
+//! exponential decay) and asserts slopes 4, 5 and 8 (measured: 3.99–4.03, 4.96–5.17, 7.99–8.20).
+//!
+//! ```
+//! use nalgebra::SVector;
+//! use rk_integrators::{AdaptiveSettings, dop853};
+//!
+//! // ẋ = [x₂, −x₁]: the harmonic oscillator, x(t) = (cos t, −sin t).
+//! let f = |_t: f64, x: &SVector<f64, 2>| Ok::<_, ()>(SVector::<f64, 2>::new(x[1], -x[0]));
+//! let x0 = SVector::<f64, 2>::new(1.0, 0.0);
+//! let (x, stats) = dop853(f, 0.0, &x0, 10.0, &AdaptiveSettings::default())
+//!     .expect("smooth");
+//! assert!((x[0] - 10f64.cos()).abs() < 1e-10 && stats.rejected < stats.accepted);
+//! ```
+#![deny(missing_docs)]
 
 use nalgebra::SVector;
 
@@ -403,6 +430,85 @@ where
         }
     };
     embedded_pair(f, t0, x0, h, settings, 11, trial, next_dt)
+}
+
+/// `n` equal steps of the Dormand–Prince 5(4) pair over [t, t + h], with the error control off:
+/// the fifth-order method as a fixed-step integrator (for order studies and for problems whose
+/// step is known).
+///
+/// # Errors
+/// Whatever `f` returns.
+pub fn dormand_prince_fixed<const N: usize, E, F>(
+    f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    n: usize,
+) -> Result<SVector<f64, N>, E>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    fixed_steps(f, t0, x0, h, n, |f, t, x, dt, s| {
+        dormand_prince(f, t, x, dt, s)
+    })
+}
+
+/// `n` equal steps of DOP853 over [t, t + h], with the error control off (see
+/// [`dormand_prince_fixed`]).
+///
+/// # Errors
+/// Whatever `f` returns.
+pub fn dop853_fixed<const N: usize, E, F>(
+    f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    n: usize,
+) -> Result<SVector<f64, N>, E>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    fixed_steps(f, t0, x0, h, n, |f, t, x, dt, s| dop853(f, t, x, dt, s))
+}
+
+/// One accepted step per sub-interval: an infinite tolerance accepts the first trial step, which
+/// is the whole sub-interval.
+fn fixed_steps<const N: usize, E, F>(
+    mut f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    n: usize,
+    pair: impl Fn(
+        &mut F,
+        f64,
+        &SVector<f64, N>,
+        f64,
+        &AdaptiveSettings,
+    ) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>,
+) -> Result<SVector<f64, N>, E>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    let n = n.max(1);
+    let dt = h / n as f64;
+    let settings = AdaptiveSettings {
+        atol: f64::INFINITY,
+        rtol: 0.0,
+        first_step: dt,
+        max_steps: 4,
+    };
+    let mut x = *x0;
+    for k in 0..n {
+        x = match pair(&mut f, t0 + k as f64 * dt, &x, dt, &settings) {
+            Ok((x, _)) => x,
+            Err(AdaptiveError::Rhs(e)) => return Err(e),
+            // Unreachable with an infinite tolerance unless f returns non-finite values, where
+            // the pair halves the step; report the state reached as the fixed-step result would.
+            Err(AdaptiveError::StepLimit { .. }) => return Ok(SVector::repeat(f64::NAN)),
+        };
+    }
+    Ok(x)
 }
 
 #[cfg(test)]
