@@ -20,8 +20,8 @@
 //! the wrong one-period outputs an earlier prototype saw.)
 //!
 //! [`ExactSampler::advance_with_estimate`] measures the sampler's own error: step halving for RK4
-//! (Richardson: the error of the fine solution is ≈ 1/15 of the difference), a 1000× tighter
-//! tolerance for Dormand–Prince.
+//! (Richardson: the error of the coarse solution is 16/15 of the difference), a 1000× tighter
+//! tolerance for the adaptive pairs.
 
 use crate::SampledError;
 use nalgebra::SVector;
@@ -68,12 +68,12 @@ impl Default for ExactSampler {
 /// The outcome of [`ExactSampler::advance_with_estimate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EstimatedStep {
-    /// The state at t + h, exactly as [`ExactSampler::advance`] returns it.
+    /// The state at t + h, exactly as [`ExactSampler::advance`] returns it (bit for bit).
     pub state: State,
     /// An estimate of the error of `state` (max norm over the 12 components), from a second,
-    /// more accurate integration: for RK4 with half the substep, the Richardson estimate
-    /// |x_fine − x| · 16/15 ≈ |x_fine − x|; for Dormand–Prince with a 1000× tighter tolerance,
-    /// |x_tight − x|.
+    /// more accurate integration x̂: for RK4 with half the substep, the Richardson estimate
+    /// |x̂ − x| · 16/15 (the fourth-order error of x is 16× that of x̂); for the adaptive pairs
+    /// with a 1000× tighter tolerance, |x̂ − x| (the error of x̂ is negligible next to it).
     pub error_estimate: f64,
 }
 
@@ -175,9 +175,13 @@ impl ExactSampler {
         };
         let coarse = self.integrate(plant, t, x, |_| *tau, h, self.method)?;
         let fine = self.integrate(plant, t, x, |_| *tau, h, finer)?;
-        let error_estimate = (fine.to_vector() - coarse.to_vector()).amax() / 15.0;
+        let difference = (fine.to_vector() - coarse.to_vector()).amax();
+        let error_estimate = match self.method {
+            Method::Rk4 { .. } => difference * 16.0 / 15.0,
+            Method::DormandPrince { .. } | Method::Dop853 { .. } => difference,
+        };
         Ok(EstimatedStep {
-            state: fine,
+            state: coarse,
             error_estimate,
         })
     }

@@ -3,7 +3,7 @@
 //! the truth.
 
 use ab_sampled::study::multisine_input;
-use ab_sampled::{ExactSampler, SampledError};
+use ab_sampled::{ExactSampler, Method, SampledError};
 use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, Vehicle};
 
 fn bluerov2() -> Vehicle {
@@ -29,7 +29,7 @@ fn default_sampler_error_per_period_is_below_1e_9() {
     );
     let mut worst = 0.0f64;
     let mut worst_rel = 0.0f64;
-    let mut worst_ratio: f64 = 1.0;
+    let mut ratios = Vec::new();
     for n in 0..100 {
         let t = n as f64 * h;
         let tau: Tau = input(t);
@@ -37,16 +37,16 @@ fn default_sampler_error_per_period_is_below_1e_9() {
             .advance_with_estimate(&plant, t, &x, &tau, h)
             .expect("regular");
         let coarse = default.advance(&plant, t, &x, &tau, h).expect("regular");
+        assert_eq!(a.state, coarse, "the estimate is of what advance returns");
         let r = reference.advance(&plant, t, &x, &tau, h).expect("regular");
         let err = (coarse.to_vector() - r.to_vector()).amax();
         let increment = (r.to_vector() - x.to_vector()).amax();
         worst = worst.max(err);
         worst_rel = worst_rel.max(err / increment);
-        // The estimate is of the fine (2n) solution; the coarse error is ≈ 16× it.
-        let fine_err = (a.state.to_vector() - r.to_vector()).amax();
-        if fine_err > 1e-13 {
-            worst_ratio =
-                worst_ratio.max((a.error_estimate / fine_err).max(fine_err / a.error_estimate));
+        // The reference (1e-15) is itself good to ~1e-14 at this state's size: compare the
+        // estimate with the true error where the error stands above that floor.
+        if err > 1e-13 {
+            ratios.push((a.error_estimate / err).max(err / a.error_estimate));
         }
         x = r;
     }
@@ -55,11 +55,71 @@ fn default_sampler_error_per_period_is_below_1e_9() {
         worst_rel < 1e-9,
         "error relative to the state increment {worst_rel:e}"
     );
-    // The estimate is right within a factor of 3.
+    // The check runs: DOP853 at 3e-13 is mostly below the floor, but not everywhere.
+    assert!(ratios.len() >= 10, "only {} periods compared", ratios.len());
+    // The estimate is right within a factor of 3 in every one of them.
+    let worst_ratio = ratios.iter().copied().fold(1.0, f64::max);
     assert!(worst_ratio < 3.0, "estimate off by a factor {worst_ratio}");
     println!(
-        "default sampler: worst error per period {worst:.2e} (relative to the increment {worst_rel:.2e}), estimate within ×{worst_ratio:.2}"
+        "default sampler: worst error per period {worst:.2e} (relative to the increment {worst_rel:.2e}), estimate within ×{worst_ratio:.2} in {} periods",
+        ratios.len()
     );
+}
+
+#[test]
+fn the_adaptive_estimates_tell_the_truth_at_looser_tolerances() {
+    // Where the sampler's error is well above the reference's floor, the estimate |x̂ − x| must
+    // never understate the true error by more than ×3, and be right within ×3 in the median
+    // (in a period where x happens to be lucky, x̂'s own error can dominate: an overstatement).
+    let v = bluerov2();
+    let plant = Plant::new(&v);
+    let h = 0.1;
+    let reference = ExactSampler::dormand_prince(1e-15).expect("valid");
+    let input = multisine_input(2.0);
+    for method in [
+        Method::Dop853 { tolerance: 1e-9 },
+        Method::DormandPrince { tolerance: 1e-8 },
+    ] {
+        let sampler = ExactSampler { method };
+        let mut x = State::new(
+            Eta::new(0.0, 0.0, 10.0, 0.2, -0.1, 0.0),
+            Nu::new(1.0, -0.3, 0.2, 0.5, -0.4, 0.8),
+        );
+        let mut ratios = Vec::new();
+        for n in 0..100 {
+            let t = n as f64 * h;
+            let tau: Tau = input(t);
+            let a = sampler
+                .advance_with_estimate(&plant, t, &x, &tau, h)
+                .expect("regular");
+            let r = reference.advance(&plant, t, &x, &tau, h).expect("regular");
+            let err = (a.state.to_vector() - r.to_vector()).amax();
+            if err > 1e-12 {
+                ratios.push(a.error_estimate / err);
+            }
+            x = r;
+        }
+        assert!(
+            ratios.len() >= 80,
+            "{method:?}: only {} periods compared",
+            ratios.len()
+        );
+        ratios.sort_by(f64::total_cmp);
+        let (lowest, median) = (ratios[0], ratios[ratios.len() / 2]);
+        assert!(
+            lowest > 1.0 / 3.0,
+            "{method:?}: understated ×{}",
+            1.0 / lowest
+        );
+        assert!(
+            (1.0 / 3.0..3.0).contains(&median),
+            "{method:?}: median ratio {median}"
+        );
+        println!(
+            "{method:?}: estimate/error ≥ {lowest:.2}, median {median:.2} over {} periods",
+            ratios.len()
+        );
+    }
 }
 
 #[test]
@@ -118,7 +178,11 @@ fn rk4_step_halving_estimate_is_honest_too() {
         .expect("regular");
     let err = (a.state.to_vector() - r.to_vector()).amax();
     assert!(
-        err > 0.0 && a.error_estimate / err < 3.0 && err / a.error_estimate < 3.0,
+        err > 1e-10,
+        "RK4 at 0.01 s errs well above round-off: {err:e}"
+    );
+    assert!(
+        a.error_estimate / err < 1.5 && err / a.error_estimate < 1.5,
         "{err:e} vs {:e}",
         a.error_estimate
     );

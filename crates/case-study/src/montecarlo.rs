@@ -524,7 +524,10 @@ fn run_one(
             &s,
             &s.spec.controller,
             &s.controller_mass,
-            RunOptions::default(),
+            RunOptions {
+                lean: true,
+                ..RunOptions::default()
+            },
         )
         .map_err(|e| e.to_string())
     }));

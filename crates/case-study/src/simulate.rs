@@ -21,7 +21,7 @@ pub struct LawOutput {
     pub discriminant_is_noise: bool,
     /// The actuator limits clipped τ.
     pub saturated: bool,
-    /// ‖U‖ (adaptive laws only).
+    /// ‖U‖ (adaptive laws only; NaN when the law skips its diagnostics).
     pub u_norm: f64,
 }
 
@@ -29,6 +29,11 @@ pub struct LawOutput {
 pub trait ControlLaw {
     /// The sampling period h (s).
     fn period(&self) -> f64;
+    /// The K_p of the reference velocity (14) that this law tracks, when it has one: the records'
+    /// ṽ and Q are computed with it. `None` (a law without (14), e.g. a PID): the scenario's K_p.
+    fn velocity_error_gain(&self) -> Option<Matrix6> {
+        None
+    }
     /// Computes τ_n from the measurement and the reference at t_n and t_{n+1}.
     ///
     /// # Errors
@@ -44,11 +49,38 @@ pub trait ControlLaw {
 
 /// The speed-gradient controller as a [`ControlLaw`].
 #[derive(Debug)]
-pub struct SgLaw(pub Controller);
+pub struct SgLaw {
+    /// The controller.
+    pub controller: Controller,
+    /// Compute the full diagnostics ([`Controller::step`]); `false` takes
+    /// [`Controller::step_lean`] (same τ; ‖U‖ is then NaN and the discriminant flag false), for
+    /// sweeps that keep only figures of merit.
+    pub diagnostics: bool,
+}
+
+impl SgLaw {
+    /// The controller with its full diagnostics.
+    pub fn new(controller: Controller) -> Self {
+        Self {
+            controller,
+            diagnostics: true,
+        }
+    }
+    /// The controller without its diagnostics.
+    pub fn lean(controller: Controller) -> Self {
+        Self {
+            controller,
+            diagnostics: false,
+        }
+    }
+}
 
 impl ControlLaw for SgLaw {
     fn period(&self) -> f64 {
-        self.0.period()
+        self.controller.period()
+    }
+    fn velocity_error_gain(&self) -> Option<Matrix6> {
+        Some(*self.controller.settings().k_p())
     }
     fn step(
         &mut self,
@@ -57,7 +89,23 @@ impl ControlLaw for SgLaw {
         now: &ReferencePoint,
         next: &ReferencePoint,
     ) -> Result<LawOutput, String> {
-        let o = self.0.step(m, now, next).map_err(|e| e.to_string())?;
+        if !self.diagnostics {
+            let o = self
+                .controller
+                .step_lean(m, now, next)
+                .map_err(|e| e.to_string())?;
+            return Ok(LawOutput {
+                tau: o.tau,
+                branch: Some(o.branch),
+                discriminant_is_noise: false,
+                saturated: o.saturated,
+                u_norm: f64::NAN,
+            });
+        }
+        let o = self
+            .controller
+            .step(m, now, next)
+            .map_err(|e| e.to_string())?;
         Ok(LawOutput {
             tau: o.tau,
             branch: Some(o.diagnostics.branch),
@@ -85,7 +133,7 @@ pub struct Record {
     pub tau: [f64; 6],
     /// ‖η̃‖ of (13), true state.
     pub eta_err: f64,
-    /// ‖ṽ‖ of (14), true state, with the scenario's K_p.
+    /// ‖ṽ‖ of (14), true state, with the K_p the law used ([`ControlLaw::velocity_error_gain`]).
     pub v_err: f64,
     /// Q of (15), true state.
     pub q: f64,
@@ -131,6 +179,9 @@ pub struct RunResult {
 pub struct RunOptions {
     /// Stop after this time instead of the path's end.
     pub duration: Option<f64>,
+    /// Run the speed-gradient controller without its diagnostics ([`SgLaw::lean`]): the same
+    /// trajectory, ‖U‖ not recorded. For sweeps.
+    pub lean: bool,
 }
 
 /// Runs `law` on the scenario's plant. Never panics on a diverging run: the result says when and
@@ -143,7 +194,9 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let reference = &scenario.reference;
     let duration = options.duration.unwrap_or(reference.duration());
     let steps = (duration / h + 1e-9).floor() as usize;
-    let k_p = spec.controller.k_p.to_matrix(&Matrix6::identity());
+    let k_p = law
+        .velocity_error_gain()
+        .unwrap_or_else(|| spec.controller.k_p.to_matrix(&Matrix6::identity()));
     let r0 = reference.at(0.0);
     let mut x = State::new(
         Eta::from_vector(r0.eta.as_vector() + Vector6::from(spec.initial_offset)),
@@ -270,7 +323,12 @@ pub fn run_config(
     mass: &Matrix6,
     options: RunOptions,
 ) -> Result<RunResult, sg_adaptive::ConfigError> {
-    let mut law = SgLaw(Controller::new(config, mass)?);
+    let controller = Controller::new(config, mass)?;
+    let mut law = if options.lean {
+        SgLaw::lean(controller)
+    } else {
+        SgLaw::new(controller)
+    };
     Ok(run_law(scenario, &mut law, options))
 }
 

@@ -157,16 +157,13 @@ fn bad_specs_are_refused_with_the_position() {
     assert!(e.contains("> 0"), "{e}");
 }
 
-/// End to end on a real Slurm cluster: `.ci/run` starts one and sets MC_SLURM_TEST=1. Skips
-/// itself, saying so, anywhere else.
+/// End to end on a real Slurm cluster. Ignored by a plain `cargo test` (a skip must not count as
+/// a pass): `.ci/run` starts a single-node cluster and runs this test by name, and fails if it
+/// did not run. By hand: `bash scripts/slurm/slurm-local-up.sh`, source its env file, then
+/// `cargo test --release -p case-study --test montecarlo -- --ignored a_slurm_job_array`.
 #[test]
+#[ignore = "needs a Slurm cluster: .ci/run starts one and runs this test by name"]
 fn a_slurm_job_array_gives_the_local_result() {
-    if std::env::var("MC_SLURM_TEST").as_deref() != Ok("1") {
-        eprintln!(
-            "skipped: no Slurm cluster (set MC_SLURM_TEST=1 with SLURM_CONF pointing at one; .ci/run does)"
-        );
-        return;
-    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let script = root.join("scripts/slurm/montecarlo.sbatch");
     let bin = Path::new(env!("CARGO_BIN_EXE_montecarlo"));

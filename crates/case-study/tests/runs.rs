@@ -187,3 +187,69 @@ fn the_adaptive_parameters_are_not_all_identifiable_from_the_path() {
         "sorted"
     );
 }
+
+#[test]
+fn records_use_the_gains_the_controller_used_not_the_scenarios() {
+    // The (h, s) grid clips K_p per cell; the records' ṽ and Q must be the controller's own
+    // (14)–(15). Oracle: the controller's diagnostics on the noise-free loop (measurement = truth).
+    use case_study::simulate::{ControlLaw, SgLaw, run_law};
+    use sg_adaptive::{Controller, Gain};
+    struct Recording(SgLaw, Vec<(f64, f64)>);
+    impl ControlLaw for Recording {
+        fn period(&self) -> f64 {
+            self.0.period()
+        }
+        fn velocity_error_gain(&self) -> Option<vehicle_dynamics::Matrix6> {
+            self.0.velocity_error_gain()
+        }
+        fn step(
+            &mut self,
+            t: f64,
+            m: &sg_adaptive::Measurement,
+            now: &sg_adaptive::ReferencePoint,
+            next: &sg_adaptive::ReferencePoint,
+        ) -> Result<case_study::simulate::LawOutput, String> {
+            let d = self
+                .0
+                .controller
+                .clone()
+                .step(m, now, next)
+                .map_err(|e| e.to_string())?
+                .diagnostics;
+            self.1.push((d.v_tilde.norm(), d.q));
+            self.0.step(t, m, now, next)
+        }
+    }
+    let s = Scenario::paper().expect("valid");
+    let mut cfg = s.spec.controller.clone();
+    assert_eq!(cfg.k_p, Gain::Scalar(5.0));
+    cfg.k_p = Gain::Scalar(2.0); // as a grid cell would clip it
+    let controller = Controller::new(&cfg, &s.controller_mass).expect("valid");
+    let mut law = Recording(SgLaw::new(controller), Vec::new());
+    let run = run_law(
+        &s,
+        &mut law,
+        RunOptions {
+            duration: Some(3.0),
+            ..RunOptions::default()
+        },
+    );
+    assert_eq!(run.records.len(), law.1.len());
+    for (r, (v, q)) in run.records.iter().zip(&law.1) {
+        assert!(
+            (r.v_err - v).abs() <= 1e-12 * v.max(1.0),
+            "t = {}: {} vs {v}",
+            r.t,
+            r.v_err
+        );
+        assert!(
+            (r.q - q).abs() <= 1e-12 * q.max(1.0),
+            "t = {}: {} vs {q}",
+            r.t,
+            r.q
+        );
+    }
+    // With the scenario's K_p = 5 the records would differ (the test can fail).
+    let first = &run.records[1];
+    assert!(first.eta_err > 1e-3);
+}

@@ -1,4 +1,5 @@
-//! The per-step path allocates nothing: a counting global allocator around 200 controller steps.
+//! The per-step paths allocate nothing: a counting global allocator around 200 controller steps
+//! (`step` and `step_lean` alternating).
 #![allow(
     unsafe_code,
     reason = "a global allocator is an unsafe trait; this one only forwards to System"
@@ -48,10 +49,17 @@ fn controller_steps_do_not_allocate() {
                 eta: Eta::new(0.3 * t + 0.01, 0.0, 5.0, 0.0, 0.0, 0.0),
                 nu: Nu::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.0),
             };
-            let out = c
-                .step(&m, &reference(t), &reference(t + 0.05))
-                .expect("step");
-            sum += out.tau.surge();
+            // Both entry points: the full step and the lean one.
+            let tau = if n % 2 == 0 {
+                c.step(&m, &reference(t), &reference(t + 0.05))
+                    .expect("step")
+                    .tau
+            } else {
+                c.step_lean(&m, &reference(t), &reference(t + 0.05))
+                    .expect("step")
+                    .tau
+            };
+            sum += tau.surge();
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         assert!(sum.is_finite());

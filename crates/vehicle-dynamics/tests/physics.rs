@@ -31,6 +31,45 @@ fn tau_strategy() -> impl Strategy<Value = Vector6> {
 }
 
 proptest! {
+    /// Independent oracle for C_RB: the Newton–Euler equations of a rigid body about a body origin
+    /// that is not its CG (Fossen 2011 eqs 3.19 and 3.30, written with cross products, not with
+    /// the block formula of Theorem 3.2 that the code uses):
+    /// C_RB(ν)ν = [m(ω × v + ω × (ω × r_g)); ω × (I_b ω) + m r_g × (ω × v)], with
+    /// I_b = I_g − m S(r_g)² from the file's inertia about the CG (parallel axes, eq 3.37).
+    #[test]
+    fn rigid_body_coriolis_is_newton_euler(nu in nu_strategy()) {
+        for (name, veh) in common::shipped() {
+            let p = veh.params();
+            let (m, r_g) = (p.mass, nalgebra::Vector3::from(p.r_g));
+            let s = vehicle_dynamics::math::skew(&r_g);
+            let i_b = p.inertia_cg.to_matrix() - m * s * s;
+            let (v, w) = (nu.linear(), nu.angular());
+            let force = m * (w.cross(&v) + w.cross(&w.cross(&r_g)));
+            let moment = w.cross(&(i_b * w)) + m * r_g.cross(&w.cross(&v));
+            let expected = Vector6::new(force[0], force[1], force[2], moment[0], moment[1], moment[2]);
+            let got = veh.coriolis_rigid_body(&nu) * nu.as_vector();
+            prop_assert!((got - expected).amax() <= 1e-12 * expected.amax().max(1.0), "{name}: {got} vs {expected}");
+        }
+    }
+
+    /// Independent oracle for C_A: Kirchhoff's equations of a body in an ideal fluid (Fossen 2011
+    /// eq 6.42; Lamb 1932 §124): with the fluid momenta p = A₁₁v + A₁₂ω and L = A₂₁v + A₂₂ω, the
+    /// added-mass Coriolis force and moment are [ω × p; v × p + ω × L].
+    #[test]
+    fn added_mass_coriolis_is_kirchhoff(nu in nu_strategy()) {
+        for (name, veh) in common::shipped() {
+            let a = veh.added_mass_matrix();
+            let (v, w) = (nu.linear(), nu.angular());
+            let p = a.fixed_view::<3, 3>(0, 0) * v + a.fixed_view::<3, 3>(0, 3) * w;
+            let l = a.fixed_view::<3, 3>(3, 0) * v + a.fixed_view::<3, 3>(3, 3) * w;
+            let force = w.cross(&p);
+            let moment = v.cross(&p) + w.cross(&l);
+            let expected = Vector6::new(force[0], force[1], force[2], moment[0], moment[1], moment[2]);
+            let got = veh.coriolis_added_mass(&nu) * nu.as_vector();
+            prop_assert!((got - expected).amax() <= 1e-12 * expected.amax().max(1.0), "{name}: {got} vs {expected}");
+        }
+    }
+
     #[test]
     fn coriolis_does_no_work(nu in nu_strategy()) {
         for (name, v) in common::shipped() {
