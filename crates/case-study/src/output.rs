@@ -12,6 +12,14 @@ use std::path::Path;
 /// # Errors
 /// An I/O error naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    write_atomic_io(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// [`write_atomic`] with the I/O error itself, for callers with typed errors.
+///
+/// # Errors
+/// The first I/O error (the temporary file is removed).
+pub fn write_atomic_io(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -23,9 +31,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
-    result.map_err(|e| {
+    result.inspect_err(|_| {
         let _ = std::fs::remove_file(&tmp);
-        format!("cannot write {}: {e}", path.display())
     })
 }
 

@@ -1,7 +1,7 @@
 //! Monte Carlo sweeps: bit-identical for any thread count, sharding or interruption; a failing run
 //! never ends the sweep; and, when a Slurm cluster is up, a job array gives the same result.
 
-use case_study::montecarlo::{SweepOptions, SweepSpec, merge, sweep};
+use case_study::montecarlo::{MonteCarloError, SweepOptions, SweepSpec, merge, sweep};
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -142,19 +142,33 @@ fn bad_specs_are_refused_with_the_position() {
         "mc.ron",
     )
     .expect_err("typo");
+    assert!(
+        matches!(&e, MonteCarloError::Parse { origin, line: 1, .. } if origin == "mc.ron"),
+        "{e:?}"
+    );
+    let e = e.to_string();
     assert!(e.starts_with("mc.ron:1:") && e.contains("added_mas"), "{e}");
     let e = SweepSpec::from_ron_str(
         "(scenario: Paper, uncertainty: (added_mass: Some(Uniform(lo: 1.2, hi: 0.8))))",
         "mc.ron",
     )
     .expect_err("bounds");
-    assert!(e.contains("lo < hi"), "{e}");
+    assert!(
+        matches!(&e, MonteCarloError::InvalidSpec { field, .. } if field == "uncertainty.added_mass"),
+        "{e:?}"
+    );
+    let e = e.to_string();
+    assert!(e.contains("lo < hi") && e.contains("[1.2, 0.8]"), "{e}");
     let e = SweepSpec::from_ron_str(
         "(scenario: Paper, uncertainty: (linear_damping: Some(Uniform(lo: -1.0, hi: 2.0))))",
         "mc.ron",
     )
     .expect_err("negative");
-    assert!(e.contains("> 0"), "{e}");
+    let e = e.to_string();
+    assert!(
+        e.contains("> 0") && e.contains("uncertainty.linear_damping"),
+        "{e}"
+    );
 }
 
 /// End to end on a real Slurm cluster. Ignored by a plain `cargo test` (a skip must not count as
@@ -232,4 +246,35 @@ fn runs_that_hit_the_actuator_limits_are_reported_as_saturated() {
         );
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_folder_of_another_sweep_is_refused_saying_what_differs() {
+    let spec = small_spec();
+    let d = tmp("foreign");
+    let mut o = options(&d, 1, (0, 1));
+    o.stop_after_chunks = Some(1);
+    sweep(&spec, 1, RUNS, None, &o).expect("first chunk");
+    let e = sweep(&spec, 2, RUNS, None, &o).expect_err("another seed");
+    match &e {
+        MonteCarloError::ForeignSweep { path, what } => {
+            assert_eq!(path, &d);
+            assert!(what.contains("seed 1 vs 2"), "{what}");
+        }
+        other => panic!("expected ForeignSweep, got {other:?}"),
+    }
+    let e = sweep(&spec, 1, RUNS + 1, None, &o).expect_err("more runs");
+    assert!(e.to_string().contains("runs 10 vs 11"), "{e}");
+    // Merge: a shard of another seed names both folders and the difference.
+    let (s0, s1) = (tmp("foreign-s0"), tmp("foreign-s1"));
+    sweep(&spec, 1, 4, None, &options(&s0, 1, (0, 2))).expect("shard 0");
+    sweep(&spec, 3, 4, None, &options(&s1, 1, (1, 2))).expect("shard 1");
+    let e = merge(&[s0.clone(), s1.clone()], &tmp("foreign-m")).expect_err("mixed seeds");
+    assert!(
+        matches!(&e, MonteCarloError::ForeignSweep { path, what } if path == &s1 && what.contains("seed 3 vs 1")),
+        "{e}"
+    );
+    for x in [d, s0, s1] {
+        std::fs::remove_dir_all(x).ok();
+    }
 }

@@ -90,9 +90,9 @@ fn rss_mb() -> Option<f64> {
 fn main() -> ExitCode {
     let args = Args::parse();
     let result = match args.command {
-        Some(Command::Merge { dirs, out }) => {
-            merge(&dirs, &out).map(|n| say!("merged {n} runs into {}", out.display()))
-        }
+        Some(Command::Merge { dirs, out }) => merge(&dirs, &out)
+            .map(|n| say!("merged {n} runs into {}", out.display()))
+            .map_err(|e| e.to_string()),
         None => run(args.run),
     };
     match result {
@@ -111,7 +111,8 @@ fn run(a: RunArgs) -> Result<(), String> {
             let text = std::fs::read_to_string(p)
                 .map_err(|e| format!("cannot read {}: {e}", p.display()))?;
             (
-                SweepSpec::from_ron_str(&text, &p.display().to_string())?,
+                SweepSpec::from_ron_str(&text, &p.display().to_string())
+                    .map_err(|e| e.to_string())?,
                 p.parent().map(|d| d.to_path_buf()),
             )
         }
@@ -132,7 +133,7 @@ fn run(a: RunArgs) -> Result<(), String> {
         stop_after_chunks: a.stop_after_chunks,
         panic_in_run: None,
     };
-    let r = sweep(&spec, seed, runs, dir.as_deref(), &options)?;
+    let r = sweep(&spec, seed, runs, dir.as_deref(), &options).map_err(|e| e.to_string())?;
     let threads = if a.threads == 0 {
         rayon::current_num_threads()
     } else {

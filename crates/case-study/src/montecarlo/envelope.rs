@@ -1,0 +1,80 @@
+//! The ‖η̃‖(t) envelope: a fixed-size per-sample log-histogram, added across runs and shards.
+
+use super::MonteCarloError;
+use serde::{Deserialize, Serialize};
+
+/// The envelope of ‖η̃‖(t): per sample, a histogram over log₁₀‖η̃‖ ∈ [−16, 2) in 10 bins per
+/// decade, plus an underflow and an overflow bin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Envelope {
+    /// Samples per run.
+    pub steps: usize,
+    /// The sampling period (s).
+    pub period: f64,
+    /// counts[k * BINS + b].
+    pub counts: Vec<u32>,
+}
+
+const LOG_MIN: f64 = -16.0;
+const PER_DECADE: f64 = 10.0;
+const BINS: usize = 182;
+
+impl Envelope {
+    pub(crate) fn new(steps: usize, period: f64) -> Self {
+        Self {
+            steps,
+            period,
+            counts: vec![0; steps * BINS],
+        }
+    }
+    fn bin(x: f64) -> usize {
+        if x.is_nan() || x <= 0.0 {
+            return 0;
+        }
+        let b = ((x.log10() - LOG_MIN) * PER_DECADE).floor();
+        if b < 0.0 {
+            0
+        } else {
+            ((b as usize) + 1).min(BINS - 1)
+        }
+    }
+    pub(crate) fn add(&mut self, k: usize, x: f64) {
+        if k < self.steps {
+            self.counts[k * BINS + Self::bin(x)] += 1;
+        }
+    }
+    pub(crate) fn merge(&mut self, other: &Self) -> Result<(), MonteCarloError> {
+        if other.steps != self.steps {
+            return Err(MonteCarloError::Shards(format!(
+                "envelopes of different lengths ({} and {} samples)",
+                self.steps, other.steps
+            )));
+        }
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            *a += b;
+        }
+        Ok(())
+    }
+    /// The q-quantile of ‖η̃‖ at sample k (bin centre), None without data.
+    pub fn quantile(&self, k: usize, q: f64) -> Option<f64> {
+        let row = &self.counts[k * BINS..(k + 1) * BINS];
+        let total: u64 = row.iter().map(|&c| u64::from(c)).sum();
+        if total == 0 {
+            return None;
+        }
+        let target = (q * total as f64).ceil().max(1.0) as u64;
+        let mut acc = 0u64;
+        for (b, &c) in row.iter().enumerate() {
+            acc += u64::from(c);
+            if acc >= target {
+                let centre = if b == 0 {
+                    LOG_MIN - 0.05
+                } else {
+                    LOG_MIN + (b as f64 - 0.5) / PER_DECADE
+                };
+                return Some(10f64.powf(centre));
+            }
+        }
+        None
+    }
+}

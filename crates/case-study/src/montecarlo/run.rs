@@ -1,0 +1,264 @@
+//! One run of a sweep: its factors, its closed loop (panics contained) and its row of `runs.csv`.
+
+use super::MonteCarloError;
+use super::spec::SweepSpec;
+use crate::scenario::Scenario;
+use crate::simulate::{Outcome, RunOptions, run_config};
+use crate::summary::summarise;
+use std::fmt::Write as _;
+use vehicle_dynamics::Vehicle;
+use vehicle_dynamics::params::{Matrix6Spec, QuadraticDampingSpec};
+
+/// How one run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunOutcome {
+    /// Completed, and ‖η̃‖ settled into the scenario's residual band.
+    Converged,
+    /// Completed without settling into the band.
+    NotSettled,
+    /// Completed with the actuator limits active.
+    Saturated {
+        /// The first saturated sample (s).
+        first: f64,
+        /// Periods with a limit active.
+        periods: usize,
+        /// Periods in the run.
+        of: usize,
+    },
+    /// Stopped by the divergence detection or a failure of the plant or the controller.
+    Diverged {
+        /// When (s).
+        t: f64,
+        /// Why.
+        cause: String,
+    },
+    /// Could not run: the perturbed vehicle is not physical, or the run panicked.
+    Failed {
+        /// Why.
+        cause: String,
+    },
+}
+
+impl RunOutcome {
+    /// The names written in the `outcome` column of `runs.csv`, in this order.
+    pub const NAMES: [&'static str; 5] = [
+        "converged",
+        "not_settled",
+        "saturated",
+        "diverged",
+        "failed",
+    ];
+
+    /// The name in `runs.csv`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Converged => "converged",
+            Self::NotSettled => "not_settled",
+            Self::Saturated { .. } => "saturated",
+            Self::Diverged { .. } => "diverged",
+            Self::Failed { .. } => "failed",
+        }
+    }
+
+    /// The `time` column: when a diverged run stopped, or the first saturated sample.
+    pub fn time(&self) -> Option<f64> {
+        match self {
+            Self::Saturated { first, .. } => Some(*first),
+            Self::Diverged { t, .. } => Some(*t),
+            _ => None,
+        }
+    }
+
+    /// The `cause` column.
+    pub fn cause(&self) -> String {
+        match self {
+            Self::Converged | Self::NotSettled => String::new(),
+            Self::Saturated { periods, of, .. } => {
+                format!("actuator limits active in {periods} of {of} periods")
+            }
+            Self::Diverged { cause, .. } | Self::Failed { cause } => cause.clone(),
+        }
+    }
+}
+
+/// The result of one run, as a row of `runs.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRow {
+    /// Run index.
+    pub index: u64,
+    /// The sampled factors.
+    pub factors: Vec<f64>,
+    /// How it ended.
+    pub outcome: RunOutcome,
+    /// Transient length (s).
+    pub transient: Option<f64>,
+    /// Steady median ‖η̃‖.
+    pub residual_median: Option<f64>,
+    /// Steady max ‖η̃‖.
+    pub residual_max: Option<f64>,
+    /// max ‖τ‖.
+    pub peak_tau: Option<f64>,
+}
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map_or(String::new(), |v| format!("{v:e}"))
+}
+
+impl RunRow {
+    pub(crate) fn csv(&self) -> String {
+        let mut s = format!("{},{}", self.index, self.index);
+        for f in &self.factors {
+            let _ = write!(s, ",{f:e}");
+        }
+        let cause = self.outcome.cause().replace([',', '\n', '"'], ";");
+        let _ = write!(
+            s,
+            ",{},{},{cause},{},{},{},{}",
+            self.outcome.name(),
+            fmt_opt(self.outcome.time()),
+            fmt_opt(self.transient),
+            fmt_opt(self.residual_median),
+            fmt_opt(self.residual_max),
+            fmt_opt(self.peak_tau)
+        );
+        s
+    }
+}
+
+pub(crate) fn csv_header(spec: &SweepSpec) -> String {
+    let mut s = String::from("index,stream");
+    for f in spec.factor_names() {
+        let _ = write!(s, ",{f}");
+    }
+    s.push_str(",outcome,time,cause,transient,residual_median,residual_max,peak_tau");
+    s
+}
+
+/// The perturbed plant and the controller's M of run `index`.
+fn perturbed(
+    base: &Scenario,
+    spec: &SweepSpec,
+    factors: &[f64],
+) -> Result<Scenario, MonteCarloError> {
+    let u = &spec.uncertainty;
+    let mut p = base.vehicle.params().clone();
+    let mut it = factors.iter().copied();
+    let mut next = || it.next().unwrap_or(1.0);
+    if u.added_mass.is_some() {
+        p.added_mass = Matrix6Spec::from_matrix(&(p.added_mass.to_matrix() * next()));
+    }
+    if u.linear_damping.is_some() {
+        p.linear_damping = Matrix6Spec::from_matrix(&(p.linear_damping.to_matrix() * next()));
+    }
+    if u.quadratic_damping.is_some() {
+        let m = p.quadratic_damping.to_matrices();
+        p.quadratic_damping = QuadraticDampingSpec::PerDof(core::array::from_fn(|i| {
+            Matrix6Spec::from_matrix(&(m[i] * next()))
+        }));
+    }
+    if u.net_weight.is_some() {
+        p.buoyancy = p.weight - next() * (p.weight - p.buoyancy);
+    }
+    if u.buoyancy_centre.is_some() {
+        let f = next();
+        p.r_b = p.r_b.map(|x| x * f);
+    }
+    let mass_factor = if u.controller_mass.is_some() {
+        next()
+    } else {
+        1.0
+    };
+    let vehicle = Vehicle::from_params(p).map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
+    let mut s = base.clone();
+    s.controller_mass = base.controller_mass * mass_factor;
+    s.vehicle = vehicle;
+    s.spec.plant = spec.plant;
+    Ok(s)
+}
+
+pub(crate) fn run_one(
+    base: &Scenario,
+    spec: &SweepSpec,
+    seed: u64,
+    index: u64,
+    envelope_steps: usize,
+    panic_in: Option<u64>,
+) -> (RunRow, Vec<f64>) {
+    let factors = spec.sample(seed, index);
+    let mut row = RunRow {
+        index,
+        factors: factors.clone(),
+        outcome: RunOutcome::Failed {
+            cause: String::new(),
+        },
+        transient: None,
+        residual_median: None,
+        residual_max: None,
+        peak_tau: None,
+    };
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        if panic_in == Some(index) {
+            panic!("injected fault in run {index}");
+        }
+        let s = perturbed(base, spec, &factors)?;
+        run_config(
+            &s,
+            &s.spec.controller,
+            &s.controller_mass,
+            RunOptions {
+                lean: true,
+                ..RunOptions::default()
+            },
+        )
+        .map_err(|e| MonteCarloError::Scenario(e.to_string()))
+    }));
+    let run = match result {
+        Err(panic) => {
+            let cause = panic
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .map_or("panic".into(), |m| format!("panic: {m}"));
+            row.outcome = RunOutcome::Failed { cause };
+            return (row, Vec::new());
+        }
+        Ok(Err(e)) => {
+            row.outcome = RunOutcome::Failed {
+                cause: e.to_string(),
+            };
+            return (row, Vec::new());
+        }
+        Ok(Ok(run)) => run,
+    };
+    let sum = summarise(&run, base.spec.residual_band);
+    row.transient = sum.transient;
+    row.residual_median = sum.steady.map(|s| s.eta_err.median);
+    row.residual_max = sum.steady.map(|s| s.eta_err.max);
+    row.peak_tau = Some(sum.peak_tau);
+    row.outcome = match &run.outcome {
+        Outcome::Diverged { t, cause } => RunOutcome::Diverged {
+            t: *t,
+            cause: cause.clone(),
+        },
+        Outcome::Completed => {
+            if let Some(first) = run.records.iter().find(|r| r.saturated) {
+                RunOutcome::Saturated {
+                    first: first.t,
+                    periods: run.records.iter().filter(|r| r.saturated).count(),
+                    of: run.records.len(),
+                }
+            } else if sum.transient.is_some() {
+                RunOutcome::Converged
+            } else {
+                RunOutcome::NotSettled
+            }
+        }
+    };
+    let errs = run
+        .records
+        .iter()
+        .take(envelope_steps)
+        .map(|r| r.eta_err)
+        .collect();
+    (row, errs)
+}

@@ -1,0 +1,330 @@
+//! The sweep specification (RON): the base scenario, the uncertain factors and their bounded
+//! distributions, and the perturbed scenario of one run.
+
+use super::MonteCarloError;
+use crate::scenario::PlantIntegrator;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// A bounded distribution of a multiplicative factor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Distribution {
+    /// Uniform on [lo, hi].
+    Uniform {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// Normal(mean, sd) restricted to [lo, hi] (redrawn until inside).
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation.
+        sd: f64,
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// exp(Normal(mu, sigma)) restricted to [lo, hi] (redrawn until inside).
+    LogNormal {
+        /// Mean of the logarithm.
+        mu: f64,
+        /// Standard deviation of the logarithm.
+        sigma: f64,
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+}
+
+impl Distribution {
+    fn bounds(&self) -> (f64, f64) {
+        match *self {
+            Self::Uniform { lo, hi }
+            | Self::Normal { lo, hi, .. }
+            | Self::LogNormal { lo, hi, .. } => (lo, hi),
+        }
+    }
+
+    /// What is wrong with the distribution's parameters, if anything.
+    fn check(&self) -> Result<(), String> {
+        let (lo, hi) = self.bounds();
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(format!(
+                "bounds must be finite with lo < hi, got [{lo}, {hi}]"
+            ));
+        }
+        match *self {
+            Self::Normal { mean, sd, .. } if !(mean.is_finite() && sd.is_finite() && sd > 0.0) => {
+                Err(format!(
+                    "Normal needs a finite mean and sd > 0, got ({mean}, {sd})"
+                ))
+            }
+            Self::LogNormal { mu, sigma, .. }
+                if !(mu.is_finite() && sigma.is_finite() && sigma > 0.0) =>
+            {
+                Err(format!(
+                    "LogNormal needs a finite mu and sigma > 0, got ({mu}, {sigma})"
+                ))
+            }
+            Self::LogNormal { lo, .. } if lo <= 0.0 => {
+                Err(format!("LogNormal bounds must be > 0, got lo = {lo}"))
+            }
+            _ => {
+                // The bounds must be reachable with a useful probability (no endless redraw).
+                Ok(())
+            }
+        }
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
+        let (lo, hi) = self.bounds();
+        match *self {
+            Self::Uniform { .. } => lo + (hi - lo) * rng.random::<f64>(),
+            Self::Normal { mean, sd, .. } => bounded(rng, lo, hi, |r| {
+                mean + sd * r.sample::<f64, _>(StandardNormal)
+            }),
+            Self::LogNormal { mu, sigma, .. } => bounded(rng, lo, hi, |r| {
+                (mu + sigma * r.sample::<f64, _>(StandardNormal)).exp()
+            }),
+        }
+    }
+}
+
+/// Redraws until inside [lo, hi]; after 1000 misses the value is clamped (deterministically).
+fn bounded(
+    rng: &mut ChaCha8Rng,
+    lo: f64,
+    hi: f64,
+    mut draw: impl FnMut(&mut ChaCha8Rng) -> f64,
+) -> f64 {
+    let mut x = draw(rng);
+    for _ in 0..1000 {
+        if (lo..=hi).contains(&x) {
+            return x;
+        }
+        x = draw(rng);
+    }
+    x.clamp(lo, hi)
+}
+
+/// Which parameter groups are uncertain, and how. Absent groups keep their nominal values.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Uncertainty {
+    /// A factor on the added-mass matrix M_A (so on M and on C_A(ν)).
+    #[serde(default)]
+    pub added_mass: Option<Distribution>,
+    /// A factor on D_l.
+    #[serde(default)]
+    pub linear_damping: Option<Distribution>,
+    /// An independent factor on each D_qi (six draws).
+    #[serde(default)]
+    pub quadratic_damping: Option<Distribution>,
+    /// A factor on the net weight W − B (B is changed, W kept).
+    #[serde(default)]
+    pub net_weight: Option<Distribution>,
+    /// A factor on the centre of buoyancy r_b (the righting arm).
+    #[serde(default)]
+    pub buoyancy_centre: Option<Distribution>,
+    /// A factor on the M the controller is given (M itself is estimated in practice).
+    #[serde(default)]
+    pub controller_mass: Option<Distribution>,
+}
+
+/// Where the base scenario comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum BaseScenario {
+    /// The embedded paper case study.
+    Paper,
+    /// A scenario file (relative to the spec file).
+    File(PathBuf),
+}
+
+fn default_runs() -> usize {
+    1000
+}
+fn default_chunk() -> usize {
+    256
+}
+
+/// A sweep specification (RON).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The base scenario.
+    pub scenario: BaseScenario,
+    /// The number of runs (the command line may override it).
+    #[serde(default = "default_runs")]
+    pub runs: usize,
+    /// The master seed (the command line may override it).
+    #[serde(default)]
+    pub seed: u64,
+    /// The plant integrator of every run (default: the case study's, DOP853 at 3e-13; RK4 with
+    /// 0.02 s substeps is ~2× cheaper per run and its error, ≲ 2e-5 per period, is still below the
+    /// residual being measured).
+    #[serde(default = "default_sweep_plant")]
+    pub plant: PlantIntegrator,
+    /// The uncertain groups.
+    pub uncertainty: Uncertainty,
+    /// Runs per checkpoint.
+    #[serde(default = "default_chunk")]
+    pub chunk: usize,
+}
+
+fn default_sweep_plant() -> PlantIntegrator {
+    PlantIntegrator::default()
+}
+
+impl SweepSpec {
+    /// The default sweep: the paper's case study with ±30 % added mass, damping ×/÷ 2 (log-normal),
+    /// ±50 % net weight, ±30 % righting arm, ±5 % error in the controller's M.
+    pub fn paper() -> Self {
+        Self {
+            scenario: BaseScenario::Paper,
+            runs: default_runs(),
+            seed: 1,
+            plant: default_sweep_plant(),
+            uncertainty: Uncertainty {
+                added_mass: Some(Distribution::Uniform { lo: 0.7, hi: 1.3 }),
+                linear_damping: Some(Distribution::LogNormal {
+                    mu: 0.0,
+                    sigma: 0.35,
+                    lo: 0.5,
+                    hi: 2.0,
+                }),
+                quadratic_damping: Some(Distribution::LogNormal {
+                    mu: 0.0,
+                    sigma: 0.35,
+                    lo: 0.5,
+                    hi: 2.0,
+                }),
+                net_weight: Some(Distribution::Uniform { lo: 0.5, hi: 1.5 }),
+                buoyancy_centre: Some(Distribution::Uniform { lo: 0.7, hi: 1.3 }),
+                controller_mass: Some(Distribution::Normal {
+                    mean: 1.0,
+                    sd: 0.03,
+                    lo: 0.9,
+                    hi: 1.1,
+                }),
+            },
+            chunk: default_chunk(),
+        }
+    }
+
+    /// Parses a spec; `origin` names it in errors.
+    ///
+    /// # Errors
+    /// Malformed RON (with line:column) or invalid values.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, MonteCarloError> {
+        let s: Self = ron::from_str(text).map_err(|e| MonteCarloError::Parse {
+            origin: origin.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        s.validate(origin)?;
+        Ok(s)
+    }
+
+    /// Checks every value; `origin` names the spec in the error.
+    ///
+    /// # Errors
+    /// [`MonteCarloError::InvalidSpec`] with the field and the value.
+    pub fn validate(&self, origin: &str) -> Result<(), MonteCarloError> {
+        let invalid = |field: &str, message: String| MonteCarloError::InvalidSpec {
+            origin: origin.to_owned(),
+            field: field.to_owned(),
+            message,
+        };
+        let u = &self.uncertainty;
+        for (name, d) in [
+            ("added_mass", &u.added_mass),
+            ("linear_damping", &u.linear_damping),
+            ("quadratic_damping", &u.quadratic_damping),
+            ("net_weight", &u.net_weight),
+            ("buoyancy_centre", &u.buoyancy_centre),
+            ("controller_mass", &u.controller_mass),
+        ] {
+            if let Some(d) = d {
+                let field = format!("uncertainty.{name}");
+                d.check().map_err(|m| invalid(&field, m))?;
+                let (lo, _) = d.bounds();
+                if name != "net_weight" && lo <= 0.0 {
+                    return Err(invalid(
+                        &field,
+                        format!("a factor on a mass, damping or arm must stay > 0, lo = {lo}"),
+                    ));
+                }
+            }
+        }
+        if self.chunk == 0 {
+            return Err(invalid("chunk", "must be ≥ 1, got 0".into()));
+        }
+        Ok(())
+    }
+
+    /// The spec as RON (the manifest keeps it, to recognise the sweep on resume and merge).
+    ///
+    /// # Errors
+    /// [`MonteCarloError::Encode`] (not expected for a valid spec).
+    pub fn to_ron(&self) -> Result<String, MonteCarloError> {
+        ron::ser::to_string(self).map_err(|e| MonteCarloError::Encode {
+            what: "the sweep spec",
+            message: e.to_string(),
+        })
+    }
+
+    /// The names of the sampled factors, in draw order (the per-run CSV columns).
+    pub fn factor_names(&self) -> Vec<String> {
+        let u = &self.uncertainty;
+        let mut v = Vec::new();
+        if u.added_mass.is_some() {
+            v.push("added_mass".to_owned());
+        }
+        if u.linear_damping.is_some() {
+            v.push("linear_damping".to_owned());
+        }
+        if u.quadratic_damping.is_some() {
+            v.extend((1..=6).map(|i| format!("quadratic_damping_{i}")));
+        }
+        for (d, n) in [
+            (&u.net_weight, "net_weight"),
+            (&u.buoyancy_centre, "buoyancy_centre"),
+            (&u.controller_mass, "controller_mass"),
+        ] {
+            if d.is_some() {
+                v.push(n.to_owned());
+            }
+        }
+        v
+    }
+
+    /// The factors of run `index` (depends on the seed and the index only).
+    pub fn sample(&self, seed: u64, index: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(index);
+        let u = &self.uncertainty;
+        let mut v = Vec::new();
+        let mut draw = |d: &Option<Distribution>, n: usize| {
+            if let Some(d) = d {
+                for _ in 0..n {
+                    v.push(d.sample(&mut rng));
+                }
+            }
+        };
+        draw(&u.added_mass, 1);
+        draw(&u.linear_damping, 1);
+        draw(&u.quadratic_damping, 6);
+        draw(&u.net_weight, 1);
+        draw(&u.buoyancy_centre, 1);
+        draw(&u.controller_mass, 1);
+        v
+    }
+}
