@@ -1,0 +1,219 @@
+//! Rendering: the report's Markdown and the (h, s) grid figure.
+
+use super::studies::{Row, Studies};
+use crate::plots::{COLORS, Figure, Panel, Series, save};
+use crate::scenario::Scenario;
+use crate::simulate::Outcome;
+use crate::summary::Summary;
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map_or("—".into(), |v| format!("{v:.1}"))
+}
+
+fn share(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else {
+        "—".into()
+    }
+}
+
+fn outcome(s: &Summary) -> String {
+    match &s.outcome {
+        Outcome::Completed => "completed".into(),
+        Outcome::Diverged { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
+    }
+}
+
+fn table(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| run | outcome | transient (s) | median ‖η̃‖ | max ‖η̃‖ | median ‖ṽ‖ | peak ‖τ‖ | ∫τᵀτ dt | optimal share (transient / steady) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let m = &r.summary;
+        let (med, max, vmed) = m.steady.map_or(("—".into(), "—".into(), "—".into()), |st| {
+            (
+                format!("{:.2e}", st.eta_err.median),
+                format!("{:.2e}", st.eta_err.max),
+                format!("{:.2e}", st.v_err.median),
+            )
+        });
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {med} | {max} | {vmed} | {:.1} | {:.3e} | {} / {} |",
+            r.name,
+            outcome(m),
+            fmt_opt(m.transient),
+            m.peak_tau,
+            m.control_energy,
+            share(m.branches_transient.optimal_fraction),
+            share(m.branches_steady.optimal_fraction)
+        );
+    }
+    s
+}
+
+/// The report as Markdown.
+pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}\n", scenario.spec.name);
+    let _ = writeln!(
+        s,
+        "Plant: {}. Controller: s = {}, h = {} s, knows M only, U = 0 at start. Residual band for the \
+         transient: ‖η̃‖ < {:e}. Steady state: from the end of the transient. Figures: see the SVG/PNG \
+         files beside this report.\n",
+        scenario.vehicle.name(),
+        scenario.spec.controller.order,
+        scenario.spec.controller.period,
+        scenario.spec.residual_band
+    );
+    let _ = writeln!(s, "## The run\n");
+    let _ = writeln!(
+        s,
+        "{}",
+        table(&[Row {
+            name: "paper case study".into(),
+            summary: main.clone()
+        }])
+    );
+    if let Some(stdy) = &main.steady {
+        let _ = writeln!(
+            s,
+            "First below 1e-2 / 1e-3 / 1e-4 at {} / {} / {} s. Steady median ‖η̃‖ while moving {}, while holding {}. \
+             Branch switches per second: transient {:.2}, steady {:.2}.\n",
+            fmt_opt(main.first_below[0]),
+            fmt_opt(main.first_below[1]),
+            fmt_opt(main.first_below[2]),
+            stdy.eta_err_moving
+                .map_or("—".into(), |x| format!("{:.2e}", x.median)),
+            stdy.eta_err_holding
+                .map_or("—".into(), |x| format!("{:.2e}", x.median)),
+            main.branches_transient.switches_per_second,
+            main.branches_steady.switches_per_second
+        );
+    }
+    let _ = writeln!(s, "## Baselines\n\n{}", table(&st.baselines));
+    let _ = writeln!(s, "## Ablation\n\n{}", table(&st.ablation));
+    let _ = writeln!(s, "## Residual against (h, s)\n");
+    let _ = writeln!(
+        s,
+        "ZOH-consistent model; the scenario's K_p and K_v, each clipped to at most 1/a₁ to stay well inside (38)–(39); Γ scaled by (h₀/h)² (h₀ = the scenario's h) so that one update moves the prediction by the same fraction per period. Median steady ‖η̃‖ (— : the run diverged or never settled):\n"
+    );
+    let _ = writeln!(
+        s,
+        "| s \\ h | 0.2 | 0.1 | 0.05 | 0.025 |\n|---|---|---|---|---|"
+    );
+    for order in 1..=4 {
+        let cells: Vec<String> = st
+            .grid
+            .iter()
+            .filter(|c| c.order == order)
+            .map(|c| match (&c.summary.outcome, c.summary.steady) {
+                (Outcome::Completed, Some(x)) if c.summary.transient.is_some() => {
+                    format!("{:.2e}", x.eta_err.median)
+                }
+                (Outcome::Diverged { t, .. }, _) => format!("diverged at {t:.1} s"),
+                _ => "never settled".into(),
+            })
+            .collect();
+        let _ = writeln!(s, "| {order} | {} |", cells.join(" | "));
+    }
+    let _ = writeln!(s, "\n## Measurement noise\n\n{}", table(&st.noise));
+    let _ = writeln!(s, "## A second vehicle\n\n{}", table(&st.second_vehicle));
+    let id = &st.identifiability;
+    let top = id.singular_values.first().copied().unwrap_or(0.0);
+    let smallest = id
+        .singular_values
+        .iter()
+        .rev()
+        .find(|x| **x > 1e-10 * top)
+        .copied()
+        .unwrap_or(0.0);
+    let _ = writeln!(s, "## Identifiability of the 540 adaptive parameters\n");
+    let _ = writeln!(
+        s,
+        "The stacked regressor Φ of the run ({} rows: 6 per sample, every 2nd sample; {} columns: the entries of U₁ … U₁₅), \
+         singular values by faer after scaling each nonzero column to unit norm: {} columns are never excited (zero along the whole path), \
+         the numerical rank of the other {} is {}, σ_max/σ_min over the rank is {:.1e}, and {} directions have σ < 1e-6 σ_max. \
+         Part of the null space is structural — the Coriolis regressors νₖν make U_k's column j and U_j's column k act on the same product νₖν_j, \
+         which alone accounts for 6 × 15 = 90 directions — so no trajectory determines all of U: the adaptation fits the one-step prediction, \
+         and U need not converge to U*.\n",
+        id.rows,
+        id.parameters,
+        id.zero_columns,
+        id.parameters - id.zero_columns,
+        id.rank,
+        top / smallest.max(1e-300),
+        id.weak_directions
+    );
+    let _ = writeln!(s, "## Optimal and suboptimal τ₂ against K_v\n");
+    let _ = writeln!(
+        s,
+        "The paper's adaptation phase is taken as the first 10 s, the stationary phase as the rest.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| K_v | optimal share, first 10 s | optimal share, after 10 s | switches/s, first 10 s | switches/s, after 10 s | median ‖η̃‖ |\n|---|---|---|---|---|---|"
+    );
+    for r in &st.branches_vs_k_v {
+        let m = &r.summary;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.2} | {:.2} | {} |",
+            r.name,
+            share(m.branches_first_10s.optimal_fraction),
+            share(m.branches_after_10s.optimal_fraction),
+            m.branches_first_10s.switches_per_second,
+            m.branches_after_10s.switches_per_second,
+            m.steady
+                .map_or("—".into(), |x| format!("{:.2e}", x.eta_err.median))
+        );
+    }
+    s
+}
+
+/// Writes the grid figure (median residual against h for each s).
+///
+/// # Errors
+/// A drawing or I/O error.
+pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), String> {
+    let series = (1..=4)
+        .map(|order| Series {
+            name: format!("s = {order}"),
+            points: st
+                .grid
+                .iter()
+                .filter(|c| {
+                    c.order == order
+                        && matches!(c.summary.outcome, Outcome::Completed)
+                        && c.summary.transient.is_some()
+                })
+                .filter_map(|c| c.summary.steady.map(|x| (c.h.log10(), x.eta_err.median)))
+                .collect(),
+            color: COLORS[order - 1],
+            markers: false,
+        })
+        .collect();
+    save(
+        dir,
+        "residual_vs_h",
+        &Figure {
+            title: "Steady-state residual against the sampling period".into(),
+            grid: (1, 1),
+            panels: vec![Panel {
+                title: "median ‖η̃‖ after the transient".into(),
+                x_label: "log₁₀ h (s)".into(),
+                y_label: "median ‖η̃‖".into(),
+                series,
+                log_y: true,
+                equal_axes: false,
+            }],
+            size: (900, 600),
+        },
+    )
+}

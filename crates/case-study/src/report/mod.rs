@@ -1,0 +1,13 @@
+//! The studies beyond the paper, on the same plant and path, in one report: baselines, ablation,
+//! residual against (h, s), measurement noise, a second vehicle.
+//!
+//! [`studies`] runs them ([`run_studies`]), [`identifiability`] holds the regressor-excitation
+//! maths, [`markdown`] renders the report and the grid figure.
+
+pub mod identifiability;
+pub mod markdown;
+pub mod studies;
+
+pub use identifiability::{Identifiability, identifiability};
+pub use markdown::{grid_figure, markdown};
+pub use studies::{GridCell, Row, Studies, run_studies};
