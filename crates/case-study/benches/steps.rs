@@ -8,7 +8,7 @@
 use ab_sampled::{AbModel, ExactSampler, InputModel, Method, sample_plant};
 use case_study::{RunOptions, Scenario, run_scenario};
 use divan::{Bencher, black_box};
-use sg_adaptive::{Controller, ControllerConfig, Gain, Measurement};
+use sg_adaptive::{Controller, ControllerConfig, Gain, Measurement, ReferencePoint};
 use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, VehicleModel};
 
 #[global_allocator]
@@ -63,15 +63,20 @@ fn warm_loop(order: usize) -> (Controller, State, Scenario, f64) {
     (c, x, s, steps as f64 * h)
 }
 
-#[divan::bench(args = [1, 4])]
-fn controller_step(bencher: Bencher, order: usize) {
+/// The warm controller, its measurement and the reference at t and t + h.
+fn warm_step(order: usize) -> (Controller, Measurement, ReferencePoint, ReferencePoint) {
     let (c, x, s, t) = warm_loop(order);
     let h = c.period();
-    let (r0, r1) = (s.reference.at(t), s.reference.at(t + h));
     let m = Measurement {
         eta: x.eta,
         nu: x.nu,
     };
+    (c, m, s.reference.at(t), s.reference.at(t + h))
+}
+
+#[divan::bench(args = [1, 4])]
+fn controller_step(bencher: Bencher, order: usize) {
+    let (c, m, r0, r1) = warm_step(order);
     bencher
         .with_inputs(|| c.clone())
         .bench_local_refs(|c| black_box(c.step(black_box(&m), &r0, &r1)).map(|o| o.tau));
@@ -80,13 +85,7 @@ fn controller_step(bencher: Bencher, order: usize) {
 /// The same step without the diagnostics (`Controller::step_lean`): the same τ, bit for bit.
 #[divan::bench(args = [1, 4])]
 fn controller_step_lean(bencher: Bencher, order: usize) {
-    let (c, x, s, t) = warm_loop(order);
-    let h = c.period();
-    let (r0, r1) = (s.reference.at(t), s.reference.at(t + h));
-    let m = Measurement {
-        eta: x.eta,
-        nu: x.nu,
-    };
+    let (c, m, r0, r1) = warm_step(order);
     bencher
         .with_inputs(|| c.clone())
         .bench_local_refs(|c| black_box(c.step_lean(black_box(&m), &r0, &r1)).map(|o| o.tau));

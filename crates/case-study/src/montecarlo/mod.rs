@@ -15,8 +15,8 @@
 //!   caught and recorded as a failure of that run. The sweep goes on.
 //!
 //! # Layout
-//! [`spec`] (what is uncertain and how), [`run`] (one run and its row), [`sweep`] (chunks,
-//! manifest, checkpoints, resumption), [`merge`] (shards), [`summary`] (quantiles), [`figures`],
+//! [`spec`] (what is uncertain and how), [`run`] (one run and its row), [`sweep`](mod@sweep) (chunks,
+//! manifest, checkpoints, resumption), [`merge`](mod@merge) (shards), [`summary`] (quantiles), [`figures`],
 //! [`envelope`]; every fallible operation returns a [`MonteCarloError`], and every run ends with
 //! a typed [`RunOutcome`].
 

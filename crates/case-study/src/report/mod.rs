@@ -1,8 +1,8 @@
 //! The studies beyond the paper, on the same plant and path, in one report: baselines, ablation,
 //! residual against (h, s), measurement noise, a second vehicle.
 //!
-//! [`studies`] runs them ([`run_studies`]), [`identifiability`] holds the regressor-excitation
-//! maths, [`markdown`] renders the report and the grid figure.
+//! [`studies`] runs them ([`run_studies`]), [`identifiability`](mod@identifiability) holds the regressor-excitation
+//! maths, [`markdown`](mod@markdown) renders the report and the grid figure.
 
 pub mod identifiability;
 pub mod markdown;
