@@ -20,9 +20,9 @@
 //! let mut nu = Nu::zeros();
 //! for _ in 0..5 {
 //!     let sample = StateSample { eta: Eta::zeros(), nu, h: Vector6::zeros(), data: g_bar };
-//!     let staged = model.stage(sample);                   // the sample at t_n
+//!     let staged = model.stage(&sample);                  // the sample at t_n
 //!     nu = staged.predict(&minv_tau).nu;                  // eqs (7), (10)
-//!     model.commit(sample, &minv_tau);                    // and the input applied
+//!     model.commit(&sample, &minv_tau);                    // and the input applied
 //! }
 //! assert!((nu.u() - 5.0 * 0.1 * 0.75).abs() < 1e-15);
 //! # Ok::<(), ab_model::AbError>(())

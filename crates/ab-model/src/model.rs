@@ -171,7 +171,7 @@ impl<const N: usize> AbModel<N> {
 
     /// The model with the sample at t_n staged (not stored): everything (7) and (10) need for the
     /// period [t_n, t_{n+1}). Store it with [`AbModel::commit`] once the period's input is known.
-    pub fn stage(&self, sample: Sample<N>) -> Staged<'_, N> {
+    pub fn stage<'a>(&'a self, sample: &'a Sample<N>) -> Staged<'a, N> {
         let order = self.order.min(self.data.len() + 1);
         Staged {
             model: self,
@@ -181,7 +181,7 @@ impl<const N: usize> AbModel<N> {
     }
 
     /// Stores the sample at t_n and the M⁻¹τ_n that was applied over [t_n, t_{n+1}).
-    pub fn commit(&mut self, sample: Sample<N>, minv_tau_applied: &Vector6) {
+    pub fn commit(&mut self, sample: &Sample<N>, minv_tau_applied: &Vector6) {
         self.data.push(sample.data);
         self.h_hist.push(sample.h);
         self.inputs.push(*minv_tau_applied);
@@ -213,7 +213,7 @@ impl<const N: usize> AbModel<N> {
 #[derive(Clone, Copy, Debug)]
 pub struct Staged<'a, const N: usize> {
     model: &'a AbModel<N>,
-    sample: Sample<N>,
+    sample: &'a Sample<N>,
     beta: &'a [f64],
 }
 
@@ -235,7 +235,7 @@ impl<const N: usize> Staged<'_, N> {
 
     /// The staged sample.
     pub fn sample(&self) -> &Sample<N> {
-        &self.sample
+        self.sample
     }
 
     /// The data of the sample `age` periods old (0 = the staged one).
@@ -389,20 +389,20 @@ mod tests {
         let s = sample(Vector6::repeat(1.0));
         let mut orders = vec![];
         for _ in 0..6 {
-            let staged = m.stage(s);
+            let staged = m.stage(&s);
             orders.push(staged.effective_order());
             assert_eq!(staged.beta().len(), staged.effective_order());
             assert_eq!(staged.weights().count(), staged.effective_order());
             // A constant Ḡ is integrated exactly at every order: Σβ = 1.
             let p = staged.predict(&Vector6::zeros());
             assert!((p.nu.as_vector() - Vector6::repeat(0.1)).amax() < 1e-15);
-            m.commit(s, &Vector6::zeros());
+            m.commit(&s, &Vector6::zeros());
         }
         assert_eq!(orders, vec![1, 2, 3, 4, 4, 4]);
         assert_eq!(m.samples(), 6);
         m.reset();
         assert_eq!(m.samples(), 0);
-        assert_eq!(m.stage(s).effective_order(), 1);
+        assert_eq!(m.stage(&s).effective_order(), 1);
     }
 
     #[test]
@@ -421,22 +421,22 @@ mod tests {
             Vector6::repeat(-1.0),
         ];
         for k in 0..2 {
-            paper.commit(sample(gbar[k]), &u[k]);
-            zoh.commit(sample(gbar[k]), &u[k]);
+            paper.commit(&sample(gbar[k]), &u[k]);
+            zoh.commit(&sample(gbar[k]), &u[k]);
         }
         let beta = AbCoefficients::new(3).expect("supported");
         let b = beta.beta();
         // (6): Σ a_i G_{n−i+1} with G = Ḡ + M⁻¹τ, newest (k = 2) first.
         let g = |k: usize| gbar[k] + u[k];
         let expected6 = h * (b[0] * g(2) + b[1] * g(1) + b[2] * g(0));
-        let p = paper.stage(sample(gbar[2])).predict(&u[2]);
+        let p = paper.stage(&sample(gbar[2])).predict(&u[2]);
         assert!((p.nu.as_vector() - expected6).amax() < 1e-15);
         let expected_zoh = h * (b[0] * gbar[2] + b[1] * gbar[1] + b[2] * gbar[0]) + h * u[2];
-        let z = zoh.stage(sample(gbar[2])).predict(&u[2]);
+        let z = zoh.stage(&sample(gbar[2])).predict(&u[2]);
         assert!((z.nu.as_vector() - expected_zoh).amax() < 1e-15);
         // The weights are a_i = h β_{i−1} on the samples newest first.
         let w: Vec<(f64, f64)> = paper
-            .stage(sample(gbar[2]))
+            .stage(&sample(gbar[2]))
             .weights()
             .map(|(a, x)| (a, x[0]))
             .collect();
@@ -450,7 +450,7 @@ mod tests {
         let h0 = Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.2);
         let h1 = Vector6::new(2.0, 0.0, 0.0, 0.0, 0.0, -0.2);
         m.commit(
-            Sample {
+            &Sample {
                 eta: Eta::zeros(),
                 nu: Nu::zeros(),
                 h: h0,
@@ -465,7 +465,7 @@ mod tests {
             data: Vector6::zeros(),
         };
         let before = m.clone();
-        let eta = m.stage(s1).eta_next();
+        let eta = m.stage(&s1).eta_next();
         // AB2: η₂ = η₁ + h (3/2 H₁ − 1/2 H₀).
         let expected = Vector6::new(0.1, 0.0, 0.0, 0.0, 0.0, 0.0) + h * (1.5 * h1 - 0.5 * h0);
         assert!((eta.as_vector() - expected).amax() < 1e-16);

@@ -24,9 +24,9 @@
 //! for n in 0..50 {
 //!     let t = n as f64 * h;
 //!     let sample = sample_plant(&plant, t, &x)?;         // eqs (8)-(9)
-//!     let predicted = model.stage(sample).predict(&minv_tau); // eqs (6)-(7)
+//!     let predicted = model.stage(&sample).predict(&minv_tau); // eqs (6)-(7)
 //!     x = sampler.advance(&plant, t, &x, &tau, h)?;      // the exact sampled-data model
-//!     model.commit(sample, &minv_tau);
+//!     model.commit(&sample, &minv_tau);
 //!     let eps_nu = x.nu.as_vector() - predicted.nu.as_vector(); // eq (11)
 //!     worst = worst.max(eps_nu.amax());
 //! }

@@ -105,14 +105,14 @@ where
         let sample =
             sample_plant(plant, t, &x).map_err(|source| SampledError::Kinematics { t, source })?;
         let minv_tau = m_inv * tau.as_vector();
-        let staged = model.stage(sample);
+        let staged = model.stage(&sample);
         let order = staged.effective_order();
         let prediction = staged.predict(&minv_tau);
         let next = match trajectory.kind {
             InputKind::Held => sampler.advance(plant, t, &x, &tau, h)?,
             InputKind::Smooth => sampler.advance_with_input(plant, t, &x, &trajectory.input, h)?,
         };
-        model.commit(sample, &minv_tau);
+        model.commit(&sample, &minv_tau);
         out.push(LocalError {
             t: t + h,
             order,

@@ -140,10 +140,10 @@ fn ab_prediction(bencher: Bencher, order: usize) {
     let sample = sample_plant(&plant, 0.0, &x).expect("regular");
     let u = s.vehicle.inverse_mass_matrix() * Tau::new(30.0, 2.0, 40.0, 0.1, -0.5, 0.2).as_vector();
     for _ in 0..order {
-        model.commit(sample, &u);
+        model.commit(&sample, &u);
     }
     bencher.bench_local(|| {
-        black_box(model.stage(black_box(sample)).predict(black_box(&u)))
+        black_box(model.stage(black_box(&sample)).predict(black_box(&u)))
             .nu
             .u()
     });

@@ -172,13 +172,12 @@ pub struct PredictedReference {
     pub nu_ref: Vector6,
 }
 
-/// The speed-gradient update (28) made at t_n, in rank-one form: ΔU_k = v_k ψ_{k,n−1}ᵀ.
+/// The speed-gradient update (28) made at t_n, in rank-one form: ΔU_k = v_k ψ_{k,n−1}ᵀ, with
+/// ψ_{n−1} the one kept in [`Pending`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Update {
     /// v_k = 2σ Γ_k l_k (see [`Psi::gradient_factors`]).
     pub v: [Vector6; N_ADAPTIVE],
-    /// ψ of the previous period, the other factor.
-    pub psi: Psi,
     /// κ = 2 Σ_k |ψ_k|² ‖Γ̃_k‖.
     pub kappa: f64,
     /// σ = min(1, κ_max/κ) (1 when not normalised).
@@ -330,7 +329,6 @@ impl Settings {
         });
         Some(Update {
             v,
-            psi: p.psi,
             kappa,
             step_scale,
         })
@@ -355,18 +353,18 @@ impl Settings {
 
     /// Σ aᵢ Ĝ_{t_{n−i+1}} of (19) = Σ_{k≤13} U_k ψ_k + M⁻¹(U₁₄ψ₁₄ + U₁₅ψ₁₅), with U after this
     /// period's update (which is not applied to the state yet: its effect Σ_k v_k (ψ_{k,n−1}·ψ_k)
-    /// is added here).
+    /// is added here, with ψ_{n−1} = `previous`).
     pub fn estimate_g(
         &self,
         u: &[Matrix6; N_ADAPTIVE],
         psi: &Psi,
-        update: Option<&Update>,
+        update: Option<(&Update, &Psi)>,
     ) -> Vector6 {
         let mut g_hat = psi.weighted_estimate(u, &self.m_inv);
-        if let Some(up) = update {
+        if let Some((up, previous)) = update {
             let mut inner = Vector6::zeros();
             let mut outer = Vector6::zeros();
-            for (k, (vk, (pk, qk))) in up.v.iter().zip(up.psi.0.iter().zip(&psi.0)).enumerate() {
+            for (k, (vk, (pk, qk))) in up.v.iter().zip(previous.0.iter().zip(&psi.0)).enumerate() {
                 let c = pk.dot(qk);
                 if k < 13 {
                     inner += c * vk;
@@ -630,8 +628,8 @@ impl Controller {
                 tau_norm: p.applied.norm(),
                 saturated: p.saturated,
                 u_norm: self.state.u_norm(),
-                kappa: p.update.map_or(0.0, |u| u.kappa),
-                step_scale: p.update.map_or(1.0, |u| u.step_scale),
+                kappa: p.update.as_ref().map_or(0.0, |u| u.kappa),
+                step_scale: p.update.as_ref().map_or(1.0, |u| u.step_scale),
                 prediction_error,
                 effective_order: p.effective_order,
             },
@@ -659,7 +657,9 @@ impl Controller {
         })
     }
 
-    /// Steps 1–6 of the period (module docs); reads the state, writes nothing.
+    /// Steps 1–6 of the period (module docs); reads the state, writes nothing. Inlined into both
+    /// entry points, so that the period's intermediate results are not moved between frames.
+    #[inline(always)]
     fn compute(
         &self,
         measurement: &Measurement,
@@ -681,7 +681,7 @@ impl Controller {
             h: j * measurement.nu.as_vector(),
             data: pack(&measurement.eta, &measurement.nu),
         };
-        let staged: Staged<'_, 24> = self.state.model.stage(sample);
+        let staged: Staged<'_, 24> = self.state.model.stage(&sample);
         let psi = Psi::from_weights(staged.weights());
         let next = s
             .predicted_reference(&staged.eta_next(), reference_next)
@@ -689,7 +689,8 @@ impl Controller {
         let input = staged.input_term();
         let a1 = staged.a1();
         // 4. (19) and (18).
-        let g_hat = s.estimate_g(&self.state.u, &psi, update.as_ref());
+        let previous = self.state.pending.as_ref().map(|p| &p.psi);
+        let g_hat = s.estimate_g(&self.state.u, &psi, update.as_ref().zip(previous));
         let tau1 = s.tau1(&errors, &next, &g_hat, &input);
         // 5. (24)–(26), then (27)/(42).
         let contraction_v = s.velocity_contraction(&errors, input.gain);
@@ -723,12 +724,13 @@ impl Controller {
 
     /// Step 7: the update applied to U, the sample and the applied M⁻¹τ stored, the pending
     /// update for the next period.
+    #[inline(always)]
     fn commit(&mut self, p: &Period) {
         let s = &self.settings;
         let st = &mut self.state;
-        st.model.commit(p.sample, &(s.m_inv * p.applied));
-        if let Some(up) = &p.update {
-            for (uk, (vk, pk)) in st.u.iter_mut().zip(up.v.iter().zip(&up.psi.0)) {
+        st.model.commit(&p.sample, &(s.m_inv * p.applied));
+        if let (Some(up), Some(previous)) = (&p.update, &st.pending) {
+            for (uk, (vk, pk)) in st.u.iter_mut().zip(up.v.iter().zip(&previous.psi.0)) {
                 uk.ger(1.0, vk, pk, 1.0);
             }
         }
