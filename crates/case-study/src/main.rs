@@ -8,8 +8,11 @@ use std::process::ExitCode;
 /// Runs the paper's §7 case study (or a scenario file) and writes the samples, the summary, the
 /// figures and the report of baselines, ablation, (h, s) grid, noise and a second vehicle.
 ///
-/// Exit status: 0 on success, 1 if the main run diverged (the outputs and the cause are still
-/// written), 2 if the scenario is invalid (nothing runs) or the outputs cannot be written.
+/// Exit status: 0 on success; 1 if the main run diverged (the outputs and the cause are still
+/// written); 2 if the scenario or an argument is invalid, or the output folder cannot be created
+/// (nothing runs, nothing is written); 3 if writing an output failed after the run (the files
+/// already written are complete: each is written atomically). A study whose configuration is
+/// invalid for the scenario is skipped and listed in the report, not an error.
 #[derive(Parser, Debug)]
 #[command(version, about, long_about)]
 struct Args {
@@ -48,19 +51,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Err(e) = std::fs::create_dir_all(&args.out) {
+        eprintln!("error: cannot create {}: {e}", args.out.display());
+        return ExitCode::from(2);
+    }
     match run(&scenario, &args) {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(3)
         }
     }
 }
 
 fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let started = std::time::Instant::now();
     let result = run_scenario(scenario, RunOptions::default()).map_err(|e| e.to_string())?;
     let summary = summarise(&result, scenario.spec.residual_band);

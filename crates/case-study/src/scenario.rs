@@ -33,6 +33,39 @@ pub const BUILTIN_VEHICLES: &[(&str, &str)] = &[
 /// The paper's case study, embedded.
 pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/paper.ron");
 
+/// The most sampling periods a scenario may have: its records are kept in memory (≈ 300 bytes a
+/// period), so this bounds a run at ≈ 300 MB. One hour at h = 0.01 s is 360 000 periods.
+pub const MAX_PERIODS: usize = 1_000_000;
+
+/// The most RK4 substeps per sampling period (`PlantIntegrator::Rk4`).
+pub const MAX_SUBSTEPS: usize = 100_000;
+
+/// The tightest tolerance of the adaptive plant integrators: below it the local error test asks
+/// for less than the round-off of a step and the step size collapses.
+pub const MIN_TOLERANCE: f64 = 1e-15;
+
+/// Pitch beyond which a pose is refused (rad): the Euler kinematics are singular at ±90°.
+pub const MAX_PITCH: f64 = 1.4;
+
+/// A 64-bit FNV-1a hash of bytes, as 16 hex digits: the content hash recorded for input files.
+pub fn content_hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// An input that a scenario was built from, with the hash of its content.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputFile {
+    /// The file (or the name of an embedded text).
+    pub name: String,
+    /// [`content_hash`] of its bytes.
+    pub hash: String,
+}
+
 /// Where a vehicle comes from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum VehicleSource {
@@ -165,12 +198,36 @@ impl PlantIntegrator {
             },
         }
     }
-    fn is_valid(&self) -> bool {
-        let v = match *self {
-            Self::DormandPrince { tolerance } | Self::Dop853 { tolerance } => tolerance,
-            Self::Rk4 { max_substep } => max_substep,
-        };
-        v.is_finite() && v > 0.0
+    /// What is wrong with the integrator's setting for a sampling period `h`, if anything: an
+    /// adaptive tolerance must lie in [[`MIN_TOLERANCE`], 1e-2]; an RK4 substep must be finite,
+    /// > 0 and give at most [`MAX_SUBSTEPS`] substeps per period.
+    ///
+    /// # Errors
+    /// The problem, with the value.
+    pub fn validate(&self, h: f64) -> Result<(), String> {
+        match *self {
+            Self::DormandPrince { tolerance } | Self::Dop853 { tolerance } => {
+                if !(MIN_TOLERANCE..=1e-2).contains(&tolerance) {
+                    return Err(format!(
+                        "tolerance must lie in [{MIN_TOLERANCE:e}, 1e-2], got {tolerance:e}"
+                    ));
+                }
+            }
+            Self::Rk4 { max_substep } => {
+                if !(max_substep.is_finite() && max_substep > 0.0) {
+                    return Err(format!(
+                        "max_substep must be finite and > 0, got {max_substep}"
+                    ));
+                }
+                let n = (h / max_substep).ceil();
+                if n > MAX_SUBSTEPS as f64 {
+                    return Err(format!(
+                        "max_substep = {max_substep:e} s gives {n:e} substeps per period of {h} s; at most {MAX_SUBSTEPS} are allowed"
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -221,9 +278,17 @@ pub struct Scenario {
     pub controller_mass: vehicle_dynamics::Matrix6,
     /// The reference.
     pub reference: Reference,
+    /// The folder relative paths of the scenario are resolved against (the scenario file's).
+    pub base_dir: Option<PathBuf>,
+    /// The files (and embedded texts) the scenario was built from, with content hashes.
+    pub inputs: Vec<InputFile>,
 }
 
-fn load_vehicle(source: &VehicleSource, base: Option<&Path>) -> Result<Vehicle, SetupError> {
+fn load_vehicle(
+    source: &VehicleSource,
+    base: Option<&Path>,
+    inputs: &mut Vec<InputFile>,
+) -> Result<Vehicle, SetupError> {
     match source {
         VehicleSource::Builtin(name) => {
             let (_, text) = BUILTIN_VEHICLES
@@ -237,6 +302,10 @@ fn load_vehicle(source: &VehicleSource, base: Option<&Path>) -> Result<Vehicle, 
                         .collect::<Vec<_>>()
                         .join(", "),
                 })?;
+            inputs.push(InputFile {
+                name: format!("builtin vehicle {name}"),
+                hash: content_hash(text.as_bytes()),
+            });
             Ok(Vehicle::from_ron_str(
                 text,
                 &format!("builtin vehicle {name}"),
@@ -247,7 +316,18 @@ fn load_vehicle(source: &VehicleSource, base: Option<&Path>) -> Result<Vehicle, 
                 Some(b) if p.is_relative() => b.join(p),
                 _ => p.clone(),
             };
-            Ok(Vehicle::from_file(path)?)
+            let vehicle = Vehicle::from_file(&path)?;
+            // Read again for the hash (the file was just read and validated; a failure here is
+            // a file changing under us, reported as such).
+            let bytes = std::fs::read(&path).map_err(|e| SetupError::Io {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+            inputs.push(InputFile {
+                name: path.display().to_string(),
+                hash: content_hash(&bytes),
+            });
+            Ok(vehicle)
         }
     }
 }
@@ -272,7 +352,15 @@ impl Scenario {
             column: e.span.start.col,
             message: e.code.to_string(),
         })?;
-        Self::from_spec(spec, origin, base)
+        let mut s = Self::from_spec(spec, origin, base)?;
+        s.inputs.insert(
+            0,
+            InputFile {
+                name: origin.to_owned(),
+                hash: content_hash(text.as_bytes()),
+            },
+        );
+        Ok(s)
     }
 
     /// Reads, parses and validates a scenario file.
@@ -296,10 +384,13 @@ impl Scenario {
         origin: &str,
         base: Option<&Path>,
     ) -> Result<Self, SetupError> {
-        let vehicle = load_vehicle(&spec.vehicle, base)?;
+        let mut inputs = Vec::new();
+        let vehicle = load_vehicle(&spec.vehicle, base, &mut inputs)?;
         let controller_mass = match &spec.controller_mass_from {
             None => *vehicle_dynamics::VehicleModel::mass_matrix(&vehicle),
-            Some(src) => *vehicle_dynamics::VehicleModel::mass_matrix(&load_vehicle(src, base)?),
+            Some(src) => {
+                *vehicle_dynamics::VehicleModel::mass_matrix(&load_vehicle(src, base, &mut inputs)?)
+            }
         };
         let invalid = |field: &str, problem: String| SetupError::Invalid {
             origin: origin.to_owned(),
@@ -337,11 +428,11 @@ impl Scenario {
                         format!("non-finite entry in {to:?}"),
                     ));
                 }
-                Segment::Move { to, .. } if to[4].abs() >= 1.4 => {
+                Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
                     return Err(invalid(
                         &format!("path.segments[{i}].to"),
                         format!(
-                            "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < 1.4",
+                            "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
                             to[4]
                         ),
                     ));
@@ -393,17 +484,66 @@ impl Scenario {
                 format!("must be > 0, got {}", spec.residual_band),
             ));
         }
-        if !spec.plant.is_valid() {
+        spec.plant
+            .validate(h)
+            .map_err(|problem| invalid("plant", problem))?;
+        for (field, v) in [
+            ("limits.max_path_error", spec.limits.max_path_error),
+            ("limits.max_speed", spec.limits.max_speed),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(field, format!("must be finite and > 0, got {v}")));
+            }
+        }
+        // Every pose the reference or the vehicle starts at must stay clear of θ = ±90°: the
+        // start, the start plus the initial offset, and each Sway's held pitch plus its amplitude
+        // (Move targets are checked above).
+        let pitch_check = |field: &str, theta: f64| {
+            if theta.abs() >= MAX_PITCH {
+                Err(invalid(
+                    field,
+                    format!(
+                        "reaches pitch θ = {theta} rad, too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}"
+                    ),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        pitch_check("path.start", spec.path.start[4])?;
+        pitch_check(
+            "initial_offset",
+            spec.path.start[4] + spec.initial_offset[4],
+        )?;
+        let mut held_pitch = spec.path.start[4];
+        for (i, seg) in spec.path.segments.iter().enumerate() {
+            match seg {
+                Segment::Move { to, .. } => held_pitch = to[4],
+                Segment::Sway { amplitude, .. } => pitch_check(
+                    &format!("path.segments[{i}].amplitude"),
+                    held_pitch.abs() + amplitude[4].abs(),
+                )?,
+                Segment::Hold { .. } => {}
+            }
+        }
+        // Bound what the run will allocate before anything runs.
+        let total: f64 = spec.path.segments.iter().map(Segment::duration).sum();
+        let periods = total / h;
+        if !(periods.is_finite() && periods <= MAX_PERIODS as f64) {
             return Err(invalid(
-                "plant",
+                "path.segments",
                 format!(
-                    "tolerance or substep must be finite and > 0, got {:?}",
-                    spec.plant
+                    "the path lasts {total:e} s, which is {periods:e} periods of h = {h} s; at most {MAX_PERIODS} periods are allowed"
                 ),
             ));
         }
-        if !(spec.limits.max_path_error > 0.0 && spec.limits.max_speed > 0.0) {
-            return Err(invalid("limits", "limits must be > 0".into()));
+        if periods < 2.0 {
+            return Err(invalid(
+                "path.segments",
+                format!(
+                    "the path lasts {total} s, less than two periods of h = {h} s: nothing to track"
+                ),
+            ));
         }
         let reference = Reference::new(&spec.path);
         Ok(Self {
@@ -411,6 +551,8 @@ impl Scenario {
             vehicle,
             controller_mass,
             reference,
+            base_dir: base.map(Path::to_path_buf),
+            inputs,
         })
     }
 

@@ -253,3 +253,62 @@ fn records_use_the_gains_the_controller_used_not_the_scenarios() {
     let first = &run.records[1];
     assert!(first.eta_err > 1e-3);
 }
+
+#[test]
+fn studies_stay_valid_and_relative_paths_follow_the_scenario_file() {
+    // A scenario outside the working directory, naming its vehicle by a relative path, at an h
+    // where the old fixed K_v values of the branch study would break (39): it must run every
+    // study with the vehicle beside the scenario and exit 0 (or 1 on a divergence), never 2 or 3.
+    let dir = std::env::temp_dir().join(format!("cs-rel-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("vehicles")).expect("dir");
+    std::fs::copy(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../fixtures/vehicles/bluerov2_heavy_wu2018.ron"
+        ),
+        dir.join("vehicles/rov.ron"),
+    )
+    .expect("copy");
+    let text = case_study::scenario::DEFAULT_SCENARIO
+        .replacen(
+            "vehicle: Builtin(\"bluerov2_heavy_vonbenzon2022\")",
+            "vehicle: File(\"vehicles/rov.ron\")",
+            1,
+        )
+        .replacen("period: 0.1,", "period: 0.25,", 1);
+    std::fs::write(dir.join("scenario.ron"), text).expect("write");
+    let out = exe()
+        .current_dir(std::env::temp_dir())
+        .args(["--no-figures", "--scenario"])
+        .arg(dir.join("scenario.ron"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .expect("runs");
+    let code = out.status.code();
+    assert!(
+        matches!(code, Some(0 | 1)),
+        "exit {code:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = std::fs::read_to_string(dir.join("out/report.md")).expect("report written");
+    // The branch study ran at a₁K_v < 2 for h = 0.25 (K_v up to 0.99/0.25 = 3.96).
+    assert!(report.contains("K_v = 3.96 (a₁K_v = 0.99)"), "{report}");
+    assert!(report.contains("## A second vehicle"), "{report}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn help_documents_every_exit_code() {
+    let out = exe().arg("--help").output().expect("runs");
+    let help = String::from_utf8_lossy(&out.stdout);
+    for code in [
+        "0 on success",
+        "1 if the main run diverged",
+        "2 if the scenario",
+        "3 if writing",
+    ] {
+        assert!(help.contains(code), "--help lacks `{code}`:\n{help}");
+    }
+}

@@ -99,3 +99,105 @@ fn unknown_vehicles_and_bad_vehicle_files_are_refused() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn inputs_that_would_exhaust_memory_or_time_are_refused_up_front() {
+    // A tiny h: 2e11 periods of records.
+    let msg = refuse(&paper_with("period: 0.1,", "period: 1e-9,"));
+    assert!(
+        msg.contains("field `controller`") || msg.contains("periods"),
+        "{msg}"
+    );
+    let msg = refuse(&paper_with("Hold(duration: 5.0),", "Hold(duration: 1e12),"));
+    assert!(
+        msg.contains("path.segments") && msg.contains("at most 1000000 periods"),
+        "{msg}"
+    );
+    // A path shorter than two periods.
+    let text = paper_with("name:", "name:");
+    let start = text.find("segments: [").expect("segments");
+    let end = text[start..].find("],").expect("end") + start;
+    let short = format!(
+        "{}segments: [Hold(duration: 0.05)]{}",
+        &text[..start],
+        &text[end + 1..]
+    );
+    let msg = refuse(&short);
+    assert!(msg.contains("less than two periods"), "{msg}");
+}
+
+#[test]
+fn every_plant_integrator_setting_is_validated() {
+    for (plant, needle) in [
+        (
+            "Rk4(max_substep: 0.0)",
+            "max_substep must be finite and > 0",
+        ),
+        (
+            "Rk4(max_substep: -0.01)",
+            "max_substep must be finite and > 0",
+        ),
+        (
+            "Rk4(max_substep: NaN)",
+            "max_substep must be finite and > 0",
+        ),
+        ("Rk4(max_substep: 1e-9)", "substeps per period"),
+        ("Dop853(tolerance: 0.0)", "tolerance must lie in"),
+        ("DormandPrince(tolerance: 1e-20)", "tolerance must lie in"),
+        ("DormandPrince(tolerance: inf)", "tolerance must lie in"),
+    ] {
+        let text = paper_with("    name:", &format!("    plant: {plant},\n    name:"));
+        let msg = refuse(&text);
+        assert!(
+            msg.contains("field `plant`") && msg.contains(needle),
+            "{plant}: {msg}"
+        );
+    }
+}
+
+#[test]
+fn every_pose_near_the_euler_singularity_is_refused() {
+    for (from, to, field) in [
+        (
+            "start: (0.0, 0.0, 2.0, 0.0, 0.0, 0.0)",
+            "start: (0.0, 0.0, 2.0, 0.0, 1.5707963, 0.0)",
+            "path.start",
+        ),
+        (
+            "start: (0.0, 0.0, 2.0, 0.0, 0.0, 0.0)",
+            "start: (0.0, 0.0, 2.0, 0.0, 1.3, 0.0)",
+            "initial_offset", // with a pitch offset of 0.15 rad set below
+        ),
+        (
+            "amplitude: (0.0, 0.0, 0.0, 0.05, 0.05, 0.0)",
+            "amplitude: (0.0, 0.0, 0.0, 0.05, 1.5, 0.0)",
+            "path.segments[7].amplitude",
+        ),
+    ] {
+        let mut text = paper_with(from, to);
+        if field == "initial_offset" {
+            text = text.replacen(
+                "initial_offset: (0.1, -0.1, 0.05, 0.0, 0.0, 0.05)",
+                "initial_offset: (0.1, -0.1, 0.05, 0.0, 0.15, 0.05)",
+                1,
+            );
+        }
+        let msg = refuse(&text);
+        assert!(
+            msg.contains(&format!("field `{field}`")) && msg.contains("Euler singularity"),
+            "{field}: {msg}"
+        );
+    }
+}
+
+#[test]
+fn limits_must_be_finite_and_positive() {
+    for v in ["0.0", "-1.0", "NaN", "inf"] {
+        let text = paper_with(
+            "    name:",
+            &format!("    limits: (max_path_error: {v}, max_speed: 10.0),\n    name:"),
+        );
+        let msg = refuse(&text);
+        assert!(msg.contains("limits.max_path_error"), "{v}: {msg}");
+    }
+}

@@ -174,6 +174,15 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
                 .map_or("—".into(), |x| format!("{:.2e}", x.eta_err.median))
         );
     }
+    if !st.skipped.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Skipped\n\nThese cells were not run: their configuration is not valid for this scenario.\n"
+        );
+        for note in &st.skipped {
+            let _ = writeln!(s, "- {note}");
+        }
+    }
     s
 }
 

@@ -53,6 +53,9 @@ pub struct Studies {
     pub branches_vs_k_v: Vec<Row>,
     /// How well the case study excites the adaptive parameters.
     pub identifiability: Identifiability,
+    /// Study cells that were not run, each with the reason (a configuration that is invalid for
+    /// this scenario, e.g. a gain outside (38)–(39) at its h and s).
+    pub skipped: Vec<String>,
 }
 
 fn builtin(name: &str) -> Result<Vehicle, String> {
@@ -70,6 +73,22 @@ fn row(name: &str, run: &RunResult, band: f64) -> Row {
     }
 }
 
+/// The rows of one study, and the cells skipped because their configuration is invalid for this
+/// scenario (a study never runs a controller outside (38)–(39); it says so instead).
+struct Collect<'a> {
+    band: f64,
+    skipped: &'a mut Vec<String>,
+}
+
+impl Collect<'_> {
+    fn push(&mut self, rows: &mut Vec<Row>, name: &str, run: Result<RunResult, String>) {
+        match run {
+            Ok(run) => rows.push(row(name, &run, self.band)),
+            Err(e) => self.skipped.push(format!("{name}: skipped, {e}")),
+        }
+    }
+}
+
 /// Runs every study on `scenario` (its plant and path).
 ///
 /// # Errors
@@ -80,6 +99,15 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     let mass = &scenario.controller_mass;
     let go = |c: &ControllerConfig, m| {
         run_config(scenario, c, m, RunOptions::default()).map_err(|e| e.to_string())
+    };
+    let mut skipped = Vec::new();
+    let mut collect = Collect {
+        band,
+        skipped: &mut skipped,
+    };
+    // A variant of the scenario (its relative paths resolved against the scenario's own folder).
+    let variant = |spec, what: &str| {
+        Scenario::from_spec(spec, what, scenario.base_dir.as_deref()).map_err(|e| e.to_string())
     };
 
     // Baselines.
@@ -96,28 +124,27 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     let mut small_h = cfg.clone();
     small_h.period = 0.01;
     small_h.gamma = cfg.gamma.scaled((cfg.period / 0.01).powi(2));
-    let baselines = vec![
-        row(
-            "adaptive speed gradient (the paper's controller; knows M only)",
-            &go(cfg, mass)?,
-            band,
-        ),
-        row(
-            "(a) same structure, fixed nominal parameters (Wu 2018: M and U*)",
-            &go(&fixed, nominal.mass_matrix())?,
-            band,
-        ),
-        row(
-            "(b) PID + restoring compensation (nominal M, g: Wu 2018; ω = 3 rad/s, ζ = 1)",
-            &run_law(scenario, &mut pid, RunOptions::default()),
-            band,
-        ),
-        row(
-            "(c) adaptive speed gradient at h = 0.01 s, Γ × (h₀/h)² (continuous-time limit)",
-            &go(&small_h, mass)?,
-            band,
-        ),
-    ];
+    let mut baselines = Vec::new();
+    collect.push(
+        &mut baselines,
+        "adaptive speed gradient (the paper's controller; knows M only)",
+        go(cfg, mass),
+    );
+    collect.push(
+        &mut baselines,
+        "(a) same structure, fixed nominal parameters (Wu 2018: M and U*)",
+        go(&fixed, nominal.mass_matrix()),
+    );
+    collect.push(
+        &mut baselines,
+        "(b) PID + restoring compensation (nominal M, g: Wu 2018; ω = 3 rad/s, ζ = 1)",
+        Ok(run_law(scenario, &mut pid, RunOptions::default())),
+    );
+    collect.push(
+        &mut baselines,
+        "(c) adaptive speed gradient at h = 0.01 s, Γ × (h₀/h)² (continuous-time limit)",
+        go(&small_h, mass),
+    );
 
     // Ablation.
     let mut ablation = Vec::new();
@@ -133,25 +160,25 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     ] {
         let mut c = cfg.clone();
         c.tau2 = rule;
-        ablation.push(row(name, &go(&c, mass)?, band));
+        collect.push(&mut ablation, name, go(&c, mass));
     }
     let mut off = cfg.clone();
     off.gamma = GammaSpec::off();
-    ablation.push(row("adaptation off (U = 0 held)", &go(&off, mass)?, band));
+    collect.push(&mut ablation, "adaptation off (U = 0 held)", go(&off, mass));
     let mut unnormalised = cfg.clone();
     unnormalised.normalised = false;
-    ablation.push(row(
+    collect.push(
+        &mut ablation,
         "plain gradient law (28), no normalisation",
-        &go(&unnormalised, mass)?,
-        band,
-    ));
+        go(&unnormalised, mass),
+    );
     let mut gentle = cfg.clone();
     gentle.step_bound = 0.25;
-    ablation.push(row(
+    collect.push(
+        &mut ablation,
         "normalised, κ_max = 0.25 (slower adaptation)",
-        &go(&gentle, mass)?,
-        band,
-    ));
+        go(&gentle, mass),
+    );
 
     // Residual vs (h, s).
     let mut grid = Vec::new();
@@ -172,14 +199,18 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             c.k_p = Gain::Scalar(k_p);
             c.k_v = Gain::Scalar(k_v);
             c.gamma = cfg.gamma.scaled((cfg.period / h).powi(2));
-            let run = go(&c, mass)?;
-            grid.push(GridCell {
-                h,
-                order,
-                k_p,
-                k_v,
-                summary: summarise(&run, band),
-            });
+            match go(&c, mass) {
+                Ok(run) => grid.push(GridCell {
+                    h,
+                    order,
+                    k_p,
+                    k_v,
+                    summary: summarise(&run, band),
+                }),
+                Err(e) => collect.skipped.push(format!(
+                    "(h, s) grid cell h = {h}, s = {order}: skipped, {e}"
+                )),
+            }
         }
     }
 
@@ -202,29 +233,42 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             nu_sigma: [lin, lin, lin, rate, rate, rate],
             seed: 7,
         });
-        let noisy = Scenario::from_spec(spec, "noise study", None).map_err(|e| e.to_string())?;
-        let run =
-            run_config(&noisy, cfg, mass, RunOptions::default()).map_err(|e| e.to_string())?;
-        noise.push(row(name, &run, band));
+        let run = variant(spec, "noise study").and_then(|noisy| {
+            run_config(&noisy, cfg, mass, RunOptions::default()).map_err(|e| e.to_string())
+        });
+        collect.push(&mut noise, name, run);
     }
 
     // A second vehicle, knowing only its M.
     let mut spec = scenario.spec.clone();
     spec.vehicle = VehicleSource::Builtin("rexrov_berg2012".into());
     spec.controller_mass_from = None;
-    let rex = Scenario::from_spec(spec, "RexROV study", None).map_err(|e| e.to_string())?;
-    let second_vehicle = vec![row(
+    let run = variant(spec, "RexROV study").and_then(|rex| {
+        run_config(&rex, cfg, &rex.controller_mass, RunOptions::default())
+            .map_err(|e| e.to_string())
+    });
+    let mut second_vehicle = Vec::new();
+    collect.push(
+        &mut second_vehicle,
         "RexROV (Berg 2012), same path, M only",
-        &run_config(&rex, cfg, &rex.controller_mass, RunOptions::default())
-            .map_err(|e| e.to_string())?,
-        band,
-    )];
+        run,
+    );
     // How often each τ₂ branch is taken depends on K_v: a₁K_v = 1 makes (I − a₁K_v)ṽ = 0 and b̄ = 0.
+    // The values are set as a₁K_v, so that they stay inside (39) (a₁K_v < 2) for any h and s; for
+    // the paper's h = 0.1 s, s = 1 they are K_v = 2, 5, 7.5, 9, 9.9.
+    let a1 = AbCoefficients::new(cfg.order)
+        .map_err(|e| e.to_string())?
+        .a(1, cfg.period);
     let mut branches_vs_k_v = Vec::new();
-    for k_v in [2.0, 5.0, 7.5, 9.0, 9.9] {
+    for a1_k_v in [0.2, 0.5, 0.75, 0.9, 0.99] {
+        let k_v = (a1_k_v / a1 * 1e6).round() / 1e6;
         let mut c = cfg.clone();
         c.k_v = Gain::Scalar(k_v);
-        branches_vs_k_v.push(row(&format!("K_v = {k_v}"), &go(&c, mass)?, band));
+        collect.push(
+            &mut branches_vs_k_v,
+            &format!("K_v = {k_v} (a₁K_v = {a1_k_v})"),
+            go(&c, mass),
+        );
     }
     let main = go(cfg, mass)?;
     let identifiability = identifiability(&main.records, mass, 2)?;
@@ -236,5 +280,6 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
         second_vehicle,
         branches_vs_k_v,
         identifiability,
+        skipped,
     })
 }
