@@ -37,20 +37,55 @@ fn status(mut c: Command) -> Result<(), String> {
     }
 }
 
+/// The path of the executable that `cargo build --message-format=json` reports for the binary
+/// target `name`, from its output (one JSON object a line): wherever CARGO_TARGET_DIR or
+/// `build.target-dir` put it.
+fn executable_of(json_lines: &str, name: &str) -> Option<PathBuf> {
+    json_lines
+        .lines()
+        .filter(|l| l.contains("\"reason\":\"compiler-artifact\""))
+        .filter(|l| l.contains(&format!("\"name\":\"{name}\"")))
+        .filter(|l| l.contains("\"kind\":[\"bin\"]"))
+        .find_map(|l| {
+            let start = l.find("\"executable\":\"")? + "\"executable\":\"".len();
+            let mut path = String::new();
+            let mut chars = l[start..].chars();
+            while let Some(c) = chars.next() {
+                match c {
+                    '"' => return Some(PathBuf::from(path)),
+                    '\\' => path.push(chars.next()?),
+                    c => path.push(c),
+                }
+            }
+            None
+        })
+}
+
 fn montecarlo(args: &[String]) -> Result<(), String> {
     let mut build = cargo();
     build.args([
         "build",
         "--release",
-        "--quiet",
+        "--message-format=json-render-diagnostics",
         "-p",
         "case-study",
         "--bin",
         "montecarlo",
     ]);
-    status(build)?;
-    let mut run = Command::new(root().join("target/release/montecarlo"));
-    run.args(args).current_dir(root());
+    build.current_dir(root());
+    build.stderr(std::process::Stdio::inherit());
+    let out = build
+        .output()
+        .map_err(|e| format!("cannot run {build:?}: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("{build:?} failed ({})", out.status));
+    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let exe = executable_of(&stdout, "montecarlo")
+        .ok_or("cargo built the montecarlo binary but did not say where (no executable in its JSON output)")?;
+    // The user's working directory, so that relative --spec and --out paths mean what they say.
+    let mut run = Command::new(exe);
+    run.args(args);
     status(run)
 }
 
@@ -130,5 +165,26 @@ fn main() -> ExitCode {
             eprintln!("xtask: {e}");
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_executable_is_read_from_cargos_json_wherever_the_target_directory_is() {
+        let lines = concat!(
+            r#"{"reason":"compiler-artifact","target":{"kind":["lib"],"name":"case_study"},"executable":null}"#,
+            "\n",
+            r#"{"reason":"compiler-artifact","target":{"kind":["bin"],"crate_types":["bin"],"name":"montecarlo","src_path":"/r/m.rs"},"executable":"/elsewhere/t\\x/release/montecarlo","fresh":true}"#,
+            "\n",
+            r#"{"reason":"build-finished","success":true}"#
+        );
+        assert_eq!(
+            executable_of(lines, "montecarlo"),
+            Some(PathBuf::from("/elsewhere/t\\x/release/montecarlo"))
+        );
+        assert_eq!(executable_of(lines, "case-study"), None);
     }
 }

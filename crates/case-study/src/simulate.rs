@@ -184,6 +184,21 @@ pub struct RunOptions {
     pub lean: bool,
 }
 
+thread_local! {
+    static LAST_TIME: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
+}
+
+/// The last sampling instant [`run_law`] reached on this thread: the time of a run that panicked
+/// (the Monte Carlo sweep records it).
+pub fn last_time() -> f64 {
+    LAST_TIME.with(std::cell::Cell::get)
+}
+
+/// Resets [`last_time`].
+pub fn set_last_time(t: f64) {
+    LAST_TIME.with(|c| c.set(t));
+}
+
 /// Runs `law` on the scenario's plant. Never panics on a diverging run: the result says when and
 /// why it stopped.
 pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOptions) -> RunResult {
@@ -214,6 +229,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     };
     for n in 0..steps {
         let t = n as f64 * h;
+        set_last_time(t);
         let now = reference.at(t);
         let next = reference.at(t + h);
         if !x.is_finite() {

@@ -122,8 +122,8 @@ fn a_panicking_run_is_recorded_and_the_sweep_goes_on() {
         .find(|l| l.starts_with("4,"))
         .expect("run 4 recorded");
     assert!(
-        row.contains(",failed,") && row.contains("panic: injected fault in run 4"),
-        "{row}"
+        row.contains(",failed,0e0,") && row.contains("panic: injected fault in run 4"),
+        "a failed row has its time: {row}"
     );
     assert_eq!(
         csv.lines().filter(|l| l.contains(",converged,")).count(),
@@ -132,6 +132,11 @@ fn a_panicking_run_is_recorded_and_the_sweep_goes_on() {
     );
     let summary = String::from_utf8(read(&d, "summary.json")).expect("utf8");
     assert!(summary.contains("\"success_rate\": 0.8333"), "{summary}");
+    // Both residual populations, labelled: the converged runs and every run with a window.
+    assert!(
+        summary.contains("\"residual_median\"") && summary.contains("\"residual_median_all_runs\""),
+        "{summary}"
+    );
     std::fs::remove_dir_all(&d).ok();
 }
 
@@ -277,4 +282,145 @@ fn a_folder_of_another_sweep_is_refused_saying_what_differs() {
     for x in [d, s0, s1] {
         std::fs::remove_dir_all(x).ok();
     }
+}
+
+#[test]
+fn zero_runs_and_unvalidated_fields_are_refused_before_anything_is_written() {
+    let spec = small_spec();
+    let d = tmp("zero");
+    let e = sweep(&spec, 1, 0, None, &options(&d, 1, (0, 1))).expect_err("zero runs");
+    assert!(e.to_string().contains("--runs must lie in 1"), "{e}");
+    assert!(!d.exists(), "nothing may be created for a refused sweep");
+    for (text, field) in [
+        ("(scenario: Paper, runs: 0, uncertainty: ())", "runs"),
+        ("(scenario: Paper, chunk: 0, uncertainty: ())", "chunk"),
+        (
+            "(scenario: Paper, plant: Rk4(max_substep: 0.0), uncertainty: ())",
+            "plant",
+        ),
+        (
+            "(scenario: Paper, plant: Rk4(max_substep: -1.0), uncertainty: ())",
+            "plant",
+        ),
+        (
+            "(scenario: Paper, plant: Rk4(max_substep: NaN), uncertainty: ())",
+            "plant",
+        ),
+        (
+            "(scenario: Paper, plant: Dop853(tolerance: 0.0), uncertainty: ())",
+            "plant",
+        ),
+    ] {
+        let e = SweepSpec::from_ron_str(text, "mc.ron").expect_err(text);
+        assert!(
+            matches!(&e, MonteCarloError::InvalidSpec { field: f, .. } if f == field),
+            "{text}: {e}"
+        );
+    }
+    // The RK4 bound depends on the base scenario's h: checked by the sweep, before writing.
+    let mut fine = small_spec();
+    fine.plant = case_study::scenario::PlantIntegrator::Rk4 { max_substep: 1e-7 };
+    let e = sweep(&fine, 1, 3, None, &options(&d, 1, (0, 1))).expect_err("1e6 substeps");
+    assert!(e.to_string().contains("substeps per period"), "{e}");
+    assert!(!d.exists());
+}
+
+#[test]
+fn a_second_writer_is_refused_while_the_first_holds_the_folder() {
+    let spec = small_spec();
+    let d = tmp("locked");
+    std::fs::create_dir_all(&d).expect("dir");
+    let holder = std::fs::File::create(d.join(".lock")).expect("lock file");
+    holder.try_lock().expect("the test takes the lock");
+    let e = sweep(&spec, 1, 3, None, &options(&d, 1, (0, 1))).expect_err("locked");
+    assert!(matches!(e, MonteCarloError::Locked { .. }), "{e}");
+    assert!(!d.join("runs.csv").exists());
+    drop(holder);
+    sweep(&spec, 1, 3, None, &options(&d, 1, (0, 1))).expect("free again");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn a_resume_after_an_input_was_edited_or_rows_were_lost_is_refused() {
+    let d = tmp("edited");
+    std::fs::create_dir_all(&d).expect("dir");
+    let scenario = d.join("base.ron");
+    std::fs::write(&scenario, case_study::scenario::DEFAULT_SCENARIO).expect("write");
+    let mut spec = small_spec();
+    spec.scenario = case_study::montecarlo::BaseScenario::File("base.ron".into());
+    let out = d.join("out");
+    let mut o = options(&out, 1, (0, 1));
+    o.stop_after_chunks = Some(2);
+    sweep(&spec, 1, RUNS, Some(&d), &o).expect("two chunks");
+    // Rows lost behind the checkpoint (the file truncated to its header and one row).
+    let csv = std::fs::read_to_string(out.join("runs.csv")).expect("csv");
+    let two: Vec<&str> = csv.lines().take(2).collect();
+    std::fs::write(out.join("runs.csv"), format!("{}\n", two.join("\n"))).expect("truncate");
+    o.stop_after_chunks = None;
+    let e = sweep(&spec, 1, RUNS, Some(&d), &o).expect_err("lost rows");
+    assert!(
+        matches!(&e, MonteCarloError::Malformed { .. }) && e.to_string().contains("rows were lost"),
+        "{e}"
+    );
+    std::fs::write(out.join("runs.csv"), &csv).expect("restore");
+    // The base scenario edited (a comment is enough: the content hash changes).
+    std::fs::write(
+        &scenario,
+        format!("// edited\n{}", case_study::scenario::DEFAULT_SCENARIO),
+    )
+    .expect("edit");
+    let e = sweep(&spec, 1, RUNS, Some(&d), &o).expect_err("edited input");
+    assert!(
+        matches!(&e, MonteCarloError::ForeignSweep { what, .. } if what.contains("base.ron") && what.contains("edited")),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn merge_never_overwrites_an_input_or_a_foreign_result() {
+    let spec = small_spec();
+    let (s0, s1, other) = (tmp("mo-s0"), tmp("mo-s1"), tmp("mo-other"));
+    sweep(&spec, 1, 4, None, &options(&s0, 1, (0, 2))).expect("shard 0");
+    sweep(&spec, 1, 4, None, &options(&s1, 1, (1, 2))).expect("shard 1");
+    let before = read(&s0, "runs.csv");
+    let e = merge(&[s0.clone(), s1.clone()], &s0).expect_err("into a shard");
+    assert!(e.to_string().contains("would overwrite an input"), "{e}");
+    let e = merge(&[s0.clone(), s1.clone()], &s0.join("sub")).expect_err("inside a shard");
+    assert!(e.to_string().contains("would overwrite an input"), "{e}");
+    assert_eq!(read(&s0, "runs.csv"), before);
+    // A complete result of another sweep in --out is kept.
+    sweep(&spec, 9, 4, None, &options(&other, 1, (0, 1))).expect("another sweep");
+    let theirs = read(&other, "runs.csv");
+    let e = merge(&[s0.clone(), s1.clone()], &other).expect_err("foreign result");
+    assert!(matches!(e, MonteCarloError::ForeignSweep { .. }), "{e}");
+    assert_eq!(read(&other, "runs.csv"), theirs);
+    // Re-merging into its own result is harmless.
+    let m = tmp("mo-merged");
+    merge(&[s0.clone(), s1.clone()], &m).expect("merge");
+    merge(&[s0.clone(), s1.clone()], &m).expect("merge again");
+    for x in [s0, s1, other, m] {
+        std::fs::remove_dir_all(x).ok();
+    }
+}
+
+#[test]
+fn the_command_line_names_the_flag_of_a_bad_number() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_montecarlo"))
+        .args(["--runs", "-1", "--out"])
+        .arg(tmp("flag"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--runs"), "{err}");
+    let help = std::process::Command::new(env!("CARGO_BIN_EXE_montecarlo"))
+        .arg("--help")
+        .output()
+        .expect("runs");
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        help.contains("0 on success") && help.contains("2 on an invalid"),
+        "{help}"
+    );
 }

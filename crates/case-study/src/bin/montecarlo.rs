@@ -9,7 +9,10 @@ use std::process::ExitCode;
 ///
 /// Each run's factors come from (seed, run index) alone: the outputs (runs.csv, summary.json,
 /// figures) are bit-identical for any --threads, any sharding and any interruption. Exit status:
-/// 0 on success (whatever the runs' outcomes), 2 on an invalid spec or an I/O error.
+/// 0 on success (whatever the runs' outcomes: a failed or diverged run is a row of runs.csv);
+/// 2 on an invalid argument, spec, scenario or output folder (another sweep's, one being written
+/// by another process, an edited input, lost rows) — nothing is run or written then — or on an
+/// I/O error while writing (every file already written is complete: writes are atomic).
 #[derive(Parser, Debug)]
 #[command(version, about, long_about)]
 struct Args {
@@ -24,14 +27,19 @@ struct RunArgs {
     /// A sweep spec (RON). Default: the paper's case study with the default uncertainties.
     #[arg(long, value_name = "FILE")]
     spec: Option<PathBuf>,
-    /// Runs (overrides the spec).
-    #[arg(long, value_name = "N")]
+    /// Runs (overrides the spec), 1 … 100 000 000.
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     runs: Option<usize>,
     /// Master seed (overrides the spec).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     seed: Option<u64>,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "T", default_value_t = 0)]
+    #[arg(
+        long,
+        value_name = "T",
+        default_value_t = 0,
+        allow_negative_numbers = true
+    )]
     threads: usize,
     /// Output folder; an interrupted sweep in it is resumed.
     #[arg(long, value_name = "DIR", default_value = "out/montecarlo")]

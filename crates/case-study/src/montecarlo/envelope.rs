@@ -19,6 +19,9 @@ const LOG_MIN: f64 = -16.0;
 const PER_DECADE: f64 = 10.0;
 const BINS: usize = 182;
 
+/// The most samples per run the envelope holds (182 four-byte bins each: ≤ 255 MB).
+pub const MAX_ENVELOPE_STEPS: usize = 350_000;
+
 impl Envelope {
     pub(crate) fn new(steps: usize, period: f64) -> Self {
         Self {

@@ -59,6 +59,12 @@ pub enum MonteCarloError {
         /// What differs.
         what: String,
     },
+    /// Another process is writing to the output folder.
+    #[error("{}: another sweep or merge is writing to this folder (it holds {}/.lock); wait for it or use another --out", path.display(), path.display())]
+    Locked {
+        /// The folder.
+        path: PathBuf,
+    },
     /// The shards given to a merge are not one complete set.
     #[error("merge: {0}")]
     Shards(String),

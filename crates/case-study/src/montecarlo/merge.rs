@@ -2,12 +2,11 @@
 
 use super::MonteCarloError;
 use super::envelope::Envelope;
-use super::error::{read_file, read_json, to_json, write_file};
-use super::run::csv_header;
-use super::spec::SweepSpec;
+use super::error::{read_json, to_json, write_file};
+use super::run::{csv_header, csv_text, read_rows};
+use super::spec::{SweepSpec, check_runs};
 use super::summary::finalize;
-use super::sweep::{Checkpoint, Manifest};
-use std::fmt::Write as _;
+use super::sweep::{Checkpoint, Manifest, lock_folder};
 use std::path::{Path, PathBuf};
 
 /// Combines complete shard outputs into `out` (rows in index order, envelopes added) and writes
@@ -16,6 +15,23 @@ use std::path::{Path, PathBuf};
 /// # Errors
 /// Missing, incomplete, duplicate or mismatched shards.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
+    // --out must not be one of the inputs (or inside one): that would overwrite a shard.
+    let canonical = |p: &Path| std::fs::canonicalize(p).ok();
+    let out_abs = canonical(out).or_else(|| {
+        let parent = out.parent().filter(|p| !p.as_os_str().is_empty())?;
+        Some(canonical(parent)?.join(out.file_name()?))
+    });
+    for d in dirs {
+        if let (Some(o), Some(d_abs)) = (&out_abs, canonical(d))
+            && o.starts_with(&d_abs)
+        {
+            return Err(MonteCarloError::Shards(format!(
+                "--out {} is (inside) the shard folder {}: it would overwrite an input",
+                out.display(),
+                d.display()
+            )));
+        }
+    }
     let mut manifests = Vec::new();
     for d in dirs {
         let m: Manifest = read_json(&d.join("manifest.json"))?;
@@ -25,6 +41,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
         .first()
         .ok_or_else(|| MonteCarloError::Shards("no shard folders given".into()))?
         .clone();
+    check_runs(first.runs).map_err(|m| MonteCarloError::Malformed {
+        path: dirs[0].join("manifest.json"),
+        message: format!("runs {m}"),
+    })?;
+    if !(1..=first.runs).contains(&first.shards) {
+        return Err(MonteCarloError::Malformed {
+            path: dirs[0].join("manifest.json"),
+            message: format!(
+                "shards must lie in 1 ..= runs = {}, got {}",
+                first.runs, first.shards
+            ),
+        });
+    }
     let mut seen = vec![false; first.shards];
     for (d, m) in dirs.iter().zip(&manifests) {
         if (m.spec.as_str(), m.runs, m.seed, m.shards)
@@ -60,7 +89,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
         )));
     }
     let spec = SweepSpec::from_ron_str(&first.spec, "the manifest's spec")?;
-    let mut rows: Vec<(u64, String)> = Vec::with_capacity(first.runs);
+    let mut rows: Vec<(u64, Vec<String>)> = Vec::with_capacity(first.runs.min(1 << 20));
     let mut envelope: Option<Envelope> = None;
     for (d, m) in dirs.iter().zip(&manifests) {
         let ck: Checkpoint = read_json(&d.join("checkpoint.json"))?;
@@ -75,17 +104,21 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
             )));
         }
         let csv = d.join("runs.csv");
-        let text = read_file(&csv)?;
-        for (n, line) in text.lines().skip(1).take(ck.rows).enumerate() {
-            let idx = line
-                .split(',')
-                .next()
-                .and_then(|x| x.parse().ok())
-                .ok_or_else(|| MonteCarloError::Malformed {
+        let (header, records) = read_rows(&csv, ck.rows)?;
+        if header != csv_header(&spec) {
+            return Err(MonteCarloError::Malformed {
+                path: csv,
+                message: format!("its header {header:?} is not the sweep's"),
+            });
+        }
+        for (n, record) in records.into_iter().enumerate() {
+            let idx = record.first().and_then(|x| x.parse().ok()).ok_or_else(|| {
+                MonteCarloError::Malformed {
                     path: csv.clone(),
-                    message: format!("line {}: no run index", n + 2),
-                })?;
-            rows.push((idx, line.to_owned()));
+                    message: format!("row {}: no run index", n + 1),
+                }
+            })?;
+            rows.push((idx, record));
         }
         match &mut envelope {
             None => envelope = Some(ck.envelope),
@@ -93,18 +126,29 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
         }
     }
     rows.sort_by_key(|r| r.0);
-    std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
-    let mut text = String::new();
-    let _ = writeln!(text, "{}", csv_header(&spec));
-    for (_, line) in &rows {
-        let _ = writeln!(text, "{line}");
-    }
-    write_file(&out.join("runs.csv"), text.as_bytes())?;
     let manifest = Manifest {
         shard: 0,
         shards: 1,
         ..first
     };
+    // A complete result already in --out must be this sweep's (re-merging is harmless).
+    let out_manifest = out.join("manifest.json");
+    if out_manifest.exists() {
+        let existing: Manifest = read_json(&out_manifest)?;
+        if existing != manifest {
+            return Err(MonteCarloError::ForeignSweep {
+                path: out.to_owned(),
+                what: format!(
+                    "{}; merge into another --out or delete it",
+                    existing.differences(&manifest)
+                ),
+            });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
+    let _lock = lock_folder(out)?;
+    let text = csv_text(std::iter::once(&csv_header(&spec)).chain(rows.iter().map(|(_, r)| r)))?;
+    write_file(&out.join("runs.csv"), &text)?;
     write_file(
         &out.join("manifest.json"),
         to_json("the manifest", &manifest, true)?.as_bytes(),

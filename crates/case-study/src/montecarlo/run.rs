@@ -5,7 +5,6 @@ use super::spec::SweepSpec;
 use crate::scenario::Scenario;
 use crate::simulate::{Outcome, RunOptions, run_config};
 use crate::summary::summarise;
-use std::fmt::Write as _;
 use vehicle_dynamics::Vehicle;
 use vehicle_dynamics::params::{Matrix6Spec, QuadraticDampingSpec};
 
@@ -32,8 +31,11 @@ pub enum RunOutcome {
         /// Why.
         cause: String,
     },
-    /// Could not run: the perturbed vehicle is not physical, or the run panicked.
+    /// Could not run: the perturbed vehicle is not physical (at t = 0), or the run panicked
+    /// (at the last sampling instant it reached).
     Failed {
+        /// When (s).
+        t: f64,
         /// Why.
         cause: String,
     },
@@ -60,12 +62,12 @@ impl RunOutcome {
         }
     }
 
-    /// The `time` column: when a diverged run stopped, or the first saturated sample.
+    /// The `time` column: when a diverged or failed run stopped, or the first saturated sample.
     pub fn time(&self) -> Option<f64> {
         match self {
             Self::Saturated { first, .. } => Some(*first),
-            Self::Diverged { t, .. } => Some(*t),
-            _ => None,
+            Self::Diverged { t, .. } | Self::Failed { t, .. } => Some(*t),
+            Self::Converged | Self::NotSettled => None,
         }
     }
 
@@ -76,7 +78,7 @@ impl RunOutcome {
             Self::Saturated { periods, of, .. } => {
                 format!("actuator limits active in {periods} of {of} periods")
             }
-            Self::Diverged { cause, .. } | Self::Failed { cause } => cause.clone(),
+            Self::Diverged { cause, .. } | Self::Failed { cause, .. } => cause.clone(),
         }
     }
 }
@@ -105,33 +107,100 @@ fn fmt_opt(x: Option<f64>) -> String {
 }
 
 impl RunRow {
-    pub(crate) fn csv(&self) -> String {
-        let mut s = format!("{},{}", self.index, self.index);
-        for f in &self.factors {
-            let _ = write!(s, ",{f:e}");
-        }
-        let cause = self.outcome.cause().replace([',', '\n', '"'], ";");
-        let _ = write!(
-            s,
-            ",{},{},{cause},{},{},{},{}",
-            self.outcome.name(),
+    /// The fields of its `runs.csv` row.
+    pub(crate) fn record(&self) -> Vec<String> {
+        let mut r = vec![self.index.to_string(), self.index.to_string()];
+        r.extend(self.factors.iter().map(|f| format!("{f:e}")));
+        r.extend([
+            self.outcome.name().to_owned(),
             fmt_opt(self.outcome.time()),
+            self.outcome.cause(),
             fmt_opt(self.transient),
             fmt_opt(self.residual_median),
             fmt_opt(self.residual_max),
-            fmt_opt(self.peak_tau)
-        );
-        s
+            fmt_opt(self.peak_tau),
+        ]);
+        r
     }
 }
 
-pub(crate) fn csv_header(spec: &SweepSpec) -> String {
-    let mut s = String::from("index,stream");
-    for f in spec.factor_names() {
-        let _ = write!(s, ",{f}");
+/// The header of `runs.csv`.
+pub(crate) fn csv_header(spec: &SweepSpec) -> Vec<String> {
+    let mut r = vec!["index".to_owned(), "stream".to_owned()];
+    r.extend(spec.factor_names());
+    r.extend(
+        [
+            "outcome",
+            "time",
+            "cause",
+            "transient",
+            "residual_median",
+            "residual_max",
+            "peak_tau",
+        ]
+        .map(str::to_owned),
+    );
+    r
+}
+
+/// CSV text of records (RFC 4180 quoting where a field needs it, `\n` line ends): a cause with
+/// commas, quotes or line breaks survives intact.
+pub(crate) fn csv_text<'a, I, R>(records: I) -> Result<Vec<u8>, MonteCarloError>
+where
+    I: IntoIterator<Item = R>,
+    R: IntoIterator<Item = &'a String>,
+{
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    for r in records {
+        w.write_record(r).map_err(|e| MonteCarloError::Encode {
+            what: "a runs.csv row",
+            message: e.to_string(),
+        })?;
     }
-    s.push_str(",outcome,time,cause,transient,residual_median,residual_max,peak_tau");
-    s
+    w.into_inner().map_err(|e| MonteCarloError::Encode {
+        what: "runs.csv",
+        message: e.to_string(),
+    })
+}
+
+/// The header and the first `rows` records of a `runs.csv` (a torn record after them is
+/// ignored: it belongs to a chunk the checkpoint does not count).
+///
+/// # Errors
+/// I/O, a malformed record among the first `rows`, or fewer complete records than `rows` (rows
+/// were lost behind the checkpoint).
+pub(crate) fn read_rows(
+    path: &std::path::Path,
+    rows: usize,
+) -> Result<(Vec<String>, Vec<Vec<String>>), MonteCarloError> {
+    let malformed = |message: String| MonteCarloError::Malformed {
+        path: path.to_owned(),
+        message,
+    };
+    let file = std::fs::File::open(path).map_err(MonteCarloError::io(path))?;
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(file);
+    let header: Vec<String> = r
+        .headers()
+        .map_err(|e| malformed(format!("unreadable header: {e}")))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let mut out = Vec::with_capacity(rows.min(1 << 20));
+    for rec in r.records().take(rows) {
+        let rec = rec.map_err(|e| malformed(format!("row {}: {e}", out.len() + 1)))?;
+        out.push(rec.iter().map(str::to_owned).collect());
+    }
+    if out.len() < rows {
+        return Err(malformed(format!(
+            "holds {} complete rows but its checkpoint counts {rows}: rows were lost (the file was truncated or edited); delete the folder to start the sweep again",
+            out.len()
+        )));
+    }
+    Ok((header, out))
 }
 
 /// The perturbed plant and the controller's M of run `index`.
@@ -189,6 +258,7 @@ pub(crate) fn run_one(
         index,
         factors: factors.clone(),
         outcome: RunOutcome::Failed {
+            t: 0.0,
             cause: String::new(),
         },
         transient: None,
@@ -196,6 +266,7 @@ pub(crate) fn run_one(
         residual_max: None,
         peak_tau: None,
     };
+    crate::simulate::set_last_time(0.0);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         if panic_in == Some(index) {
             panic!("injected fault in run {index}");
@@ -219,11 +290,15 @@ pub(crate) fn run_one(
                 .map(|s| (*s).to_owned())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .map_or("panic".into(), |m| format!("panic: {m}"));
-            row.outcome = RunOutcome::Failed { cause };
+            row.outcome = RunOutcome::Failed {
+                t: crate::simulate::last_time(),
+                cause,
+            };
             return (row, Vec::new());
         }
         Ok(Err(e)) => {
             row.outcome = RunOutcome::Failed {
+                t: 0.0,
                 cause: e.to_string(),
             };
             return (row, Vec::new());
@@ -261,4 +336,29 @@ pub(crate) fn run_one(
         .map(|r| r.eta_err)
         .collect();
     (row, errs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_with_commas_quotes_and_line_breaks_survives_runs_csv() {
+        let cause = "vehicle: field `r_b`, value \"(0, 0, 1e9)\"\nsecond line".to_owned();
+        let header: Vec<String> = ["index", "cause"].map(str::to_owned).to_vec();
+        let row = vec!["7".to_owned(), cause.clone()];
+        let text = csv_text([&header, &row]).expect("encodes");
+        let path = std::env::temp_dir().join(format!("cs-csv-{}.csv", std::process::id()));
+        std::fs::write(&path, &text).expect("write");
+        let (h, rows) = read_rows(&path, 1).expect("reads back");
+        assert_eq!(h, header);
+        assert_eq!(rows, vec![row]);
+        // Fields without special characters are written as before (no quotes): unchanged files.
+        let plain = csv_text([&vec!["1".to_owned(), "converged".to_owned()]]).expect("encodes");
+        assert_eq!(plain, b"1,converged\n");
+        // Asking for more rows than are there is an error naming the loss.
+        let e = read_rows(&path, 2).expect_err("only one row");
+        assert!(e.to_string().contains("rows were lost"), "{e}");
+        std::fs::remove_file(&path).ok();
+    }
 }

@@ -150,6 +150,21 @@ pub enum BaseScenario {
 fn default_runs() -> usize {
     1000
 }
+
+/// The most runs a sweep may have (its summary keeps 8 bytes per run per figure of merit).
+pub const MAX_RUNS: usize = 100_000_000;
+
+/// The most runs per chunk (a chunk's results are held in memory until written).
+pub const MAX_CHUNK: usize = 1_000_000;
+
+/// What is wrong with a run count, if anything.
+pub(crate) fn check_runs(runs: usize) -> Result<(), String> {
+    if (1..=MAX_RUNS).contains(&runs) {
+        Ok(())
+    } else {
+        Err(format!("must lie in 1 ..= {MAX_RUNS}, got {runs}"))
+    }
+}
 fn default_chunk() -> usize {
     256
 }
@@ -264,9 +279,16 @@ impl SweepSpec {
                 }
             }
         }
-        if self.chunk == 0 {
-            return Err(invalid("chunk", "must be ≥ 1, got 0".into()));
+        if !(1..=MAX_CHUNK).contains(&self.chunk) {
+            return Err(invalid(
+                "chunk",
+                format!("must lie in 1 ..= {MAX_CHUNK}, got {}", self.chunk),
+            ));
         }
+        check_runs(self.runs).map_err(|m| invalid("runs", m))?;
+        // The substep bound of RK4 depends on h, which the base scenario gives: checked again
+        // with it by `sweep`; here everything that does not depend on h.
+        self.plant.validate(1e-3).map_err(|m| invalid("plant", m))?;
         Ok(())
     }
 

@@ -48,13 +48,18 @@ pub struct SweepSummary {
     pub success_rate: f64,
     /// Runs per outcome.
     pub outcomes: Vec<(String, usize)>,
-    /// Transient length (s).
+    /// Transient length (s), converged runs.
     pub transient: Option<Quantiles>,
-    /// Steady median ‖η̃‖.
+    /// Steady median ‖η̃‖ of the **converged** runs.
     pub residual_median: Option<Quantiles>,
-    /// Steady max ‖η̃‖.
+    /// Steady max ‖η̃‖ of the converged runs.
     pub residual_max: Option<Quantiles>,
-    /// Peak ‖τ‖.
+    /// Steady median ‖η̃‖ of **every** run that has a steady window, whatever its outcome
+    /// (a diverged or saturated run's window ends where it stopped or saturated).
+    pub residual_median_all_runs: Option<Quantiles>,
+    /// Steady max ‖η̃‖ of every run that has a steady window.
+    pub residual_max_all_runs: Option<Quantiles>,
+    /// Peak ‖τ‖, every run that ran.
     pub peak_tau: Option<Quantiles>,
 }
 
@@ -64,8 +69,12 @@ pub(crate) struct Columns {
     pub(crate) outcomes: Vec<(String, usize)>,
     pub(crate) runs: usize,
     pub(crate) transient: Vec<f64>,
+    /// Every run with a steady window (the figures show them all).
     pub(crate) residual_median: Vec<f64>,
     pub(crate) residual_max: Vec<f64>,
+    /// The converged runs only.
+    pub(crate) residual_median_converged: Vec<f64>,
+    pub(crate) residual_max_converged: Vec<f64>,
     pub(crate) peak_tau: Vec<f64>,
     /// (factors, residual_median) of every `stride`-th run.
     pub(crate) scatter: Vec<(Vec<f64>, f64)>,
@@ -78,22 +87,22 @@ fn read_columns(
     n_factors: usize,
     expected_rows: usize,
 ) -> Result<Columns, MonteCarloError> {
-    use std::io::BufRead;
     let malformed = |message: String| MonteCarloError::Malformed {
         path: path.to_owned(),
         message,
     };
     let f = std::fs::File::open(path).map_err(MonteCarloError::io(path))?;
-    let mut lines = std::io::BufReader::new(f).lines();
-    let header = lines
-        .next()
-        .ok_or_else(|| malformed("empty: no header".into()))?
-        .map_err(MonteCarloError::io(path))?;
-    let names: Vec<&str> = header.split(',').collect();
+    let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(f);
+    let names: Vec<String> = reader
+        .headers()
+        .map_err(|e| malformed(format!("unreadable header: {e}")))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
     let col = |n: &str| {
         names
             .iter()
-            .position(|h| *h == n)
+            .position(|h| h == n)
             .ok_or_else(|| malformed(format!("no column `{n}` in the header")))
     };
     let (c_out, c_tr, c_med, c_max, c_tau) = (
@@ -113,27 +122,39 @@ fn read_columns(
         transient: Vec::new(),
         residual_median: Vec::new(),
         residual_max: Vec::new(),
+        residual_median_converged: Vec::new(),
+        residual_max_converged: Vec::new(),
         peak_tau: Vec::new(),
         scatter: Vec::new(),
     };
-    for line in lines {
-        let line = line.map_err(MonteCarloError::io(path))?;
-        let fields: Vec<&str> = line.split(',').collect();
-        let num = |k: usize| fields.get(k).and_then(|x| x.parse::<f64>().ok());
-        if let Some(o) = fields.get(c_out)
-            && let Some(slot) = c.outcomes.iter_mut().find(|s| s.0 == *o)
-        {
+    for record in reader.records() {
+        let record = record.map_err(|e| malformed(format!("row {}: {e}", c.runs + 1)))?;
+        let num = |k: usize| record.get(k).and_then(|x| x.parse::<f64>().ok());
+        let outcome = record.get(c_out).unwrap_or("");
+        if let Some(slot) = c.outcomes.iter_mut().find(|s| s.0 == outcome) {
             slot.1 += 1;
         }
-        for (k, v) in [
-            (c_tr, &mut c.transient),
-            (c_med, &mut c.residual_median),
-            (c_max, &mut c.residual_max),
-            (c_tau, &mut c.peak_tau),
+        let converged = outcome == "converged";
+        for (k, all, conv) in [
+            (
+                c_med,
+                &mut c.residual_median,
+                &mut c.residual_median_converged,
+            ),
+            (c_max, &mut c.residual_max, &mut c.residual_max_converged),
         ] {
             if let Some(x) = num(k) {
-                v.push(x);
+                all.push(x);
+                if converged {
+                    conv.push(x);
+                }
             }
+        }
+        if converged && let Some(x) = num(c_tr) {
+            c.transient.push(x);
+        }
+        if let Some(x) = num(c_tau) {
+            c.peak_tau.push(x);
         }
         if c.runs.is_multiple_of(stride)
             && let Some(r) = num(c_med)
@@ -166,8 +187,10 @@ pub fn finalize(out: &Path, spec: &SweepSpec) -> Result<SweepSummary, MonteCarlo
         },
         outcomes: cols.outcomes.clone(),
         transient: quantiles(cols.transient.clone()),
-        residual_median: quantiles(cols.residual_median.clone()),
-        residual_max: quantiles(cols.residual_max.clone()),
+        residual_median: quantiles(cols.residual_median_converged.clone()),
+        residual_max: quantiles(cols.residual_max_converged.clone()),
+        residual_median_all_runs: quantiles(cols.residual_median.clone()),
+        residual_max_all_runs: quantiles(cols.residual_max.clone()),
         peak_tau: quantiles(cols.peak_tau.clone()),
     };
     write_file(

@@ -3,13 +3,15 @@
 
 use super::MonteCarloError;
 use super::envelope::Envelope;
-use super::error::{read_file, read_json, to_json, write_file};
-use super::run::{RunRow, csv_header, run_one};
+use super::envelope::MAX_ENVELOPE_STEPS;
+use super::error::{read_json, to_json, write_file};
+use super::run::{RunRow, csv_header, csv_text, read_rows, run_one};
+use super::spec::check_runs;
 use super::spec::{BaseScenario, SweepSpec};
 use super::summary::finalize;
+use crate::scenario::InputFile;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -26,6 +28,10 @@ pub struct Manifest {
     pub shard: usize,
     /// Of N shards.
     pub shards: usize,
+    /// The files (and embedded texts) the base scenario was built from, with content hashes: a
+    /// resume or a merge after one of them was edited is refused.
+    #[serde(default)]
+    pub inputs: Vec<InputFile>,
 }
 
 impl Manifest {
@@ -46,6 +52,23 @@ impl Manifest {
                 "shard {}/{} vs {}/{}",
                 self.shard, self.shards, other.shard, other.shards
             ));
+        }
+        if self.inputs != other.inputs {
+            for (a, b) in self.inputs.iter().zip(&other.inputs) {
+                if a != b {
+                    d.push(format!(
+                        "input {} has hash {} here but {} now (edited?)",
+                        b.name, a.hash, b.hash
+                    ));
+                }
+            }
+            if self.inputs.len() != other.inputs.len() {
+                d.push(format!(
+                    "{} input files recorded, {} now",
+                    self.inputs.len(),
+                    other.inputs.len()
+                ));
+            }
         }
         if d.is_empty() {
             "no difference".to_owned()
@@ -95,6 +118,28 @@ pub struct SweepReport {
     pub complete: bool,
 }
 
+/// Takes the exclusive lock of an output folder (`.lock` in it), held until the returned file is
+/// dropped — or the process ends, however it ends: a second writer is refused, not interleaved.
+///
+/// # Errors
+/// [`MonteCarloError::Locked`] when another process holds it; I/O errors.
+pub(crate) fn lock_folder(out: &Path) -> Result<std::fs::File, MonteCarloError> {
+    let path = out.join(".lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(MonteCarloError::io(&path))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(MonteCarloError::Locked {
+            path: out.to_owned(),
+        }),
+        Err(std::fs::TryLockError::Error(e)) => Err(MonteCarloError::Io { path, source: e }),
+    }
+}
+
 fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, MonteCarloError> {
     let scenario = |e: crate::SetupError| MonteCarloError::Scenario(e.to_string());
     match &spec.scenario {
@@ -122,7 +167,9 @@ pub fn sweep(
     options: &SweepOptions,
 ) -> Result<SweepReport, MonteCarloError> {
     let started = std::time::Instant::now();
+    // Everything is checked before anything is created.
     spec.validate("the sweep spec")?;
+    check_runs(runs).map_err(|m| MonteCarloError::InvalidOptions(format!("--runs {m}")))?;
     let (k, n) = options.shard;
     if n == 0 || k >= n {
         return Err(MonteCarloError::InvalidOptions(format!(
@@ -130,15 +177,29 @@ pub fn sweep(
         )));
     }
     let base = load_base(spec, spec_dir)?;
+    spec.plant
+        .validate(base.spec.controller.period)
+        .map_err(|message| MonteCarloError::InvalidSpec {
+            origin: "the sweep spec".into(),
+            field: "plant".into(),
+            message,
+        })?;
     let steps = base.steps();
+    if steps > MAX_ENVELOPE_STEPS {
+        return Err(MonteCarloError::Scenario(format!(
+            "the base scenario has {steps} periods; the sweep's ‖η̃‖(t) envelope supports at most {MAX_ENVELOPE_STEPS}"
+        )));
+    }
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
+    let _lock = lock_folder(out)?;
     let manifest = Manifest {
         spec: spec.to_ron()?,
         runs,
         seed,
         shard: k,
         shards: n,
+        inputs: base.inputs.clone(),
     };
     let manifest_path = out.join("manifest.json");
     let csv_path = out.join("runs.csv");
@@ -167,18 +228,33 @@ pub fn sweep(
             to_json("the manifest", &manifest, true)?.as_bytes(),
         )?;
     }
-    // runs.csv: the header and exactly `checkpoint.rows` complete rows (drop a torn tail).
+    // runs.csv: the header and exactly `checkpoint.rows` complete rows (drop a torn tail), each
+    // the run the checkpoint says it is.
     let header = csv_header(spec);
-    let mut kept = String::new();
-    let _ = writeln!(kept, "{header}");
-    if checkpoint.rows > 0 {
-        let text = read_file(&csv_path)?;
-        for line in text.lines().skip(1).take(checkpoint.rows) {
-            let _ = writeln!(kept, "{line}");
-        }
-    }
-    write_file(&csv_path, kept.as_bytes())?;
     let indices: Vec<u64> = (k..runs).step_by(n).map(|i| i as u64).collect();
+    let mut kept = vec![header.clone()];
+    if checkpoint.rows > 0 {
+        let (old_header, rows) = read_rows(&csv_path, checkpoint.rows)?;
+        let malformed = |message: String| MonteCarloError::Malformed {
+            path: csv_path.clone(),
+            message,
+        };
+        if old_header != header {
+            return Err(malformed(format!(
+                "its header {old_header:?} is not this sweep's {header:?}"
+            )));
+        }
+        for (row, expected) in rows.iter().zip(&indices) {
+            if row.first().map(String::as_str) != Some(expected.to_string().as_str()) {
+                return Err(malformed(format!(
+                    "expected the row of run {expected}, found {:?}: the file was edited",
+                    row.first()
+                )));
+            }
+        }
+        kept.extend(rows);
+    }
+    write_file(&csv_path, &csv_text(&kept)?)?;
     let resumed = checkpoint.rows.min(indices.len());
     let todo = &indices[resumed..];
     let pool = rayon::ThreadPoolBuilder::new()
@@ -221,14 +297,14 @@ pub fn sweep(
                 .map(|&i| run_one(&base, spec, seed, i, steps, options.panic_in_run))
                 .collect()
         });
-        let mut text = String::new();
-        for (row, errs) in &results {
-            let _ = writeln!(text, "{}", row.csv());
+        for (_, errs) in &results {
             for (kk, e) in errs.iter().enumerate() {
                 checkpoint.envelope.add(kk, *e);
             }
         }
-        file.write_all(text.as_bytes())
+        let records: Vec<Vec<String>> = results.iter().map(|(row, _)| row.record()).collect();
+        let text = csv_text(&records)?;
+        file.write_all(&text)
             .and_then(|()| file.sync_data())
             .map_err(MonteCarloError::io(&csv_path))?;
         checkpoint.rows += results.len();
