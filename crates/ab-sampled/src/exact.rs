@@ -28,6 +28,10 @@ use nalgebra::SVector;
 use rk_integrators::{AdaptiveError, AdaptiveSettings, dop853, dormand_prince, rk4_substeps};
 use vehicle_dynamics::{Plant, State, Tau, TimeFunction, VehicleModel};
 
+/// The most RK4 substeps one period may take: a finer substep is refused
+/// ([`SampledError::TooManySubsteps`]) rather than run for hours.
+pub const MAX_RK4_SUBSTEPS: usize = 10_000_000;
+
 /// The integration method of an [`ExactSampler`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
@@ -208,7 +212,11 @@ impl ExactSampler {
         };
         let y = match method {
             Method::Rk4 { max_substep } => {
-                let n = ((h / max_substep).ceil() as usize).max(1);
+                let n = (h / max_substep).ceil();
+                if n.is_nan() || n > MAX_RK4_SUBSTEPS as f64 {
+                    return Err(SampledError::TooManySubsteps { h, max_substep });
+                }
+                let n = (n as usize).max(1);
                 rk4_substeps(f, t, &x.to_vector(), h, n)?
             }
             Method::DormandPrince { tolerance } => adaptive_result(dormand_prince(

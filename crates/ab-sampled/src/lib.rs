@@ -124,6 +124,17 @@ pub enum SampledError {
         /// When (s).
         t: f64,
     },
+    /// RK4 would need more than [`exact::MAX_RK4_SUBSTEPS`] substeps for one period.
+    #[error(
+        "a period of {h} s with RK4 substeps of at most {max_substep:e} s needs more than {} substeps",
+        exact::MAX_RK4_SUBSTEPS
+    )]
+    TooManySubsteps {
+        /// The period (s).
+        h: f64,
+        /// The substep asked for (s).
+        max_substep: f64,
+    },
     /// The state became NaN or infinite.
     #[error("the state became non-finite at t = {t} s")]
     NonFinite {

@@ -134,6 +134,13 @@ fn bad_periods_are_refused() {
         );
     }
     assert!(ExactSampler::rk4(0.0).is_err());
+    // A substep so fine that one period would take 1e11 steps is refused, not run.
+    let tiny = ExactSampler::rk4(1e-12).expect("a valid substep");
+    let e = tiny.advance(&plant, 0.0, &State::default(), &Tau::zeros(), 0.1);
+    assert!(
+        matches!(e, Err(SampledError::TooManySubsteps { .. })),
+        "{e:?}"
+    );
     assert!(ExactSampler::dormand_prince(f64::NAN).is_err());
 }
 

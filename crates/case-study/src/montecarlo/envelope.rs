@@ -42,9 +42,31 @@ impl Envelope {
         }
     }
     pub(crate) fn add(&mut self, k: usize, x: f64) {
-        if k < self.steps {
-            self.counts[k * BINS + Self::bin(x)] += 1;
+        if let Some(c) = self.counts.get_mut(k * BINS + Self::bin(x))
+            && k < self.steps
+        {
+            *c = c.saturating_add(1);
         }
+    }
+    /// What is wrong with an envelope read from a file, if anything.
+    pub(crate) fn check(&self) -> Result<(), String> {
+        if self.steps > MAX_ENVELOPE_STEPS {
+            return Err(format!(
+                "the envelope has {} samples, more than {MAX_ENVELOPE_STEPS}",
+                self.steps
+            ));
+        }
+        if self.counts.len() != self.steps * BINS {
+            return Err(format!(
+                "the envelope holds {} counts, not {} samples × {BINS} bins",
+                self.counts.len(),
+                self.steps
+            ));
+        }
+        if !(self.period.is_finite() && self.period > 0.0) {
+            return Err(format!("the envelope's period is {}", self.period));
+        }
+        Ok(())
     }
     pub(crate) fn merge(&mut self, other: &Self) -> Result<(), MonteCarloError> {
         if other.steps != self.steps {
@@ -54,13 +76,13 @@ impl Envelope {
             )));
         }
         for (a, b) in self.counts.iter_mut().zip(&other.counts) {
-            *a += b;
+            *a = a.saturating_add(*b);
         }
         Ok(())
     }
     /// The q-quantile of ‖η̃‖ at sample k (bin centre), None without data.
     pub fn quantile(&self, k: usize, q: f64) -> Option<f64> {
-        let row = &self.counts[k * BINS..(k + 1) * BINS];
+        let row = self.counts.get(k * BINS..(k + 1) * BINS)?;
         let total: u64 = row.iter().map(|&c| u64::from(c)).sum();
         if total == 0 {
             return None;

@@ -92,7 +92,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
     let mut rows: Vec<(u64, Vec<String>)> = Vec::with_capacity(first.runs.min(1 << 20));
     let mut envelope: Option<Envelope> = None;
     for (d, m) in dirs.iter().zip(&manifests) {
-        let ck: Checkpoint = read_json(&d.join("checkpoint.json"))?;
+        let ck = Checkpoint::read(&d.join("checkpoint.json"))?;
         let expected = (m.shard..m.runs).step_by(m.shards).count();
         if ck.rows != expected {
             return Err(MonteCarloError::Shards(format!(

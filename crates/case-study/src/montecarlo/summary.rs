@@ -1,7 +1,7 @@
 //! `summary.json`: quantiles of the figures of merit, read from `runs.csv` in one streaming pass.
 
 use super::MonteCarloError;
-use super::error::{read_json, to_json, write_file};
+use super::error::{to_json, write_file};
 use super::figures::draw_figures;
 use super::run::RunOutcome;
 use super::spec::SweepSpec;
@@ -176,7 +176,7 @@ fn read_columns(
 /// # Errors
 /// I/O or drawing errors.
 pub fn finalize(out: &Path, spec: &SweepSpec) -> Result<SweepSummary, MonteCarloError> {
-    let ck: Checkpoint = read_json(&out.join("checkpoint.json"))?;
+    let ck = Checkpoint::read(&out.join("checkpoint.json"))?;
     let cols = read_columns(&out.join("runs.csv"), spec.factor_names().len(), ck.rows)?;
     let summary = SweepSummary {
         runs: cols.runs,

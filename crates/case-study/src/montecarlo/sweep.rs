@@ -78,6 +78,20 @@ impl Manifest {
     }
 }
 
+impl Checkpoint {
+    /// Reads and checks a `checkpoint.json`.
+    pub(crate) fn read(path: &Path) -> Result<Self, MonteCarloError> {
+        let ck: Self = read_json(path)?;
+        ck.envelope
+            .check()
+            .map_err(|message| MonteCarloError::Malformed {
+                path: path.to_owned(),
+                message,
+            })?;
+        Ok(ck)
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct Checkpoint {
     /// Rows of runs.csv (after the header) that are complete.
@@ -220,7 +234,17 @@ pub fn sweep(
             });
         }
         if ckpt_path.exists() {
-            checkpoint = read_json(&ckpt_path)?;
+            let old = Checkpoint::read(&ckpt_path)?;
+            if (old.envelope.steps, old.envelope.period) != (steps, base.spec.controller.period) {
+                return Err(MonteCarloError::Malformed {
+                    path: ckpt_path,
+                    message: format!(
+                        "its envelope has {} samples of {} s, the sweep {steps} of {} s",
+                        old.envelope.steps, old.envelope.period, base.spec.controller.period
+                    ),
+                });
+            }
+            checkpoint = old;
         }
     } else {
         write_file(
