@@ -16,6 +16,9 @@ Commands:
                       snapshot files that changed (review them with `git diff`)
   bench               run the benchmarks (release) and print their tables
   help                this text
+
+Exit status: 0 on success; 2 if a command fails (for montecarlo: the binary refused its input or
+could not write, see `cargo xtask montecarlo --help`; or the build failed).
 ";
 
 fn root() -> PathBuf {
