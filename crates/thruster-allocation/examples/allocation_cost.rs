@@ -1,0 +1,57 @@
+//! Runs one allocator over a fixed set of wrenches many times, for `valgrind --tool=callgrind`
+//! (instructions per allocation = (total of a mode − total of `none`) / count):
+//!
+//! ```text
+//! cargo build --release -p thruster-allocation --example allocation_cost
+//! valgrind --tool=callgrind target/release/examples/allocation_cost clamp 100000
+//! ```
+//! Modes: `none` (the loop alone), `clamp`, `group`, `exact`.
+
+use std::hint::black_box;
+use thruster_allocation::{
+    Allocator, BoxLeastSquares, GroupScaling, PseudoInverseClamp, ThrustModel, ThrusterLayout,
+    bluerov2_heavy,
+};
+use vehicle_kinematics::Vector6;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mode = args.get(1).map_or("clamp", String::as_str);
+    let count: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let layout = match ThrusterLayout::new(&bluerov2_heavy(ThrustModel::T200 { volts: 16.0 })) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    let scale = [129.0, 127.0, 180.0, 34.0, 19.0, 31.0];
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let w: Vec<Vector6> = (0..64)
+        .map(|k| {
+            let m = 0.2 + 1.8 * f64::from(k) / 63.0;
+            Vector6::from_fn(|i, _| m * scale[i] * next() / 2.0)
+        })
+        .collect();
+    let mut sum = 0.0;
+    for k in 0..count {
+        let t = black_box(&w[k % 64]);
+        sum += match mode {
+            "none" => t[0],
+            "clamp" => PseudoInverseClamp.allocate(&layout, t).achieved[0],
+            "group" => GroupScaling.allocate(&layout, t).achieved[0],
+            "exact" => BoxLeastSquares::default().allocate(&layout, t).achieved[0],
+            other => {
+                eprintln!("unknown mode {other}: none, clamp, group or exact");
+                std::process::exit(2);
+            }
+        };
+    }
+    println!("{mode}: {count} allocations, checksum {sum:.6e}");
+}

@@ -1,0 +1,79 @@
+//! # thruster-allocation
+//!
+//! The actuator layer of a marine vehicle: where its thrusters sit and point, how much each can
+//! push (the Blue Robotics T200 at a supply voltage, the von Benzon et al. 2022 curve, or stated
+//! limits — forward and reverse differ), their lag and deadband, and **control allocation**: the
+//! thrust of each thruster for a commanded wrench τ = [X, Y, Z, K, M, N]ᵀ.
+//!
+//! A thrust fᵢ > 0 acts along the unit direction dᵢ at the position rᵢ (body frame
+//! forward-starboard-down), so τ = B f with B = [dᵢ; rᵢ × dᵢ] (Fossen 2021 §11.2). The crate knows
+//! nothing of the vehicle's dynamics; it depends on `vehicle-kinematics` for the types only.
+//!
+//! ```
+//! use thruster_allocation::{Allocator, BoxLeastSquares, PseudoInverseClamp, ThrustModel,
+//!     ThrusterLayout, bluerov2_heavy};
+//! use vehicle_kinematics::Vector6;
+//!
+//! let layout = ThrusterLayout::new(&bluerov2_heavy(ThrustModel::T200 { volts: 16.0 }))?;
+//! // 200 N of surge is more than the four horizontal T200s can give (≈ 129 N at 16 V).
+//! let tau = Vector6::new(200.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+//! let exact = BoxLeastSquares::default().allocate(&layout, &tau);
+//! assert!((exact.achieved[0] - 129.3).abs() < 0.1 && exact.achieved.rows(1, 5).amax() < 1e-6);
+//! assert_eq!(exact.limited(), 4);
+//! // A pure 20 N heave is attainable: every allocator gives it exactly.
+//! let heave = PseudoInverseClamp.allocate(&layout, &Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0));
+//! assert!((heave.achieved[2] - 20.0).abs() < 1e-12);
+//! # Ok::<(), thruster_allocation::ThrusterError>(())
+//! ```
+//!
+//! | item | what |
+//! |---|---|
+//! | [`ThrusterSpec`], [`ThrustModel`] | one thruster as written in a vehicle file (RON) |
+//! | [`ThrusterLayout`] | validated: B of rank 6, boxes, B⁺, BᵀB; errors name the field and value |
+//! | [`PseudoInverseClamp`], [`GroupScaling`], [`BoxLeastSquares`] | the allocators ([`Allocator`]) |
+//! | [`ThrusterBank`] | deadband, limits and first-order lag over a held period, in closed form |
+//! | [`bluerov2_heavy`] | the BlueROV2 Heavy's eight T200s, vectored 6-DOF frame (ArduSub's MOT_1…8) |
+#![deny(missing_docs)]
+
+pub mod actuator;
+pub mod allocate;
+pub mod layout;
+pub mod model;
+
+pub use actuator::{PeriodThrust, ThrusterBank};
+pub use allocate::{
+    Allocation, Allocator, AllocatorKind, BoxLeastSquares, GroupScaling, PseudoInverseClamp,
+};
+pub use layout::{
+    AllocationMatrix, MAX_THRUSTERS, RANK_TOLERANCE, ThrusterError, ThrusterLayout, ThrusterSpec,
+    Thrusts,
+};
+pub use model::{T200_TABLE, ThrustModel, t200_limits, von_benzon_peak, von_benzon_thrust};
+
+/// The BlueROV2 Heavy's eight thrusters (vectored 6-DOF frame), all with the limits `model`, no
+/// lag and no deadband. Poses from the public BlueROV2 Heavy simulation model
+/// (clydemcqueen/bluerov2_gz, FLU converted to FRD); the sign pattern equals ArduSub's
+/// `SUB_FRAME_VECTORED_6DOF`, so T1…T8 are ArduSub's MOT_1…8 (`../shared/vehicles.md` §4).
+pub fn bluerov2_heavy(model: ThrustModel) -> Vec<ThrusterSpec> {
+    const S: f64 = 0.707;
+    let poses: [([f64; 3], [f64; 3]); 8] = [
+        ([0.140, 0.092, 0.0], [-S, S, 0.0]),
+        ([0.140, -0.092, 0.0], [-S, -S, 0.0]),
+        ([-0.150, 0.092, 0.0], [S, S, 0.0]),
+        ([-0.150, -0.092, 0.0], [S, -S, 0.0]),
+        ([0.118, 0.215, -0.064], [0.0, 0.0, 1.0]),
+        ([0.118, -0.215, -0.064], [0.0, 0.0, 1.0]),
+        ([-0.118, 0.215, -0.064], [0.0, 0.0, 1.0]),
+        ([-0.118, -0.215, -0.064], [0.0, 0.0, 1.0]),
+    ];
+    poses
+        .iter()
+        .map(|(r, d)| ThrusterSpec {
+            position: *r,
+            direction: *d,
+            model,
+            lag: 0.0,
+            deadband: 0.0,
+        })
+        .collect()
+}
