@@ -102,7 +102,10 @@ fn overhead(bencher: Bencher) {
 #[divan::bench]
 fn parts_clamp(bencher: Bencher) {
     let l = layout();
-    let f: Vec<_> = wrenches().iter().map(|w| l.pseudo_inverse_times(w)).collect();
+    let f: Vec<_> = wrenches()
+        .iter()
+        .map(|w| l.pseudo_inverse_times(w))
+        .collect();
     let mut k = 0;
     bencher.bench_local(|| {
         k = (k + 1) % f.len();
@@ -113,7 +116,10 @@ fn parts_clamp(bencher: Bencher) {
 #[divan::bench]
 fn parts_wrench(bencher: Bencher) {
     let l = layout();
-    let f: Vec<_> = wrenches().iter().map(|w| l.pseudo_inverse_times(w)).collect();
+    let f: Vec<_> = wrenches()
+        .iter()
+        .map(|w| l.pseudo_inverse_times(w))
+        .collect();
     let mut k = 0;
     bencher.bench_local(|| {
         k = (k + 1) % f.len();
@@ -124,7 +130,10 @@ fn parts_wrench(bencher: Bencher) {
 #[divan::bench]
 fn parts_at_limit(bencher: Bencher) {
     let l = layout();
-    let f: Vec<_> = wrenches().iter().map(|w| l.pseudo_inverse_times(w)).collect();
+    let f: Vec<_> = wrenches()
+        .iter()
+        .map(|w| l.pseudo_inverse_times(w))
+        .collect();
     let mut k = 0;
     bencher.bench_local(|| {
         k = (k + 1) % f.len();

@@ -155,7 +155,11 @@ fn solve_free(
         for j in 0..=i {
             let mut s = a(idx[i], idx[j]);
             let (li, lj) = (&l[i], &l[j]);
-            s -= li[..j].iter().zip(&lj[..j]).map(|(a, b)| a * b).sum::<f64>();
+            s -= li[..j]
+                .iter()
+                .zip(&lj[..j])
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
             if i == j {
                 if s <= 0.0 {
                     return false;

@@ -130,7 +130,10 @@ mod tests {
         assert_eq!(t200_limits(12.0), Ok((36.4, 28.6)));
         // The 4S battery's nominal 14.8 V: vehicles.md gives ≈ 47.2 / 36.7 N.
         let (f, r) = t200_limits(14.8).expect("in range");
-        assert!((f - 47.24).abs() < 0.01 && (r - 36.66).abs() < 0.01, "{f} {r}");
+        assert!(
+            (f - 47.24).abs() < 0.01 && (r - 36.66).abs() < 0.01,
+            "{f} {r}"
+        );
         assert!(t200_limits(9.9).is_err() && t200_limits(f64::NAN).is_err());
     }
 
@@ -151,7 +154,10 @@ mod tests {
         }
         .limits()
         .expect_err("refused");
-        assert!(e.contains("`forward` must be > 0") && e.contains("got 0"), "{e}");
+        assert!(
+            e.contains("`forward` must be > 0") && e.contains("got 0"),
+            "{e}"
+        );
         let e = ThrustModel::Limits {
             forward: 10.0,
             reverse: f64::NAN,

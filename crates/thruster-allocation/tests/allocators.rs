@@ -45,8 +45,16 @@ fn allocation_matrix_matches_the_hand_computed_columns() {
     // T5 at (0.118, 0.215, −0.064) along +z: r × d = (0.215, −0.118, 0).
     let t5 = [0.0, 0.0, 1.0, 0.215, -0.118, 0.0];
     for k in 0..6 {
-        assert!((b[(k, 0)] - t1[k]).abs() < 1e-12, "T1 row {k}: {}", b[(k, 0)]);
-        assert!((b[(k, 4)] - t5[k]).abs() < 1e-12, "T5 row {k}: {}", b[(k, 4)]);
+        assert!(
+            (b[(k, 0)] - t1[k]).abs() < 1e-12,
+            "T1 row {k}: {}",
+            b[(k, 0)]
+        );
+        assert!(
+            (b[(k, 4)] - t5[k]).abs() < 1e-12,
+            "T5 row {k}: {}",
+            b[(k, 4)]
+        );
     }
     // B B⁺ = I.
     let bb = b * l.pseudo_inverse();
@@ -109,9 +117,18 @@ fn pseudo_inverse_clamp_hand_case_surge_beyond_reach() {
     let a = PseudoInverseClamp.allocate(&l, &axis(0, 200.0));
     let f = [-39.9, -39.9, 51.5, 51.5, 0.0, 0.0, 0.0, 0.0];
     for (i, fi) in f.iter().enumerate() {
-        assert!((a.thrust[i] - fi).abs() < 1e-9, "T{}: {}", i + 1, a.thrust[i]);
+        assert!(
+            (a.thrust[i] - fi).abs() < 1e-9,
+            "T{}: {}",
+            i + 1,
+            a.thrust[i]
+        );
     }
-    assert!((a.achieved[0] - 182.8 / 2f64.sqrt()).abs() < 0.05, "{}", a.achieved[0]);
+    assert!(
+        (a.achieved[0] - 182.8 / 2f64.sqrt()).abs() < 0.05,
+        "{}",
+        a.achieved[0]
+    );
     assert!(a.achieved[1].abs() < 1e-9 && a.achieved[2].abs() < 1e-12);
     assert_eq!(a.at_limit, 0b1111);
 }
@@ -123,7 +140,11 @@ fn group_scaling_hand_case_keeps_the_direction_of_each_group() {
     // four horizontal thrusters scale to ±39.9 N: X = 4·39.9/√2 = 112.9 N. Heave 100 N (25 N
     // each, within the box) is untouched.
     let a = GroupScaling.allocate(&l, &Vector6::new(200.0, 0.0, 100.0, 0.0, 0.0, 0.0));
-    assert!((a.achieved[0] - 4.0 * 39.9 / 2f64.sqrt()).abs() < 0.05, "{}", a.achieved[0]);
+    assert!(
+        (a.achieved[0] - 4.0 * 39.9 / 2f64.sqrt()).abs() < 0.05,
+        "{}",
+        a.achieved[0]
+    );
     assert!((a.achieved[2] - 100.0).abs() < 1e-9);
     for i in 4..8 {
         assert!((a.thrust[i] - 25.0).abs() < 1e-9);

@@ -54,6 +54,7 @@
 //! | eq (1)–(2) as an ODE | [`Plant::derivative`], [`Plant::right_hand_side`] |
 //! | eqs (3)–(5), constant arrays | [`FactorisedParameters`] |
 //! | eqs (3)–(5), computable arrays | [`regressors`] |
+//! | actuators: thrusters, limits, allocation | [`thrusters`] (from `thruster-allocation`), [`Vehicle::thrusters`] |
 //! | Fig. 1 disturbances τ_c, ν_c | [`disturbance`], [`Plant::with_disturbances`] |
 #![deny(missing_docs)]
 
@@ -67,6 +68,8 @@ pub mod restoring;
 pub mod rigid_body;
 pub mod vehicle;
 
+/// Thruster layouts and allocators (re-exported from `thruster-allocation`).
+pub use thruster_allocation as thrusters;
 /// J(η) (re-exported from `vehicle-kinematics`).
 pub use vehicle_kinematics::kinematics;
 /// Stack linear-algebra aliases and S(·) (re-exported from `vehicle-kinematics`).

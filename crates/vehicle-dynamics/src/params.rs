@@ -24,6 +24,17 @@
 //!     r_b: (0.0, 0.0, -0.02),
 //! )
 //! ```
+//!
+//! An optional `thrusters: [ … ]` list gives the actuators (see
+//! [`thruster_allocation::ThrusterSpec`]); without it the vehicle has ideal 6-DOF actuation:
+//!
+//! ```ron
+//! thrusters: [
+//!     (position: (0.140, 0.092, 0.0), direction: (-0.707, 0.707, 0.0), model: T200(volts: 16.0)),
+//!     // … one entry per thruster; `model` is T200(volts: v), VonBenzon or
+//!     // Limits(forward: f, reverse: r); optional `lag: T` (s) and `deadband: d` (N).
+//! ],
+//! ```
 
 use crate::math::{Matrix3, Matrix6, Vector3, min_symmetric_eigenvalue};
 use serde::{Deserialize, Serialize};
@@ -88,6 +99,12 @@ pub struct VehicleParams {
     pub buoyancy: f64,
     /// Centre of buoyancy r_b relative to the body origin, body FRD axes (m).
     pub r_b: [f64; 3],
+    /// Optional: the thrusters (poses, limits, lag, deadband; see
+    /// [`thruster_allocation::ThrusterSpec`]). Empty (the default): ideal 6-DOF actuation, τ is
+    /// applied as commanded. Validated as a [`thruster_allocation::ThrusterLayout`] (B of rank 6,
+    /// limits > 0, directions of non-zero length, finite numbers).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub thrusters: Vec<thruster_allocation::ThrusterSpec>,
 }
 
 /// Where a parse error was found: a 1-based line and column.
@@ -188,6 +205,10 @@ pub enum PhysicalError {
         /// The smallest eigenvalue.
         min_eigenvalue: f64,
     },
+    /// The thrusters do not form a valid layout (the field, e.g. `thrusters[3].direction`, and the
+    /// value are in the message).
+    #[error("{0}")]
+    Thruster(#[from] thruster_allocation::ThrusterError),
     /// A matrix that must be positive semi-definite (damping, added mass) is not.
     #[error(
         "{what} must be positive semi-definite ({hint}), but the smallest eigenvalue of its symmetric part is {min_eigenvalue:e}"
@@ -302,7 +323,23 @@ impl VehicleParams {
                 min_eigenvalue: min,
             });
         }
+        self.thruster_layout()?;
         Ok(())
+    }
+
+    /// The validated thruster layout, or None for ideal actuation (no `thrusters`).
+    ///
+    /// # Errors
+    /// [`PhysicalError::Thruster`] naming the field and the value.
+    pub fn thruster_layout(
+        &self,
+    ) -> Result<Option<thruster_allocation::ThrusterLayout>, PhysicalError> {
+        if self.thrusters.is_empty() {
+            return Ok(None);
+        }
+        Ok(Some(thruster_allocation::ThrusterLayout::new(
+            &self.thrusters,
+        )?))
     }
 
     /// M_RB of these parameters (Fossen 2011 eq 3.44).

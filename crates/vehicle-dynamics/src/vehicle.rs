@@ -120,6 +120,7 @@ pub struct Vehicle {
     d_q_diagonal: Option<Vector6>,
     r_g: Vector3,
     r_b: Vector3,
+    thrusters: Option<thruster_allocation::ThrusterLayout>,
 }
 
 impl Vehicle {
@@ -176,7 +177,9 @@ impl Vehicle {
                     .all(|(k, x)| *x == 0.0 || k == i * 6 + i)
             })
             .then(|| Vector6::from_fn(|i, _| d_q[i][(i, i)]));
+        let thrusters = params.thruster_layout().map_err(invalid)?;
         Ok(Self {
+            thrusters,
             m_rb,
             m_a,
             m,
@@ -193,6 +196,10 @@ impl Vehicle {
     /// The parameters this model was built from.
     pub fn params(&self) -> &VehicleParams {
         &self.params
+    }
+    /// The thrusters, validated (None: ideal 6-DOF actuation).
+    pub fn thrusters(&self) -> Option<&thruster_allocation::ThrusterLayout> {
+        self.thrusters.as_ref()
     }
     /// The vehicle's name.
     pub fn name(&self) -> &str {

@@ -231,3 +231,138 @@ fn indefinite_inertia_with_positive_diagonal_is_refused_with_its_eigenvalue() {
         other => panic!("{other}"),
     }
 }
+
+#[test]
+fn bluerov2_heavy_fixtures_carry_the_eight_thruster_frame_and_others_are_ideal() {
+    use vehicle_dynamics::thrusters::{ThrustModel, ThrusterLayout, bluerov2_heavy};
+    for (file, v) in common::shipped() {
+        match v.thrusters() {
+            Some(layout) => {
+                assert!(file.starts_with("bluerov2_heavy"), "{file}");
+                // The same poses as vehicles.md §4 (the crate's preset), whatever the limits.
+                let preset = ThrusterLayout::new(&bluerov2_heavy(ThrustModel::VonBenzon))
+                    .expect("valid preset");
+                assert_eq!(layout.len(), 8, "{file}");
+                assert!((layout.matrix() - preset.matrix()).amax() < 1e-12, "{file}");
+            }
+            None => assert!(!file.starts_with("bluerov2_heavy"), "{file}"),
+        }
+    }
+    // Without a `thrusters` field: ideal actuation.
+    assert!(
+        Vehicle::from_ron_str(GOOD, "good.ron")
+            .expect("valid")
+            .thrusters()
+            .is_none()
+    );
+}
+
+fn with_thrusters(list: &str) -> String {
+    GOOD.replace(
+        "r_b: (0.0, 0.0, -0.02),",
+        &format!("r_b: (0.0, 0.0, -0.02),\n    thrusters: [{list}],"),
+    )
+}
+
+/// Six thrusters, one per DOF (B = I); `k` of them replaced by `bad`.
+fn six(bad: Option<(usize, &str)>) -> String {
+    let good = [
+        "(position: (0.0, 0.0, 0.0), direction: (1.0, 0.0, 0.0), model: Limits(forward: 20.0, reverse: 15.0))",
+        "(position: (0.0, 0.0, 0.0), direction: (0.0, 1.0, 0.0), model: Limits(forward: 20.0, reverse: 15.0))",
+        "(position: (0.0, 0.0, 0.0), direction: (0.0, 0.0, 1.0), model: Limits(forward: 20.0, reverse: 15.0))",
+        "(position: (0.0, 1.0, 0.0), direction: (0.0, 0.0, 1.0), model: T200(volts: 12.0))",
+        "(position: (0.0, 0.0, 1.0), direction: (1.0, 0.0, 0.0), model: T200(volts: 12.0))",
+        "(position: (1.0, 0.0, 0.0), direction: (0.0, 1.0, 0.0), model: VonBenzon, lag: 0.05, deadband: 0.5)",
+    ];
+    let mut v: Vec<String> = good.iter().map(|s| (*s).to_owned()).collect();
+    if let Some((k, text)) = bad {
+        v[k] = text.to_owned();
+    }
+    with_thrusters(&v.join(",\n        "))
+}
+
+#[test]
+fn a_valid_thruster_list_loads_and_round_trips() {
+    let v = Vehicle::from_ron_str(&six(None), "six.ron").expect("valid");
+    let l = v.thrusters().expect("has thrusters");
+    assert_eq!(l.len(), 6);
+    assert_eq!((l.upper()[3], l.lower()[3]), (36.4, -28.6));
+    assert_eq!(l.lag()[5], 0.05);
+    let text = v.params().to_ron_string().expect("serialises");
+    let back = VehicleParams::from_ron_str(&text, "round-trip").expect("parses");
+    assert_eq!(&back, v.params());
+}
+
+#[test]
+fn bad_thruster_files_name_the_file_the_field_and_the_value() {
+    let cases = [
+        (
+            six(Some((
+                3,
+                "(position: (0.0, 1.0, 0.0), direction: (0.0, 0.0, 0.0), model: T200(volts: 12.0))",
+            ))),
+            "thrusters[3].direction",
+            "zero length: [0.0, 0.0, 0.0]",
+        ),
+        (
+            six(Some((
+                0,
+                "(position: (0.0, 0.0, 0.0), direction: (1.0, 0.0, 0.0), model: Limits(forward: 0.0, reverse: 15.0))",
+            ))),
+            "thrusters[0].model",
+            "`forward` must be > 0 N",
+        ),
+        (
+            six(Some((
+                1,
+                "(position: (0.0, 0.0, 0.0), direction: (0.0, 1.0, 0.0), model: Limits(forward: -3.0, reverse: 15.0))",
+            ))),
+            "thrusters[1].model",
+            "got -3",
+        ),
+        (
+            six(Some((
+                2,
+                "(position: (0.0, 0.0, NaN), direction: (0.0, 0.0, 1.0), model: VonBenzon)",
+            ))),
+            "thrusters[2].position",
+            "non-finite entry NaN",
+        ),
+        (
+            // Thruster 5 duplicates thruster 0: no yaw authority, rank 5.
+            six(Some((
+                5,
+                "(position: (0.0, 0.0, 0.0), direction: (1.0, 0.0, 0.0), model: VonBenzon)",
+            ))),
+            "thrusters",
+            "rank < 6",
+        ),
+    ];
+    for (text, field, value) in cases {
+        let msg = refuse(&text);
+        assert!(
+            msg.starts_with("bad.ron: ")
+                && msg.contains(&format!("field `{field}`"))
+                && msg.contains(value),
+            "{msg}"
+        );
+    }
+    // And through a file on disk, the path is named.
+    let dir = std::env::temp_dir().join(format!("vd-thrusters-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("bad_thrusters.ron");
+    std::fs::write(&path, &cases_zero_direction()).expect("write");
+    let e = Vehicle::from_file(&path).expect_err("refused").to_string();
+    assert!(
+        e.contains("bad_thrusters.ron") && e.contains("thrusters[3].direction"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn cases_zero_direction() -> String {
+    six(Some((
+        3,
+        "(position: (0.0, 1.0, 0.0), direction: (0.0, 0.0, 0.0), model: T200(volts: 12.0))",
+    )))
+}
