@@ -35,6 +35,15 @@ impl<const N: usize> History<N> {
         self.len = (self.len + 1).min(MAX_ORDER);
     }
 
+    /// Replaces the newest sample (no-op on an empty history); returns whether there was one.
+    pub fn replace_newest(&mut self, x: SVector<f64, N>) -> bool {
+        if self.len == 0 {
+            return false;
+        }
+        self.buf[self.head] = x;
+        true
+    }
+
     /// The sample `age` steps old (0 = newest), if stored.
     pub fn get(&self, age: usize) -> Option<&SVector<f64, N>> {
         (age < self.len).then(|| &self.buf[(self.head + age) % MAX_ORDER])
@@ -73,5 +82,17 @@ mod tests {
         assert!(h.get(MAX_ORDER).is_none());
         h.clear();
         assert!(h.is_empty());
+    }
+
+    #[test]
+    fn replace_newest_touches_only_the_newest() {
+        let mut h = History::<1>::new();
+        assert!(!h.replace_newest(SVector::<f64, 1>::new(9.0)) && h.is_empty());
+        h.push(SVector::<f64, 1>::new(1.0));
+        h.push(SVector::<f64, 1>::new(2.0));
+        assert!(h.replace_newest(SVector::<f64, 1>::new(5.0)));
+        assert_eq!(h.get(0).map(|v| v[0]), Some(5.0));
+        assert_eq!(h.get(1).map(|v| v[0]), Some(1.0));
+        assert_eq!(h.len(), 2);
     }
 }

@@ -187,6 +187,13 @@ impl<const N: usize> AbModel<N> {
         self.inputs.push(*minv_tau_applied);
     }
 
+    /// Replaces the M⁻¹τ stored by the last [`AbModel::commit`] with the one that was really
+    /// applied over that period (the actuators' achieved wrench, known after the commit). Returns
+    /// false if nothing was committed yet.
+    pub fn amend_last_input(&mut self, minv_tau_applied: &Vector6) -> bool {
+        self.inputs.replace_newest(*minv_tau_applied)
+    }
+
     /// The stored data histories (newest first), and the applied M⁻¹τ.
     pub fn data_history(&self) -> &History<N> {
         &self.data

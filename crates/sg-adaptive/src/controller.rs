@@ -28,6 +28,10 @@
 //! 6. [`Settings::saturate`] — the optional actuator limits;
 //! 7. the commit: the update applied, the sample and the applied input stored.
 //!
+//! When the actuators do not produce the τ that was asked for (thruster limits, allocation, lag),
+//! [`Controller::report_applied`] tells the controller what they did produce, before the next
+//! step; the adaptation then credits the vehicle only with what the vehicle did.
+//!
 //! Nothing is written to the state before every fallible step has succeeded, so a failed step
 //! leaves the controller as it was. The diagnostics that only a reader needs (‖U‖, the predicted
 //! ΔQ's quadratic forms) are computed by [`Controller::step`] and skipped by
@@ -130,6 +134,12 @@ pub enum ControlError {
         /// The cause.
         source: KinematicsError,
     },
+    /// [`Controller::report_applied`] was called before any step (or after
+    /// [`Controller::reset_history`]): there is no period to report on.
+    #[error(
+        "no step has been taken since the start or the last reset: nothing to report the applied τ of"
+    )]
+    NoPeriod,
     /// The computed τ is not finite (the adaptation diverged).
     #[error("the control action became non-finite (‖U‖ = {u_norm:e})")]
     NonFiniteOutput {
@@ -189,8 +199,13 @@ pub struct Update {
 pub struct Pending {
     /// ψ at t_{n−1}.
     pub psi: Psi,
-    /// g M⁻¹(τ_applied − τ_commanded): what the saturation added to ṽ_{n+1}.
+    /// g M⁻¹(τ_applied − τ_commanded): what the saturation (or the actuators, when they were
+    /// reported with [`Controller::report_applied`]) added to ṽ_{n+1}.
     pub saturation_offset: Vector6,
+    /// τ₁ + τ₂ as the law asked for it, before any saturation.
+    pub commanded: Vector6,
+    /// The input gain g of (10) at t_{n−1}.
+    pub gain: f64,
     /// The ṽ_{n+1} predicted with e = 0: (I − gK_v)ṽ_n + g x.
     pub predicted_v: Vector6,
     /// Q at t_{n−1}.
@@ -587,6 +602,34 @@ impl Controller {
         self.state.pending = None;
     }
 
+    /// Tells the controller the wrench that was really applied over the period of its last step
+    /// (the thrusters' achieved τ — measured, or the allocator's when the thrusters are not
+    /// measured), when it differs from the τ the step returned: thruster limits, allocation,
+    /// lag, deadband. Call it after [`Controller::step`] (or [`Controller::step_lean`]) and
+    /// before the next step; calling it again replaces the previous report.
+    ///
+    /// It changes the two places where the controller uses "the τ of the last period" (see
+    /// `docs/derivation.md`, *Actuators*): the Adams-Bashforth input history of (10), so that the
+    /// next prediction is made from the applied input, and the speed-gradient residual of (28),
+    /// from which g M⁻¹(τ_applied − τ_commanded) is removed, so that the adaptation does not learn
+    /// the actuators' shortfall as if it were the vehicle (the anti-windup of this law). Without a
+    /// report the controller assumes its own τ (after its optional `saturation`) was applied.
+    ///
+    /// # Errors
+    /// [`ControlError::NonFinite`] for a non-finite τ, [`ControlError::NoPeriod`] before any
+    /// step; the state is then unchanged.
+    pub fn report_applied(&mut self, applied: &Tau) -> Result<(), ControlError> {
+        let v = applied.as_vector();
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(ControlError::NonFinite { what: "applied τ" });
+        }
+        let m_inv = self.settings.m_inv;
+        let pending = self.state.pending.as_mut().ok_or(ControlError::NoPeriod)?;
+        pending.saturation_offset = pending.gain * (m_inv * (v - pending.commanded));
+        self.state.model.amend_last_input(&(m_inv * v));
+        Ok(())
+    }
+
     /// One sampling period: from the measurement at t_n and the reference at t_n and t_{n+1}, the
     /// control action τ_n to hold until t_{n+1}, with every [`Diagnostics`].
     ///
@@ -738,6 +781,8 @@ impl Controller {
         st.pending = Some(Pending {
             psi: p.psi,
             saturation_offset: gain * (s.m_inv * (p.applied - p.commanded)),
+            commanded: p.commanded,
+            gain,
             predicted_v: p.contraction_v + gain * p.tau2.x,
             q: p.errors.q,
         });
