@@ -107,6 +107,9 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     );
     if !args.no_figures {
         plots::run_figures(&args.out, &result.records, "case study")?;
+        if let Some(a) = &scenario.actuation {
+            plots::thruster_figures(&args.out, &result, &a.layout, "case study", 20.0)?;
+        }
     }
     if !args.no_studies {
         let studies = run_studies(scenario)?;
@@ -118,6 +121,17 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
         output::write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
         if !args.no_figures {
             grid_figure(&args.out, &studies)?;
+            if scenario.actuation.is_none()
+                && let Some((run, layout)) = &studies.thruster_figure_run
+            {
+                plots::thruster_figures(
+                    &args.out,
+                    run,
+                    layout,
+                    "thruster study (T200 16 V, exact allocator, told)",
+                    20.0,
+                )?;
+            }
         }
     }
     say!(

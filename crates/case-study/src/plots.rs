@@ -435,3 +435,93 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
     )?;
     Ok(())
 }
+
+/// The thruster figures of a run with `actuators`: each thruster's thrust over time with its
+/// limits (`thrusters`), and the commanded against the applied wrench (`wrench`, the first
+/// `zoom` seconds, where the limits bind).
+///
+/// # Errors
+/// A drawing or I/O error.
+pub fn thruster_figures(
+    dir: &Path,
+    run: &crate::RunResult,
+    layout: &vehicle_dynamics::thrusters::ThrusterLayout,
+    title: &str,
+    zoom: f64,
+) -> Result<(), String> {
+    let a = &run.actuation;
+    let limit = |v: f64, name: &str| Series {
+        name: name.to_owned(),
+        points: vec![
+            (a.first().map_or(0.0, |r| r.t), v),
+            (a.last().map_or(1.0, |r| r.t), v),
+        ],
+        color: RGBColor(120, 120, 120),
+        markers: false,
+    };
+    let n = layout.len();
+    let panels = (0..n)
+        .map(|i| Panel {
+            title: format!("T{} thrust (N)", i + 1),
+            x_label: "t (s)".into(),
+            y_label: "f (N)".into(),
+            series: vec![
+                limit(layout.upper()[i], "forward limit"),
+                limit(layout.lower()[i], "reverse limit"),
+                Series {
+                    name: "period mean".into(),
+                    points: a.iter().map(|r| (r.t, r.thrust[i])).collect(),
+                    color: COLORS[i % COLORS.len()],
+                    markers: false,
+                },
+            ],
+            log_y: false,
+            equal_axes: false,
+        })
+        .collect();
+    save(
+        dir,
+        "thrusters",
+        &Figure {
+            title: format!("{title}: thrust of each thruster, with its limits"),
+            grid: (n.div_ceil(2), 2),
+            panels,
+            size: (1300, 260 * n.div_ceil(2) as u32 + 60),
+        },
+    )?;
+    let tau_names = ["X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)"];
+    let early: Vec<_> = a.iter().filter(|r| r.t <= zoom).collect();
+    let panels = (0..6)
+        .map(|i| Panel {
+            title: tau_names[i].to_owned(),
+            x_label: "t (s)".into(),
+            y_label: tau_names[i].to_owned(),
+            series: vec![
+                Series {
+                    name: "commanded".into(),
+                    points: early.iter().map(|r| (r.t, r.commanded[i])).collect(),
+                    color: REFERENCE,
+                    markers: false,
+                },
+                Series {
+                    name: "applied (thrusters)".into(),
+                    points: early.iter().map(|r| (r.t, r.applied[i])).collect(),
+                    color: COLORS[i],
+                    markers: false,
+                },
+            ],
+            log_y: false,
+            equal_axes: false,
+        })
+        .collect();
+    save(
+        dir,
+        "wrench",
+        &Figure {
+            title: format!("{title}: commanded and applied wrench, first {zoom} s"),
+            grid: (3, 2),
+            panels,
+            size: (1300, 1000),
+        },
+    )
+}

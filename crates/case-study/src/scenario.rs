@@ -12,6 +12,7 @@ use crate::SetupError;
 use serde::{Deserialize, Serialize};
 use sg_adaptive::{ControllerConfig, ReferencePoint};
 use std::path::{Path, PathBuf};
+use vehicle_dynamics::thrusters::{AllocatorKind, ThrustModel, ThrusterLayout};
 use vehicle_dynamics::{Eta, Vector6, Vehicle, VehicleParams};
 
 /// The shipped vehicles, by name.
@@ -132,6 +133,104 @@ pub struct NoiseSpec {
     pub nu_sigma: [f64; 6],
     /// Seed of the ChaCha8 generator.
     pub seed: u64,
+}
+
+/// What the controller is told about the wrench the thrusters produced
+/// (`sg_adaptive::Controller::report_applied`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Feedback {
+    /// The wrench the thrusters produced over the period (their mean thrust through B): thrust
+    /// measured, e.g. from the ESCs' RPM.
+    #[default]
+    Measured,
+    /// The allocator's achieved wrench B f (limits known, lag and deadband not measured).
+    Allocated,
+    /// Nothing: the controller assumes its τ was applied (what a controller that ignores its
+    /// actuators does; the adaptation then learns the shortfall as if it were the vehicle).
+    NotTold,
+}
+
+impl Feedback {
+    /// A short name for tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Measured => "told (measured thrust)",
+            Self::Allocated => "told (allocator's wrench)",
+            Self::NotTold => "not told",
+        }
+    }
+}
+
+/// Thruster-limited actuation: the controller's τ goes through an allocator and the vehicle's
+/// thrusters (limits, lag, deadband) before the plant. Needs a vehicle with `thrusters`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    /// The allocator (default: the exact box-constrained least squares).
+    #[serde(default)]
+    pub allocator: AllocatorKind,
+    /// Replace every thruster's limits (e.g. `Some(T200(volts: 12.0))`); default: the vehicle
+    /// file's.
+    #[serde(default)]
+    pub model: Option<ThrustModel>,
+    /// Replace every thruster's lag time constant (s).
+    #[serde(default)]
+    pub lag: Option<f64>,
+    /// Replace every thruster's deadband (N).
+    #[serde(default)]
+    pub deadband: Option<f64>,
+    /// What the controller is told of the applied wrench.
+    #[serde(default)]
+    pub feedback: Feedback,
+    /// Command each thruster so that its mean thrust over the period equals the allocation (a
+    /// lead compensation of the lag; `ThrusterBank::lag_compensated`). Default false.
+    #[serde(default)]
+    pub lag_compensation: bool,
+}
+
+/// The validated actuation of a scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actuation {
+    /// The thrusters as flown (the vehicle's, with the scenario's replacements).
+    pub layout: ThrusterLayout,
+    /// The allocator.
+    pub allocator: AllocatorKind,
+    /// What the controller is told.
+    pub feedback: Feedback,
+    /// Lead compensation of the thrusters' lag.
+    pub lag_compensation: bool,
+}
+
+impl Actuation {
+    /// Builds the actuation of `spec` on the vehicle's thrusters.
+    ///
+    /// # Errors
+    /// The vehicle has no thrusters, or a replacement is invalid (with the value).
+    pub fn new(spec: &ActuatorSpec, vehicle: &Vehicle) -> Result<Self, String> {
+        let base = vehicle.thrusters().ok_or_else(|| {
+            format!(
+                "the vehicle `{}` has no `thrusters`: add them to its file, or remove `actuators` for ideal actuation",
+                vehicle.name()
+            )
+        })?;
+        let mut layout = base.clone();
+        if let Some(model) = spec.model {
+            layout = layout
+                .with_model(model)
+                .map_err(|e| format!("model: {e}"))?;
+        }
+        if spec.lag.is_some() || spec.deadband.is_some() {
+            layout = layout
+                .with_dynamics(spec.lag, spec.deadband)
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(Self {
+            layout,
+            allocator: spec.allocator,
+            feedback: spec.feedback,
+            lag_compensation: spec.lag_compensation,
+        })
+    }
 }
 
 /// When a run is declared diverged.
@@ -265,6 +364,9 @@ pub struct ScenarioSpec {
     /// How the plant is integrated over each period.
     #[serde(default)]
     pub plant: PlantIntegrator,
+    /// Thruster-limited actuation (default: none — τ is applied as commanded, ideal 6-DOF).
+    #[serde(default)]
+    pub actuators: Option<ActuatorSpec>,
 }
 
 /// A validated scenario, ready to run.
@@ -282,6 +384,8 @@ pub struct Scenario {
     pub base_dir: Option<PathBuf>,
     /// The files (and embedded texts) the scenario was built from, with content hashes.
     pub inputs: Vec<InputFile>,
+    /// The thrusters and allocator, when the scenario has `actuators`.
+    pub actuation: Option<Actuation>,
 }
 
 fn load_vehicle(
@@ -545,8 +649,15 @@ impl Scenario {
                 ),
             ));
         }
+        let actuation = spec
+            .actuators
+            .as_ref()
+            .map(|a| Actuation::new(a, &vehicle))
+            .transpose()
+            .map_err(|problem| invalid("actuators", problem))?;
         let reference = Reference::new(&spec.path);
         Ok(Self {
+            actuation,
             spec,
             vehicle,
             controller_mass,

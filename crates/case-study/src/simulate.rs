@@ -1,13 +1,14 @@
 //! The closed loop: the exact sampled plant under a digital control law, with optional measurement
 //! noise, divergence detection and per-sample records.
 
-use crate::scenario::Scenario;
+use crate::scenario::{Feedback, Scenario};
 use ab_sampled::ExactSampler;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::Serialize;
 use sg_adaptive::{Branch, Controller, ControllerConfig, Measurement, ReferencePoint};
+use vehicle_dynamics::thrusters::{Allocator, MAX_THRUSTERS, ThrusterBank};
 use vehicle_dynamics::{Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, j_inverse};
 
 /// What a control law produced at one step.
@@ -45,6 +46,16 @@ pub trait ControlLaw {
         now: &ReferencePoint,
         next: &ReferencePoint,
     ) -> Result<LawOutput, String>;
+    /// Told, after [`ControlLaw::step`], the wrench the actuators really produced over the
+    /// period (scenarios with `actuators` and feedback). The default ignores it (a law without an
+    /// internal model, e.g. a PID).
+    ///
+    /// # Errors
+    /// A human-readable cause.
+    fn report_applied(&mut self, applied: &Tau) -> Result<(), String> {
+        let _ = applied;
+        Ok(())
+    }
 }
 
 /// The speed-gradient controller as a [`ControlLaw`].
@@ -114,6 +125,11 @@ impl ControlLaw for SgLaw {
             u_norm: o.diagnostics.u_norm,
         })
     }
+    fn report_applied(&mut self, applied: &Tau) -> Result<(), String> {
+        self.controller
+            .report_applied(applied)
+            .map_err(|e| e.to_string())
+    }
 }
 
 /// One sample of a run (t = t_n; τ is held over [t_n, t_{n+1})).
@@ -149,6 +165,23 @@ pub struct Record {
     pub ref_speed: f64,
 }
 
+/// What the thrusters did in one period (scenarios with `actuators`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ActuationRecord {
+    /// t_n (s).
+    pub t: f64,
+    /// The wrench the controller commanded, τ_n.
+    pub commanded: [f64; 6],
+    /// The allocator's achieved wrench B f (limits respected; lag and deadband not yet).
+    pub allocated: [f64; 6],
+    /// The wrench the thrusters produced, averaged over [t_n, t_{n+1}) (after deadband and lag).
+    pub applied: [f64; 6],
+    /// Each thruster's mean thrust over the period (N); entries past the thruster count are 0.
+    pub thrust: [f64; MAX_THRUSTERS],
+    /// Bit i: thruster i was at a limit in the allocation.
+    pub at_limit: u32,
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum Outcome {
@@ -172,6 +205,10 @@ pub struct RunResult {
     pub outcome: Outcome,
     /// The sampling period.
     pub h: f64,
+    /// One entry per record when the scenario has `actuators`; empty for ideal actuation.
+    pub actuation: Vec<ActuationRecord>,
+    /// How many thrusters (0 for ideal actuation).
+    pub thrusters: usize,
 }
 
 /// Options of a run that are not part of the scenario.
@@ -222,18 +259,31 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         .as_ref()
         .map(|n| ChaCha8Rng::seed_from_u64(n.seed));
     let mut records = Vec::with_capacity(steps);
-    let diverged = |t: f64, cause: String, records: Vec<Record>| RunResult {
-        records,
-        outcome: Outcome::Diverged { t, cause },
-        h,
-    };
+    let actuation = scenario.actuation.as_ref();
+    let mut bank = actuation.map(|a| ThrusterBank::new(a.layout.clone()));
+    let thrusters = actuation.map_or(0, |a| a.layout.len());
+    let lagged = actuation.is_some_and(|a| a.layout.lag().iter().any(|l| *l > 0.0));
+    let mut thrust_records = Vec::with_capacity(if actuation.is_some() { steps } else { 0 });
+    let diverged =
+        |t: f64, cause: String, records: Vec<Record>, actuation: Vec<ActuationRecord>| RunResult {
+            records,
+            outcome: Outcome::Diverged { t, cause },
+            h,
+            actuation,
+            thrusters,
+        };
     for n in 0..steps {
         let t = n as f64 * h;
         set_last_time(t);
         let now = reference.at(t);
         let next = reference.at(t + h);
         if !x.is_finite() {
-            return diverged(t, "the state became non-finite".into(), records);
+            return diverged(
+                t,
+                "the state became non-finite".into(),
+                records,
+                thrust_records,
+            );
         }
         let eta_tilde = x.eta.as_vector() - now.eta.as_vector();
         let speed = x.nu.as_vector().norm();
@@ -246,6 +296,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                     spec.limits.max_path_error
                 ),
                 records,
+                thrust_records,
             );
         }
         if speed > spec.limits.max_speed {
@@ -256,11 +307,12 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                     spec.limits.max_speed
                 ),
                 records,
+                thrust_records,
             );
         }
         let j_inv = match j_inverse(&x.eta) {
             Ok(j) => j,
-            Err(e) => return diverged(t, e.to_string(), records),
+            Err(e) => return diverged(t, e.to_string(), records, thrust_records),
         };
         let mut measurement = Measurement {
             eta: x.eta,
@@ -282,7 +334,9 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         }
         let out = match law.step(t, &measurement, &now, &next) {
             Ok(o) => o,
-            Err(cause) => return diverged(t, format!("controller: {cause}"), records),
+            Err(cause) => {
+                return diverged(t, format!("controller: {cause}"), records, thrust_records);
+            }
         };
         let v_tilde = x.nu.as_vector() - j_inv * (now.eta_dot - k_p * eta_tilde);
         records.push(Record {
@@ -301,15 +355,61 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
             u_norm: out.u_norm,
             ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
         });
-        x = match sampler.advance(&plant, t, &x, &out.tau, h) {
+        let advanced = match (actuation, bank.as_mut()) {
+            (Some(act), Some(bank)) => {
+                // Controller → allocator → thrusters (deadband, limits, lag) → plant.
+                let alloc = act.allocator.allocate(&act.layout, out.tau.as_vector());
+                let command = if act.lag_compensation {
+                    bank.lag_compensated(&alloc.thrust, h)
+                } else {
+                    alloc.thrust
+                };
+                let period = bank.period(&command, h);
+                let applied = act.layout.wrench(&period.mean);
+                let told = match act.feedback {
+                    Feedback::Measured => Some(applied),
+                    Feedback::Allocated => Some(alloc.achieved),
+                    Feedback::NotTold => None,
+                };
+                if let Some(w) = told
+                    && let Err(cause) = law.report_applied(&Tau::from_vector(w))
+                {
+                    return diverged(t, format!("controller: {cause}"), records, thrust_records);
+                }
+                thrust_records.push(ActuationRecord {
+                    t,
+                    commanded: (*out.tau.as_vector()).into(),
+                    allocated: alloc.achieved.into(),
+                    applied: applied.into(),
+                    thrust: period.mean.into(),
+                    at_limit: alloc.at_limit,
+                });
+                if lagged {
+                    let layout = &act.layout;
+                    sampler.advance_with_input(
+                        &plant,
+                        t,
+                        &x,
+                        |s| Tau::from_vector(layout.wrench(&period.at(s - t))),
+                        h,
+                    )
+                } else {
+                    sampler.advance(&plant, t, &x, &Tau::from_vector(applied), h)
+                }
+            }
+            _ => sampler.advance(&plant, t, &x, &out.tau, h),
+        };
+        x = match advanced {
             Ok(x) => x,
-            Err(e) => return diverged(t, format!("plant: {e}"), records),
+            Err(e) => return diverged(t, format!("plant: {e}"), records, thrust_records),
         };
     }
     RunResult {
         records,
         outcome: Outcome::Completed,
         h,
+        actuation: thrust_records,
+        thrusters,
     }
 }
 

@@ -1,6 +1,6 @@
 //! The figures of merit of a run (`summary.json`).
 
-use crate::simulate::{Outcome, Record, RunResult};
+use crate::simulate::{ActuationRecord, Outcome, Record, RunResult};
 use serde::Serialize;
 use sg_adaptive::Branch;
 
@@ -14,7 +14,8 @@ pub struct Stat {
 }
 
 impl Stat {
-    fn of(mut v: Vec<f64>) -> Option<Self> {
+    /// The median and maximum of `v` (None when empty).
+    pub fn of(mut v: Vec<f64>) -> Option<Self> {
         if v.is_empty() {
             return None;
         }
@@ -95,6 +96,73 @@ pub struct Steady {
     pub eta_err_holding: Option<Stat>,
 }
 
+/// What the thrusters did over a run (scenarios with `actuators`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ThrustStats {
+    /// Fraction of the periods with at least one thruster at a limit (allocation).
+    pub limited_fraction: f64,
+    /// The same after the first 10 s (the adaptation phase excluded).
+    pub limited_fraction_after_10s: f64,
+    /// max |fᵢ| over the thrusters and periods (period means, N).
+    pub peak_thrust: f64,
+    /// RMS thrust over the thrusters and periods (N).
+    pub rms_thrust: f64,
+    /// RMS over the periods of ‖τ_applied − τ_commanded‖ (N, N m together).
+    pub wrench_error_rms: f64,
+    /// The same after the first 10 s.
+    pub wrench_error_rms_after_10s: f64,
+    /// max ‖τ_applied − τ_commanded‖.
+    pub wrench_error_max: f64,
+}
+
+impl ThrustStats {
+    /// The statistics of `records` on `thrusters` thrusters (None when there are no records).
+    pub fn of(records: &[ActuationRecord], thrusters: usize) -> Option<Self> {
+        if records.is_empty() || thrusters == 0 {
+            return None;
+        }
+        let err = |r: &ActuationRecord| {
+            (0..6)
+                .map(|i| (r.applied[i] - r.commanded[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let rms = |v: &mut dyn Iterator<Item = f64>| {
+            let (sum, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+            if n == 0 {
+                f64::NAN
+            } else {
+                (sum / n as f64).sqrt()
+            }
+        };
+        let late: Vec<&ActuationRecord> = records.iter().filter(|r| r.t >= 10.0).collect();
+        let fraction = |rs: &mut dyn Iterator<Item = &ActuationRecord>| {
+            let (hit, n) = rs.fold((0usize, 0usize), |(h, n), r| {
+                (h + usize::from(r.at_limit != 0), n + 1)
+            });
+            if n == 0 {
+                f64::NAN
+            } else {
+                hit as f64 / n as f64
+            }
+        };
+        Some(Self {
+            limited_fraction: fraction(&mut records.iter()),
+            limited_fraction_after_10s: fraction(&mut late.iter().copied()),
+            peak_thrust: records
+                .iter()
+                .flat_map(|r| r.thrust[..thrusters].iter())
+                .fold(0.0, |m, f| f64::max(m, f.abs())),
+            rms_thrust: rms(&mut records
+                .iter()
+                .flat_map(|r| r.thrust[..thrusters].iter().copied())),
+            wrench_error_rms: rms(&mut records.iter().map(err)),
+            wrench_error_rms_after_10s: rms(&mut late.iter().map(|r| err(r))),
+            wrench_error_max: records.iter().map(err).fold(0.0, f64::max),
+        })
+    }
+}
+
 /// The summary of one run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
@@ -122,6 +190,9 @@ pub struct Summary {
     pub peak_tau: f64,
     /// ∫ τᵀτ dt (N² s).
     pub control_energy: f64,
+    /// The thrusters' figures (scenarios with `actuators` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thrust: Option<ThrustStats>,
 }
 
 /// The summary of a run with residual band `band`.
@@ -176,5 +247,6 @@ pub fn summarise(run: &RunResult, band: f64) -> Summary {
         branches_after_10s: BranchStats::of(&r[ten..], h),
         peak_tau: r.iter().map(|x| tau_sq(x).sqrt()).fold(0.0, f64::max),
         control_energy: r.iter().map(|x| tau_sq(x) * h).sum(),
+        thrust: ThrustStats::of(&run.actuation, run.thrusters),
     }
 }

@@ -70,6 +70,24 @@ impl ThrusterBank {
         self.layout.wrench(&self.thrust)
     }
 
+    /// The command that makes each thruster's *mean* thrust over the next period of `h` seconds
+    /// equal `desired` (before limits): inverting the lag's mean,
+    /// mean = f* + (f₀ − f*)φ with φ = (T/h)(1 − e^{−h/T}), gives f* = (desired − f₀φ)/(1 − φ).
+    /// A lead (feed-forward) compensation of the lag for a zero-order-hold controller; it needs
+    /// the present thrust f₀ (measured, or this model's). Thrusters without lag get `desired`.
+    pub fn lag_compensated(&self, desired: &Thrusts, h: f64) -> Thrusts {
+        let l = &self.layout;
+        let mut c = *desired;
+        for i in 0..l.len() {
+            let lag = l.lag()[i];
+            if lag > 0.0 {
+                let phi = -(lag / h) * (-h / lag).exp_m1();
+                c[i] = (desired[i] - self.thrust[i] * phi) / (1.0 - phi);
+            }
+        }
+        c
+    }
+
     /// Holds `command` over a period of `h` seconds: the thrust law over it, and the bank moved to
     /// its end.
     pub fn period(&mut self, command: &Thrusts, h: f64) -> PeriodThrust {

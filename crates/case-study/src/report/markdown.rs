@@ -58,6 +58,75 @@ fn table(rows: &[Row]) -> String {
     s
 }
 
+/// The thruster study's table (also printed in the README).
+pub fn thruster_table(rows: &[super::thrusters::ThrusterRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "The paper's manoeuvre (same controller, same gains, knows M only) flown through the vehicle's eight \
+         thrusters: controller → allocator → thrusters (deadband, limits, first-order lag) → plant. \
+         \"Told\": the controller is given the applied wrench after each step (`Controller::report_applied`); \
+         \"not told\": it assumes its τ was applied. At a limit: fraction of periods with at least one \
+         thruster at a limit (all / after 10 s). ‖η̃‖ after 10 s: median and max over t ≥ 10 s, comparable \
+         across rows whatever their transient (the steady columns start at each row's own transient). \
+         Lag \"+ lead\": each thruster is commanded so that its mean thrust over the period equals the \
+         allocation (`ThrusterBank::lag_compensated`). Wrench error: RMS ‖τ_applied − τ_commanded‖ over the \
+         periods (all / after 10 s) and its maximum; τ_applied is the thrusters' mean wrench over the period.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| path speed | limits | allocator | controller | lag (s) | deadband (N) | outcome | transient (s) | median ‖η̃‖ | max ‖η̃‖ | ‖η̃‖ after 10 s (median / max) | at a limit | peak / RMS thrust (N) | wrench error RMS | max |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in rows {
+        let m = &r.row.summary;
+        let (med, max) = m.steady.map_or(("—".into(), "—".into()), |st| {
+            (
+                format!("{:.2e}", st.eta_err.median),
+                format!("{:.2e}", st.eta_err.max),
+            )
+        });
+        let late = r.after_10s.map_or("—".into(), |x| {
+            format!("{:.2e} / {:.2e}", x.median, x.max)
+        });
+        let (limited, thrust, err, err_max) = m.thrust.map_or(
+            ("—".into(), "—".into(), "—".into(), "—".into()),
+            |t| {
+                (
+                    format!(
+                        "{:.1} % / {:.1} %",
+                        100.0 * t.limited_fraction,
+                        100.0 * t.limited_fraction_after_10s
+                    ),
+                    format!("{:.1} / {:.1}", t.peak_thrust, t.rms_thrust),
+                    format!(
+                        "{:.2e} / {:.2e}",
+                        t.wrench_error_rms, t.wrench_error_rms_after_10s
+                    ),
+                    format!("{:.1}", t.wrench_error_max),
+                )
+            },
+        );
+        let _ = writeln!(
+            s,
+            "| ×{} | {} | {} | {} | {}{} | {} | {} | {} | {med} | {max} | {late} | {limited} | {thrust} | {err} | {err_max} |",
+            r.speed,
+            r.limits,
+            r.allocator,
+            r.feedback,
+            r.lag,
+            if r.lag_compensation { " + lead" } else { "" },
+            r.deadband,
+            outcome(m),
+            fmt_opt(m.transient),
+        );
+    }
+    s
+}
+
 /// The report as Markdown.
 pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     let mut s = String::new();
@@ -173,6 +242,10 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             m.steady
                 .map_or("—".into(), |x| format!("{:.2e}", x.eta_err.median))
         );
+    }
+    if !st.thrusters.is_empty() {
+        let _ = writeln!(s, "\n## Thrusters\n");
+        let _ = writeln!(s, "{}", thruster_table(&st.thrusters));
     }
     if !st.skipped.is_empty() {
         let _ = writeln!(

@@ -1,5 +1,5 @@
 //! The studies beyond the paper, on the same plant and path, in one report: baselines, ablation,
-//! residual against (h, s), measurement noise, a second vehicle.
+//! residual against (h, s), measurement noise, a second vehicle, the thrusters.
 //!
 //! [`studies`] runs them ([`run_studies`]), [`identifiability`](mod@identifiability) holds the regressor-excitation
 //! maths, [`markdown`](mod@markdown) renders the report and the grid figure.
@@ -7,7 +7,9 @@
 pub mod identifiability;
 pub mod markdown;
 pub mod studies;
+pub mod thrusters;
 
 pub use identifiability::{Identifiability, identifiability};
 pub use markdown::{grid_figure, markdown};
 pub use studies::{GridCell, Row, Studies, run_studies};
+pub use thrusters::{ThrusterRow, ThrusterStudy, thruster_study};

@@ -53,6 +53,11 @@ pub struct Studies {
     pub branches_vs_k_v: Vec<Row>,
     /// How well the case study excites the adaptive parameters.
     pub identifiability: Identifiability,
+    /// The paper's manoeuvre through the vehicle's thrusters (empty when it has none).
+    pub thrusters: Vec<super::thrusters::ThrusterRow>,
+    /// The thruster study's figure run (T200 16 V, exact allocator, told) and its thrusters.
+    #[serde(skip)]
+    pub thruster_figure_run: Option<(RunResult, vehicle_dynamics::thrusters::ThrusterLayout)>,
     /// Study cells that were not run, each with the reason (a configuration that is invalid for
     /// this scenario, e.g. a gain outside (38)–(39) at its h and s).
     pub skipped: Vec<String>,
@@ -66,7 +71,7 @@ fn builtin(name: &str) -> Result<Vehicle, String> {
     Vehicle::from_ron_str(text, name).map_err(|e| e.to_string())
 }
 
-fn row(name: &str, run: &RunResult, band: f64) -> Row {
+pub(crate) fn row(name: &str, run: &RunResult, band: f64) -> Row {
     Row {
         name: name.to_owned(),
         summary: summarise(run, band),
@@ -272,7 +277,14 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     }
     let main = go(cfg, mass)?;
     let identifiability = identifiability(&main.records, mass, 2)?;
+    let thruster = super::thrusters::thruster_study(scenario);
+    skipped.extend(thruster.skipped);
+    let thruster_figure_run = thruster
+        .figure_run
+        .and_then(|(s, run)| s.actuation.map(|a| (run, a.layout)));
     Ok(Studies {
+        thrusters: thruster.rows,
+        thruster_figure_run,
         baselines,
         ablation,
         grid,
