@@ -73,6 +73,12 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
         &args.out.join("samples.csv"),
         output::records_csv(&result.records).as_bytes(),
     )?;
+    if !result.actuation.is_empty() {
+        output::write_atomic(
+            &args.out.join("thrusters.csv"),
+            output::actuation_csv(&result.actuation, result.thrusters).as_bytes(),
+        )?;
+    }
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     output::write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
     say!(
@@ -84,6 +90,14 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     match &summary.outcome {
         Outcome::Completed => say!("  completed"),
         Outcome::Diverged { t, cause } => say!("  DIVERGED at t = {t:.2} s: {cause}"),
+    }
+    if let Some(t) = &summary.thrust {
+        say!(
+            "  thrusters: {:.1} % of the periods with one at a limit; peak {:.1} N; RMS wrench error {:.2e}",
+            100.0 * t.limited_fraction,
+            t.peak_thrust,
+            t.wrench_error_rms
+        );
     }
     if let Some(t) = summary.transient {
         say!(

@@ -1,7 +1,7 @@
 //! Output files, written atomically: each goes to a temporary file in the same folder and is
 //! renamed into place only when complete, so a failed run never leaves a half-written file.
 
-use crate::simulate::Record;
+use crate::simulate::{ActuationRecord, Record};
 use sg_adaptive::Branch;
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -78,6 +78,42 @@ pub fn records_csv(records: &[Record]) -> String {
             None => "",
         };
         let _ = writeln!(s, ",{:e},{:e},{:e},{branch}", r.q, r.eta_err, r.v_err);
+    }
+    s
+}
+
+/// The CSV of the thrusters' periods (scenarios with `actuators`): t, the commanded wrench, the
+/// allocator's achieved wrench, the applied (period-mean) wrench, each thruster's mean thrust, and
+/// the thrusters at a limit (a `|`-separated list of T1 … Tn, empty when none).
+pub fn actuation_csv(records: &[ActuationRecord], thrusters: usize) -> String {
+    let mut s = String::with_capacity(records.len() * 400);
+    let tau = ["X", "Y", "Z", "K", "M", "N"];
+    let names = |p: &str| tau.map(|x| format!("{p}_{x}")).join(",");
+    let thrust: Vec<String> = (1..=thrusters).map(|i| format!("T{i}")).collect();
+    let _ = writeln!(
+        s,
+        "t,{},{},{},{},at_limit",
+        names("commanded"),
+        names("allocated"),
+        names("applied"),
+        thrust.join(",")
+    );
+    for r in records {
+        let _ = write!(s, "{}", r.t);
+        for v in r
+            .commanded
+            .iter()
+            .chain(&r.allocated)
+            .chain(&r.applied)
+            .chain(&r.thrust[..thrusters])
+        {
+            let _ = write!(s, ",{v:e}");
+        }
+        let limited: Vec<String> = (0..thrusters)
+            .filter(|i| r.at_limit & (1 << i) != 0)
+            .map(|i| format!("T{}", i + 1))
+            .collect();
+        let _ = writeln!(s, ",{}", limited.join("|"));
     }
     s
 }

@@ -424,3 +424,62 @@ fn the_command_line_names_the_flag_of_a_bad_number() {
         "{help}"
     );
 }
+
+#[test]
+fn the_thruster_sweep_spec_draws_limits_and_lag_and_is_deterministic() {
+    let text = include_str!("../scenarios/montecarlo_thrusters.ron");
+    let spec = SweepSpec::from_ron_str(text, "montecarlo_thrusters.ron").expect("valid");
+    let names = spec.factor_names();
+    assert_eq!(
+        &names[names.len() - 2..],
+        ["thrust_limits", "thruster_lag"],
+        "drawn last"
+    );
+    // Adding the thruster factors leaves every other factor of a run unchanged.
+    let plain = SweepSpec::paper();
+    let (a, b) = (spec.sample(5, 17), plain.sample(5, 17));
+    assert_eq!(&a[..b.len()], &b[..]);
+    let (limit, lag) = (a[a.len() - 2], a[a.len() - 1]);
+    assert!((0.7..=1.0).contains(&limit) && (0.03..=0.1).contains(&lag));
+    let mut small = spec.clone();
+    small.chunk = 2;
+    let (x, y) = (tmp("thr1"), tmp("thr2"));
+    sweep(&small, 3, 4, None, &options(&x, 1, (0, 1))).expect("sweep");
+    sweep(&small, 3, 4, None, &options(&y, 2, (0, 1))).expect("sweep");
+    for f in ["runs.csv", "summary.json"] {
+        assert_eq!(
+            read(&x, f),
+            read(&y, f),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    let csv = String::from_utf8(read(&x, "runs.csv")).expect("utf8");
+    assert!(
+        csv.lines()
+            .next()
+            .is_some_and(|h| h.contains("thrust_limits,thruster_lag"))
+    );
+    for d in [x, y] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}
+
+#[test]
+fn thruster_factors_without_thrusters_are_refused_before_anything_is_written() {
+    let mut spec = SweepSpec::paper();
+    spec.uncertainty.thruster_lag =
+        Some(case_study::montecarlo::Distribution::Uniform { lo: 0.03, hi: 0.1 });
+    let out = tmp("thr-none");
+    let e = sweep(&spec, 1, 2, None, &options(&out, 1, (0, 1))).expect_err("refused");
+    assert!(
+        matches!(e, MonteCarloError::InvalidSpec { .. })
+            && e.to_string().contains("set `actuators`"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written");
+    // A lag outside [0, 1] s is refused with the field.
+    let text = include_str!("../scenarios/montecarlo_thrusters.ron")
+        .replace("Uniform(lo: 0.03, hi: 0.1)", "Uniform(lo: -0.1, hi: 0.1)");
+    let e = SweepSpec::from_ron_str(&text, "spec.ron").expect_err("refused");
+    assert!(e.to_string().contains("uncertainty.thruster_lag"), "{e}");
+}

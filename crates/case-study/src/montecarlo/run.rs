@@ -237,8 +237,24 @@ fn perturbed(
     } else {
         1.0
     };
+    let limit_factor = u.thrust_limits.as_ref().map(|_| next());
+    let lag = u.thruster_lag.as_ref().map(|_| next());
     let vehicle = Vehicle::from_params(p).map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
     let mut s = base.clone();
+    if let Some(a) = s.actuation.as_mut() {
+        if let Some(f) = limit_factor {
+            a.layout = a
+                .layout
+                .scaled_limits(f)
+                .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
+        }
+        if lag.is_some() {
+            a.layout = a
+                .layout
+                .with_dynamics(lag, None)
+                .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
+        }
+    }
     s.controller_mass = base.controller_mass * mass_factor;
     s.vehicle = vehicle;
     s.spec.plant = spec.plant;

@@ -136,6 +136,14 @@ pub struct Uncertainty {
     /// A factor on the M the controller is given (M itself is estimated in practice).
     #[serde(default)]
     pub controller_mass: Option<Distribution>,
+    /// A factor on every thruster's forward and reverse limits (battery state, wear, ventilation).
+    /// Needs thruster-limited runs (`actuators`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thrust_limits: Option<Distribution>,
+    /// The thrusters' lag time constant in seconds (not a factor: it replaces the lag). Needs
+    /// `actuators`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thruster_lag: Option<Distribution>,
 }
 
 /// Where the base scenario comes from.
@@ -191,6 +199,10 @@ pub struct SweepSpec {
     /// Runs per checkpoint.
     #[serde(default = "default_chunk")]
     pub chunk: usize,
+    /// Thruster-limited runs: replaces the base scenario's `actuators` (default: the base
+    /// scenario's own, ideal actuation for the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuators: Option<crate::scenario::ActuatorSpec>,
 }
 
 fn default_sweep_plant() -> PlantIntegrator {
@@ -228,8 +240,11 @@ impl SweepSpec {
                     lo: 0.9,
                     hi: 1.1,
                 }),
+                thrust_limits: None,
+                thruster_lag: None,
             },
             chunk: default_chunk(),
+            actuators: None,
         }
     }
 
@@ -266,12 +281,21 @@ impl SweepSpec {
             ("net_weight", &u.net_weight),
             ("buoyancy_centre", &u.buoyancy_centre),
             ("controller_mass", &u.controller_mass),
+            ("thrust_limits", &u.thrust_limits),
+            ("thruster_lag", &u.thruster_lag),
         ] {
             if let Some(d) = d {
                 let field = format!("uncertainty.{name}");
                 d.check().map_err(|m| invalid(&field, m))?;
-                let (lo, _) = d.bounds();
-                if name != "net_weight" && lo <= 0.0 {
+                let (lo, hi) = d.bounds();
+                if name == "thruster_lag" {
+                    if !(0.0..=1.0).contains(&lo) || hi > 1.0 {
+                        return Err(invalid(
+                            &field,
+                            format!("a lag time constant must lie in [0, 1] s, got [{lo}, {hi}]"),
+                        ));
+                    }
+                } else if name != "net_weight" && lo <= 0.0 {
                     return Err(invalid(
                         &field,
                         format!("a factor on a mass, damping or arm must stay > 0, lo = {lo}"),
@@ -320,6 +344,8 @@ impl SweepSpec {
             (&u.net_weight, "net_weight"),
             (&u.buoyancy_centre, "buoyancy_centre"),
             (&u.controller_mass, "controller_mass"),
+            (&u.thrust_limits, "thrust_limits"),
+            (&u.thruster_lag, "thruster_lag"),
         ] {
             if d.is_some() {
                 v.push(n.to_owned());
@@ -347,6 +373,9 @@ impl SweepSpec {
         draw(&u.net_weight, 1);
         draw(&u.buoyancy_centre, 1);
         draw(&u.controller_mass, 1);
+        // Drawn last, so that adding them leaves the other factors of a run unchanged.
+        draw(&u.thrust_limits, 1);
+        draw(&u.thruster_lag, 1);
         v
     }
 }

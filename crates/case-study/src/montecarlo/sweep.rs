@@ -156,16 +156,40 @@ pub(crate) fn lock_folder(out: &Path) -> Result<std::fs::File, MonteCarloError> 
 
 fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, MonteCarloError> {
     let scenario = |e: crate::SetupError| MonteCarloError::Scenario(e.to_string());
-    match &spec.scenario {
-        BaseScenario::Paper => Scenario::paper().map_err(scenario),
+    let base = match &spec.scenario {
+        BaseScenario::Paper => Scenario::paper().map_err(scenario)?,
         BaseScenario::File(p) => {
             let path = match spec_dir {
                 Some(d) if p.is_relative() => d.join(p),
                 _ => p.clone(),
             };
-            Scenario::from_file(&path).map_err(scenario)
+            Scenario::from_file(&path).map_err(scenario)?
         }
+    };
+    let base = match &spec.actuators {
+        None => base,
+        Some(a) => {
+            let mut s = base.spec.clone();
+            s.actuators = Some(a.clone());
+            let mut with = Scenario::from_spec(
+                s,
+                "the sweep's base scenario with `actuators`",
+                base.base_dir.as_deref(),
+            )
+            .map_err(scenario)?;
+            with.inputs = base.inputs;
+            with
+        }
+    };
+    let u = &spec.uncertainty;
+    if base.actuation.is_none() && (u.thrust_limits.is_some() || u.thruster_lag.is_some()) {
+        return Err(MonteCarloError::InvalidSpec {
+            origin: "the sweep spec".into(),
+            field: "uncertainty".into(),
+            message: "`thrust_limits` and `thruster_lag` need thruster-limited runs: set `actuators` (in the sweep spec or the base scenario)".into(),
+        });
     }
+    Ok(base)
 }
 
 /// Runs (or resumes) the sweep, or one shard of it, into `options.out`, and — when the shard is
