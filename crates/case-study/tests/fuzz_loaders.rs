@@ -160,7 +160,10 @@ fn input(valid: &'static str) -> impl Strategy<Value = String> {
 }
 
 const VEHICLE: &str = include_str!("../../../fixtures/vehicles/rexrov_berg2012.ron");
+const VEHICLE_WITH_THRUSTERS: &str =
+    include_str!("../../../fixtures/vehicles/bluerov2_heavy_wu2018.ron");
 const SPEC: &str = include_str!("../scenarios/montecarlo.ron");
+const THRUSTER_SPEC: &str = include_str!("../scenarios/montecarlo_thrusters.ron");
 const CONTROLLER: &str = r#"(
     order: 2, period: 0.05, input_model: ZeroOrderHold,
     k_p: Scalar(2.0), k_v: Diagonal((5.0, 5.0, 5.0, 4.0, 4.0, 4.0)),
@@ -179,6 +182,18 @@ proptest! {
     }
 
     #[test]
+    fn vehicle_files_with_thrusters(text in input(VEHICLE_WITH_THRUSTERS)) {
+        let _g = SERIAL.lock();
+        bounded("vehicle with thrusters", || Vehicle::from_ron_str(&text, "fuzz.ron"));
+    }
+
+    #[test]
+    fn thruster_sweep_specs(text in input(THRUSTER_SPEC)) {
+        let _g = SERIAL.lock();
+        bounded("thruster sweep spec", || SweepSpec::from_ron_str(&text, "fuzz.ron"));
+    }
+
+    #[test]
     fn controller_configurations(text in input(CONTROLLER)) {
         let _g = SERIAL.lock();
         let mass = vehicle_dynamics::Matrix6::identity() * 20.0;
@@ -192,6 +207,12 @@ proptest! {
     fn scenarios(text in input(case_study::scenario::DEFAULT_SCENARIO)) {
         let _g = SERIAL.lock();
         bounded("scenario", || Scenario::from_ron_str(&text, "fuzz.ron", None));
+    }
+
+    #[test]
+    fn scenarios_with_actuators(text in input(include_str!("../scenarios/paper_thrusters.ron"))) {
+        let _g = SERIAL.lock();
+        bounded("scenario with actuators", || Scenario::from_ron_str(&text, "fuzz.ron", None));
     }
 
     #[test]

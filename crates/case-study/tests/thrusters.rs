@@ -243,3 +243,20 @@ fn actuators_on_a_vehicle_without_thrusters_or_with_bad_replacements_are_refused
         .to_string();
     assert!(e.starts_with("bad.ron:") && e.contains("Magic"), "{e}");
 }
+
+#[test]
+fn the_shipped_thruster_scenario_is_the_paper_through_t200_thrusters_and_meets_its_target() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper_thrusters.ron");
+    let s = Scenario::from_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    let paper = Scenario::paper().expect("valid");
+    assert_eq!(s.spec.path, paper.spec.path);
+    assert_eq!(s.spec.controller, paper.spec.controller);
+    let a = s.actuation.as_ref().expect("actuators");
+    assert_eq!((a.layout.upper()[0], a.layout.lower()[0]), (51.5, -39.9));
+    let run = run_scenario(&s, RunOptions::default()).expect("valid");
+    let summary = case_study::summarise(&run, s.spec.residual_band);
+    // The target: completes, steady median ‖η̃‖ ≤ 5e-4 (ideal actuation: 2.4e-4).
+    assert!(matches!(summary.outcome, case_study::Outcome::Completed));
+    let median = summary.steady.expect("steady window").eta_err.median;
+    assert!(median <= 5e-4, "{median:e}");
+}

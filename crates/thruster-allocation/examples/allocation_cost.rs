@@ -5,7 +5,9 @@
 //! cargo build --release -p thruster-allocation --example allocation_cost
 //! valgrind --tool=callgrind target/release/examples/allocation_cost clamp 100000
 //! ```
-//! Modes: `none` (the loop alone), `clamp`, `group`, `exact`.
+//! Modes: `none` (the loop alone), `clamp`, `group`, `exact`. A third argument, a
+//! `thrusters.csv` written by the case study (`actuators` in its scenario), replaces the 64
+//! synthetic wrenches by the commanded wrenches of that run.
 
 use std::hint::black_box;
 use thruster_allocation::{
@@ -33,15 +35,43 @@ fn main() {
         x ^= x << 17;
         (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     };
-    let w: Vec<Vector6> = (0..64)
+    let mut w: Vec<Vector6> = (0..64)
         .map(|k| {
             let m = 0.2 + 1.8 * f64::from(k) / 63.0;
             Vector6::from_fn(|i, _| m * scale[i] * next() / 2.0)
         })
         .collect();
+    if let Some(path) = args.get(3) {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("cannot read {path}: {e}");
+                std::process::exit(2);
+            }
+        };
+        // Columns 1–6 are commanded_X … commanded_N.
+        w = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let v: Vec<f64> = l
+                    .split(',')
+                    .skip(1)
+                    .take(6)
+                    .filter_map(|x| x.parse().ok())
+                    .collect();
+                (v.len() == 6).then(|| Vector6::from_column_slice(&v))
+            })
+            .collect();
+        if w.is_empty() {
+            eprintln!("{path}: no wrenches (expected a case-study thrusters.csv)");
+            std::process::exit(2);
+        }
+    }
+    let len = w.len();
     let mut sum = 0.0;
     for k in 0..count {
-        let t = black_box(&w[k % 64]);
+        let t = black_box(&w[k % len]);
         sum += match mode {
             "none" => t[0],
             "clamp" => PseudoInverseClamp.allocate(&layout, t).achieved[0],

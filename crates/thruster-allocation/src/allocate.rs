@@ -50,32 +50,19 @@ fn finish(layout: &ThrusterLayout, thrust: Thrusts) -> Allocation {
     }
 }
 
-/// As [`finish`], with "at a limit" = the thrusters that the clamp cut, or that the scaling put
-/// exactly on a limit.
-#[inline]
-fn finish_masked(layout: &ThrusterLayout, thrust: Thrusts, clamped: u32) -> Allocation {
-    let (inv_up, inv_rev) = layout.inverse_limits();
-    let (f, up, rev) = (&thrust.data.0[0], &inv_up.data.0[0], &inv_rev.data.0[0]);
-    let mut mask = clamped;
-    for i in 0..MAX_THRUSTERS {
-        let r = max(f[i] * up[i], -f[i] * rev[i]);
-        mask |= u32::from(r >= 1.0 - LIMIT_TOL) << i;
-    }
-    Allocation {
-        achieved: layout.wrench(&thrust),
-        at_limit: mask,
-        thrust,
-    }
-}
-
 /// f = clamp(B⁺τ): each thruster clipped to its own box, independently.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PseudoInverseClamp;
 
 impl Allocator for PseudoInverseClamp {
     fn allocate(&self, layout: &ThrusterLayout, tau: &Vector6) -> Allocation {
+        // "At a limit" = clamped: a command exactly on a limit is not flagged (measure zero).
         let (f, mask) = layout.clamp(&layout.pseudo_inverse_times(tau));
-        finish_masked(layout, f, mask)
+        Allocation {
+            achieved: layout.wrench(&f),
+            at_limit: mask,
+            thrust: f,
+        }
     }
 }
 
@@ -87,18 +74,27 @@ impl Allocator for PseudoInverseClamp {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct GroupScaling;
 
-/// maxᵢ of fᵢ/forwardᵢ (fᵢ ≥ 0) or −fᵢ/reverseᵢ (fᵢ < 0).
+/// maxᵢ of fᵢ/forwardᵢ (fᵢ ≥ 0) or −fᵢ/reverseᵢ (fᵢ < 0), and the bit mask of the thrusters
+/// that reach it (those a scaling by 1/max puts on their limit).
 #[inline]
-fn group_ratio(layout: &ThrusterLayout, f: &Thrusts) -> f64 {
+fn group_ratio(layout: &ThrusterLayout, f: &Thrusts) -> (f64, u32) {
     let (inv_up, inv_rev) = layout.inverse_limits();
     let (f, up, rev) = (&f.data.0[0], &inv_up.data.0[0], &inv_rev.data.0[0]);
     let mut q = [0.0; MAX_THRUSTERS];
     for i in 0..MAX_THRUSTERS {
-        q[i] = f[i].abs() * if f[i] >= 0.0 { up[i] } else { rev[i] };
+        q[i] = max(f[i] * up[i], -f[i] * rev[i]);
     }
     // A pairwise reduction (independent comparisons, no loop-carried chain).
     let m4: [f64; 4] = core::array::from_fn(|i| max(q[i], q[i + 4]));
-    max(max(m4[0], m4[2]), max(m4[1], m4[3]))
+    let r = max(max(m4[0], m4[2]), max(m4[1], m4[3]));
+    if r <= 1.0 {
+        return (r, 0);
+    }
+    let mut mask = 0;
+    for (i, qi) in q.iter().enumerate() {
+        mask |= u32::from(*qi >= r * (1.0 - LIMIT_TOL)) << i;
+    }
+    (r, mask)
 }
 
 impl Allocator for GroupScaling {
@@ -111,12 +107,28 @@ impl Allocator for GroupScaling {
             horizontal[i] = c[0][i] * tau[0] + c[1][i] * tau[1] + c[5][i] * tau[5];
         }
         let (vertical, horizontal) = (Thrusts::from(vertical), Thrusts::from(horizontal));
-        let scale = |fg: Thrusts| {
-            let r = group_ratio(layout, &fg);
-            if r > 1.0 { fg * (1.0 / r) } else { fg }
-        };
-        let (f, mask) = layout.clamp(&(scale(vertical) + scale(horizontal)));
-        finish_masked(layout, f, mask)
+        let (rv, mv) = group_ratio(layout, &vertical);
+        let (rh, mh) = group_ratio(layout, &horizontal);
+        // Scale only a group that exceeds its limits (the division is on the critical path).
+        let mut scaled = vertical;
+        if rv > 1.0 {
+            scaled *= 1.0 / rv;
+        }
+        if rh > 1.0 {
+            scaled += horizontal * (1.0 / rh);
+        } else {
+            scaled += horizontal;
+        }
+        let (f, clamped) = layout.clamp(&scaled);
+        // At a limit: the thrusters the scaling put on one and that the other group does not
+        // use (on the BlueROV2 Heavy the groups share no thruster), or that the clamp cut.
+        let (used_v, used_h) = layout.group_usage();
+        let on_limit = (mv & !used_h) | (mh & !used_v);
+        Allocation {
+            achieved: layout.wrench(&f),
+            at_limit: on_limit | clamped,
+            thrust: f,
+        }
     }
 }
 

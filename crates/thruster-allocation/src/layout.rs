@@ -75,6 +75,7 @@ pub struct ThrusterLayout {
     n_groups: usize,
     inv_upper: Thrusts,
     inv_reverse: Thrusts,
+    usage: (u32, u32),
     specs: Vec<ThrusterSpec>,
 }
 
@@ -223,8 +224,16 @@ impl ThrusterLayout {
             inv_upper[i] = 1.0 / upper[i];
             inv_reverse[i] = -1.0 / lower[i];
         }
+        let mut usage = (0u32, 0u32);
+        for i in 0..specs.len() {
+            let row = b_pinv.row(i);
+            let tiny = 1e-12 * b_pinv.amax();
+            usage.0 |= u32::from([2, 3, 4].iter().any(|&k| row[k].abs() > tiny)) << i;
+            usage.1 |= u32::from([0, 1, 5].iter().any(|&k| row[k].abs() > tiny)) << i;
+        }
         Ok(Self {
             n: specs.len(),
+            usage,
             inv_upper,
             inv_reverse,
             groups,
@@ -341,6 +350,12 @@ impl ThrusterLayout {
     #[inline]
     pub fn inverse_limits(&self) -> (&Thrusts, &Thrusts) {
         (&self.inv_upper, &self.inv_reverse)
+    }
+    /// The thrusters that the vertical (Z, K, M) and the horizontal (X, Y, N) parts of B⁺ use,
+    /// as bit masks (ArduSub's two groups; disjoint on the BlueROV2 Heavy).
+    #[inline]
+    pub fn group_usage(&self) -> (u32, u32) {
+        self.usage
     }
     /// Lag time constants (s).
     pub fn lag(&self) -> &[f64; MAX_THRUSTERS] {

@@ -56,6 +56,8 @@ fn allocation_matrix_matches_the_hand_computed_columns() {
             b[(k, 4)]
         );
     }
+    // ArduSub's groups use disjoint thrusters: T5–T8 vertical, T1–T4 horizontal.
+    assert_eq!(l.group_usage(), (0b1111_0000, 0b0000_1111));
     // B B⁺ = I.
     let bb = b * l.pseudo_inverse();
     assert!((bb - nalgebra::Matrix6::identity()).amax() < 1e-12);
@@ -149,6 +151,8 @@ fn group_scaling_hand_case_keeps_the_direction_of_each_group() {
     for i in 4..8 {
         assert!((a.thrust[i] - 25.0).abs() < 1e-9);
     }
+    // On a limit: T1 and T2 at −39.9 N (reverse); T3 and T4 at +39.9 N are below their 51.5 N.
+    assert_eq!(a.at_limit, 0b0011);
     // A saturating horizontal command in X and N: the achieved (X, Y, N) is parallel to it.
     let t = Vector6::new(150.0, 0.0, 0.0, 0.0, 0.0, 25.0);
     let a = GroupScaling.allocate(&l, &t);

@@ -351,7 +351,7 @@ fn bad_thruster_files_name_the_file_the_field_and_the_value() {
     let dir = std::env::temp_dir().join(format!("vd-thrusters-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("bad_thrusters.ron");
-    std::fs::write(&path, &cases_zero_direction()).expect("write");
+    std::fs::write(&path, cases_zero_direction()).expect("write");
     let e = Vehicle::from_file(&path).expect_err("refused").to_string();
     assert!(
         e.contains("bad_thrusters.ron") && e.contains("thrusters[3].direction"),
