@@ -50,7 +50,8 @@ fn finish(layout: &ThrusterLayout, thrust: Thrusts) -> Allocation {
     }
 }
 
-/// f = clamp(B⁺τ): each thruster clipped to its own box, independently.
+/// f = clamp(B⁺τ): each thruster clipped to its own box, independently. When nothing is
+/// clipped the achieved wrench is τ itself (B B⁺ = I), not recomputed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PseudoInverseClamp;
 
@@ -59,7 +60,8 @@ impl Allocator for PseudoInverseClamp {
         // "At a limit" = clamped: a command exactly on a limit is not flagged (measure zero).
         let (f, mask) = layout.clamp(&layout.pseudo_inverse_times(tau));
         Allocation {
-            achieved: layout.wrench(&f),
+            // Nothing clipped: B f = B B⁺ τ = τ (B has full row rank), no product needed.
+            achieved: if mask == 0 { *tau } else { layout.wrench(&f) },
             at_limit: mask,
             thrust: f,
         }
@@ -124,8 +126,22 @@ impl Allocator for GroupScaling {
         // use (on the BlueROV2 Heavy the groups share no thruster), or that the clamp cut.
         let (used_v, used_h) = layout.group_usage();
         let on_limit = (mv & !used_h) | (mh & !used_v);
+        // Nothing clipped: B f = τ_v/r_v + τ_h/r_h (B B⁺ = I), no product needed.
+        let achieved = if clamped == 0 {
+            let (sv, sh) = (1.0 / max(rv, 1.0), 1.0 / max(rh, 1.0));
+            Vector6::new(
+                tau[0] * sh,
+                tau[1] * sh,
+                tau[2] * sv,
+                tau[3] * sv,
+                tau[4] * sv,
+                tau[5] * sh,
+            )
+        } else {
+            layout.wrench(&f)
+        };
         Allocation {
-            achieved: layout.wrench(&f),
+            achieved,
             at_limit: on_limit | clamped,
             thrust: f,
         }
