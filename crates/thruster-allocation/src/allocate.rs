@@ -10,7 +10,7 @@
 //!   −reverse ≤ f ≤ forward (with the least ‖f‖ among equal wrenches), by a primal active-set
 //!   method on stack arrays (Nocedal & Wright 2006, Algorithm 16.3, specialised to bounds).
 
-use crate::layout::{MAX_THRUSTERS, ThrusterLayout, Thrusts, max};
+use crate::layout::{MAX_THRUSTERS, ThrusterLayout, Thrusts, max, min};
 use serde::{Deserialize, Serialize};
 use vehicle_kinematics::Vector6;
 
@@ -99,8 +99,68 @@ fn group_ratio(layout: &ThrusterLayout, f: &Thrusts) -> (f64, u32) {
     (r, mask)
 }
 
+impl GroupScaling {
+    /// The common case of a frame whose two groups use disjoint thrusters (the BlueROV2 Heavy):
+    /// f = B⁺τ in one product, each thruster scaled by its own group's ratio.
+    #[inline]
+    fn disjoint(layout: &ThrusterLayout, tau: &Vector6) -> Allocation {
+        let f0 = layout.pseudo_inverse_times(tau);
+        let (inv_up, inv_rev) = layout.inverse_limits();
+        let (f, up, rev) = (&f0.data.0[0], &inv_up.data.0[0], &inv_rev.data.0[0]);
+        let (lane_v, lane_h) = layout.group_lanes();
+        let (mut qv, mut qh) = ([0.0; MAX_THRUSTERS], [0.0; MAX_THRUSTERS]);
+        for i in 0..MAX_THRUSTERS {
+            let q = max(f[i] * up[i], -f[i] * rev[i]);
+            qv[i] = q * lane_v[i];
+            qh[i] = q * lane_h[i];
+        }
+        let (rv, rh) = (reduce_max(&qv), reduce_max(&qh));
+        if rv <= 1.0 && rh <= 1.0 {
+            // Inside the box: B⁺τ as it is, the wrench exact.
+            return Allocation {
+                thrust: f0,
+                achieved: *tau,
+                at_limit: 0,
+            };
+        }
+        let (sv, sh) = (1.0 / max(rv, 1.0), 1.0 / max(rh, 1.0));
+        let (lo, hi) = (&layout.lower().data.0[0], &layout.upper().data.0[0]);
+        let (tv, th) = (rv * (1.0 - LIMIT_TOL), rh * (1.0 - LIMIT_TOL));
+        let mut out = [0.0; MAX_THRUSTERS];
+        let mut mask = 0u32;
+        for i in 0..MAX_THRUSTERS {
+            // Scaled, and clamped against the rounding of the scaling (a no-op otherwise).
+            out[i] = min(max(f[i] * (lane_v[i] * sv + lane_h[i] * sh), lo[i]), hi[i]);
+            let on = (rv > 1.0 && qv[i] >= tv) || (rh > 1.0 && qh[i] >= th);
+            mask |= u32::from(on) << i;
+        }
+        Allocation {
+            thrust: Thrusts::from(out),
+            achieved: Vector6::new(
+                tau[0] * sh,
+                tau[1] * sh,
+                tau[2] * sv,
+                tau[3] * sv,
+                tau[4] * sv,
+                tau[5] * sh,
+            ),
+            at_limit: mask,
+        }
+    }
+}
+
+/// The largest of eight values, by a pairwise tree (independent comparisons).
+#[inline(always)]
+fn reduce_max(q: &[f64; MAX_THRUSTERS]) -> f64 {
+    let m4: [f64; 4] = core::array::from_fn(|i| max(q[i], q[i + 4]));
+    max(max(m4[0], m4[2]), max(m4[1], m4[3]))
+}
+
 impl Allocator for GroupScaling {
     fn allocate(&self, layout: &ThrusterLayout, tau: &Vector6) -> Allocation {
+        if layout.groups_disjoint() {
+            return Self::disjoint(layout, tau);
+        }
         // The two groups' B⁺ products on plain arrays (columns of B⁺: X, Y, Z, K, M, N).
         let c = &layout.pseudo_inverse().data.0;
         let (mut vertical, mut horizontal) = ([0.0; MAX_THRUSTERS], [0.0; MAX_THRUSTERS]);

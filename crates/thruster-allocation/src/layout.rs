@@ -76,6 +76,7 @@ pub struct ThrusterLayout {
     inv_upper: Thrusts,
     inv_reverse: Thrusts,
     usage: (u32, u32),
+    lanes: ([f64; MAX_THRUSTERS], [f64; MAX_THRUSTERS]),
     specs: Vec<ThrusterSpec>,
 }
 
@@ -231,9 +232,14 @@ impl ThrusterLayout {
             usage.0 |= u32::from([2, 3, 4].iter().any(|&k| row[k].abs() > tiny)) << i;
             usage.1 |= u32::from([0, 1, 5].iter().any(|&k| row[k].abs() > tiny)) << i;
         }
+        let lanes = (
+            core::array::from_fn(|i| f64::from(u8::from(usage.0 & (1 << i) != 0))),
+            core::array::from_fn(|i| f64::from(u8::from(usage.1 & (1 << i) != 0))),
+        );
         Ok(Self {
             n: specs.len(),
             usage,
+            lanes,
             inv_upper,
             inv_reverse,
             groups,
@@ -356,6 +362,16 @@ impl ThrusterLayout {
     #[inline]
     pub fn group_usage(&self) -> (u32, u32) {
         self.usage
+    }
+    /// [`ThrusterLayout::group_usage`] as 0/1 lanes (for branch-free arithmetic).
+    #[inline]
+    pub fn group_lanes(&self) -> (&[f64; MAX_THRUSTERS], &[f64; MAX_THRUSTERS]) {
+        (&self.lanes.0, &self.lanes.1)
+    }
+    /// The two groups use disjoint thrusters (and every thruster is in one of them).
+    #[inline]
+    pub fn groups_disjoint(&self) -> bool {
+        self.usage.0 & self.usage.1 == 0
     }
     /// Lag time constants (s).
     pub fn lag(&self) -> &[f64; MAX_THRUSTERS] {
