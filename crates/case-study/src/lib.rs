@@ -16,6 +16,7 @@ pub mod output;
 pub mod plots;
 pub mod report;
 pub mod scenario;
+pub mod sensors;
 pub mod simulate;
 pub mod summary;
 

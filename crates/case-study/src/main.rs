@@ -135,6 +135,7 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
         output::write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
         if !args.no_figures {
             grid_figure(&args.out, &studies)?;
+            case_study::report::sensors::sensor_figures(&args.out, &studies.sensors)?;
             if scenario.actuation.is_none()
                 && let Some((run, layout)) = &studies.thruster_figure_run
             {

@@ -233,6 +233,31 @@ impl Actuation {
     }
 }
 
+/// The estimator in front of the controller (`sg_adaptive::estimation`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// Constant-velocity (`Kinematic`) or the controller's own prediction (`Model`).
+    pub kind: sg_adaptive::estimation::EstimatorKind,
+    /// The sensors' σ per channel, η then ν (default: the scenario's `sensors` or `noise`
+    /// levels — what the filter is told to expect).
+    #[serde(default)]
+    pub measurement_sigma: Option<[f64; 12]>,
+    /// σ of the unmodelled acceleration per DOF (default: [`default_acceleration_sigma`]).
+    #[serde(default)]
+    pub acceleration_sigma: Option<[f64; 6]>,
+}
+
+/// The default unmodelled-acceleration σ of an estimator of `kind` (m/s², rad/s² per DOF): for
+/// the kinematic filter, the accelerations of the case study's manoeuvres; for the model-based
+/// filter, the controller's prediction errors, smaller once adapted.
+pub fn default_acceleration_sigma(kind: sg_adaptive::estimation::EstimatorKind) -> [f64; 6] {
+    match kind {
+        sg_adaptive::estimation::EstimatorKind::Kinematic => [0.25; 6],
+        sg_adaptive::estimation::EstimatorKind::Model => [0.1; 6],
+    }
+}
+
 /// When a run is declared diverged.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -352,9 +377,19 @@ pub struct ScenarioSpec {
     /// The vehicle's initial velocity ν(0).
     #[serde(default)]
     pub initial_velocity: [f64; 6],
-    /// Measurement noise (default: none).
+    /// Measurement noise (default: none): white, at the control rate. For rates, biases,
+    /// dropouts and delay use `sensors` instead (not both).
     #[serde(default)]
     pub noise: Option<NoiseSpec>,
+    /// Sensor models (default: none — the controller measures the true state, or `noise`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<crate::sensors::SensorSpec>,
+    /// An estimator between the sensors and the controller (default: none — raw measurements).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorSpec>,
+    /// A constant water current ν_c in the body frame (m/s, rad/s), as in (2) (default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current: Option<[f64; 6]>,
     /// Divergence limits.
     #[serde(default)]
     pub limits: Limits,
@@ -367,6 +402,37 @@ pub struct ScenarioSpec {
     /// Thruster-limited actuation (default: none — τ is applied as commanded, ideal 6-DOF).
     #[serde(default)]
     pub actuators: Option<ActuatorSpec>,
+}
+
+/// The estimator configuration of a scenario: its `estimator` with the defaults filled in from
+/// its `sensors` or `noise` levels and [`default_process_sigma`].
+pub fn estimator_config(
+    spec: &ScenarioSpec,
+    e: &EstimatorSpec,
+) -> sg_adaptive::estimation::EstimatorConfig {
+    let measured = spec
+        .sensors
+        .as_ref()
+        .map(crate::sensors::SensorSpec::sigmas)
+        .or_else(|| {
+            spec.noise.as_ref().map(|n| {
+                core::array::from_fn(|i| {
+                    if i < 6 {
+                        n.eta_sigma[i]
+                    } else {
+                        n.nu_sigma[i - 6]
+                    }
+                })
+            })
+        })
+        .unwrap_or([0.0; 12]);
+    sg_adaptive::estimation::EstimatorConfig {
+        kind: e.kind,
+        measurement_sigma: e.measurement_sigma.unwrap_or(measured),
+        acceleration_sigma: e
+            .acceleration_sigma
+            .unwrap_or_else(|| default_acceleration_sigma(e.kind)),
+    }
 }
 
 /// A validated scenario, ready to run.
@@ -581,6 +647,27 @@ impl Scenario {
                 "noise",
                 "standard deviations must be finite and ≥ 0".into(),
             ));
+        }
+        if spec.noise.is_some() && spec.sensors.is_some() {
+            return Err(invalid(
+                "sensors",
+                "give either `noise` (white, at the control rate) or `sensors`, not both".into(),
+            ));
+        }
+        if let Some(sensors) = &spec.sensors {
+            sensors
+                .validate()
+                .map_err(|(field, problem)| invalid(&field, problem))?;
+        }
+        if let Some(c) = &spec.current
+            && c.iter().any(|x| !x.is_finite())
+        {
+            return Err(invalid("current", format!("non-finite entry in {c:?}")));
+        }
+        if let Some(e) = &spec.estimator {
+            let config = estimator_config(&spec, e);
+            sg_adaptive::estimation::Estimator::new(&config, h)
+                .map_err(|err| invalid("estimator", err.to_string()))?;
         }
         if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
             return Err(invalid(

@@ -1,14 +1,17 @@
 //! The closed loop: the exact sampled plant under a digital control law, with optional measurement
 //! noise, divergence detection and per-sample records.
 
-use crate::scenario::{Feedback, Scenario};
+use crate::scenario::{Feedback, Scenario, estimator_config};
+use crate::sensors::SensorSuite;
 use ab_sampled::ExactSampler;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::Serialize;
+use sg_adaptive::estimation::{Estimator, Reading};
 use sg_adaptive::{Branch, Controller, ControllerConfig, Measurement, ReferencePoint};
 use vehicle_dynamics::thrusters::{Allocator, MAX_THRUSTERS, ThrusterBank};
+use vehicle_dynamics::{Constant, Zero};
 use vehicle_dynamics::{Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, j_inverse};
 
 /// What a control law produced at one step.
@@ -55,6 +58,11 @@ pub trait ControlLaw {
     fn report_applied(&mut self, applied: &Tau) -> Result<(), String> {
         let _ = applied;
         Ok(())
+    }
+    /// The law's own prediction of (η, ν) at the next sampling instant, for a model-based
+    /// estimator (`sg_adaptive::estimation::EstimatorKind::Model`). Default: none.
+    fn predicted_state(&self) -> Option<(Eta, Nu)> {
+        None
     }
 }
 
@@ -129,6 +137,9 @@ impl ControlLaw for SgLaw {
         self.controller
             .report_applied(applied)
             .map_err(|e| e.to_string())
+    }
+    fn predicted_state(&self) -> Option<(Eta, Nu)> {
+        self.controller.predicted_state()
     }
 }
 
@@ -241,7 +252,29 @@ pub fn set_last_time(t: f64) {
 pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOptions) -> RunResult {
     let spec = &scenario.spec;
     let h = law.period();
-    let plant = Plant::new(&scenario.vehicle);
+    let current = Constant(spec.current.map_or_else(Vector6::zeros, Vector6::from));
+    let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current);
+    let mut sensors = spec.sensors.as_ref().map(SensorSuite::new);
+    let mut estimator = match spec
+        .estimator
+        .as_ref()
+        .map(|e| Estimator::new(&estimator_config(spec, e), h))
+        .transpose()
+    {
+        Ok(e) => e,
+        Err(e) => {
+            return RunResult {
+                records: Vec::new(),
+                outcome: Outcome::Diverged {
+                    t: 0.0,
+                    cause: e.to_string(),
+                },
+                h,
+                actuation: Vec::new(),
+                thrusters: 0,
+            };
+        }
+    };
     let sampler: ExactSampler = spec.plant.sampler();
     let reference = &scenario.reference;
     let duration = options.duration.unwrap_or(reference.duration());
@@ -330,6 +363,22 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
             measurement = Measurement {
                 eta: Eta::from_vector(e),
                 nu: Nu::from_vector(v),
+            };
+        }
+        let mut reading = None;
+        if let Some(s) = sensors.as_mut() {
+            let r = s.read(t, &x, h);
+            measurement = Measurement {
+                eta: r.eta,
+                nu: r.nu,
+            };
+            reading = Some(r);
+        }
+        if let Some(est) = estimator.as_mut() {
+            let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
+            measurement = match est.estimate(&r, law.predicted_state()) {
+                Ok(m) => m,
+                Err(e) => return diverged(t, e.to_string(), records, thrust_records),
             };
         }
         let out = match law.step(t, &measurement, &now, &next) {

@@ -177,6 +177,27 @@ fn default_discriminant_tolerance() -> f64 {
     1e-9
 }
 
+/// The classic robust modifications of the adaptive law (beyond the paper; see
+/// `docs/derivation.md`, *Robust adaptation*). Each is off by default; the paper's law is the
+/// default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robust {
+    /// σ-modification (leakage), σ in 1/s: after each update U ← U − σh (U − U(0)), a pull
+    /// towards the initial estimates that bounds U under noise at the price of a bias. 0 = off.
+    #[serde(default)]
+    pub leakage: f64,
+    /// A dead zone d on the update's error signal, the residual ṽ_{n+1} of (28) (m/s and rad/s
+    /// together): the update is scaled by max(0, 1 − d/‖r‖), so errors at the noise level do not
+    /// adapt. Size it from the noise: ≈ 2√(Σσᵢ²) of the ν measurement. 0 = off.
+    #[serde(default)]
+    pub dead_zone: f64,
+    /// Projection onto the ball ‖U − U(0)‖ ≤ radius (Frobenius norm over the 15 matrices) after
+    /// each update. None = off.
+    #[serde(default)]
+    pub projection: Option<f64>,
+}
+
 /// The controller's configuration. Construct in code or read from RON
 /// ([`ControllerConfig::from_ron_str`], [`ControllerConfig::from_file`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -218,6 +239,13 @@ pub struct ControllerConfig {
     /// (the branch is still taken by the sign of D).
     #[serde(default = "default_discriminant_tolerance")]
     pub discriminant_tolerance: f64,
+    /// Robust modifications of the adaptive law (default: none, the paper's law).
+    #[serde(default, skip_serializing_if = "is_default_robust")]
+    pub robust: Robust,
+}
+
+fn is_default_robust(r: &Robust) -> bool {
+    *r == Robust::default()
 }
 
 impl ControllerConfig {
@@ -237,6 +265,7 @@ impl ControllerConfig {
             saturation: None,
             initial_estimates: None,
             discriminant_tolerance: default_discriminant_tolerance(),
+            robust: Robust::default(),
         }
     }
 
@@ -295,6 +324,36 @@ impl ControllerConfig {
                 });
             }
             gamma[i] = m;
+        }
+        let r = &self.robust;
+        for (field, v) in [
+            ("robust.leakage", r.leakage),
+            ("robust.dead_zone", r.dead_zone),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::Robust {
+                    field,
+                    message: format!("must be finite and ≥ 0 (0 = off), got {v}"),
+                });
+            }
+        }
+        if r.leakage * self.period >= 1.0 {
+            return Err(ConfigError::Robust {
+                field: "robust.leakage",
+                message: format!(
+                    "σh = {} ≥ 1 would reverse U each period; keep σ < 1/h = {}",
+                    r.leakage * self.period,
+                    1.0 / self.period
+                ),
+            });
+        }
+        if let Some(radius) = r.projection
+            && !(radius.is_finite() && radius > 0.0)
+        {
+            return Err(ConfigError::Robust {
+                field: "robust.projection",
+                message: format!("the radius must be finite and > 0, got {radius}"),
+            });
         }
         if !(self.step_bound > 0.0 && self.step_bound < 2.0) {
             return Err(ConfigError::StepBound {
@@ -501,6 +560,14 @@ pub enum ConfigError {
         expected: usize,
         /// What was given.
         got: usize,
+    },
+    /// A robust modification with an invalid value.
+    #[error("{field}: {message}")]
+    Robust {
+        /// The field.
+        field: &'static str,
+        /// What is wrong, with the value.
+        message: String,
     },
     /// The normalisation bound is outside (0, 2).
     #[error(

@@ -38,7 +38,7 @@
 //! [`Controller::step_lean`]; both give bit-identical τ.
 
 use crate::N_ADAPTIVE;
-use crate::config::{ConfigError, ControllerConfig};
+use crate::config::{ConfigError, ControllerConfig, Robust};
 use crate::quadratic::{Branch, Quadratic, Tau2, Tau2Rule, choose_tau2};
 use crate::regressor::{Psi, pack};
 use ab_model::{AbModel, InputModel, InputTerm, Sample, Staged};
@@ -190,7 +190,8 @@ pub struct Update {
     pub v: [Vector6; N_ADAPTIVE],
     /// κ = 2 Σ_k |ψ_k|² ‖Γ̃_k‖.
     pub kappa: f64,
-    /// σ = min(1, κ_max/κ) (1 when not normalised).
+    /// σ = min(1, κ_max/κ) (1 when not normalised), times the dead zone's factor
+    /// max(0, 1 − d/‖r‖) when it is on.
     pub step_scale: f64,
 }
 
@@ -206,6 +207,10 @@ pub struct Pending {
     pub commanded: Vector6,
     /// The input gain g of (10) at t_{n−1}.
     pub gain: f64,
+    /// η_n predicted at t_{n−1} by (7).
+    pub eta_next: Eta,
+    /// ν_{r,n} of (14) at the predicted pose.
+    pub nu_ref_next: Vector6,
     /// The ṽ_{n+1} predicted with e = 0: (I − gK_v)ṽ_n + g x.
     pub predicted_v: Vector6,
     /// Q at t_{n−1}.
@@ -231,6 +236,9 @@ pub struct Settings {
     gamma_scalar: [Option<f64>; N_ADAPTIVE],
     // ‖Γ̃_k‖₂: Γ_k for k ≤ 13, M⁻¹Γ_k M⁻ᵀ for 14, 15 (their effect on Ĝ).
     gamma_effect: [f64; N_ADAPTIVE],
+    robust: Robust,
+    // U(0): the centre of the leakage and of the projection.
+    initial: [Matrix6; N_ADAPTIVE],
 }
 
 /// The evolving part of a controller: what one period moves forward.
@@ -332,11 +340,17 @@ impl Settings {
             * (0..N_ADAPTIVE)
                 .map(|k| norms[k] * self.gamma_effect[k])
                 .sum::<f64>();
-        let step_scale = if self.normalised && kappa > self.step_bound {
+        let mut step_scale = if self.normalised && kappa > self.step_bound {
             self.step_bound / kappa
         } else {
             1.0
         };
+        // The dead zone: errors at the noise level do not adapt.
+        let d = self.robust.dead_zone;
+        if d > 0.0 {
+            let r = residual.norm();
+            step_scale *= if r > d { 1.0 - d / r } else { 0.0 };
+        }
         let l = p.psi.gradient_factors(&residual, &self.m_inv);
         let v = core::array::from_fn(|k| match self.gamma_scalar[k] {
             Some(g) => (2.0 * step_scale * g) * l[k],
@@ -465,6 +479,8 @@ impl Settings {
 
 /// Everything a period computed before its commit.
 struct Period {
+    eta_next: Eta,
+    nu_ref_next: Vector6,
     errors: PathErrors,
     update: Option<Update>,
     sample: Sample<24>,
@@ -546,6 +562,8 @@ impl Controller {
                 gamma: r.gamma,
                 gamma_scalar,
                 gamma_effect,
+                robust: config.robust,
+                initial: r.initial,
             },
             state: ControllerState {
                 u: r.initial,
@@ -600,6 +618,19 @@ impl Controller {
     pub fn reset_history(&mut self) {
         self.state.model.reset();
         self.state.pending = None;
+    }
+
+    /// The controller's own prediction of (η, ν) at the next sampling instant, made by its last
+    /// step: η from (7), ν = ν_r + the predicted ṽ of (10) with the current U and the applied τ
+    /// (after [`Controller::report_applied`], the reported one). What a model-based estimator
+    /// ([`crate::estimation::EstimatorKind::Model`]) predicts with. None before the first step.
+    pub fn predicted_state(&self) -> Option<(Eta, Nu)> {
+        self.state.pending.as_ref().map(|p| {
+            (
+                p.eta_next,
+                Nu::from_vector(p.nu_ref_next + p.predicted_v + p.saturation_offset),
+            )
+        })
     }
 
     /// Tells the controller the wrench that was really applied over the period of its last step
@@ -748,6 +779,8 @@ impl Controller {
             });
         }
         Ok(Period {
+            eta_next: staged.eta_next(),
+            nu_ref_next: next.nu_ref,
             errors,
             update,
             effective_order: staged.effective_order(),
@@ -777,12 +810,35 @@ impl Controller {
                 uk.ger(1.0, vk, pk, 1.0);
             }
         }
+        // The robust modifications act on U after the update (so on the next period's Ĝ).
+        let leak = s.robust.leakage * s.h;
+        if leak > 0.0 {
+            for (uk, u0) in st.u.iter_mut().zip(&s.initial) {
+                *uk -= leak * (*uk - u0);
+            }
+        }
+        if let Some(radius) = s.robust.projection {
+            let dist =
+                st.u.iter()
+                    .zip(&s.initial)
+                    .map(|(uk, u0)| (uk - u0).norm_squared())
+                    .sum::<f64>()
+                    .sqrt();
+            if dist > radius {
+                let f = radius / dist;
+                for (uk, u0) in st.u.iter_mut().zip(&s.initial) {
+                    *uk = u0 + (*uk - u0) * f;
+                }
+            }
+        }
         let gain = p.input.gain;
         st.pending = Some(Pending {
             psi: p.psi,
             saturation_offset: gain * (s.m_inv * (p.applied - p.commanded)),
             commanded: p.commanded,
             gain,
+            eta_next: p.eta_next,
+            nu_ref_next: p.nu_ref_next,
             predicted_v: p.contraction_v + gain * p.tau2.x,
             q: p.errors.q,
         });

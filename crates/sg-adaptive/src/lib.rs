@@ -61,8 +61,9 @@ pub mod quadratic;
 pub mod regressor;
 
 /// The Adams-Bashforth model the controller predicts with (re-exported from `ab-model`).
+pub mod estimation;
 pub use ab_model;
-pub use config::{ConfigError, ControllerConfig, Gain, GammaSpec};
+pub use config::{ConfigError, ControllerConfig, Gain, GammaSpec, Robust};
 pub use controller::{
     ControlError, ControlOutput, Controller, ControllerState, Diagnostics, LeanOutput, Measurement,
     PathErrors, Pending, PredictedReference, ReferencePoint, Settings, Update,

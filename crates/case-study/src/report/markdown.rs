@@ -243,6 +243,11 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
                 .map_or("—".into(), |x| format!("{:.2e}", x.eta_err.median))
         );
     }
+    let _ = writeln!(
+        s,
+        "\n## Sensors and estimation\n\n{}",
+        super::sensors::sensor_markdown(&st.sensors)
+    );
     if !st.thrusters.is_empty() {
         let _ = writeln!(s, "\n## Thrusters\n");
         let _ = writeln!(s, "{}", thruster_table(&st.thrusters));

@@ -6,6 +6,7 @@
 
 pub mod identifiability;
 pub mod markdown;
+pub mod sensors;
 pub mod studies;
 pub mod thrusters;
 

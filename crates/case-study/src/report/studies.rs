@@ -55,6 +55,8 @@ pub struct Studies {
     pub identifiability: Identifiability,
     /// The paper's manoeuvre through the vehicle's thrusters (empty when it has none).
     pub thrusters: Vec<super::thrusters::ThrusterRow>,
+    /// Noisy measurements, estimators, robust adaptation, an hour of station keeping.
+    pub sensors: super::sensors::SensorStudy,
     /// The thruster study's figure run (T200 16 V, exact allocator, told) and its thrusters.
     #[serde(skip)]
     pub thruster_figure_run: Option<(RunResult, vehicle_dynamics::thrusters::ThrusterLayout)>,
@@ -282,7 +284,10 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     let thruster_figure_run = thruster
         .figure_run
         .and_then(|(s, run)| s.actuation.map(|a| (run, a.layout)));
+    let sensors = super::sensors::sensor_study(scenario);
+    skipped.extend(sensors.skipped.iter().cloned());
     Ok(Studies {
+        sensors,
         thrusters: thruster.rows,
         thruster_figure_run,
         baselines,

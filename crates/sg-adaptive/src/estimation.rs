@@ -1,0 +1,345 @@
+//! State estimation in front of the controller (beyond the paper): the controller's (13)–(28) use
+//! η and ν directly, so measurement noise enters τ at once and the one-step-delayed gradient
+//! amplifies it. An [`Estimator`] turns sensor [`Reading`]s — noisy, at their own rates, with
+//! dropouts — into the [`Measurement`] the controller is given.
+//!
+//! Honest like the controller: an estimator may use the period h, the sensors' noise levels,
+//! J(η), and the controller's own one-step prediction of (7)/(10)
+//! ([`crate::Controller::predicted_state`], which uses M, the current U and the applied τ) —
+//! never the plant's parameters. Two kinds:
+//! - [`EstimatorKind::Kinematic`]: a constant-velocity prediction, η⁻ = η̂ + h J(η̂) ν̂, ν⁻ = ν̂;
+//! - [`EstimatorKind::Model`]: the controller's prediction of (η, ν) at t_{n+1} (falls back to the
+//!   kinematic one before the controller has one).
+//!
+//! Both are a constant-velocity Kalman filter per DOF in the earth frame, on the pair
+//! (ηᵢ, wᵢ) with w = J(η)ν = η̇: the position-like channel is measured directly, the rate by
+//! rotating the measured ν, wᵢ = (J(η̂)ν_measured)ᵢ, so that the velocity sensors also sharpen the
+//! pose. The process noise is an unmodelled acceleration of σ_a per DOF over the period,
+//! Q = σ_a² [[h⁴/4, h³/2], [h³/2, h²]]; each measurement is a scalar update when its channel has a
+//! new sample (a rate update needs all three channels of its group, as a DVL or a gyro delivers
+//! them). The DOF are treated as independent (2 × 2 covariances), which keeps a step at a few
+//! hundred flops; the rotated rate noise is taken as isotropic within its group (exact for equal
+//! σ on u, v, w; an approximation for the angular rates away from level).
+
+use crate::controller::Measurement;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+use vehicle_kinematics::{Eta, KinematicsError, Nu, Vector6, j_inverse, j_matrix};
+
+/// One reading of the sensors at t_n: the latest value of each of the 12 channels (η, then ν) and
+/// which of them are new this period (a channel slower than the control rate, or a dropout, holds
+/// its last value and is not fresh).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reading {
+    /// The latest η of the sensors.
+    pub eta: Eta,
+    /// The latest ν of the sensors.
+    pub nu: Nu,
+    /// `fresh[i]`: channel i (0–5 η, 6–11 ν) has a new sample at t_n.
+    pub fresh: [bool; 12],
+}
+
+impl Reading {
+    /// Every channel fresh (a sensor at the control rate).
+    pub fn all_fresh(eta: Eta, nu: Nu) -> Self {
+        Self {
+            eta,
+            nu,
+            fresh: [true; 12],
+        }
+    }
+}
+
+/// Which prediction the filter uses between samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EstimatorKind {
+    /// Constant velocity: η⁻ = η̂ + h J(η̂) ν̂, ν⁻ = ν̂.
+    #[default]
+    Kinematic,
+    /// The controller's own one-step prediction (7)/(10) with M, U and the applied τ.
+    Model,
+}
+
+/// An estimator's configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorConfig {
+    /// The prediction.
+    pub kind: EstimatorKind,
+    /// The sensors' white-noise σ per channel: η (m, rad) then ν (m/s, rad/s).
+    pub measurement_sigma: [f64; 12],
+    /// σ_a of the unmodelled acceleration per DOF (m/s², rad/s²): the process noise, the
+    /// filter's tuning (smaller trusts the prediction more).
+    pub acceleration_sigma: [f64; 6],
+}
+
+/// Why an estimator could not be built or stepped.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum EstimatorError {
+    /// A σ that is negative or not finite.
+    #[error("estimator: {field}[{index}] must be finite and ≥ 0, got {value}")]
+    Sigma {
+        /// `measurement_sigma` or `acceleration_sigma`.
+        field: &'static str,
+        /// The channel.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A DOF with neither measurement nor process noise has no defined gain.
+    #[error(
+        "estimator: DOF {index} has measurement σ = acceleration σ = 0; give it an acceleration σ > 0"
+    )]
+    Degenerate {
+        /// The channel.
+        index: usize,
+    },
+    /// The period is not finite and > 0.
+    #[error("estimator: the period must be finite and > 0, got {0}")]
+    Period(f64),
+    /// A non-finite reading.
+    #[error("estimator: non-finite reading")]
+    NonFinite,
+    /// J(η̂) could not be formed.
+    #[error("estimator: {0}")]
+    Kinematics(#[from] KinematicsError),
+}
+
+/// A constant-velocity Kalman filter per DOF (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimator {
+    kind: EstimatorKind,
+    h: f64,
+    // Measurement variances: ηᵢ, and wᵢ (the mean of the group's ν variances).
+    r_pos: [f64; 6],
+    r_rate: [f64; 6],
+    // Q entries per DOF.
+    q: [(f64, f64, f64); 6],
+    // The estimate (η̂ᵢ, ŵᵢ) and its covariance (a, b, c) = [[a, b], [b, c]].
+    pos: [f64; 6],
+    rate: [f64; 6],
+    cov: [(f64, f64, f64); 6],
+    started: bool,
+}
+
+/// Wraps an angle difference to (−π, π].
+fn wrap(a: f64) -> f64 {
+    let two_pi = 2.0 * core::f64::consts::PI;
+    let mut d = a % two_pi;
+    if d > core::f64::consts::PI {
+        d -= two_pi;
+    } else if d <= -core::f64::consts::PI {
+        d += two_pi;
+    }
+    d
+}
+
+/// One scalar Kalman update of (x, y) with covariance (a, b, c), measuring the first (`first`)
+/// or the second component with variance r and innovation e.
+fn scalar_update(x: &mut f64, y: &mut f64, cov: &mut (f64, f64, f64), first: bool, r: f64, e: f64) {
+    let (a, b, c) = *cov;
+    let s = if first { a } else { c } + r;
+    if s <= 0.0 {
+        return;
+    }
+    let (k1, k2) = if first {
+        (a / s, b / s)
+    } else {
+        (b / s, c / s)
+    };
+    *x += k1 * e;
+    *y += k2 * e;
+    // P ← (I − K H) P.
+    *cov = if first {
+        (a - k1 * a, b - k1 * b, c - k2 * b)
+    } else {
+        (a - k1 * b, b - k1 * c, c - k2 * c)
+    };
+}
+
+impl Estimator {
+    /// An estimator for a controller of period `h`.
+    ///
+    /// # Errors
+    /// [`EstimatorError`] for a negative or non-finite σ, a DOF with both σ zero, or a bad h.
+    pub fn new(config: &EstimatorConfig, h: f64) -> Result<Self, EstimatorError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(EstimatorError::Period(h));
+        }
+        let bad = |v: &[f64]| {
+            v.iter()
+                .enumerate()
+                .find(|(_, x)| !(x.is_finite() && **x >= 0.0))
+                .map(|(i, x)| (i, *x))
+        };
+        if let Some((index, value)) = bad(&config.measurement_sigma) {
+            return Err(EstimatorError::Sigma {
+                field: "measurement_sigma",
+                index,
+                value,
+            });
+        }
+        if let Some((index, value)) = bad(&config.acceleration_sigma) {
+            return Err(EstimatorError::Sigma {
+                field: "acceleration_sigma",
+                index,
+                value,
+            });
+        }
+        let m = &config.measurement_sigma;
+        if let Some(index) = (0..6).find(|&i| m[i] == 0.0 && config.acceleration_sigma[i] == 0.0) {
+            return Err(EstimatorError::Degenerate { index });
+        }
+        let group = |k: usize| (m[6 + k].powi(2) + m[7 + k].powi(2) + m[8 + k].powi(2)) / 3.0;
+        let (lin, ang) = (group(0), group(3));
+        Ok(Self {
+            kind: config.kind,
+            h,
+            r_pos: core::array::from_fn(|i| m[i] * m[i]),
+            r_rate: core::array::from_fn(|i| if i < 3 { lin } else { ang }),
+            q: config.acceleration_sigma.map(|sa| {
+                let v = sa * sa;
+                (v * h.powi(4) / 4.0, v * h.powi(3) / 2.0, v * h * h)
+            }),
+            pos: [0.0; 6],
+            rate: [0.0; 6],
+            cov: [(0.0, 0.0, 0.0); 6],
+            started: false,
+        })
+    }
+
+    /// The kind of prediction.
+    pub fn kind(&self) -> EstimatorKind {
+        self.kind
+    }
+
+    /// The variance of each DOF's pose estimate η̂ᵢ after the last step.
+    pub fn pose_variances(&self) -> [f64; 6] {
+        self.cov.map(|(a, _, _)| a)
+    }
+
+    /// Forgets the estimate (the next reading starts it again).
+    pub fn reset(&mut self) {
+        self.started = false;
+    }
+
+    /// One period: predict from the last estimate (or take `prediction`, the controller's
+    /// (η, ν) at this t_n made one period ago, for [`EstimatorKind::Model`]), then correct with
+    /// the reading's fresh channels.
+    ///
+    /// # Errors
+    /// [`EstimatorError::NonFinite`] for a non-finite reading, [`EstimatorError::Kinematics`] at
+    /// the Euler singularity; the estimate is then unchanged.
+    pub fn estimate(
+        &mut self,
+        reading: &Reading,
+        prediction: Option<(Eta, Nu)>,
+    ) -> Result<Measurement, EstimatorError> {
+        if !(reading.eta.is_finite() && reading.nu.is_finite()) {
+            return Err(EstimatorError::NonFinite);
+        }
+        if !self.started {
+            let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
+            for i in 0..6 {
+                self.pos[i] = reading.eta.as_vector()[i];
+                self.rate[i] = w[i];
+                self.cov[i] = (self.r_pos[i], 0.0, self.r_rate[i]);
+            }
+            self.started = true;
+            return self.measurement();
+        }
+        // Predict.
+        let (mut pos, mut rate) = (self.pos, self.rate);
+        match (self.kind, prediction) {
+            (EstimatorKind::Model, Some((eta, nu))) => {
+                let w = j_matrix(&eta)? * nu.as_vector();
+                for i in 0..6 {
+                    pos[i] = eta.as_vector()[i];
+                    rate[i] = w[i];
+                }
+            }
+            _ => {
+                for i in 0..6 {
+                    pos[i] += self.h * rate[i];
+                }
+            }
+        }
+        let h = self.h;
+        let mut cov = self.cov;
+        for (i, (a, b, c)) in cov.iter_mut().enumerate() {
+            let (qa, qb, qc) = self.q[i];
+            // F P Fᵀ + Q with F = [[1, h], [0, 1]].
+            let (a0, b0, c0) = (*a, *b, *c);
+            *a = a0 + 2.0 * h * b0 + h * h * c0 + qa;
+            *b = b0 + h * c0 + qb;
+            *c = c0 + qc;
+        }
+        // Correct with the pose channels, then the rates rotated at the corrected pose.
+        let z = reading.eta.as_vector();
+        for i in 0..6 {
+            if reading.fresh[i] {
+                let e = if i >= 3 {
+                    wrap(z[i] - pos[i])
+                } else {
+                    z[i] - pos[i]
+                };
+                scalar_update(
+                    &mut pos[i],
+                    &mut rate[i],
+                    &mut cov[i],
+                    true,
+                    self.r_pos[i],
+                    e,
+                );
+            }
+        }
+        let lin_fresh = reading.fresh[6..9].iter().all(|f| *f);
+        let ang_fresh = reading.fresh[9..12].iter().all(|f| *f);
+        if lin_fresh || ang_fresh {
+            let eta = Eta::from_vector(Vector6::from_column_slice(&pos));
+            let w = j_matrix(&eta)? * reading.nu.as_vector();
+            for i in 0..6 {
+                if (i < 3 && lin_fresh) || (i >= 3 && ang_fresh) {
+                    let e = w[i] - rate[i];
+                    scalar_update(
+                        &mut pos[i],
+                        &mut rate[i],
+                        &mut cov[i],
+                        false,
+                        self.r_rate[i],
+                        e,
+                    );
+                }
+            }
+        }
+        if !(pos.iter().chain(&rate).all(|v| v.is_finite())) {
+            return Err(EstimatorError::NonFinite);
+        }
+        let before = (self.pos, self.rate, self.cov);
+        (self.pos, self.rate, self.cov) = (pos, rate, cov);
+        self.measurement().inspect_err(|_| {
+            (self.pos, self.rate, self.cov) = before;
+        })
+    }
+
+    /// η̂ and ν̂ = J(η̂)⁻¹ ŵ.
+    fn measurement(&self) -> Result<Measurement, EstimatorError> {
+        let eta = Eta::from_vector(Vector6::from_column_slice(&self.pos));
+        let nu = j_inverse(&eta)? * Vector6::from_column_slice(&self.rate);
+        Ok(Measurement {
+            eta,
+            nu: Nu::from_vector(nu),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angle_innovations_wrap() {
+        assert!((wrap(2.0 * core::f64::consts::PI + 0.1) - 0.1).abs() < 1e-12);
+        assert!((wrap(-3.2) - (-3.2 + 2.0 * core::f64::consts::PI)).abs() < 1e-12);
+    }
+}
