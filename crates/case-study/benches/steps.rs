@@ -183,3 +183,28 @@ fn full_case_study_run(bencher: Bencher) {
         black_box(run_scenario(&s, RunOptions::default())).map(|r| r.records.len())
     });
 }
+
+/// One estimator step (`sg_adaptive::estimation`), kinematic and model-based, all channels fresh.
+#[divan::bench(args = ["kinematic", "model"])]
+fn estimator_step(bencher: Bencher, kind: &str) {
+    use sg_adaptive::estimation::{Estimator, EstimatorConfig, EstimatorKind, Reading};
+    let kind = if kind == "model" {
+        EstimatorKind::Model
+    } else {
+        EstimatorKind::Kinematic
+    };
+    let mut est = Estimator::new(
+        &EstimatorConfig {
+            kind,
+            measurement_sigma: [0.01; 12],
+            acceleration_sigma: [1.0; 6],
+        },
+        0.1,
+    )
+    .expect("valid");
+    let x = state();
+    let reading = Reading::all_fresh(x.eta, x.nu);
+    let prediction = Some((x.eta, x.nu));
+    let _ = est.estimate(&reading, prediction);
+    bencher.bench_local(|| black_box(est.estimate(black_box(&reading), black_box(prediction))));
+}

@@ -22,7 +22,8 @@ struct Args {
     /// The output folder (created if missing).
     #[arg(long, value_name = "DIR", default_value = "out/case-study")]
     out: PathBuf,
-    /// Only the main run: skip the studies of the report (baselines, ablation, grid, noise, RexROV).
+    /// Only the main run: skip the studies of the report (baselines, ablation, grid, noise, RexROV,
+    /// sensors and estimation, thrusters; they take most of the ≈ 25 s).
     #[arg(long)]
     no_studies: bool,
     /// Skip the figures.

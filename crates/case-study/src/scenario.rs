@@ -405,7 +405,7 @@ pub struct ScenarioSpec {
 }
 
 /// The estimator configuration of a scenario: its `estimator` with the defaults filled in from
-/// its `sensors` or `noise` levels and [`default_process_sigma`].
+/// its `sensors` or `noise` levels and [`default_acceleration_sigma`].
 pub fn estimator_config(
     spec: &ScenarioSpec,
     e: &EstimatorSpec,

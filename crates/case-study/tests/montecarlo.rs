@@ -483,3 +483,29 @@ fn thruster_factors_without_thrusters_are_refused_before_anything_is_written() {
     let e = SweepSpec::from_ron_str(&text, "spec.ron").expect_err("refused");
     assert!(e.to_string().contains("uncertainty.thruster_lag"), "{e}");
 }
+
+#[test]
+fn a_noisy_sweep_with_an_estimator_is_deterministic_and_draws_noise_per_run() {
+    let text = include_str!("../scenarios/montecarlo_sensors.ron");
+    let mut spec = SweepSpec::from_ron_str(text, "montecarlo_sensors.ron").expect("valid");
+    spec.chunk = 2;
+    let (x, y) = (tmp("sen1"), tmp("sen2"));
+    sweep(&spec, 3, 4, None, &options(&x, 1, (0, 1))).expect("sweep");
+    sweep(&spec, 3, 4, None, &options(&y, 2, (0, 1))).expect("sweep");
+    for f in ["runs.csv", "summary.json"] {
+        assert_eq!(
+            read(&x, f),
+            read(&y, f),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    // Each run its own noise seed, deterministic.
+    let seeds: Vec<u64> = (0..4)
+        .map(|i| case_study::montecarlo::spec::run_noise_seed(7, i))
+        .collect();
+    assert!(seeds.windows(2).all(|w| w[0] != w[1]));
+    assert_eq!(seeds[2], case_study::montecarlo::spec::run_noise_seed(7, 2));
+    for d in [x, y] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}

@@ -50,6 +50,8 @@
 //! | (7), (10) predictions | `ab_model::Staged` (via [`ControllerState::model`]) |
 //! | (28)–(29) adaptive laws | [`Settings::speed_gradient_update`] (delayed gradient, normalised) |
 //! | (38)–(39) gain conditions | [`ControllerConfig`] validation |
+//! | beyond the paper: actuators that do not produce τ | [`Controller::report_applied`] |
+//! | beyond the paper: noise, drift | [`estimation`] (filters in front), [`Robust`] (σ-modification, dead zone, projection) |
 //!
 //! The derivation actually implemented, and every typo of the printed text with its resolution,
 //! is in `docs/derivation.md` of the repository.
@@ -57,11 +59,11 @@
 
 pub mod config;
 pub mod controller;
+pub mod estimation;
 pub mod quadratic;
 pub mod regressor;
 
 /// The Adams-Bashforth model the controller predicts with (re-exported from `ab-model`).
-pub mod estimation;
 pub use ab_model;
 pub use config::{ConfigError, ControllerConfig, Gain, GammaSpec, Robust};
 pub use controller::{

@@ -1,5 +1,5 @@
 //! The per-step paths allocate nothing: a counting global allocator around 200 controller steps
-//! (`step` and `step_lean` alternating).
+//! (`step` and `step_lean` alternating), and 200 estimator steps with the robust modifications on.
 #![allow(
     unsafe_code,
     reason = "a global allocator is an unsafe trait; this one only forwards to System"
@@ -70,4 +70,55 @@ fn controller_steps_do_not_allocate() {
             after - before
         );
     }
+    estimator_steps_and_robust_updates_do_not_allocate();
+}
+
+/// Called from the one test of this file: the global counter would see a parallel test's
+/// allocations.
+fn estimator_steps_and_robust_updates_do_not_allocate() {
+    use sg_adaptive::estimation::{Estimator, EstimatorConfig, EstimatorKind, Reading};
+    let mass = Matrix6::from_diagonal(&Vector6::new(19.86, 20.62, 32.18, 0.449, 0.365, 0.592));
+    let mut cfg = ControllerConfig::case_study();
+    cfg.robust = sg_adaptive::Robust {
+        leakage: 0.01,
+        dead_zone: 1e-4,
+        projection: Some(5.0),
+    };
+    let mut c = Controller::new(&cfg, &mass).expect("valid");
+    let mut est = [EstimatorKind::Kinematic, EstimatorKind::Model].map(|kind| {
+        Estimator::new(
+            &EstimatorConfig {
+                kind,
+                measurement_sigma: [0.01; 12],
+                acceleration_sigma: [0.5; 6],
+            },
+            0.1,
+        )
+        .expect("valid")
+    });
+    let reference = |t: f64| ReferencePoint {
+        eta: Eta::new(0.3 * t, 0.0, 5.0, 0.0, 0.0, 0.1 * t),
+        eta_dot: Vector6::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.1),
+    };
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut sum = 0.0;
+    for n in 0..200 {
+        let t = n as f64 * 0.1;
+        let mut reading = Reading::all_fresh(
+            Eta::new(0.3 * t + 0.01, 0.0, 5.0, 0.0, 0.0, 0.1 * t),
+            Nu::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.1),
+        );
+        reading.fresh[0] = n % 10 == 0;
+        let m = est[n % 2]
+            .estimate(&reading, c.predicted_state())
+            .expect("estimate");
+        let out = c
+            .step(&m, &reference(t), &reference(t + 0.1))
+            .expect("step");
+        c.report_applied(&out.tau).expect("after a step");
+        sum += out.tau.surge();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(sum.is_finite());
+    assert_eq!(after - before, 0, "{} allocations", after - before);
 }

@@ -208,6 +208,7 @@ fn perturbed(
     base: &Scenario,
     spec: &SweepSpec,
     factors: &[f64],
+    index: u64,
 ) -> Result<Scenario, MonteCarloError> {
     let u = &spec.uncertainty;
     let mut p = base.vehicle.params().clone();
@@ -241,6 +242,13 @@ fn perturbed(
     let lag = u.thruster_lag.as_ref().map(|_| next());
     let vehicle = Vehicle::from_params(p).map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
     let mut s = base.clone();
+    // Each run its own noise (the seed mixed with the run index).
+    if let Some(n) = s.spec.noise.as_mut() {
+        n.seed = super::spec::run_noise_seed(n.seed, index);
+    }
+    if let Some(sensors) = s.spec.sensors.as_mut() {
+        sensors.seed = super::spec::run_noise_seed(sensors.seed, index);
+    }
     if let Some(a) = s.actuation.as_mut() {
         if let Some(f) = limit_factor {
             a.layout = a
@@ -287,7 +295,7 @@ pub(crate) fn run_one(
         if panic_in == Some(index) {
             panic!("injected fault in run {index}");
         }
-        let s = perturbed(base, spec, &factors)?;
+        let s = perturbed(base, spec, &factors, index)?;
         run_config(
             &s,
             &s.spec.controller,

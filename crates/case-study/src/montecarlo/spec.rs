@@ -203,6 +203,25 @@ pub struct SweepSpec {
     /// scenario's own, ideal actuation for the paper's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuators: Option<crate::scenario::ActuatorSpec>,
+    /// Sensor models for every run (replaces the base scenario's `noise` and `sensors`); each
+    /// run draws its own noise: the seed is mixed with the run index.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<crate::sensors::SensorSpec>,
+    /// An estimator in front of the controller (replaces the base scenario's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<crate::scenario::EstimatorSpec>,
+    /// Robust modifications of the adaptive law (replaces the base scenario's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust: Option<sg_adaptive::Robust>,
+}
+
+/// The noise seed of run `index` for a base seed: distinct per run, the same for any thread
+/// count (a SplitMix64 step of seed ⊕ index).
+pub fn run_noise_seed(seed: u64, index: u64) -> u64 {
+    let mut z = seed ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
 fn default_sweep_plant() -> PlantIntegrator {
@@ -245,6 +264,9 @@ impl SweepSpec {
             },
             chunk: default_chunk(),
             actuators: None,
+            sensors: None,
+            estimator: None,
+            robust: None,
         }
     }
 

@@ -166,20 +166,35 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
             Scenario::from_file(&path).map_err(scenario)?
         }
     };
-    let base = match &spec.actuators {
-        None => base,
-        Some(a) => {
-            let mut s = base.spec.clone();
+    let overridden = spec.actuators.is_some()
+        || spec.sensors.is_some()
+        || spec.estimator.is_some()
+        || spec.robust.is_some();
+    let base = if overridden {
+        let mut s = base.spec.clone();
+        if let Some(a) = &spec.actuators {
             s.actuators = Some(a.clone());
-            let mut with = Scenario::from_spec(
-                s,
-                "the sweep's base scenario with `actuators`",
-                base.base_dir.as_deref(),
-            )
-            .map_err(scenario)?;
-            with.inputs = base.inputs;
-            with
         }
+        if let Some(sensors) = &spec.sensors {
+            s.noise = None;
+            s.sensors = Some(sensors.clone());
+        }
+        if let Some(e) = &spec.estimator {
+            s.estimator = Some(e.clone());
+        }
+        if let Some(r) = spec.robust {
+            s.controller.robust = r;
+        }
+        let mut with = Scenario::from_spec(
+            s,
+            "the sweep's base scenario with the spec's actuators, sensors, estimator or robust settings",
+            base.base_dir.as_deref(),
+        )
+        .map_err(scenario)?;
+        with.inputs = base.inputs;
+        with
+    } else {
+        base
     };
     let u = &spec.uncertainty;
     if base.actuation.is_none() && (u.thrust_limits.is_some() || u.thruster_lag.is_some()) {

@@ -90,6 +90,8 @@ pub struct NoiseRow {
     pub runs: usize,
     /// Diverged runs.
     pub diverged: usize,
+    /// The earliest divergence among them (s).
+    pub first_divergence: Option<f64>,
     /// Median over the seeds of the median ‖η̃‖ over t ≥ 10 s (true state; the same window for
     /// every row, whatever its transient).
     pub median_eta: f64,
@@ -159,7 +161,7 @@ struct Figures {
     rms: f64,
     chatter: f64,
     outside: f64,
-    diverged: bool,
+    diverged: Option<f64>,
 }
 
 fn figures(s: &Scenario, run: &RunResult, envelope: Option<&ThrusterLayout>) -> Figures {
@@ -204,7 +206,10 @@ fn figures(s: &Scenario, run: &RunResult, envelope: Option<&ThrusterLayout>) -> 
         rms,
         chatter,
         outside,
-        diverged: !matches!(run.outcome, Outcome::Completed),
+        diverged: match run.outcome {
+            Outcome::Completed => None,
+            Outcome::Diverged { t, .. } => Some(t),
+        },
     }
 }
 
@@ -274,7 +279,11 @@ fn cell(
         front_end: front.name().to_owned(),
         robust: robust_name.to_owned(),
         runs: all.len(),
-        diverged: all.iter().filter(|f| f.diverged).count(),
+        diverged: all.iter().filter(|f| f.diverged.is_some()).count(),
+        first_divergence: all
+            .iter()
+            .filter_map(|f| f.diverged)
+            .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.min(t)))),
         median_eta: median(medians.clone()),
         median_eta_range: (
             medians.iter().copied().fold(f64::INFINITY, f64::min),
@@ -625,17 +634,29 @@ pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), String> {
 
 fn row_line(r: &NoiseRow) -> String {
     let (lo, hi) = r.median_eta_range;
+    let completed = match r.first_divergence {
+        None => format!("{}/{}", r.runs, r.runs),
+        Some(t) => format!(
+            "{}/{} (first divergence at {t:.1} s)",
+            r.runs - r.diverged,
+            r.runs
+        ),
+    };
+    let median = if r.median_eta.is_finite() {
+        format!("{:.2e} ({lo:.2e} – {hi:.2e})", r.median_eta)
+    } else {
+        "— (diverged before 10 s)".to_owned()
+    };
+    let chatter = if r.chatter > 0.0 {
+        format!("{:.2e}", r.chatter)
+    } else {
+        "—".to_owned()
+    };
     format!(
-        "| {} | {}/{} | {:.2e} ({:.2e} – {:.2e}) | {:.1} | {:.1} | {:.2e} | {} |",
+        "| {} | {completed} | {median} | {:.1} | {:.1} | {chatter} | {} |",
         r.name,
-        r.runs - r.diverged,
-        r.runs,
-        r.median_eta,
-        lo,
-        hi,
         r.peak_tau_after_1s,
-        r.rms_tau_after_1s,
-        r.chatter,
+        r.rms_tau_after_1s.max(0.0),
         if r.outside_envelope.is_nan() {
             "—".to_owned()
         } else {

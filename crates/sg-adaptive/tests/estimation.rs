@@ -1,0 +1,205 @@
+//! The estimators against the Kalman filter's own theory (the steady-state Riccati solution,
+//! computed here independently), on known signals with known noise.
+
+use sg_adaptive::estimation::{Estimator, EstimatorConfig, EstimatorError, EstimatorKind, Reading};
+use vehicle_kinematics::{Eta, Nu};
+
+/// A deterministic standard normal (Box–Muller on a xorshift), independent of the code under
+/// test.
+struct Gauss(u64);
+impl Gauss {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn next(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// The steady-state posterior variance of the position of a constant-velocity filter measuring
+/// position and velocity (variances r_p, r_v) every period h, with white acceleration σ_a: the
+/// 2 × 2 Riccati recursion iterated to convergence in information form.
+fn riccati_position_variance(h: f64, sa: f64, r_p: f64, r_v: f64) -> f64 {
+    let q = [
+        sa * sa * h.powi(4) / 4.0,
+        sa * sa * h.powi(3) / 2.0,
+        sa * sa * h * h,
+    ];
+    let (mut a, mut b, mut c) = (1.0, 0.0, 1.0);
+    for _ in 0..20_000 {
+        let (pa, pb, pc) = (
+            a + 2.0 * h * b + h * h * c + q[0],
+            b + h * c + q[1],
+            c + q[2],
+        );
+        let det = pa * pc - pb * pb;
+        let (ia, ib, ic) = (pc / det + 1.0 / r_p, -pb / det, pa / det + 1.0 / r_v);
+        let d2 = ia * ic - ib * ib;
+        (a, b, c) = (ic / d2, -ib / d2, ia / d2);
+    }
+    a
+}
+
+fn config(kind: EstimatorKind, sigma: f64, sa: f64) -> EstimatorConfig {
+    EstimatorConfig {
+        kind,
+        measurement_sigma: [sigma; 12],
+        acceleration_sigma: [sa; 6],
+    }
+}
+
+/// Straight constant-velocity motion at heading 0 (J = I): the estimate's error variance matches
+/// the Riccati solution, and it is several times below the raw measurement's.
+#[test]
+fn the_kinematic_filter_reaches_the_riccati_variance_on_constant_velocity_motion() {
+    let (h, sigma, sa) = (0.1, 0.01, 0.5);
+    let mut est = Estimator::new(&config(EstimatorKind::Kinematic, sigma, sa), h).expect("valid");
+    let mut g = Gauss(0x1234_5678_9abc_def1);
+    let (v, n) = (0.3, 40_000);
+    let (mut sq, mut count) = (0.0, 0);
+    for k in 0..n {
+        let t = f64::from(k) * h;
+        let truth = 0.3 + v * t;
+        let reading = Reading::all_fresh(
+            Eta::new(truth + sigma * g.next(), 0.0, 5.0, 0.0, 0.0, 0.0),
+            Nu::new(v + sigma * g.next(), 0.0, 0.0, 0.0, 0.0, 0.0),
+        );
+        let m = est.estimate(&reading, None).expect("estimate");
+        if k > 200 {
+            sq += (m.eta.x() - truth).powi(2);
+            count += 1;
+        }
+    }
+    let empirical = sq / f64::from(count);
+    let theory = riccati_position_variance(h, sa, sigma * sigma, sigma * sigma);
+    assert!(
+        (empirical / theory - 1.0).abs() < 0.1,
+        "empirical {empirical:e}, Riccati {theory:e}"
+    );
+    // The filter's own covariance is the same number.
+    assert!((est.pose_variances()[0] / theory - 1.0).abs() < 1e-6);
+    assert!(empirical.sqrt() < 0.35 * sigma, "σ {:e}", empirical.sqrt());
+}
+
+/// The model-based filter given the exact next state as its prediction and a small σ_a filters
+/// far more than the kinematic one (the model carries the information).
+#[test]
+fn a_good_model_prediction_filters_more_than_constant_velocity() {
+    let (h, sigma) = (0.1, 0.01);
+    let mut kin = Estimator::new(&config(EstimatorKind::Kinematic, sigma, 0.5), h).expect("valid");
+    let mut model = Estimator::new(&config(EstimatorKind::Model, sigma, 0.01), h).expect("valid");
+    let mut g = Gauss(99);
+    let (mut e_kin, mut e_model) = (0.0, 0.0);
+    // An accelerating surge: x = 0.05 t², u = 0.1 t (a constant-velocity filter lags it).
+    for k in 0..4000 {
+        let t = f64::from(k) * h;
+        let (x, u) = (0.05 * t * t, 0.1 * t);
+        let reading = Reading::all_fresh(
+            Eta::new(x + sigma * g.next(), 0.0, 5.0, 0.0, 0.0, 0.0),
+            Nu::new(u + sigma * g.next(), 0.0, 0.0, 0.0, 0.0, 0.0),
+        );
+        let prediction = Some((
+            Eta::new(x, 0.0, 5.0, 0.0, 0.0, 0.0),
+            Nu::new(u, 0.0, 0.0, 0.0, 0.0, 0.0),
+        ));
+        let a = kin.estimate(&reading, None).expect("estimate");
+        let b = model.estimate(&reading, prediction).expect("estimate");
+        if k > 100 {
+            e_kin += (a.eta.x() - x).powi(2);
+            e_model += (b.eta.x() - x).powi(2);
+        }
+    }
+    assert!(
+        e_model < 0.2 * e_kin,
+        "model {e_model:e} vs kinematic {e_kin:e}"
+    );
+}
+
+/// A position channel at 1 Hz (fresh every 10th period): between samples the filter dead-reckons
+/// on the velocity and its error stays far below a held value's.
+#[test]
+fn a_slow_channel_is_bridged_by_the_velocity() {
+    let (h, sigma) = (0.1, 0.01);
+    let mut est = Estimator::new(&config(EstimatorKind::Kinematic, sigma, 0.5), h).expect("valid");
+    let mut g = Gauss(7);
+    let mut held = 0.0;
+    let (mut e_est, mut e_held) = (0.0f64, 0.0f64);
+    for k in 0..3000 {
+        let t = f64::from(k) * h;
+        let x = 0.5 * t;
+        let fresh = k % 10 == 0;
+        if fresh {
+            held = x + sigma * g.next();
+        }
+        let mut reading = Reading::all_fresh(
+            Eta::new(held, 0.0, 5.0, 0.0, 0.0, 0.0),
+            Nu::new(0.5 + sigma * g.next(), 0.0, 0.0, 0.0, 0.0, 0.0),
+        );
+        reading.fresh[0] = fresh;
+        let m = est.estimate(&reading, None).expect("estimate");
+        if k > 100 {
+            e_est = e_est.max((m.eta.x() - x).abs());
+            e_held = e_held.max((held - x).abs());
+        }
+    }
+    assert!(
+        e_held > 0.4 && e_est < 0.05,
+        "estimate {e_est}, held {e_held}"
+    );
+}
+
+#[test]
+fn heading_noise_across_plus_minus_pi_does_not_jump_by_two_pi() {
+    let mut est = Estimator::new(&config(EstimatorKind::Kinematic, 0.02, 0.5), 0.1).expect("valid");
+    let mut g = Gauss(3);
+    let pi = std::f64::consts::PI;
+    for _ in 0..500 {
+        let mut psi = pi + 0.02 * g.next();
+        if psi > pi {
+            psi -= 2.0 * pi; // the sensor reports (−π, π]
+        }
+        let m = est
+            .estimate(
+                &Reading::all_fresh(Eta::new(0.0, 0.0, 5.0, 0.0, 0.0, psi), Nu::zeros()),
+                None,
+            )
+            .expect("estimate");
+        let d = (m.eta.as_vector()[5] - pi).rem_euclid(2.0 * pi);
+        assert!(d.min(2.0 * pi - d) < 0.1, "ψ̂ = {}", m.eta.as_vector()[5]);
+    }
+}
+
+#[test]
+fn bad_configurations_and_readings_are_refused() {
+    let mut c = config(EstimatorKind::Kinematic, 0.01, 0.5);
+    c.measurement_sigma[4] = -1.0;
+    assert_eq!(
+        Estimator::new(&c, 0.1),
+        Err(EstimatorError::Sigma {
+            field: "measurement_sigma",
+            index: 4,
+            value: -1.0
+        })
+    );
+    let mut c = config(EstimatorKind::Model, 0.0, 0.5);
+    c.acceleration_sigma[2] = 0.0;
+    assert_eq!(
+        Estimator::new(&c, 0.1),
+        Err(EstimatorError::Degenerate { index: 2 })
+    );
+    assert!(matches!(
+        Estimator::new(&config(EstimatorKind::Model, 0.01, 0.5), 0.0),
+        Err(EstimatorError::Period(_))
+    ));
+    let mut e = Estimator::new(&config(EstimatorKind::Kinematic, 0.01, 0.5), 0.1).expect("valid");
+    let good = Reading::all_fresh(Eta::new(1.0, 0.0, 5.0, 0.0, 0.0, 0.0), Nu::zeros());
+    e.estimate(&good, None).expect("first");
+    let before = e.clone();
+    let bad = Reading::all_fresh(Eta::new(f64::NAN, 0.0, 5.0, 0.0, 0.0, 0.0), Nu::zeros());
+    assert_eq!(e.estimate(&bad, None), Err(EstimatorError::NonFinite));
+    assert_eq!(e, before, "unchanged by a failed step");
+}
