@@ -198,6 +198,7 @@ fn estimator_step(bencher: Bencher, kind: &str) {
             kind,
             measurement_sigma: [0.01; 12],
             acceleration_sigma: [1.0; 6],
+            delayed: false,
         },
         0.1,
     )

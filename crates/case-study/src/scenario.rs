@@ -432,6 +432,8 @@ pub fn estimator_config(
         acceleration_sigma: e
             .acceleration_sigma
             .unwrap_or_else(|| default_acceleration_sigma(e.kind)),
+        // A computation delay of the sensors is compensated by the estimator.
+        delayed: spec.sensors.as_ref().is_some_and(|s| s.delay),
     }
 }
 

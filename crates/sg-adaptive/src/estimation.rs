@@ -71,6 +71,12 @@ pub struct EstimatorConfig {
     /// σ_a of the unmodelled acceleration per DOF (m/s², rad/s²): the process noise, the
     /// filter's tuning (smaller trusts the prediction more).
     pub acceleration_sigma: [f64; 6],
+    /// The readings are one period old (a computation delay): the filter estimates the state at
+    /// the reading's time and hands the controller its one-period prediction to t_n — the
+    /// constant-velocity one, or for [`EstimatorKind::Model`] the controller's own prediction
+    /// corrected by how far the filter moved the previous output.
+    #[serde(default)]
+    pub delayed: bool,
 }
 
 /// Why an estimator could not be built or stepped.
@@ -120,6 +126,9 @@ pub struct Estimator {
     rate: [f64; 6],
     cov: [(f64, f64, f64); 6],
     started: bool,
+    delayed: bool,
+    // The last output (η, w) handed to the controller, for the delay correction.
+    last_output: ([f64; 6], [f64; 6]),
 }
 
 /// Wraps an angle difference to (−π, π].
@@ -205,6 +214,8 @@ impl Estimator {
             rate: [0.0; 6],
             cov: [(0.0, 0.0, 0.0); 6],
             started: false,
+            delayed: config.delayed,
+            last_output: ([0.0; 6], [0.0; 6]),
         })
     }
 
@@ -246,12 +257,14 @@ impl Estimator {
                 self.cov[i] = (self.r_pos[i], 0.0, self.r_rate[i]);
             }
             self.started = true;
+            self.last_output = (self.pos, self.rate);
             return self.measurement();
         }
-        // Predict.
+        // Predict (to the reading's time; with a delay the controller's prediction is for t_n,
+        // one period later, so the filter itself predicts with constant velocity).
         let (mut pos, mut rate) = (self.pos, self.rate);
         match (self.kind, prediction) {
-            (EstimatorKind::Model, Some((eta, nu))) => {
+            (EstimatorKind::Model, Some((eta, nu))) if !self.delayed => {
                 let w = j_matrix(&eta)? * nu.as_vector();
                 for i in 0..6 {
                     pos[i] = eta.as_vector()[i];
@@ -315,17 +328,46 @@ impl Estimator {
         if !(pos.iter().chain(&rate).all(|v| v.is_finite())) {
             return Err(EstimatorError::NonFinite);
         }
-        let before = (self.pos, self.rate, self.cov);
+        let before = (self.pos, self.rate, self.cov, self.last_output);
         (self.pos, self.rate, self.cov) = (pos, rate, cov);
+        if self.delayed {
+            // Hand the controller the state at t_n: one period beyond the reading's time.
+            let (mut op, mut or) = (pos, rate);
+            match (self.kind, prediction) {
+                (EstimatorKind::Model, Some((eta, nu))) => {
+                    let w = j_matrix(&eta)? * nu.as_vector();
+                    let (lp, lr) = self.last_output;
+                    for i in 0..6 {
+                        // The controller predicted from its last input; shift by the correction.
+                        let (dp, dr) = (pos[i] - lp[i], rate[i] - lr[i]);
+                        op[i] = eta.as_vector()[i] + dp + self.h * dr;
+                        or[i] = w[i] + dr;
+                    }
+                }
+                _ => {
+                    for i in 0..6 {
+                        op[i] += self.h * rate[i];
+                    }
+                }
+            }
+            self.last_output = (op, or);
+            return Self::to_measurement(&op, &or).inspect_err(|_| {
+                (self.pos, self.rate, self.cov, self.last_output) = before;
+            });
+        }
         self.measurement().inspect_err(|_| {
-            (self.pos, self.rate, self.cov) = before;
+            (self.pos, self.rate, self.cov, self.last_output) = before;
         })
     }
 
     /// η̂ and ν̂ = J(η̂)⁻¹ ŵ.
     fn measurement(&self) -> Result<Measurement, EstimatorError> {
-        let eta = Eta::from_vector(Vector6::from_column_slice(&self.pos));
-        let nu = j_inverse(&eta)? * Vector6::from_column_slice(&self.rate);
+        Self::to_measurement(&self.pos, &self.rate)
+    }
+
+    fn to_measurement(pos: &[f64; 6], rate: &[f64; 6]) -> Result<Measurement, EstimatorError> {
+        let eta = Eta::from_vector(Vector6::from_column_slice(pos));
+        let nu = j_inverse(&eta)? * Vector6::from_column_slice(rate);
         Ok(Measurement {
             eta,
             nu: Nu::from_vector(nu),

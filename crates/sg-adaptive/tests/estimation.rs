@@ -49,6 +49,7 @@ fn config(kind: EstimatorKind, sigma: f64, sa: f64) -> EstimatorConfig {
         kind,
         measurement_sigma: [sigma; 12],
         acceleration_sigma: [sa; 6],
+        delayed: false,
     }
 }
 
@@ -202,4 +203,36 @@ fn bad_configurations_and_readings_are_refused() {
     let bad = Reading::all_fresh(Eta::new(f64::NAN, 0.0, 5.0, 0.0, 0.0, 0.0), Nu::zeros());
     assert_eq!(e.estimate(&bad, None), Err(EstimatorError::NonFinite));
     assert_eq!(e, before, "unchanged by a failed step");
+}
+
+/// Readings one period old: the delayed estimator hands the controller the state at t_n (exact
+/// forward prediction for constant velocity), where the raw delayed reading lags by v·h.
+#[test]
+fn a_delayed_reading_is_predicted_forward_to_the_present() {
+    let (h, sigma, v) = (0.1, 0.01, 0.5);
+    let mut c = config(EstimatorKind::Kinematic, sigma, 0.5);
+    c.delayed = true;
+    let mut est = Estimator::new(&c, h).expect("valid");
+    let mut g = Gauss(11);
+    let (mut e_est, mut e_raw) = (0.0, 0.0);
+    for k in 1..5000 {
+        let t = f64::from(k) * h;
+        let old = v * (t - h); // the reading is of t − h
+        let reading = Reading::all_fresh(
+            Eta::new(old + sigma * g.next(), 0.0, 5.0, 0.0, 0.0, 0.0),
+            Nu::new(v + sigma * g.next(), 0.0, 0.0, 0.0, 0.0, 0.0),
+        );
+        let m = est.estimate(&reading, None).expect("estimate");
+        if k > 100 {
+            e_est += (m.eta.x() - v * t).powi(2);
+            e_raw += (reading.eta.x() - v * t).powi(2);
+        }
+    }
+    let n = 4899.0;
+    let (rms_est, rms_raw) = ((e_est / n).sqrt(), (e_raw / n).sqrt());
+    // Raw: √(σ² + (vh)²) ≈ 0.051; the forward prediction removes the lag.
+    assert!(
+        rms_raw > 0.045 && rms_est < 0.006,
+        "estimate {rms_est}, raw {rms_raw}"
+    );
 }
