@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Runs the paper's §7 case study (or a scenario file) and writes the samples, the summary, the
-/// figures and the report of baselines, ablation, (h, s) grid, noise and a second vehicle.
+/// figures and the report of baselines, ablation, (h, s) grid, noise, a second vehicle, sensors
+/// and estimation (with an hour of station keeping), and thrusters. With `actuators` in the
+/// scenario it also writes `thrusters.csv` and the thruster figures.
 ///
 /// Exit status: 0 on success; 1 if the main run diverged (the outputs and the cause are still
 /// written); 2 if the scenario or an argument is invalid, or the output folder cannot be created
