@@ -209,3 +209,17 @@ fn estimator_step(bencher: Bencher, kind: &str) {
     let _ = est.estimate(&reading, prediction);
     bencher.bench_local(|| black_box(est.estimate(black_box(&reading), black_box(prediction))));
 }
+
+/// One step of the force-input filter (three states per DOF, the applied M⁻¹τ as input).
+#[divan::bench]
+fn estimator_step_force_input(bencher: Bencher) {
+    use sg_adaptive::estimation::{ForceInputFilter, Reading};
+    let mut f = ForceInputFilter::new(&[0.01; 12], &[0.01; 6], &[0.05; 6], 0.1).expect("valid");
+    let x = state();
+    let reading = Reading::all_fresh(x.eta, x.nu);
+    let input = Some(vehicle_dynamics::Vector6::new(
+        0.5, -0.2, 0.1, 0.0, 0.05, -0.02,
+    ));
+    let _ = f.estimate(&reading, input);
+    bencher.bench_local(|| black_box(f.estimate(black_box(&reading), black_box(input))));
+}

@@ -36,8 +36,17 @@ fn main() {
     }
     if std::env::args().nth(1).as_deref() == Some("--tune") {
         use sg_adaptive::estimation::EstimatorKind;
-        for kind in [EstimatorKind::Kinematic, EstimatorKind::Model] {
-            for a in [0.5, 1.0, 2.0, 4.0, 8.0] {
+        let kinds: Vec<EstimatorKind> = if std::env::args().nth(2).as_deref() == Some("force") {
+            vec![EstimatorKind::ForceInput]
+        } else {
+            vec![EstimatorKind::Kinematic, EstimatorKind::Model]
+        };
+        let accels: Vec<f64> = std::env::args()
+            .nth(3)
+            .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+            .unwrap_or_else(|| vec![0.5, 1.0, 2.0, 4.0, 8.0]);
+        for kind in kinds {
+            for &a in &accels {
                 for (rname, robust) in [
                     ("none", sg_adaptive::Robust::default()),
                     (

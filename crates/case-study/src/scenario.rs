@@ -246,6 +246,10 @@ pub struct EstimatorSpec {
     /// σ of the unmodelled acceleration per DOF (default: [`default_acceleration_sigma`]).
     #[serde(default)]
     pub acceleration_sigma: Option<[f64; 6]>,
+    /// `ForceInput` only: the random walk of the unknown acceleration per DOF (σ per √s;
+    /// default [`DEFAULT_BIAS_WALK`]).
+    #[serde(default)]
+    pub bias_walk: Option<[f64; 6]>,
 }
 
 /// The default unmodelled-acceleration σ of an estimator of `kind` (m/s², rad/s² per DOF): for
@@ -255,6 +259,7 @@ pub fn default_acceleration_sigma(kind: sg_adaptive::estimation::EstimatorKind) 
     match kind {
         sg_adaptive::estimation::EstimatorKind::Kinematic => [0.25; 6],
         sg_adaptive::estimation::EstimatorKind::Model => [0.1; 6],
+        sg_adaptive::estimation::EstimatorKind::ForceInput => [0.1; 6],
     }
 }
 
@@ -403,6 +408,9 @@ pub struct ScenarioSpec {
     #[serde(default)]
     pub actuators: Option<ActuatorSpec>,
 }
+
+/// The default random walk of the force-input filter's unknown acceleration (σ per √s, per DOF).
+pub const DEFAULT_BIAS_WALK: [f64; 6] = [0.05; 6];
 
 /// The estimator configuration of a scenario: its `estimator` with the defaults filled in from
 /// its `sensors` or `noise` levels and [`default_acceleration_sigma`].
@@ -668,8 +676,18 @@ impl Scenario {
         }
         if let Some(e) = &spec.estimator {
             let config = estimator_config(&spec, e);
-            sg_adaptive::estimation::Estimator::new(&config, h)
-                .map_err(|err| invalid("estimator", err.to_string()))?;
+            let checked = if e.kind == sg_adaptive::estimation::EstimatorKind::ForceInput {
+                sg_adaptive::estimation::ForceInputFilter::new(
+                    &config.measurement_sigma,
+                    &config.acceleration_sigma,
+                    &e.bias_walk.unwrap_or(DEFAULT_BIAS_WALK),
+                    h,
+                )
+                .map(|_| ())
+            } else {
+                sg_adaptive::estimation::Estimator::new(&config, h).map(|_| ())
+            };
+            checked.map_err(|err| invalid("estimator", err.to_string()))?;
         }
         if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
             return Err(invalid(

@@ -64,6 +64,11 @@ pub trait ControlLaw {
     fn predicted_state(&self) -> Option<(Eta, Nu)> {
         None
     }
+    /// The body acceleration M⁻¹τ of the force applied over the last period, for an estimator
+    /// with the force as a known input. Default: none.
+    fn last_input_acceleration(&self) -> Option<Vector6> {
+        None
+    }
 }
 
 /// The speed-gradient controller as a [`ControlLaw`].
@@ -140,6 +145,14 @@ impl ControlLaw for SgLaw {
     }
     fn predicted_state(&self) -> Option<(Eta, Nu)> {
         self.controller.predicted_state()
+    }
+    fn last_input_acceleration(&self) -> Option<Vector6> {
+        self.controller
+            .state()
+            .model()
+            .input_history()
+            .get(0)
+            .copied()
     }
 }
 
@@ -255,9 +268,39 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let current = Constant(spec.current.map_or_else(Vector6::zeros, Vector6::from));
     let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current);
     let mut sensors = spec.sensors.as_ref().map(SensorSuite::new);
+    let mut force_filter = match spec
+        .estimator
+        .as_ref()
+        .filter(|e| e.kind == sg_adaptive::estimation::EstimatorKind::ForceInput)
+        .map(|e| {
+            let c = estimator_config(spec, e);
+            sg_adaptive::estimation::ForceInputFilter::new(
+                &c.measurement_sigma,
+                &c.acceleration_sigma,
+                &e.bias_walk.unwrap_or(crate::scenario::DEFAULT_BIAS_WALK),
+                h,
+            )
+        })
+        .transpose()
+    {
+        Ok(f) => f,
+        Err(e) => {
+            return RunResult {
+                records: Vec::new(),
+                outcome: Outcome::Diverged {
+                    t: 0.0,
+                    cause: e.to_string(),
+                },
+                h,
+                actuation: Vec::new(),
+                thrusters: 0,
+            };
+        }
+    };
     let mut estimator = match spec
         .estimator
         .as_ref()
+        .filter(|e| e.kind != sg_adaptive::estimation::EstimatorKind::ForceInput)
         .map(|e| Estimator::new(&estimator_config(spec, e), h))
         .transpose()
     {
@@ -377,6 +420,13 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         if let Some(est) = estimator.as_mut() {
             let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
             measurement = match est.estimate(&r, law.predicted_state()) {
+                Ok(m) => m,
+                Err(e) => return diverged(t, e.to_string(), records, thrust_records),
+            };
+        }
+        if let Some(f) = force_filter.as_mut() {
+            let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
+            measurement = match f.estimate(&r, law.last_input_acceleration()) {
                 Ok(m) => m,
                 Err(e) => return diverged(t, e.to_string(), records, thrust_records),
             };

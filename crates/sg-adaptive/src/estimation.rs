@@ -11,7 +11,10 @@
 //! - [`EstimatorKind::Model`]: the controller's prediction of (η, ν) at t_{n+1} (falls back to the
 //!   kinematic one before the controller has one).
 //!
-//! Both are a constant-velocity Kalman filter per DOF in the earth frame, on the pair
+//! A third, [`ForceInputFilter`] ([`EstimatorKind::ForceInput`]), adds the unknown acceleration as
+//! a state per DOF and predicts with the applied force M⁻¹τ as a known input.
+//!
+//! The first two are a constant-velocity Kalman filter per DOF in the earth frame, on the pair
 //! (ηᵢ, wᵢ) with w = J(η)ν = η̇: the position-like channel is measured directly, the rate by
 //! rotating the measured ν, wᵢ = (J(η̂)ν_measured)ᵢ, so that the velocity sensors also sharpen the
 //! pose. The process noise is an unmodelled acceleration of σ_a per DOF over the period,
@@ -58,6 +61,9 @@ pub enum EstimatorKind {
     Kinematic,
     /// The controller's own one-step prediction (7)/(10) with M, U and the applied τ.
     Model,
+    /// A third state per DOF, the unknown acceleration, beside the known one of the applied
+    /// force, M⁻¹τ: [`ForceInputFilter`] ([`Estimator::new`] refuses this kind).
+    ForceInput,
 }
 
 /// An estimator's configuration.
@@ -103,6 +109,9 @@ pub enum EstimatorError {
     /// The period is not finite and > 0.
     #[error("estimator: the period must be finite and > 0, got {0}")]
     Period(f64),
+    /// [`EstimatorKind::ForceInput`] given to [`Estimator::new`].
+    #[error("estimator: the ForceInput kind is the ForceInputFilter, not an Estimator")]
+    Kind,
     /// A non-finite reading.
     #[error("estimator: non-finite reading")]
     NonFinite,
@@ -148,7 +157,13 @@ fn wrap(a: f64) -> f64 {
 fn scalar_update(x: &mut f64, y: &mut f64, cov: &mut (f64, f64, f64), first: bool, r: f64, e: f64) {
     let (a, b, c) = *cov;
     let s = if first { a } else { c } + r;
-    if s <= 0.0 {
+    if s <= 1e-300 {
+        // Nothing uncertain left in this component (an exact sensor): take the measurement.
+        if first {
+            *x += e;
+        } else {
+            *y += e;
+        }
         return;
     }
     let (k1, k2) = if first {
@@ -174,6 +189,9 @@ impl Estimator {
     pub fn new(config: &EstimatorConfig, h: f64) -> Result<Self, EstimatorError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(EstimatorError::Period(h));
+        }
+        if config.kind == EstimatorKind::ForceInput {
+            return Err(EstimatorError::Kind);
         }
         let bad = |v: &[f64]| {
             v.iter()
@@ -383,5 +401,183 @@ mod tests {
     fn angle_innovations_wrap() {
         assert!((wrap(2.0 * core::f64::consts::PI + 0.1) - 0.1).abs() < 1e-12);
         assert!((wrap(-3.2) - (-3.2 + 2.0 * core::f64::consts::PI)).abs() < 1e-12);
+    }
+}
+
+/// A Kalman filter per DOF on (ηᵢ, wᵢ, dᵢ) with the control force as a known input: the earth-frame
+/// acceleration is (J(η) M⁻¹τ)ᵢ + dᵢ, where M⁻¹τ of the last period is known to the controller
+/// (its input history) and dᵢ — the unknown Coriolis, damping and restoring accelerations — is a
+/// random walk. Honest: it uses M (through the controller's M⁻¹τ) and never the plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForceInputFilter {
+    h: f64,
+    r_pos: [f64; 6],
+    r_rate: [f64; 6],
+    accel_var: [f64; 6],
+    bias_var: [f64; 6],
+    x: [[f64; 3]; 6],
+    p: [[[f64; 3]; 3]; 6],
+    started: bool,
+}
+
+impl ForceInputFilter {
+    /// A filter for period `h`: the sensors' σ (η then ν), the white acceleration σ_a beyond the
+    /// known input, and the random walk of the unknown acceleration (σ per √s).
+    ///
+    /// # Errors
+    /// [`EstimatorError`] for a negative or non-finite σ or a bad h.
+    pub fn new(
+        measurement_sigma: &[f64; 12],
+        acceleration_sigma: &[f64; 6],
+        bias_walk: &[f64; 6],
+        h: f64,
+    ) -> Result<Self, EstimatorError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(EstimatorError::Period(h));
+        }
+        for (field, v) in [
+            ("measurement_sigma", &measurement_sigma[..]),
+            ("acceleration_sigma", &acceleration_sigma[..]),
+            ("bias_walk", &bias_walk[..]),
+        ] {
+            if let Some((index, &value)) = v
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !(x.is_finite() && **x >= 0.0))
+            {
+                return Err(EstimatorError::Sigma {
+                    field,
+                    index,
+                    value,
+                });
+            }
+        }
+        let m = measurement_sigma;
+        let group = |k: usize| (m[6 + k].powi(2) + m[7 + k].powi(2) + m[8 + k].powi(2)) / 3.0;
+        let (lin, ang) = (group(0), group(3));
+        Ok(Self {
+            h,
+            r_pos: core::array::from_fn(|i| m[i] * m[i]),
+            r_rate: core::array::from_fn(|i| if i < 3 { lin } else { ang }),
+            accel_var: acceleration_sigma.map(|s| s * s),
+            bias_var: bias_walk.map(|s| s * s * h),
+            x: [[0.0; 3]; 6],
+            p: [[[0.0; 3]; 3]; 6],
+            started: false,
+        })
+    }
+
+    /// One period: predict with the known body acceleration `input` = M⁻¹τ of the last period
+    /// (None: zero), correct with the fresh channels.
+    ///
+    /// # Errors
+    /// As [`Estimator::estimate`].
+    pub fn estimate(
+        &mut self,
+        reading: &Reading,
+        input: Option<Vector6>,
+    ) -> Result<Measurement, EstimatorError> {
+        if !(reading.eta.is_finite() && reading.nu.is_finite()) {
+            return Err(EstimatorError::NonFinite);
+        }
+        let h = self.h;
+        if !self.started {
+            let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
+            for i in 0..6 {
+                self.x[i] = [reading.eta.as_vector()[i], w[i], 0.0];
+                self.p[i] = [
+                    [self.r_pos[i], 0.0, 0.0],
+                    [0.0, self.r_rate[i], 0.0],
+                    [0.0, 0.0, 1.0],
+                ];
+            }
+            self.started = true;
+            return self.output();
+        }
+        let eta = Eta::from_vector(Vector6::from(core::array::from_fn::<f64, 6, _>(|i| {
+            self.x[i][0]
+        })));
+        let u = input.map_or(Ok(Vector6::zeros()), |a| j_matrix(&eta).map(|j| j * a))?;
+        let (mut x, mut p) = (self.x, self.p);
+        let g = [h * h / 2.0, h, 0.0];
+        for i in 0..6 {
+            let [pp, w, d] = x[i];
+            let a = u[i] + d;
+            x[i] = [pp + h * w + 0.5 * h * h * a, w + h * a, d];
+            // F P Fᵀ + Q, F = [[1, h, h²/2], [0, 1, h], [0, 0, 1]].
+            let f = [[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]];
+            let mut fp = [[0.0; 3]; 3];
+            for r in 0..3 {
+                for c in 0..3 {
+                    fp[r][c] = (0..3).map(|k| f[r][k] * p[i][k][c]).sum();
+                }
+            }
+            for r in 0..3 {
+                for c in 0..3 {
+                    p[i][r][c] = (0..3).map(|k| fp[r][k] * f[c][k]).sum::<f64>()
+                        + self.accel_var[i] * g[r] * g[c];
+                }
+            }
+            p[i][2][2] += self.bias_var[i];
+        }
+        let update = |x: &mut [f64; 3], p: &mut [[f64; 3]; 3], k: usize, r: f64, e: f64| {
+            let s = p[k][k] + r;
+            if s <= 1e-300 || r == 0.0 {
+                // An exact sensor: take the measurement, keep the rest of the state.
+                x[k] += e;
+                p[k] = [0.0; 3];
+                for row in p.iter_mut() {
+                    row[k] = 0.0;
+                }
+                return;
+            }
+            let gain: [f64; 3] = core::array::from_fn(|j| p[j][k] / s);
+            for j in 0..3 {
+                x[j] += gain[j] * e;
+            }
+            let row = p[k];
+            for a in 0..3 {
+                for b in 0..3 {
+                    p[a][b] -= gain[a] * row[b];
+                }
+            }
+        };
+        let z = reading.eta.as_vector();
+        for i in 0..6 {
+            if reading.fresh[i] {
+                let e = if i >= 3 {
+                    wrap(z[i] - x[i][0])
+                } else {
+                    z[i] - x[i][0]
+                };
+                update(&mut x[i], &mut p[i], 0, self.r_pos[i], e);
+            }
+        }
+        let lin_fresh = reading.fresh[6..9].iter().all(|f| *f);
+        let ang_fresh = reading.fresh[9..12].iter().all(|f| *f);
+        if lin_fresh || ang_fresh {
+            let eta = Eta::from_vector(Vector6::from(core::array::from_fn::<f64, 6, _>(|i| {
+                x[i][0]
+            })));
+            let w = j_matrix(&eta)? * reading.nu.as_vector();
+            for i in 0..6 {
+                if (i < 3 && lin_fresh) || (i >= 3 && ang_fresh) {
+                    let e = w[i] - x[i][1];
+                    update(&mut x[i], &mut p[i], 1, self.r_rate[i], e);
+                }
+            }
+        }
+        if !x.iter().flatten().all(|v| v.is_finite()) {
+            return Err(EstimatorError::NonFinite);
+        }
+        let before = (self.x, self.p);
+        (self.x, self.p) = (x, p);
+        self.output().inspect_err(|_| (self.x, self.p) = before)
+    }
+
+    fn output(&self) -> Result<Measurement, EstimatorError> {
+        let pos: [f64; 6] = core::array::from_fn(|i| self.x[i][0]);
+        let rate: [f64; 6] = core::array::from_fn(|i| self.x[i][1]);
+        Estimator::to_measurement(&pos, &rate)
     }
 }

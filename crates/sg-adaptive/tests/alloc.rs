@@ -97,6 +97,9 @@ fn estimator_steps_and_robust_updates_do_not_allocate() {
         )
         .expect("valid")
     });
+    let mut force =
+        sg_adaptive::estimation::ForceInputFilter::new(&[0.01; 12], &[0.01; 6], &[0.05; 6], 0.1)
+            .expect("valid");
     let reference = |t: f64| ReferencePoint {
         eta: Eta::new(0.3 * t, 0.0, 5.0, 0.0, 0.0, 0.1 * t),
         eta_dot: Vector6::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.1),
@@ -113,6 +116,8 @@ fn estimator_steps_and_robust_updates_do_not_allocate() {
         let m = est[n % 2]
             .estimate(&reading, c.predicted_state())
             .expect("estimate");
+        let input = c.state().model().input_history().get(0).copied();
+        let _ = force.estimate(&reading, input).expect("estimate");
         let out = c
             .step(&m, &reference(t), &reference(t + 0.1))
             .expect("step");

@@ -236,3 +236,84 @@ fn a_delayed_reading_is_predicted_forward_to_the_present() {
         "estimate {rms_est}, raw {rms_raw}"
     );
 }
+
+/// The force-input filter: an acceleration known through the input is followed without lag, and
+/// a constant unknown acceleration is learnt by its third state.
+#[test]
+fn the_force_input_filter_uses_the_known_acceleration_and_learns_the_unknown_one() {
+    use sg_adaptive::estimation::ForceInputFilter;
+    use vehicle_kinematics::Vector6;
+    let (h, sigma) = (0.1, 0.01);
+    let mut force = ForceInputFilter::new(&[sigma; 12], &[0.01; 6], &[0.05; 6], h).expect("valid");
+    let mut kin = Estimator::new(&config(EstimatorKind::Kinematic, sigma, 1.0), h).expect("valid");
+    let mut g = Gauss(5);
+    let (mut e_force, mut e_kin) = (0.0, 0.0);
+    let (mut heave_bias, mut heave_sq, mut heave_n) = (0.0, 0.0, 0.0);
+    // Surge with a known, switching acceleration a(t) = ±0.3 m/s² (from the "force") and an
+    // unknown constant −0.1 m/s² in heave.
+    let mut x = [0.0f64; 2];
+    let mut w = [0.0f64; 2];
+    for k in 0..3000u32 {
+        let a = if (k / 50).is_multiple_of(2) {
+            0.3
+        } else {
+            -0.3
+        };
+        let reading = Reading::all_fresh(
+            Eta::new(
+                x[0] + sigma * g.next(),
+                0.0,
+                5.0 + x[1] + sigma * g.next(),
+                0.0,
+                0.0,
+                0.0,
+            ),
+            Nu::new(
+                w[0] + sigma * g.next(),
+                0.0,
+                w[1] + sigma * g.next(),
+                0.0,
+                0.0,
+                0.0,
+            ),
+        );
+        // The input over the period that just ended.
+        let input = (k > 0).then(|| Vector6::new(a_prev(k), 0.0, 0.0, 0.0, 0.0, 0.0));
+        let m = force.estimate(&reading, input).expect("estimate");
+        let n = kin.estimate(&reading, None).expect("estimate");
+        if k > 300 {
+            e_force += (m.nu.u() - w[0]).powi(2);
+            e_kin += (n.nu.u() - w[0]).powi(2);
+        }
+        if k > 1000 {
+            // The unknown heave acceleration is in the third state: the rate has no lag bias.
+            heave_bias += m.nu.w() - w[1];
+            heave_sq += (m.nu.w() - w[1]).powi(2);
+            heave_n += 1.0;
+        }
+        // Exact motion over the period: known surge a, unknown constant heave −0.1.
+        let d = -0.1;
+        x[0] += h * w[0] + 0.5 * h * h * a;
+        w[0] += h * a;
+        x[1] += h * w[1] + 0.5 * h * h * d;
+        w[1] += h * d;
+    }
+    assert!(
+        e_force < 0.5 * e_kin,
+        "force input {e_force:e} vs kinematic {e_kin:e}"
+    );
+    let (bias, rms) = (heave_bias / heave_n, (heave_sq / heave_n).sqrt());
+    assert!(
+        bias.abs() < 1e-3 && rms < 0.7 * sigma,
+        "heave rate bias {bias:e}, RMS {rms:e}"
+    );
+}
+
+/// The surge acceleration applied over the period that ended at step k.
+fn a_prev(k: u32) -> f64 {
+    if ((k - 1) / 50).is_multiple_of(2) {
+        0.3
+    } else {
+        -0.3
+    }
+}

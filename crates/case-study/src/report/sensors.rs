@@ -18,8 +18,11 @@ use vehicle_dynamics::thrusters::{Allocator, BoxLeastSquares, ThrustModel, Thrus
 pub const NOISE_SCALES: [f64; 5] = [0.0, 0.5, 1.0, 1.5, 2.0];
 /// Seeds per noisy cell (the figures are the median over them).
 pub const SEEDS: [u64; 3] = [7, 8, 9];
-/// The recommended front-end: the kinematic filter with this acceleration σ (m/s², rad/s²).
+/// The constant-velocity filters' acceleration σ (m/s², rad/s²).
 pub const RECOMMENDED_ACCELERATION: f64 = 1.0;
+/// The force-input filter's white acceleration σ beyond the known input (its unknown
+/// acceleration walks at the default 0.05 per √s).
+pub const FORCE_INPUT_ACCELERATION: f64 = 0.01;
 
 /// The recommended robust modification for noisy measurements: σ-modification with σ = 0.01 /s
 /// (a time constant of 100 s, long beside the manoeuvre's 205 s of adaptation and short beside
@@ -48,29 +51,34 @@ pub enum FrontEnd {
     Kinematic,
     /// The filter on the controller's own prediction.
     Model,
+    /// The filter with the applied force as a known input and the unknown acceleration as a state.
+    ForceInput,
 }
 
 impl FrontEnd {
     /// All of them.
-    pub const ALL: [Self; 3] = [Self::Raw, Self::Kinematic, Self::Model];
+    pub const ALL: [Self; 4] = [Self::Raw, Self::Kinematic, Self::Model, Self::ForceInput];
     /// For tables.
     pub fn name(&self) -> &'static str {
         match self {
             Self::Raw => "raw",
             Self::Kinematic => "kinematic filter",
             Self::Model => "model-based filter",
+            Self::ForceInput => "force-input filter",
         }
     }
     fn spec(&self) -> Option<EstimatorSpec> {
-        let kind = match self {
+        let (kind, a) = match self {
             Self::Raw => return None,
-            Self::Kinematic => EstimatorKind::Kinematic,
-            Self::Model => EstimatorKind::Model,
+            Self::Kinematic => (EstimatorKind::Kinematic, RECOMMENDED_ACCELERATION),
+            Self::Model => (EstimatorKind::Model, RECOMMENDED_ACCELERATION),
+            Self::ForceInput => (EstimatorKind::ForceInput, FORCE_INPUT_ACCELERATION),
         };
         Some(EstimatorSpec {
             kind,
             measurement_sigma: None,
-            acceleration_sigma: Some([RECOMMENDED_ACCELERATION; 6]),
+            acceleration_sigma: Some([a; 6]),
+            bias_walk: None,
         })
     }
 }
@@ -239,11 +247,13 @@ pub fn typical_cell(
         None => FrontEnd::Raw,
         Some(EstimatorKind::Kinematic) => FrontEnd::Kinematic,
         Some(EstimatorKind::Model) => FrontEnd::Model,
+        Some(EstimatorKind::ForceInput) => FrontEnd::ForceInput,
     };
     let est = kind.map(|kind| EstimatorSpec {
         kind,
         measurement_sigma: None,
         acceleration_sigma: Some([acceleration; 6]),
+        bias_walk: None,
     });
     cell(
         scenario,
@@ -455,8 +465,14 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
             },
         )),
         acceleration_sigma: Some([RECOMMENDED_ACCELERATION; 6]),
+        bias_walk: None,
     };
-    let extra: [ExtraCell<'_>; 5] = [
+    let tuned_force = EstimatorSpec {
+        kind: EstimatorKind::ForceInput,
+        acceleration_sigma: Some([FORCE_INPUT_ACCELERATION; 6]),
+        ..tuned.clone()
+    };
+    let extra: [ExtraCell<'_>; 6] = [
         (
             "realistic sensors (USBL 0.3 m at 1 Hz, DVL 5 Hz, 1 % dropouts), kinematic filter",
             &realistic,
@@ -492,6 +508,13 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
             Some(tuned),
             0.0,
         ),
+        (
+            "no noise, force-input filter tuned for the typical σ, σ-modification σ = 0.01 /s",
+            &noiseless,
+            FrontEnd::ForceInput,
+            Some(tuned_force),
+            0.0,
+        ),
     ];
     for (name, sensors, front, est, scale) in extra {
         let robust = if scale == 0.0 {
@@ -524,6 +547,7 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
     }
     // One hour of station keeping in a slow current, with typical noise.
     let kin = FrontEnd::Kinematic.spec();
+    let force = FrontEnd::ForceInput.spec();
     for (name, est, robust) in [
         ("raw measurements, no modification", None, none),
         ("kinematic filter, no modification", kin.clone(), none),
@@ -535,6 +559,12 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
         (
             "kinematic filter, σ-modification σ = 0.01 /s (recommended)",
             kin,
+            recommended_robust(),
+        ),
+        ("force-input filter, no modification", force.clone(), none),
+        (
+            "force-input filter, σ-modification σ = 0.01 /s",
+            force,
             recommended_robust(),
         ),
     ] {
@@ -675,7 +705,8 @@ pub fn sensor_markdown(st: &SensorStudy) -> String {
         "White noise on every channel at the control rate, σ × the typical ROV's (1 cm, 0.5°, 1 cm/s, \
          0.5°/s); three seeds per cell; the true state's ‖η̃‖. Front-ends: raw measurements, the \
          kinematic (constant-velocity) filter and the filter on the controller's own prediction, both with \
-         σ_a = {RECOMMENDED_ACCELERATION} m/s² (rad/s²) and told the sensors' σ. \"Outside the envelope\": \
+         σ_a = {RECOMMENDED_ACCELERATION} m/s² (rad/s²), and the force-input filter (the applied M⁻¹τ as a known \
+         input, the unknown acceleration as a state; σ_a = {FORCE_INPUT_ACCELERATION}), all told the sensors' σ. \"Outside the envelope\": \
          the fraction of periods after 1 s whose τ the BlueROV2 Heavy's thrusters at 16 V cannot produce \
          (exact allocator).\n"
     );
