@@ -112,12 +112,24 @@ fn the_controller_cannot_reach_the_plant() {
 fn the_layers_below_the_controller_know_no_vehicle_either() {
     let meta = metadata();
     let (names, deps) = graph(&meta);
-    for layer in ["vehicle-kinematics", "ab-model", "rk-integrators"] {
+    for layer in [
+        "vehicle-kinematics",
+        "ab-model",
+        "rk-integrators",
+        "thruster-allocation",
+    ] {
         let c = closure(layer, &names, &deps);
         for plant in PLANT_CRATES {
             assert!(!c.contains(plant), "{layer} depends on {plant}: {c:?}");
         }
     }
+    // The allocators know the thrusters only: not the controller either.
+    let c = closure("thruster-allocation", &names, &deps);
+    assert!(
+        !c.contains("sg-adaptive") && c.contains("vehicle-kinematics"),
+        "{c:?}"
+    );
+    assert!(closure("vehicle-dynamics", &names, &deps).contains("thruster-allocation"));
     // The integrators are generic ODE code: nothing marine below them.
     let c = closure("rk-integrators", &names, &deps);
     assert!(!c.contains("vehicle-kinematics"), "{c:?}");
