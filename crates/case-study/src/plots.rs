@@ -450,33 +450,35 @@ pub fn thruster_figures(
     zoom: f64,
 ) -> Result<(), String> {
     let a = &run.actuation;
-    let limit = |v: f64, name: &str| Series {
+    let line = |name: &str, points: Vec<(f64, f64)>, color: RGBColor| Series {
         name: name.to_owned(),
-        points: vec![
-            (a.first().map_or(0.0, |r| r.t), v),
-            (a.last().map_or(1.0, |r| r.t), v),
-        ],
-        color: RGBColor(120, 120, 120),
+        points,
+        color,
         markers: false,
     };
+    let span = (
+        a.first().map_or(0.0, |r| r.t),
+        a.last().map_or(1.0, |r| r.t),
+    );
+    let grey = RGBColor(120, 120, 120);
+    let limit = |v: f64, name: &str| line(name, vec![(span.0, v), (span.1, v)], grey);
     let n = layout.len();
     let panels = (0..n)
-        .map(|i| Panel {
-            title: format!("T{} thrust (N)", i + 1),
-            x_label: "t (s)".into(),
-            y_label: "f (N)".into(),
-            series: vec![
-                limit(layout.upper()[i], "forward limit"),
-                limit(layout.lower()[i], "reverse limit"),
-                Series {
-                    name: "period mean".into(),
-                    points: a.iter().map(|r| (r.t, r.thrust[i])).collect(),
-                    color: COLORS[i % COLORS.len()],
-                    markers: false,
-                },
-            ],
-            log_y: false,
-            equal_axes: false,
+        .map(|i| {
+            panel(
+                &format!("T{} thrust (N)", i + 1),
+                "f (N)",
+                vec![
+                    limit(layout.upper()[i], "forward limit"),
+                    limit(layout.lower()[i], "reverse limit"),
+                    line(
+                        "period mean",
+                        a.iter().map(|r| (r.t, r.thrust[i])).collect(),
+                        COLORS[i % COLORS.len()],
+                    ),
+                ],
+                false,
+            )
         })
         .collect();
     save(
@@ -492,26 +494,24 @@ pub fn thruster_figures(
     let tau_names = ["X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)"];
     let early: Vec<_> = a.iter().filter(|r| r.t <= zoom).collect();
     let panels = (0..6)
-        .map(|i| Panel {
-            title: tau_names[i].to_owned(),
-            x_label: "t (s)".into(),
-            y_label: tau_names[i].to_owned(),
-            series: vec![
-                Series {
-                    name: "commanded".into(),
-                    points: early.iter().map(|r| (r.t, r.commanded[i])).collect(),
-                    color: REFERENCE,
-                    markers: false,
-                },
-                Series {
-                    name: "applied (thrusters)".into(),
-                    points: early.iter().map(|r| (r.t, r.applied[i])).collect(),
-                    color: COLORS[i],
-                    markers: false,
-                },
-            ],
-            log_y: false,
-            equal_axes: false,
+        .map(|i| {
+            panel(
+                tau_names[i],
+                tau_names[i],
+                vec![
+                    line(
+                        "commanded",
+                        early.iter().map(|r| (r.t, r.commanded[i])).collect(),
+                        REFERENCE,
+                    ),
+                    line(
+                        "applied (thrusters)",
+                        early.iter().map(|r| (r.t, r.applied[i])).collect(),
+                        COLORS[i],
+                    ),
+                ],
+                false,
+            )
         })
         .collect();
     save(

@@ -675,19 +675,8 @@ impl Scenario {
             return Err(invalid("current", format!("non-finite entry in {c:?}")));
         }
         if let Some(e) = &spec.estimator {
-            let config = estimator_config(&spec, e);
-            let checked = if e.kind == sg_adaptive::estimation::EstimatorKind::ForceInput {
-                sg_adaptive::estimation::ForceInputFilter::new(
-                    &config.measurement_sigma,
-                    &config.acceleration_sigma,
-                    &e.bias_walk.unwrap_or(DEFAULT_BIAS_WALK),
-                    h,
-                )
-                .map(|_| ())
-            } else {
-                sg_adaptive::estimation::Estimator::new(&config, h).map(|_| ())
-            };
-            checked.map_err(|err| invalid("estimator", err.to_string()))?;
+            crate::simulate::FrontEnd::new(&spec, e, h)
+                .map_err(|err| invalid("estimator", err.to_string()))?;
         }
         if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
             return Err(invalid(

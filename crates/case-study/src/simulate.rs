@@ -1,14 +1,18 @@
 //! The closed loop: the exact sampled plant under a digital control law, with optional measurement
 //! noise, divergence detection and per-sample records.
 
-use crate::scenario::{Feedback, Scenario, estimator_config};
+use crate::scenario::{
+    DEFAULT_BIAS_WALK, EstimatorSpec, Feedback, Scenario, ScenarioSpec, estimator_config,
+};
 use crate::sensors::SensorSuite;
 use ab_sampled::ExactSampler;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::Serialize;
-use sg_adaptive::estimation::{Estimator, Reading};
+use sg_adaptive::estimation::{
+    Estimator, EstimatorError, EstimatorKind, ForceInputFilter, Reading,
+};
 use sg_adaptive::{Branch, Controller, ControllerConfig, Measurement, ReferencePoint};
 use vehicle_dynamics::thrusters::{Allocator, MAX_THRUSTERS, ThrusterBank};
 use vehicle_dynamics::{Constant, Zero};
@@ -206,6 +210,54 @@ pub struct ActuationRecord {
     pub at_limit: u32,
 }
 
+/// The estimator of a scenario's `estimator`: a constant-velocity filter (`Kinematic`, `Model`)
+/// or the force-input filter.
+#[derive(Clone, Debug)]
+pub enum FrontEnd {
+    /// [`Estimator`].
+    Filter(Estimator),
+    /// [`ForceInputFilter`].
+    ForceInput(ForceInputFilter),
+}
+
+impl FrontEnd {
+    /// The front-end of `e` in the scenario `spec` (its sensors' σ and the defaults filled in by
+    /// [`estimator_config`]) at period `h`.
+    ///
+    /// # Errors
+    /// An invalid σ or period.
+    pub fn new(spec: &ScenarioSpec, e: &EstimatorSpec, h: f64) -> Result<Self, EstimatorError> {
+        let c = estimator_config(spec, e);
+        if e.kind == EstimatorKind::ForceInput {
+            ForceInputFilter::new(
+                &c.measurement_sigma,
+                &c.acceleration_sigma,
+                &e.bias_walk.unwrap_or(DEFAULT_BIAS_WALK),
+                h,
+            )
+            .map(Self::ForceInput)
+        } else {
+            Estimator::new(&c, h).map(Self::Filter)
+        }
+    }
+
+    /// One period: the reading into the estimate the law is given, with what the law knows (its
+    /// prediction, or the acceleration of the force it applied).
+    ///
+    /// # Errors
+    /// As the estimator's.
+    pub fn estimate(
+        &mut self,
+        reading: &Reading,
+        law: &dyn ControlLaw,
+    ) -> Result<Measurement, EstimatorError> {
+        match self {
+            Self::Filter(f) => f.estimate(reading, law.predicted_state()),
+            Self::ForceInput(f) => f.estimate(reading, law.last_input_acceleration()),
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum Outcome {
@@ -268,43 +320,13 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let current = Constant(spec.current.map_or_else(Vector6::zeros, Vector6::from));
     let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current);
     let mut sensors = spec.sensors.as_ref().map(SensorSuite::new);
-    let mut force_filter = match spec
+    let mut front_end = match spec
         .estimator
         .as_ref()
-        .filter(|e| e.kind == sg_adaptive::estimation::EstimatorKind::ForceInput)
-        .map(|e| {
-            let c = estimator_config(spec, e);
-            sg_adaptive::estimation::ForceInputFilter::new(
-                &c.measurement_sigma,
-                &c.acceleration_sigma,
-                &e.bias_walk.unwrap_or(crate::scenario::DEFAULT_BIAS_WALK),
-                h,
-            )
-        })
+        .map(|e| FrontEnd::new(spec, e, h))
         .transpose()
     {
         Ok(f) => f,
-        Err(e) => {
-            return RunResult {
-                records: Vec::new(),
-                outcome: Outcome::Diverged {
-                    t: 0.0,
-                    cause: e.to_string(),
-                },
-                h,
-                actuation: Vec::new(),
-                thrusters: 0,
-            };
-        }
-    };
-    let mut estimator = match spec
-        .estimator
-        .as_ref()
-        .filter(|e| e.kind != sg_adaptive::estimation::EstimatorKind::ForceInput)
-        .map(|e| Estimator::new(&estimator_config(spec, e), h))
-        .transpose()
-    {
-        Ok(e) => e,
         Err(e) => {
             return RunResult {
                 records: Vec::new(),
@@ -417,16 +439,9 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
             };
             reading = Some(r);
         }
-        if let Some(est) = estimator.as_mut() {
+        if let Some(f) = front_end.as_mut() {
             let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
-            measurement = match est.estimate(&r, law.predicted_state()) {
-                Ok(m) => m,
-                Err(e) => return diverged(t, e.to_string(), records, thrust_records),
-            };
-        }
-        if let Some(f) = force_filter.as_mut() {
-            let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
-            measurement = match f.estimate(&r, law.last_input_acceleration()) {
+            measurement = match f.estimate(&r, &*law) {
                 Ok(m) => m,
                 Err(e) => return diverged(t, e.to_string(), records, thrust_records),
             };
