@@ -201,3 +201,106 @@ fn limits_must_be_finite_and_positive() {
         assert!(msg.contains("limits.max_path_error"), "{v}: {msg}");
     }
 }
+
+/// The sensor, estimator, current and robust fields: NaN, negative, out of range and conflicting
+/// values are refused with the field and the value; huge but valid values run to a report, never a
+/// panic.
+#[test]
+fn sensor_estimator_current_and_robust_fields_are_validated() {
+    let base = "    initial_offset: (0.1, -0.1, 0.05, 0.0, 0.0, 0.05),";
+    let sensors = |extra: &str| {
+        format!(
+            "{base}\n    sensors: Some((eta_sigma: (0.01, 0.01, 0.01, 0.01, 0.01, 0.01), nu_sigma: (0.01, 0.01, 0.01, 0.01, 0.01, 0.01), seed: 1{extra})),"
+        )
+    };
+    for (with, field, value) in [
+        (sensors(", dropout: 1.0"), "sensors.dropout", "got 1"),
+        (
+            sensors(", eta_rate: (1.0, -1.0, 0.0, 0.0, 0.0, 0.0)"),
+            "sensors.eta_rate[1]",
+            "-1",
+        ),
+        (
+            sensors(", nu_bias_walk: (0.0, 0.0, NaN, 0.0, 0.0, 0.0)"),
+            "sensors.nu_bias_walk[2]",
+            "NaN",
+        ),
+        (
+            format!(
+                "{}\n    noise: Some((eta_sigma: (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), nu_sigma: (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), seed: 1)),",
+                sensors("")
+            ),
+            "sensors",
+            "not both",
+        ),
+        (
+            format!("{base}\n    current: Some((NaN, 0.0, 0.0, 0.0, 0.0, 0.0)),"),
+            "current",
+            "NaN",
+        ),
+        (
+            format!(
+                "{}\n    estimator: Some((kind: Kinematic, acceleration_sigma: Some((1.0, -0.5, 1.0, 1.0, 1.0, 1.0)))),",
+                sensors("")
+            ),
+            "estimator",
+            "acceleration_sigma[1]",
+        ),
+        (
+            format!(
+                "{}\n    estimator: Some((kind: ForceInput, bias_walk: Some((NaN, 0.0, 0.0, 0.0, 0.0, 0.0)))),",
+                sensors("")
+            ),
+            "estimator",
+            "bias_walk[0]",
+        ),
+        (
+            // No noise anywhere and σ_a = 0: no gain is defined.
+            format!(
+                "{base}\n    estimator: Some((kind: Kinematic, acceleration_sigma: Some((0.0, 0.0, 0.0, 0.0, 0.0, 0.0)))),"
+            ),
+            "estimator",
+            "acceleration σ > 0",
+        ),
+    ] {
+        let msg = refuse(&paper_with(base, &with));
+        assert!(
+            msg.starts_with("bad.ron") && msg.contains(field) && msg.contains(value),
+            "{field}: {msg}"
+        );
+    }
+    for (robust, text) in [
+        ("leakage: -1.0", "robust.leakage"),
+        ("leakage: 1e9", "σh"),
+        ("projection: Some(0.0)", "robust.projection"),
+        ("dead_zone: NaN", "robust.dead_zone"),
+    ] {
+        let msg = refuse(&paper_with(
+            "        order: 1,",
+            &format!("        order: 1,\n        robust: ({robust}),"),
+        ));
+        assert!(
+            msg.contains("field `controller`") && msg.contains(text),
+            "{robust}: {msg}"
+        );
+    }
+    // Huge but valid: a 1e6 s thruster lag and 1e6 Hz sensors run (the lag freezes the thrust at
+    // zero, so the run ends by its own divergence report, not a panic).
+    let text = paper_with(
+        base,
+        &format!(
+            "{}\n    actuators: Some((lag: Some(1e6))),",
+            sensors(", eta_rate: (1e6, 1e6, 1e6, 1e6, 1e6, 1e6)")
+        ),
+    );
+    let s = Scenario::from_ron_str(&text, "huge.ron", None).expect("valid");
+    let run = case_study::run_scenario(
+        &s,
+        case_study::RunOptions {
+            duration: Some(20.0),
+            lean: true,
+        },
+    )
+    .expect("valid");
+    assert!(!run.records.is_empty());
+}

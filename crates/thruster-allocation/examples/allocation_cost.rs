@@ -5,7 +5,10 @@
 //! cargo build --release -p thruster-allocation --example allocation_cost
 //! valgrind --tool=callgrind target/release/examples/allocation_cost clamp 100000
 //! ```
-//! Modes: `none` (the loop alone), `clamp`, `group`, `exact`. A third argument, a
+//! Modes: `none` (the loop alone), `clamp`, `group`, `exact`; and `time`, which prints the
+//! median and p99 over the wrenches of each allocator's wall-clock cost per call (a batch of 200
+//! calls per wrench, the three allocators interleaved in one run, so their ratios share the
+//! machine's state). A third argument, a
 //! `thrusters.csv` written by the case study (`actuators` in its scenario), replaces the 64
 //! synthetic wrenches by the commanded wrenches of that run.
 
@@ -69,6 +72,39 @@ fn main() {
         }
     }
     let len = w.len();
+    if mode == "time" {
+        let batch = 200u32;
+        let mut costs: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for _ in 0..count.max(1).div_ceil(len * batch as usize).max(5) {
+            for t in &w {
+                for (k, c) in costs.iter_mut().enumerate() {
+                    let start = std::time::Instant::now();
+                    let mut acc = 0.0;
+                    for _ in 0..batch {
+                        let t = black_box(t);
+                        acc += match k {
+                            0 => PseudoInverseClamp.allocate(&layout, t).achieved[0],
+                            1 => GroupScaling.allocate(&layout, t).achieved[0],
+                            _ => BoxLeastSquares::default().allocate(&layout, t).achieved[0],
+                        };
+                    }
+                    black_box(acc);
+                    c.push(start.elapsed().as_secs_f64() * 1e9 / f64::from(batch));
+                }
+            }
+        }
+        for (name, c) in ["clamp", "group", "exact"].iter().zip(costs.iter_mut()) {
+            c.sort_by(f64::total_cmp);
+            let q = |p: f64| c[((c.len() - 1) as f64 * p).round() as usize];
+            println!(
+                "{name}: median {:.1} ns, p99 {:.1} ns over {} wrench batches",
+                q(0.5),
+                q(0.99),
+                c.len()
+            );
+        }
+        return;
+    }
     let mut sum = 0.0;
     for k in 0..count {
         let t = black_box(&w[k % len]);
