@@ -304,8 +304,10 @@ impl ThrusterLayout {
         let specs: Vec<_> = self
             .specs
             .iter()
-            .map(|s| {
-                let (f, r) = s.model.limits().unwrap_or((1.0, 1.0));
+            .enumerate()
+            .map(|(i, s)| {
+                // The validated limits, not the model again.
+                let (f, r) = (self.upper[i], -self.lower[i]);
                 ThrusterSpec {
                     model: ThrustModel::Limits {
                         forward: f * factor,

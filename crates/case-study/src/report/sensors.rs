@@ -7,7 +7,6 @@ use crate::plots::{COLORS, Figure, Panel, Series, save};
 use crate::scenario::{EstimatorSpec, PathSpec, Scenario, Segment};
 use crate::sensors::SensorSpec;
 use crate::simulate::{Outcome, RunOptions, RunResult, run_scenario};
-use crate::summary::summarise;
 use serde::Serialize;
 use sg_adaptive::Robust;
 use sg_adaptive::estimation::EstimatorKind;
@@ -172,8 +171,7 @@ struct Figures {
     diverged: Option<f64>,
 }
 
-fn figures(s: &Scenario, run: &RunResult, envelope: Option<&ThrusterLayout>) -> Figures {
-    let summary = summarise(run, s.spec.residual_band).steady;
+fn figures(run: &RunResult, envelope: Option<&ThrusterLayout>) -> Figures {
     let late: Vec<_> = run.records.iter().filter(|r| r.t >= 1.0).collect();
     let norm = |t: &[f64; 6]| t.iter().map(|x| x * x).sum::<f64>().sqrt();
     let peak = late.iter().map(|r| norm(&r.tau)).fold(0.0, f64::max);
@@ -201,7 +199,6 @@ fn figures(s: &Scenario, run: &RunResult, envelope: Option<&ThrusterLayout>) -> 
             .count();
         n as f64 / late.len().max(1) as f64
     });
-    let _ = summary;
     let after: Vec<f64> = run
         .records
         .iter()
@@ -280,7 +277,7 @@ fn cell(
     for &seed in seeds {
         let s = variant(base, make_sensors(seed), estimator.clone(), robust)?;
         let run = run_scenario(&s, RunOptions::default()).map_err(|e| e.to_string())?;
-        all.push(figures(&s, &run, envelope));
+        all.push(figures(&run, envelope));
     }
     let medians: Vec<f64> = all.iter().filter_map(|f| f.median).collect();
     Ok(NoiseRow {
