@@ -177,6 +177,23 @@ fn default_discriminant_tolerance() -> f64 {
     1e-9
 }
 
+/// Where the Coriolis–centripetal term of Ĝ (19) comes from.
+///
+/// In Fossen's model C(ν) = C_RB(ν) + C_A(ν) follows from the inertia matrix alone (Theorem 3.2
+/// with the full M = M_RB + M_A, `vehicle_kinematics::inertia::coriolis_from_mass_matrix`), so a
+/// controller that knows M may compute it instead of adapting it: it stays honest (it still knows
+/// M and nothing else), and adapts 9 matrices (D_l, D_q1…D_q6, B₁, B₂: 324 parameters) instead of
+/// 15 (540).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CoriolisModel {
+    /// The paper's (19): U₁ … U₆ adapted like the other arrays (default).
+    #[default]
+    Adapted,
+    /// −M⁻¹C_M(ν)ν computed from the given M and added to Ĝ; U₁ … U₆ held at zero, Γ₁ … Γ₆
+    /// unused.
+    FromMass,
+}
+
 /// The classic robust modifications of the adaptive law (beyond the paper; see
 /// `docs/derivation.md`, *Robust adaptation*). Each is off by default; the paper's law is the
 /// default.
@@ -242,6 +259,13 @@ pub struct ControllerConfig {
     /// Robust modifications of the adaptive law (default: none, the paper's law).
     #[serde(default, skip_serializing_if = "is_default_robust")]
     pub robust: Robust,
+    /// Where the Coriolis term of Ĝ comes from (default: adapted, the paper's (19)).
+    #[serde(default, skip_serializing_if = "is_default_coriolis")]
+    pub coriolis: CoriolisModel,
+}
+
+fn is_default_coriolis(c: &CoriolisModel) -> bool {
+    *c == CoriolisModel::Adapted
 }
 
 fn is_default_robust(r: &Robust) -> bool {
@@ -266,6 +290,7 @@ impl ControllerConfig {
             initial_estimates: None,
             discriminant_tolerance: default_discriminant_tolerance(),
             robust: Robust::default(),
+            coriolis: CoriolisModel::Adapted,
         }
     }
 
@@ -384,6 +409,18 @@ impl ControllerConfig {
                         name: format!("initial_estimates[{i}] (U{})", i + 1),
                     });
                 }
+            }
+        }
+        if self.coriolis == CoriolisModel::FromMass {
+            if let Some(k) = (0..6).find(|&k| initial[k] != Matrix6::zeros()) {
+                return Err(ConfigError::CoriolisFromMass {
+                    index: k + 1,
+                    norm: initial[k].norm(),
+                });
+            }
+            // U₁ … U₆ are not adapted: C(ν) is computed from M.
+            for g in gamma.iter_mut().take(6) {
+                *g = Matrix6::zeros();
             }
         }
         if !(self.discriminant_tolerance.is_finite() && self.discriminant_tolerance >= 0.0) {
@@ -568,6 +605,16 @@ pub enum ConfigError {
         field: &'static str,
         /// What is wrong, with the value.
         message: String,
+    },
+    /// `coriolis: FromMass` with a non-zero initial Coriolis array (it would count C(ν) twice).
+    #[error(
+        "coriolis: FromMass computes C(ν) from M, so U{index} must start at zero; initial_estimates[{}] has ‖U{index}‖ = {norm:e}", index - 1
+    )]
+    CoriolisFromMass {
+        /// 1-based index of the array (1 … 6).
+        index: usize,
+        /// Its Frobenius norm.
+        norm: f64,
     },
     /// The normalisation bound is outside (0, 2).
     #[error(

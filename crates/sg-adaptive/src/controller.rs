@@ -38,14 +38,16 @@
 //! [`Controller::step_lean`]; both give bit-identical τ.
 
 use crate::N_ADAPTIVE;
-use crate::config::{ConfigError, ControllerConfig, Robust};
+use crate::config::{ConfigError, ControllerConfig, CoriolisModel, Robust};
 use crate::quadratic::{Branch, Quadratic, Tau2, Tau2Rule, choose_tau2};
 use crate::regressor::{Psi, pack};
 use ab_model::{AbModel, InputModel, InputTerm, Sample, Staged};
+use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use vehicle_kinematics::{
-    Eta, KinematicsError, Matrix6, Nu, Tau, Vector6, j_inverse, j_matrix_and_inverse,
+    Eta, KinematicsError, Matrix6, Nu, Tau, Vector6, inertia::coriolis_from_mass_matrix, j_inverse,
+    j_matrix_and_inverse,
 };
 /// A sample of the reference path: η_r and η̇_r at one instant (NED).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -239,6 +241,7 @@ pub struct Settings {
     robust: Robust,
     // U(0): the centre of the leakage and of the projection.
     initial: [Matrix6; N_ADAPTIVE],
+    coriolis: CoriolisModel,
 }
 
 /// The evolving part of a controller: what one period moves forward.
@@ -406,6 +409,29 @@ impl Settings {
         g_hat
     }
 
+    /// The known part of Σ aᵢ Ĝ_{t_{n−i+1}} with [`CoriolisModel::FromMass`]:
+    /// −Σ aᵢ M⁻¹C_M(νᵢ)νᵢ, C_M of Theorem 3.2 from the given M (zero with
+    /// [`CoriolisModel::Adapted`]). `weights` as [`Psi`]'s: (aᵢ, packed sampleᵢ), newest first.
+    pub fn known_drift<'a>(
+        &self,
+        weights: impl Iterator<Item = (f64, &'a SVector<f64, 24>)>,
+    ) -> Vector6 {
+        if self.coriolis == CoriolisModel::Adapted {
+            return Vector6::zeros();
+        }
+        let mut c_nu = Vector6::zeros();
+        for (a, sample) in weights {
+            let nu = Nu::from_vector(sample.fixed_rows::<6>(0).into_owned());
+            c_nu += a * (coriolis_from_mass_matrix(&self.mass, &nu) * nu.as_vector());
+        }
+        -(self.m_inv * c_nu)
+    }
+
+    /// How the Coriolis term of Ĝ is obtained.
+    pub fn coriolis(&self) -> CoriolisModel {
+        self.coriolis
+    }
+
     /// τ₁ of (18) through the ν model (10): g M⁻¹τ₁ = −g K_v ṽ − ν_{r,n} + ν_{r,n+1} − Σ aᵢ Ĝ − P,
     /// with g and P the input gain and the past-input term of (10).
     pub fn tau1(
@@ -564,6 +590,7 @@ impl Controller {
                 gamma_effect,
                 robust: config.robust,
                 initial: r.initial,
+                coriolis: config.coriolis,
             },
             state: ControllerState {
                 u: r.initial,
@@ -764,7 +791,8 @@ impl Controller {
         let a1 = staged.a1();
         // 4. (19) and (18).
         let previous = self.state.pending.as_ref().map(|p| &p.psi);
-        let g_hat = s.estimate_g(&self.state.u, &psi, update.as_ref().zip(previous));
+        let g_hat = s.estimate_g(&self.state.u, &psi, update.as_ref().zip(previous))
+            + s.known_drift(staged.weights());
         let tau1 = s.tau1(&errors, &next, &g_hat, &input);
         // 5. (24)–(26), then (27)/(42).
         let contraction_v = s.velocity_contraction(&errors, input.gain);

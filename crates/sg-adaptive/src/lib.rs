@@ -65,7 +65,7 @@ pub mod regressor;
 
 /// The Adams-Bashforth model the controller predicts with (re-exported from `ab-model`).
 pub use ab_model;
-pub use config::{ConfigError, ControllerConfig, Gain, GammaSpec, Robust};
+pub use config::{ConfigError, ControllerConfig, CoriolisModel, Gain, GammaSpec, Robust};
 pub use controller::{
     ControlError, ControlOutput, Controller, ControllerState, Diagnostics, LeanOutput, Measurement,
     PathErrors, Pending, PredictedReference, ReferencePoint, Settings, Update,

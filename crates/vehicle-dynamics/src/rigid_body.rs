@@ -2,8 +2,7 @@
 //! symmetric inertia matrix, which gives both C_RB(ν) and C_A(ν) (paper eq 1; Fossen 2011 §3.3 and
 //! §6.3).
 
-use crate::math::{Matrix3, Matrix6, Vector3, block, skew};
-use crate::state::Nu;
+use crate::math::{Matrix3, Matrix6, Vector3, skew};
 
 /// M_RB for a rigid body of mass `m` with centre of gravity `r_g` (body frame, from the body
 /// origin) and inertia tensor `inertia_cg` about the CG (Fossen 2011 eq 3.44):
@@ -24,32 +23,15 @@ pub fn mass_matrix_rigid_body(m: f64, r_g: &Vector3, inertia_cg: &Matrix3) -> Ma
     out
 }
 
-/// The Coriolis–centripetal matrix of a symmetric inertia matrix M = [[M₁₁, M₁₂], [M₂₁, M₂₂]]
-/// (Fossen 2011 Theorem 3.2, eq 3.46; the same formula is eq 6.43 for added mass):
-///
-/// $$ C(\nu) = \begin{bmatrix} 0 & -S(M_{11}\nu_1 + M_{12}\nu_2) \\\\
-///    -S(M_{11}\nu_1 + M_{12}\nu_2) & -S(M_{21}\nu_1 + M_{22}\nu_2) \end{bmatrix} $$
-///
-/// It is valid for a full, coupled M; C(ν) is skew-symmetric, so νᵀC(ν)ν = 0 (Coriolis forces do
-/// no work), and it is linear in M and in ν. Applied to M_RB it gives C_RB(ν), to M_A it gives
-/// C_A(ν); the sum is `coriolis_from_mass_matrix(M_RB + M_A, ν)`.
-pub fn coriolis_from_mass_matrix(m: &Matrix6, nu: &Nu) -> Matrix6 {
-    let nu1 = nu.linear();
-    let nu2 = nu.angular();
-    let a = block(m, 0, 0) * nu1 + block(m, 0, 1) * nu2;
-    let b = block(m, 1, 0) * nu1 + block(m, 1, 1) * nu2;
-    let sa = skew(&a);
-    let sb = skew(&b);
-    let mut c = Matrix6::zeros();
-    c.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sa));
-    c.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-sa));
-    c.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-sb));
-    c
-}
+/// C(ν) of any symmetric inertia matrix (Fossen 2011 Theorem 3.2, eq 3.46): computable from M
+/// alone, so it lives in the parameter-free layer ([`vehicle_kinematics::inertia`]) where a
+/// controller that knows M may use it.
+pub use vehicle_kinematics::inertia::coriolis_from_mass_matrix;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state::Nu;
     use approx::assert_relative_eq;
 
     #[test]

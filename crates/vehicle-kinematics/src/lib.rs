@@ -22,6 +22,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod inertia;
 pub mod kinematics;
 pub mod math;
 pub mod regressors;
