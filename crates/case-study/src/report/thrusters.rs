@@ -92,7 +92,9 @@ pub fn variant(
     if speed != 1.0 {
         for seg in &mut spec.path.segments {
             match seg {
-                Segment::Hold { duration } | Segment::Move { duration, .. } => *duration /= speed,
+                Segment::Hold { duration }
+                | Segment::Move { duration, .. }
+                | Segment::Circle { duration, .. } => *duration /= speed,
                 Segment::Sway {
                     duration, period, ..
                 } => {
