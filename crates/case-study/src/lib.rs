@@ -11,6 +11,7 @@
 #![deny(missing_docs)]
 
 pub mod baselines;
+pub mod benchmark;
 pub mod montecarlo;
 pub mod output;
 pub mod plots;

@@ -484,6 +484,11 @@ pub struct ScenarioSpec {
     /// A constant water current ν_c in the body frame (m/s, rad/s), as in (2) (default: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current: Option<[f64; 6]>,
+    /// A constant water current fixed in the earth frame, V_c (NED, m/s): Fossen's irrotational
+    /// current, the body-frame ν_c = R(η)ᵀV_c turning with the vehicle (default: none; see
+    /// `vehicle_dynamics::Plant::earth_current`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub earth_current: Option<[f64; 3]>,
     /// Divergence limits.
     #[serde(default)]
     pub limits: Limits,
@@ -739,11 +744,14 @@ impl Scenario {
                         if !ok {
                             return Err(invalid(
                                 &format!("path.segments[{i}].{name}"),
-                                format!("must be finite{}, got {v}", match name {
-                                    "radius" => " and > 0",
-                                    "turns" => " and non-zero",
-                                    _ => "",
-                                }),
+                                format!(
+                                    "must be finite{}, got {v}",
+                                    match name {
+                                        "radius" => " and > 0",
+                                        "turns" => " and non-zero",
+                                        _ => "",
+                                    }
+                                ),
                             ));
                         }
                     }
@@ -785,6 +793,14 @@ impl Scenario {
             && c.iter().any(|x| !x.is_finite())
         {
             return Err(invalid("current", format!("non-finite entry in {c:?}")));
+        }
+        if let Some(c) = &spec.earth_current
+            && c.iter().any(|x| !x.is_finite())
+        {
+            return Err(invalid(
+                "earth_current",
+                format!("non-finite entry in {c:?}"),
+            ));
         }
         if let Some(e) = &spec.estimator {
             crate::simulate::FrontEnd::new(&spec, e, h)
@@ -1117,7 +1133,10 @@ mod tests {
     fn an_inward_orbit_faces_its_centre() {
         let r = circle_path(1.0, CircleHeading::Inward);
         let start = *r.at(0.0).eta.as_vector();
-        let c = [start[0] + 2.0 * start[5].cos(), start[1] + 2.0 * start[5].sin()];
+        let c = [
+            start[0] + 2.0 * start[5].cos(),
+            start[1] + 2.0 * start[5].sin(),
+        ];
         for k in 0..50 {
             let t = 2.0 + 1.2 * f64::from(k);
             let e = *r.at(t).eta.as_vector();
@@ -1139,6 +1158,9 @@ mod tests {
         });
         let e = Scenario::from_spec(spec, "test", None).expect_err("refused");
         let text = e.to_string();
-        assert!(text.contains("segments[10].radius") && text.contains("-1"), "{text}");
+        assert!(
+            text.contains("segments[10].radius") && text.contains("-1"),
+            "{text}"
+        );
     }
 }

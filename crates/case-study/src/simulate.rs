@@ -318,7 +318,12 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let spec = &scenario.spec;
     let h = law.period();
     let current = Constant(spec.current.map_or_else(Vector6::zeros, Vector6::from));
-    let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current);
+    let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current).with_earth_current(
+        spec.earth_current.map_or_else(
+            vehicle_dynamics::Vector3::zeros,
+            vehicle_dynamics::Vector3::from,
+        ),
+    );
     let mut sensors = spec.sensors.as_ref().map(SensorSuite::new);
     let mut front_end = match spec
         .estimator

@@ -13,6 +13,7 @@
 
 use crate::disturbance::{TimeFunction, Zero};
 use crate::kinematics::{KinematicsError, rotation_and_attitude_transform};
+use crate::math::Vector3;
 use crate::state::{State, Tau};
 use crate::vehicle::VehicleModel;
 use nalgebra::SVector;
@@ -26,6 +27,11 @@ pub struct Plant<V, Tc = Zero, Vc = Zero> {
     pub tau_c: Tc,
     /// The velocity disturbance ν_c(t) of eq (2), body frame.
     pub nu_c: Vc,
+    /// A constant water current V_c fixed in the earth frame (NED, m/s): η̇ = J(η)(ν + ν_c) +
+    /// [V_c; 0], i.e. (2) with the body-frame ν_c = R(η)ᵀV_c that turns as the vehicle turns.
+    /// With ν the velocity relative to the water this is Fossen's model of an irrotational,
+    /// constant current (Fossen 2011 §10.3, Property 10.1). Default zero.
+    pub earth_current: Vector3,
 }
 
 impl<V: VehicleModel> Plant<V> {
@@ -35,6 +41,7 @@ impl<V: VehicleModel> Plant<V> {
             vehicle,
             tau_c: Zero,
             nu_c: Zero,
+            earth_current: Vector3::zeros(),
         }
     }
 }
@@ -46,7 +53,16 @@ impl<V: VehicleModel, Tc: TimeFunction, Vc: TimeFunction> Plant<V, Tc, Vc> {
             vehicle,
             tau_c,
             nu_c,
+            earth_current: Vector3::zeros(),
         }
+    }
+
+    /// The same plant in a constant earth-fixed current V_c (NED, m/s; see
+    /// [`Plant::earth_current`]).
+    #[must_use]
+    pub fn with_earth_current(mut self, current: Vector3) -> Self {
+        self.earth_current = current;
+        self
     }
 
     /// [η̇; ν̇] at time `t`, state `x` and control force `tau` (eqs 1–2).
@@ -61,10 +77,10 @@ impl<V: VehicleModel, Tc: TimeFunction, Vc: TimeFunction> Plant<V, Tc, Vc> {
     ) -> Result<SVector<f64, 12>, KinematicsError> {
         let (r, t_att) = rotation_and_attitude_transform(&x.eta)?;
         let nu_k = x.nu.as_vector() + self.nu_c.value(t);
-        let lin = r * nu_k.fixed_rows::<3>(0);
+        let lin = r * nu_k.fixed_rows::<3>(0) + self.earth_current;
         let ang = t_att * nu_k.fixed_rows::<3>(3);
         // k(η) = R_zyxᵀ e₃: the last row of R.
-        let k = crate::math::Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]);
+        let k = Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]);
         let tau_total = tau.as_vector() + self.tau_c.value(t);
         let nu_dot = self
             .vehicle

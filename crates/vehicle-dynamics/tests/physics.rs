@@ -288,3 +288,44 @@ proptest! {
         }
     }
 }
+
+/// An earth-fixed current carries a vehicle at rest in the water (ν = 0, the restoring force held
+/// by τ = g(η)) at exactly V_c over ground, whatever its heading — and, for a fixed attitude, is
+/// the body-frame ν_c = R(η)ᵀV_c of eq (2).
+#[test]
+fn an_earth_fixed_current_carries_a_vehicle_at_rest_in_the_water_at_the_current() {
+    let vehicle =
+        Vehicle::from_file(common::fixtures_dir().join("bluerov2_heavy_vonbenzon2022.ron"))
+            .expect("fixture loads");
+    let current = vehicle_dynamics::Vector3::new(0.3, -0.2, 0.05);
+    let plant = Plant::new(&vehicle).with_earth_current(current);
+    for psi in [0.0, 1.0, 2.5, -2.0] {
+        let eta = Eta::new(1.0, 2.0, 5.0, 0.0, 0.0, psi);
+        let x = State::new(eta, Nu::zeros());
+        let tau = Tau::from_vector(vehicle.restoring(&eta));
+        let y = rk4_substeps(plant.right_hand_side(&tau), 0.0, &x.to_vector(), 10.0, 200)
+            .expect("integrates");
+        let moved = State::from_vector(&y);
+        let d = moved.eta.as_vector() - eta.as_vector();
+        assert!(
+            (d.fixed_rows::<3>(0) - current * 10.0).amax() < 1e-9,
+            "ψ = {psi}: {d}"
+        );
+        assert!(d.fixed_rows::<3>(3).amax() < 1e-12);
+        assert!(moved.nu.as_vector().amax() < 1e-12);
+        // The same as the body-frame ν_c of (2) at this attitude.
+        let r = vehicle_dynamics::kinematics::rotation_and_attitude_transform(&eta)
+            .expect("regular")
+            .0;
+        let nu_c = r.transpose() * current;
+        let body = Plant::with_disturbances(
+            &vehicle,
+            vehicle_dynamics::Zero,
+            vehicle_dynamics::Constant(Vector6::new(nu_c[0], nu_c[1], nu_c[2], 0.0, 0.0, 0.0)),
+        );
+        let state = State::new(eta, Nu::new(0.1, -0.1, 0.2, 0.01, 0.02, 0.03));
+        let a = plant.derivative(0.0, &state, &tau).expect("regular");
+        let b = body.derivative(0.0, &state, &tau).expect("regular");
+        assert!((a - b).amax() < 1e-14, "{a} vs {b}");
+    }
+}

@@ -204,7 +204,7 @@ pub(crate) fn read_rows(
 }
 
 /// The perturbed plant and the controller's M of run `index`.
-fn perturbed(
+pub(crate) fn perturbed(
     base: &Scenario,
     spec: &SweepSpec,
     factors: &[f64],

@@ -2,15 +2,15 @@
 //! (h, s) grid, noise, a second vehicle, branch statistics, identifiability.
 
 use super::identifiability::{Identifiability, identifiability};
-use crate::baselines::{PidLaw, ideal_estimates};
+use crate::baselines::{NominalSource, PidGains, PidLaw, ideal_estimates, nominal_model};
 use crate::scenario::{NoiseSpec, Scenario, VehicleSource};
 use crate::simulate::{RunOptions, RunResult, run_config, run_law};
 use crate::summary::{Summary, summarise};
 use ab_sampled::AbCoefficients;
 use serde::Serialize;
 use sg_adaptive::{ControllerConfig, Gain, GammaSpec, Tau2Rule};
+use vehicle_dynamics::VehicleModel;
 use vehicle_dynamics::params::Matrix6Spec;
-use vehicle_dynamics::{Vehicle, VehicleModel};
 
 /// One row of a comparison table.
 #[derive(Clone, Debug, Serialize)]
@@ -65,14 +65,6 @@ pub struct Studies {
     pub skipped: Vec<String>,
 }
 
-fn builtin(name: &str) -> Result<Vehicle, String> {
-    let (_, text) = crate::scenario::BUILTIN_VEHICLES
-        .iter()
-        .find(|(n, _)| *n == name)
-        .ok_or_else(|| format!("no builtin vehicle {name}"))?;
-    Vehicle::from_ron_str(text, name).map_err(|e| e.to_string())
-}
-
 pub(crate) fn row(name: &str, run: &RunResult, band: f64) -> Row {
     Row {
         name: name.to_owned(),
@@ -118,7 +110,13 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     };
 
     // Baselines.
-    let nominal = builtin("bluerov2_heavy_wu2018")?;
+    // The scenario's vehicle's nominal model: the other published set, or the plant perturbed.
+    let nominal_model = nominal_model(&scenario.vehicle)?;
+    let nominal = nominal_model.vehicle.clone();
+    let nominal_name = match &nominal_model.source {
+        NominalSource::Published(_) => nominal.name().to_owned(),
+        NominalSource::Perturbed => "the plant perturbed".to_owned(),
+    };
     let mut fixed = cfg.clone();
     fixed.gamma = GammaSpec::off();
     fixed.initial_estimates = Some(
@@ -127,7 +125,16 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             .map(Matrix6Spec::from_matrix)
             .collect(),
     );
-    let mut pid = PidLaw::new(nominal.clone(), cfg.period, 3.0, 1.0);
+    let mut pid = PidLaw::new(
+        &nominal,
+        *nominal.mass_matrix(),
+        cfg.period,
+        &PidGains {
+            omega: 3.0,
+            zeta: 1.0,
+            integral: 0.3,
+        },
+    )?;
     let mut small_h = cfg.clone();
     small_h.period = 0.01;
     small_h.gamma = cfg.gamma.scaled((cfg.period / 0.01).powi(2));
@@ -139,12 +146,14 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     );
     collect.push(
         &mut baselines,
-        "(a) same structure, fixed nominal parameters (Wu 2018: M and U*)",
+        &format!("(a) same structure, fixed nominal parameters ({nominal_name}: M and U*)"),
         go(&fixed, nominal.mass_matrix()),
     );
     collect.push(
         &mut baselines,
-        "(b) PID + restoring compensation (nominal M, g: Wu 2018; ω = 3 rad/s, ζ = 1)",
+        &format!(
+            "(b) PID + restoring compensation (nominal M, g: {nominal_name}; ω = 3 rad/s, ζ = 1)"
+        ),
         Ok(run_law(scenario, &mut pid, RunOptions::default())),
     );
     collect.push(
