@@ -318,12 +318,12 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let spec = &scenario.spec;
     let h = law.period();
     let current = Constant(spec.current.map_or_else(Vector6::zeros, Vector6::from));
-    let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current).with_earth_current(
-        spec.earth_current.map_or_else(
-            vehicle_dynamics::Vector3::zeros,
-            vehicle_dynamics::Vector3::from,
-        ),
+    let v_c = spec.earth_current.map_or_else(
+        vehicle_dynamics::Vector3::zeros,
+        vehicle_dynamics::Vector3::from,
     );
+    let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current).with_earth_current(v_c);
+    let earth_current = Vector6::new(v_c[0], v_c[1], v_c[2], 0.0, 0.0, 0.0);
     let mut sensors = spec.sensors.as_ref().map(SensorSuite::new);
     let mut front_end = match spec
         .estimator
@@ -417,13 +417,23 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
             Ok(j) => j,
             Err(e) => return diverged(t, e.to_string(), records, thrust_records),
         };
+        // What the sensors see: with an earth-fixed current the velocity sensors (a DVL in
+        // bottom lock) measure the velocity over ground, ν + R(η)ᵀV_c = ν + [J⁻¹(η)[V_c; 0]]₁…₃.
+        let seen = if earth_current == Vector6::zeros() {
+            x
+        } else {
+            State::new(
+                x.eta,
+                Nu::from_vector(x.nu.as_vector() + j_inv * earth_current),
+            )
+        };
         let mut measurement = Measurement {
-            eta: x.eta,
-            nu: x.nu,
+            eta: seen.eta,
+            nu: seen.nu,
         };
         if let (Some(noise), Some(rng)) = (&spec.noise, rng.as_mut()) {
-            let mut e = *x.eta.as_vector();
-            let mut v = *x.nu.as_vector();
+            let mut e = *seen.eta.as_vector();
+            let mut v = *seen.nu.as_vector();
             for i in 0..6 {
                 let a: f64 = rng.sample(StandardNormal);
                 let b: f64 = rng.sample(StandardNormal);
@@ -437,7 +447,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         }
         let mut reading = None;
         if let Some(s) = sensors.as_mut() {
-            let r = s.read(t, &x, h);
+            let r = s.read(t, &seen, h);
             measurement = Measurement {
                 eta: r.eta,
                 nu: r.nu,

@@ -23,15 +23,17 @@ pub struct SmcGains {
 }
 
 impl SmcGains {
-    /// The benchmark's rule for a bandwidth ω: λ = ω, K = 2ω, γ = 5, φ = 0.05 m/s and
-    /// 0.05 rad/s, k̂ ≤ 2 m/s².
+    /// The benchmark's rule for a bandwidth ω: λ = ω, K = 2ω, γ = 5, k̂ ≤ 1 (m/s², rad/s²) and
+    /// the boundary layer φ = k_max/K, so that inside it the switch at most doubles the linear
+    /// gain (a layer thinner than k_max·h makes the sampled switch chatter).
     pub fn from_bandwidth(omega: f64) -> Self {
+        let (k, k_max) = (2.0 * omega, 1.0);
         Self {
             lambda: omega,
-            k: 2.0 * omega,
+            k,
             gamma: 5.0,
-            boundary: [0.05; 6],
-            k_max: 2.0,
+            boundary: [k_max / k; 6],
+            k_max,
         }
     }
 

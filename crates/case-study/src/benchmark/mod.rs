@@ -1,0 +1,656 @@
+//! The back-to-back benchmark: the speed-gradient controller against the controllers the field
+//! ships ([`crate::baselines`]) on the same vehicle, trajectories and conditions, every
+//! controller tuned by one written procedure ([`tune`]), one table out ([`output`]).
+//!
+//! Every controller is given the same information, the vehicle's **nominal** model
+//! ([`crate::baselines::nominal_model`]: the other published parameter set, or the plant
+//! perturbed), and uses what its design needs of it: the speed-gradient laws its M only, the
+//! cascade PID the diagonal of M for its gain scaling, the PID and the sliding mode M and g(η),
+//! computed torque all of it. Conditions ([`Condition`]): the nominal plant; Monte Carlo
+//! parameter uncertainty (the same draws for every controller); T200 thrusters at 16 V;
+//! typical sensor noise behind the same kinematic estimator; an error in the M each is given
+//! (one row at a stated factor, and the tolerated range over a grid).
+//!
+//! `cargo run --release -p case-study --bin benchmark` runs it (`--help` lists the options).
+
+pub mod output;
+mod spec;
+pub mod tune;
+
+pub use spec::{
+    BenchmarkSpec, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, LawGains, SgGains,
+    Trajectory, TunedLaw, TuningCost,
+};
+
+use crate::baselines::{
+    AdaptiveSmc, CascadePid, ComputedTorque, NominalModel, PidLaw, nominal_model,
+};
+use crate::montecarlo::SweepSpec;
+use crate::scenario::{Scenario, ScenarioSpec};
+use crate::simulate::{ControlLaw, Outcome, RunOptions, RunResult, SgLaw, run_law};
+use rayon::prelude::*;
+use serde::Serialize;
+use sg_adaptive::{Controller, CoriolisModel, Gain};
+use std::path::Path;
+use vehicle_dynamics::thrusters::ThrusterLayout;
+use vehicle_dynamics::{Matrix6, Vector6, VehicleModel};
+
+/// The condition of a row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum Condition {
+    /// The nominal plant, ideal actuation and measurement.
+    Nominal,
+    /// Monte Carlo parameter uncertainty (the spec's `runs` draws).
+    Uncertain,
+    /// The spec's thrusters (T200 at 16 V), the exact allocator.
+    Thrusters,
+    /// The spec's sensors behind the spec's estimator.
+    Noisy,
+    /// The M each controller is given multiplied by the spec's `mass_error_row`.
+    MassError,
+}
+
+impl Condition {
+    /// Every condition, in table order.
+    pub const ALL: [Self; 5] = [
+        Self::Nominal,
+        Self::Uncertain,
+        Self::Thrusters,
+        Self::Noisy,
+        Self::MassError,
+    ];
+    /// The table's name.
+    pub fn label(&self, spec: &BenchmarkSpec) -> String {
+        match self {
+            Self::Nominal => "nominal".into(),
+            Self::Uncertain => format!("uncertain ({} runs)", spec.runs),
+            Self::Thrusters => "thrusters".into(),
+            Self::Noisy => "noisy sensors".into(),
+            Self::MassError => format!("M × {}", spec.mass_error_row),
+        }
+    }
+}
+
+/// The figures of merit of one run (over t ≥ the spec's `warmup`, energy over the whole run).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// `None` when the path was flown; otherwise when and why the run stopped.
+    pub diverged: Option<(f64, String)>,
+    /// RMS of the position error (m).
+    pub rmse_position: f64,
+    /// RMS of the attitude error (rad).
+    pub rmse_attitude: f64,
+    /// max ‖η̃‖ (the paper's norm, m and rad together).
+    pub max_error: f64,
+    /// ∫‖τ‖² dt of the commanded τ (N² s).
+    pub energy: f64,
+    /// RMS thrust per thruster (N): the thrusters' own with thrusters, otherwise the
+    /// pseudo-inverse thrust the commanded τ would need from the same eight.
+    pub rms_thrust: f64,
+    /// Fraction of periods with a thruster at its limit (with thrusters) or whose pseudo-inverse
+    /// thrust would exceed the T200 16 V limits (otherwise).
+    pub saturated: f64,
+}
+
+impl Metrics {
+    /// Whether the run flew the path.
+    pub fn completed(&self) -> bool {
+        self.diverged.is_none()
+    }
+
+    /// The tuning cost: RMS position error + 1 m/rad × RMS attitude error; ∞ for a run that
+    /// diverged.
+    pub fn cost(&self) -> f64 {
+        if self.completed() {
+            self.rmse_position + self.rmse_attitude
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The figures of merit of a run.
+pub fn metrics(run: &RunResult, warmup: f64, layout: &ThrusterLayout) -> Metrics {
+    let h = run.h;
+    let window: Vec<_> = run.records.iter().filter(|r| r.t >= warmup).collect();
+    let n = window.len().max(1) as f64;
+    let (mut pos, mut att, mut max_error) = (0.0, 0.0, 0.0f64);
+    for r in &window {
+        let e = Vector6::from(r.eta) - Vector6::from(r.eta_r);
+        pos += e.fixed_rows::<3>(0).norm_squared();
+        att += e.fixed_rows::<3>(3).norm_squared();
+        max_error = max_error.max(r.eta_err);
+    }
+    let (rmse_position, rmse_attitude) = if window.is_empty() {
+        max_error = f64::NAN;
+        (f64::NAN, f64::NAN)
+    } else {
+        ((pos / n).sqrt(), (att / n).sqrt())
+    };
+    let energy = run
+        .records
+        .iter()
+        .map(|r| Vector6::from(r.tau).norm_squared() * h)
+        .sum();
+    let (rms_thrust, saturated) = if run.actuation.is_empty() {
+        let (mut sq, mut over) = (0.0, 0usize);
+        let k = layout.len();
+        for r in &run.records {
+            let f = layout.pseudo_inverse_times(&Vector6::from(r.tau));
+            let mut exceeds = false;
+            for i in 0..k {
+                sq += f[i] * f[i];
+                exceeds |= f[i] > layout.upper()[i] || f[i] < layout.lower()[i];
+            }
+            over += usize::from(exceeds);
+        }
+        let periods = run.records.len().max(1) as f64;
+        ((sq / (periods * k as f64)).sqrt(), over as f64 / periods)
+    } else {
+        let k = run.thrusters.max(1);
+        let sq: f64 = run
+            .actuation
+            .iter()
+            .map(|a| a.thrust[..k].iter().map(|f| f * f).sum::<f64>())
+            .sum();
+        let periods = run.actuation.len() as f64;
+        let limited = run.actuation.iter().filter(|a| a.at_limit != 0).count();
+        ((sq / (periods * k as f64)).sqrt(), limited as f64 / periods)
+    };
+    Metrics {
+        diverged: match &run.outcome {
+            Outcome::Completed => None,
+            Outcome::Diverged { t, cause } => Some((*t, cause.clone())),
+        },
+        rmse_position,
+        rmse_attitude,
+        max_error,
+        energy,
+        rms_thrust,
+        saturated,
+    }
+}
+
+/// Everything a benchmark run needs, validated: the scenarios of each trajectory and condition,
+/// the nominal model, the thrusters the metrics refer to.
+#[derive(Debug)]
+pub struct Prepared {
+    /// The spec.
+    pub spec: BenchmarkSpec,
+    /// The gains.
+    pub gains: Gains,
+    /// The nominal model every controller is given.
+    pub nominal: NominalModel,
+    /// Per trajectory: the nominal, thruster-limited and noisy scenarios.
+    pub scenarios: Vec<[Scenario; 3]>,
+    /// The T200 layout the metrics of ideal runs refer to.
+    pub layout: ThrusterLayout,
+    /// The Monte Carlo draws' spec.
+    pub sweep: SweepSpec,
+}
+
+/// The scenario of one trajectory under a condition (`thrusters`, `noisy`).
+///
+/// # Errors
+/// An invalid combination, with the field.
+pub fn trajectory_scenario(
+    spec: &BenchmarkSpec,
+    trajectory: &Trajectory,
+    thrusters: bool,
+    noisy: bool,
+    base: Option<&Path>,
+) -> Result<Scenario, String> {
+    let mut s: ScenarioSpec = Scenario::paper().map_err(|e| e.to_string())?.spec;
+    s.name = format!("{}: {}", spec.name, trajectory.name);
+    s.vehicle = spec.vehicle.clone();
+    s.controller = spec.sg.clone();
+    s.path = trajectory.path.clone();
+    s.initial_offset = trajectory.initial_offset;
+    s.earth_current = trajectory.current;
+    if let Some(plant) = spec.plant {
+        s.plant = plant;
+    }
+    if thrusters {
+        s.actuators = Some(spec.thrusters.clone());
+    }
+    if noisy {
+        s.sensors = Some(spec.sensors.clone());
+        s.estimator = Some(spec.estimator.clone());
+    }
+    Scenario::from_spec(
+        s,
+        &format!("benchmark trajectory `{}`", trajectory.name),
+        base,
+    )
+    .map_err(|e| e.to_string())
+}
+
+impl Prepared {
+    /// Validates the spec and the gains and builds every scenario. Nothing has run.
+    ///
+    /// # Errors
+    /// What is wrong, naming the field.
+    pub fn new(spec: BenchmarkSpec, gains: Gains, base: Option<&Path>) -> Result<Self, String> {
+        spec.validate()?;
+        gains.validate()?;
+        let mut scenarios = Vec::with_capacity(spec.trajectories.len());
+        for t in &spec.trajectories {
+            scenarios.push([
+                trajectory_scenario(&spec, t, false, false, base)?,
+                trajectory_scenario(&spec, t, true, false, base)?,
+                trajectory_scenario(&spec, t, false, true, base)?,
+            ]);
+        }
+        let plant = &scenarios[0][0].vehicle;
+        let nominal = nominal_model(plant)?;
+        let layout = scenarios[0][1]
+            .actuation
+            .as_ref()
+            .map(|a| a.layout.clone())
+            .ok_or("the benchmark's vehicle has no thrusters: `thrusters` needs them")?;
+        let sweep = SweepSpec {
+            uncertainty: spec.uncertainty.clone(),
+            runs: spec.runs,
+            seed: spec.seed,
+            plant: spec.plant.unwrap_or_default(),
+            ..SweepSpec::paper()
+        };
+        Ok(Self {
+            spec,
+            gains,
+            nominal,
+            scenarios,
+            layout,
+            sweep,
+        })
+    }
+
+    /// The law of `kind` with its gains, the nominal model and the M it is given (the nominal
+    /// M × `mass_factor`).
+    ///
+    /// # Errors
+    /// Invalid gains.
+    pub fn law(
+        &self,
+        kind: ControllerKind,
+        mass_factor: f64,
+    ) -> Result<Box<dyn ControlLaw>, String> {
+        let gains = self.gains.of(kind)?;
+        let nominal = &self.nominal.vehicle;
+        let mass: Matrix6 = nominal.mass_matrix() * mass_factor;
+        let h = self.spec.sg.period;
+        build_law(kind, &gains, nominal, &mass, &self.spec.sg, h)
+    }
+}
+
+/// The law of `kind` with `gains`, a nominal vehicle (for the baselines' D and g), the M it is
+/// given and the speed-gradient base configuration (Γ, order, h).
+///
+/// # Errors
+/// Invalid gains, or gains of another controller.
+pub fn build_law(
+    kind: ControllerKind,
+    gains: &LawGains,
+    nominal: &vehicle_dynamics::Vehicle,
+    mass: &Matrix6,
+    sg: &sg_adaptive::ControllerConfig,
+    h: f64,
+) -> Result<Box<dyn ControlLaw>, String> {
+    let wrong = || format!("{}: gains of another controller: {gains:?}", kind.label());
+    Ok(match (kind, gains) {
+        (
+            ControllerKind::SgPaper
+            | ControllerKind::SgRobust
+            | ControllerKind::SgFromMass
+            | ControllerKind::SgFast,
+            LawGains::SpeedGradient(g),
+        ) => {
+            let mut c = sg.clone();
+            c.k_p = Gain::Scalar(g.k_p);
+            c.k_v = Gain::Scalar(g.k_v);
+            if kind == ControllerKind::SgRobust {
+                c.robust.leakage = BEST_LEAKAGE;
+            }
+            if kind == ControllerKind::SgFromMass {
+                c.coriolis = CoriolisModel::FromMass;
+            }
+            if kind == ControllerKind::SgFast {
+                c.period = FAST_PERIOD;
+                c.gamma = sg.gamma.scaled((sg.period / FAST_PERIOD).powi(2));
+            }
+            let controller = Controller::new(&c, mass).map_err(|e| e.to_string())?;
+            Box::new(SgLaw::lean(controller))
+        }
+        (ControllerKind::CascadePid, LawGains::Cascade(g)) => {
+            Box::new(CascadePid::new(mass, h, g)?)
+        }
+        (ControllerKind::PidRestoring, LawGains::Pid(g)) => {
+            Box::new(PidLaw::new(nominal, *mass, h, g)?)
+        }
+        (ControllerKind::ComputedTorque, LawGains::Pid(g)) => {
+            Box::new(ComputedTorque::new(nominal, *mass, h, g)?)
+        }
+        (ControllerKind::AdaptiveSmc, LawGains::SlidingMode(g)) => {
+            Box::new(AdaptiveSmc::new(nominal, *mass, h, g)?)
+        }
+        _ => return Err(wrong()),
+    })
+}
+
+/// The σ-modification of [`ControllerKind::SgRobust`] (1/s): the sensor study's recommendation.
+pub const BEST_LEAKAGE: f64 = 0.01;
+
+/// The period of the continuous-time analogue (s).
+pub const FAST_PERIOD: f64 = 0.01;
+
+/// One job of the benchmark.
+#[derive(Clone, Copy, Debug)]
+enum Job {
+    Single { condition: usize },
+    Mass { factor: usize },
+    Draw { index: u64 },
+}
+
+/// A row of the table: one controller, trajectory and condition.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// The trajectory's name.
+    pub trajectory: String,
+    /// The condition.
+    pub condition: Condition,
+    /// Runs behind the row (1, or the Monte Carlo runs).
+    pub runs: usize,
+    /// Runs that flew the path.
+    pub completed: usize,
+    /// The metrics: of the run, or over the completed Monte Carlo runs (medians; max ‖η̃‖: the
+    /// 95th percentile). NaN when no run completed.
+    pub metrics: Metrics,
+}
+
+/// The tolerated range of the M factor of one controller on one trajectory.
+#[derive(Clone, Debug, Serialize)]
+pub struct MassRange {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// The trajectory's name.
+    pub trajectory: String,
+    /// The smallest and largest factor of the contiguous run of tolerated factors around 1
+    /// (None: the nominal M itself is not tolerated).
+    pub range: Option<(f64, f64)>,
+    /// Every factor tried, with its position RMSE (∞ when diverged).
+    pub tried: Vec<(f64, f64)>,
+}
+
+/// (t, ‖η̃(t)‖) of one run, for a figure.
+pub type Trace = Vec<(f64, f64)>;
+
+/// What a benchmark run produced.
+#[derive(Debug)]
+pub struct BenchmarkResult {
+    /// The table's rows, controller × trajectory × condition.
+    pub rows: Vec<Row>,
+    /// The M ranges.
+    pub mass_ranges: Vec<MassRange>,
+    /// ‖η̃(t)‖ of each controller on each trajectory, nominal and with thrusters (for the
+    /// figures): `[trajectory][controller] = (nominal, thrusters)`, sampled at 0.1 s.
+    pub traces: Vec<Vec<(Trace, Trace)>>,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Runs made.
+    pub total_runs: usize,
+}
+
+fn trace(run: &RunResult) -> Trace {
+    let every = ((0.1 / run.h).round() as usize).max(1);
+    run.records
+        .iter()
+        .step_by(every)
+        .map(|r| (r.t, r.eta_err))
+        .collect()
+}
+
+fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let i = ((v.len() - 1) as f64 * q).round() as usize;
+    v[i]
+}
+
+/// The Monte Carlo row from its runs' metrics.
+fn aggregate(all: &[Metrics]) -> (usize, Metrics) {
+    let ok: Vec<_> = all.iter().filter(|m| m.completed()).collect();
+    let median = |f: fn(&Metrics) -> f64| quantile(ok.iter().map(|m| f(m)).collect(), 0.5);
+    let first_failure = all
+        .iter()
+        .filter_map(|m| m.diverged.clone())
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    (
+        ok.len(),
+        Metrics {
+            diverged: if ok.is_empty() { first_failure } else { None },
+            rmse_position: median(|m| m.rmse_position),
+            rmse_attitude: median(|m| m.rmse_attitude),
+            max_error: quantile(ok.iter().map(|m| m.max_error).collect(), 0.95),
+            energy: median(|m| m.energy),
+            rms_thrust: median(|m| m.rms_thrust),
+            saturated: median(|m| m.saturated),
+        },
+    )
+}
+
+/// Runs one job (never panics: a panicking run is a diverged one).
+fn run_job(
+    p: &Prepared,
+    kind: ControllerKind,
+    traj: usize,
+    job: Job,
+) -> (Metrics, Option<RunResult>) {
+    let spec = &p.spec;
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let (scenario, factor) = match job {
+            Job::Single { condition } => {
+                let s = match Condition::ALL[condition] {
+                    Condition::Thrusters => p.scenarios[traj][1].clone(),
+                    Condition::Noisy => p.scenarios[traj][2].clone(),
+                    _ => p.scenarios[traj][0].clone(),
+                };
+                let f = if Condition::ALL[condition] == Condition::MassError {
+                    spec.mass_error_row
+                } else {
+                    1.0
+                };
+                (s, f)
+            }
+            Job::Mass { factor } => (p.scenarios[traj][0].clone(), spec.mass_errors[factor]),
+            Job::Draw { index } => {
+                let factors = p.sweep.sample(p.sweep.seed, index);
+                let s = crate::montecarlo::run::perturbed(
+                    &p.scenarios[traj][0],
+                    &p.sweep,
+                    &factors,
+                    index,
+                )
+                .map_err(|e| e.to_string())?;
+                (s, 1.0)
+            }
+        };
+        let mut scenario = scenario;
+        if kind == ControllerKind::SgFast
+            && let Some(plant) = spec.fast_plant
+        {
+            scenario.spec.plant = plant;
+        }
+        let mut law = p.law(kind, factor)?;
+        let run = run_law(
+            &scenario,
+            law.as_mut(),
+            RunOptions {
+                lean: true,
+                ..RunOptions::default()
+            },
+        );
+        Ok::<_, String>(run)
+    }));
+    let failed = |cause: String| Metrics {
+        diverged: Some((crate::simulate::last_time(), cause)),
+        rmse_position: f64::NAN,
+        rmse_attitude: f64::NAN,
+        max_error: f64::NAN,
+        energy: f64::NAN,
+        rms_thrust: f64::NAN,
+        saturated: f64::NAN,
+    };
+    match result {
+        Ok(Ok(run)) => (metrics(&run, spec.warmup, &p.layout), Some(run)),
+        Ok(Err(cause)) => (failed(cause), None),
+        Err(_) => (failed("panic".into()), None),
+    }
+}
+
+/// Runs the benchmark on `threads` worker threads (0: all cores). Deterministic: the same spec
+/// and gains give the same table for any thread count.
+///
+/// # Errors
+/// The thread pool cannot be built.
+pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
+    let start = std::time::Instant::now();
+    let spec = &p.spec;
+    let kinds = &spec.controllers;
+    let mut jobs = Vec::new();
+    for (k, kind) in kinds.iter().enumerate() {
+        for traj in 0..spec.trajectories.len() {
+            for c in 0..Condition::ALL.len() {
+                if Condition::ALL[c] != Condition::Uncertain {
+                    jobs.push((k, *kind, traj, Job::Single { condition: c }));
+                }
+            }
+            for f in 0..spec.mass_errors.len() {
+                jobs.push((k, *kind, traj, Job::Mass { factor: f }));
+            }
+            for i in 0..spec.runs as u64 {
+                jobs.push((k, *kind, traj, Job::Draw { index: i }));
+            }
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let results: Vec<(Metrics, Option<Trace>)> = pool.install(|| {
+        jobs.par_iter()
+            .map(|(_, kind, traj, job)| {
+                let (m, run) = run_job(p, *kind, *traj, *job);
+                let keep = matches!(job, Job::Single { condition } if matches!(Condition::ALL[*condition], Condition::Nominal | Condition::Thrusters));
+                (m, if keep { run.as_ref().map(trace) } else { None })
+            })
+            .collect()
+    });
+    let total_runs = jobs.len();
+    let mut rows = Vec::new();
+    let mut mass_ranges = Vec::new();
+    let mut traces = vec![vec![(Vec::new(), Vec::new()); kinds.len()]; spec.trajectories.len()];
+    let mut i = 0;
+    for (k, kind) in kinds.iter().enumerate() {
+        for (traj, t) in spec.trajectories.iter().enumerate() {
+            let mut singles = Vec::new();
+            for c in 0..Condition::ALL.len() {
+                if Condition::ALL[c] != Condition::Uncertain {
+                    let (m, tr) = &results[i];
+                    match Condition::ALL[c] {
+                        Condition::Nominal => traces[traj][k].0 = tr.clone().unwrap_or_default(),
+                        Condition::Thrusters => traces[traj][k].1 = tr.clone().unwrap_or_default(),
+                        _ => {}
+                    }
+                    singles.push((Condition::ALL[c], m.clone()));
+                    i += 1;
+                }
+            }
+            let mass: Vec<_> = results[i..i + spec.mass_errors.len()]
+                .iter()
+                .map(|r| r.0.clone())
+                .collect();
+            i += spec.mass_errors.len();
+            let draws: Vec<_> = results[i..i + spec.runs]
+                .iter()
+                .map(|r| r.0.clone())
+                .collect();
+            i += spec.runs;
+            for c in Condition::ALL {
+                let (runs, completed, metrics) = if c == Condition::Uncertain {
+                    let (ok, m) = aggregate(&draws);
+                    (spec.runs, ok, m)
+                } else {
+                    let m = singles
+                        .iter()
+                        .find(|(cc, _)| *cc == c)
+                        .map(|(_, m)| m.clone())
+                        .ok_or("internal: a condition without its run")?;
+                    (1, usize::from(m.completed()), m)
+                };
+                rows.push(Row {
+                    controller: *kind,
+                    trajectory: t.name.clone(),
+                    condition: c,
+                    runs,
+                    completed,
+                    metrics,
+                });
+            }
+            mass_ranges.push(mass_range(spec, *kind, &t.name, &mass));
+        }
+    }
+    Ok(BenchmarkResult {
+        rows,
+        mass_ranges,
+        traces,
+        seconds: start.elapsed().as_secs_f64(),
+        total_runs,
+    })
+}
+
+/// The contiguous run of tolerated factors around 1 (tolerated: flew the path with a position
+/// RMSE ≤ the spec's `tolerance`).
+fn mass_range(spec: &BenchmarkSpec, kind: ControllerKind, name: &str, m: &[Metrics]) -> MassRange {
+    let mut tried: Vec<(f64, f64)> = spec
+        .mass_errors
+        .iter()
+        .zip(m)
+        .map(|(f, m)| {
+            (
+                *f,
+                if m.completed() {
+                    m.rmse_position
+                } else {
+                    f64::INFINITY
+                },
+            )
+        })
+        .collect();
+    tried.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let ok = |e: f64| e <= spec.tolerance;
+    let range = tried
+        .iter()
+        .position(|(f, _)| (*f - 1.0).abs() < 1e-12)
+        .filter(|&i| ok(tried[i].1))
+        .map(|one| {
+            let mut lo = one;
+            while lo > 0 && ok(tried[lo - 1].1) {
+                lo -= 1;
+            }
+            let mut hi = one;
+            while hi + 1 < tried.len() && ok(tried[hi + 1].1) {
+                hi += 1;
+            }
+            (tried[lo].0, tried[hi].0)
+        });
+    MassRange {
+        controller: kind,
+        trajectory: name.to_owned(),
+        range,
+        tried,
+    }
+}

@@ -1,0 +1,276 @@
+//! The benchmark's outputs: the table (Markdown and CSV), the tolerated M ranges, one figure per
+//! trajectory.
+
+use super::{BenchmarkResult, Condition, Prepared, Row};
+use crate::output::write_atomic;
+use crate::plots::{COLORS, Figure, Panel, Series, save};
+use plotters::style::RGBColor;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The palette of the controllers (seven).
+const PALETTE: [RGBColor; 7] = [
+    COLORS[0],
+    COLORS[1],
+    COLORS[2],
+    COLORS[3],
+    COLORS[4],
+    COLORS[5],
+    RGBColor(110, 110, 110),
+];
+
+fn num(x: f64, digits: usize) -> String {
+    if x.is_nan() {
+        "—".into()
+    } else if x == 0.0 {
+        "0".into()
+    } else if x.abs() >= 1e-2 && x.abs() < 1e4 {
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.1e}")
+    }
+}
+
+fn outcome(row: &Row) -> String {
+    if row.condition == Condition::Uncertain {
+        let pct = 100.0 * row.completed as f64 / row.runs as f64;
+        match &row.metrics.diverged {
+            Some((t, cause)) => format!("{pct:.0} % flew (first stop at {t:.1} s: {cause})"),
+            None => format!("{pct:.1} % flew"),
+        }
+    } else {
+        match &row.metrics.diverged {
+            None => "flew".into(),
+            Some((t, cause)) => format!("diverged at {t:.1} s: {cause}"),
+        }
+    }
+}
+
+/// The table as Markdown.
+pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Benchmark: {}\n", p.spec.name);
+    let _ = writeln!(
+        s,
+        "Plant: {}. Every controller is given the nominal model — {} — and uses only what it names. Controller period h = {} s. Metrics over t ≥ {} s (energy: the whole run). Monte Carlo rows: medians over the runs that flew (max ‖η̃‖: 95th percentile), the same {} draws for every controller. Thrust: the eight T200s' RMS thrust; without thrusters, the thrust the commanded τ would need (pseudo-inverse) and the fraction of periods it would exceed the T200 16 V limits. {} runs in {:.1} s.\n",
+        p.scenarios[0][0].vehicle.name(),
+        p.nominal.describe(),
+        p.spec.sg.period,
+        p.spec.warmup,
+        p.spec.runs,
+        r.total_runs,
+        r.seconds
+    );
+    let _ = writeln!(
+        s,
+        "| controller (knows) | trajectory | condition | outcome | RMSE pos (m) | RMSE att (°) | max ‖η̃‖ | ∫‖τ‖²dt (N²s) | RMS thrust (N) | saturated (%) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for row in &r.rows {
+        let m = &row.metrics;
+        let _ = writeln!(
+            s,
+            "| {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            row.controller.label(),
+            row.controller.knows(),
+            row.trajectory,
+            row.condition.label(&p.spec),
+            outcome(row),
+            num(m.rmse_position, 4),
+            num(m.rmse_attitude.to_degrees(), 3),
+            num(m.max_error, 3),
+            num(m.energy, 0),
+            num(m.rms_thrust, 2),
+            num(100.0 * m.saturated, 1),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Tolerated error in the M each controller is given\n\nFactors on the nominal M tried: {:?}; tolerated: the path flown with position RMSE ≤ {} m. The range is the contiguous run of tolerated factors around 1.\n",
+        p.spec.mass_errors, p.spec.tolerance
+    );
+    let _ = writeln!(
+        s,
+        "| controller | {} |",
+        p.spec
+            .trajectories
+            .iter()
+            .map(|t| t.name.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(s, "|---|{}", "---|".repeat(p.spec.trajectories.len()));
+    for kind in &p.spec.controllers {
+        let cells: Vec<String> = p
+            .spec
+            .trajectories
+            .iter()
+            .map(|t| {
+                r.mass_ranges
+                    .iter()
+                    .find(|m| m.controller == *kind && m.trajectory == t.name)
+                    .map_or("—".into(), |m| match m.range {
+                        Some((lo, hi)) => {
+                            let first = m.tried.first().map_or(lo, |t| t.0);
+                            let last = m.tried.last().map_or(hi, |t| t.0);
+                            format!(
+                                "{}{lo} – {}{hi}",
+                                if lo <= first { "≤ " } else { "" },
+                                if hi >= last { "≥ " } else { "" }
+                            )
+                        }
+                        None => "none (fails at ×1)".into(),
+                    })
+            })
+            .collect();
+        let _ = writeln!(s, "| {} | {} |", kind.label(), cells.join(" | "));
+    }
+    let _ = writeln!(
+        s,
+        "\n## Gains (tuning procedure)\n\n{}\n",
+        p.gains.procedure
+    );
+    let _ = writeln!(s, "| controller | ω (rad/s) | gains |\n|---|---|---|");
+    for l in &p.gains.laws {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:?} |",
+            l.controller.label(),
+            l.bandwidth,
+            l.gains
+        );
+    }
+    s
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_owned()
+    }
+}
+
+/// The table as CSV (one row per controller × trajectory × condition; SI units, attitude in rad).
+pub fn csv(p: &Prepared, r: &BenchmarkResult) -> String {
+    let mut s = String::from(
+        "controller,knows,trajectory,condition,runs,completed,diverged_t,diverged_cause,rmse_position_m,rmse_attitude_rad,max_eta_err,energy_n2s,rms_thrust_n,saturated_fraction\n",
+    );
+    for row in &r.rows {
+        let m = &row.metrics;
+        let (dt, dc) = m
+            .diverged
+            .as_ref()
+            .map_or((String::new(), String::new()), |(t, c)| {
+                (format!("{t}"), c.clone())
+            });
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            csv_field(row.controller.label()),
+            csv_field(row.controller.knows()),
+            csv_field(&row.trajectory),
+            csv_field(&row.condition.label(&p.spec)),
+            row.runs,
+            row.completed,
+            dt,
+            csv_field(&dc),
+            m.rmse_position,
+            m.rmse_attitude,
+            m.max_error,
+            m.energy,
+            m.rms_thrust,
+            m.saturated
+        );
+    }
+    s
+}
+
+fn slug(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    while s.contains("__") {
+        s = s.replace("__", "_");
+    }
+    s.trim_matches('_').to_owned()
+}
+
+/// Writes `table.md`, `table.csv`, `mass_range.csv` and (unless `figures` is false) one figure per
+/// trajectory, `fig_<trajectory>.svg/png`: ‖η̃(t)‖ of every controller, nominal and with
+/// thrusters.
+///
+/// # Errors
+/// An I/O or drawing error.
+pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    write_atomic(&dir.join("table.md"), markdown(p, r).as_bytes())?;
+    write_atomic(&dir.join("table.csv"), csv(p, r).as_bytes())?;
+    let mut m =
+        String::from("controller,trajectory,tolerated_min,tolerated_max,factor,rmse_position_m\n");
+    for mr in &r.mass_ranges {
+        for (f, e) in &mr.tried {
+            let (lo, hi) = mr.range.map_or((String::new(), String::new()), |(a, b)| {
+                (a.to_string(), b.to_string())
+            });
+            let _ = writeln!(
+                m,
+                "{},{},{lo},{hi},{f},{e}",
+                csv_field(mr.controller.label()),
+                csv_field(&mr.trajectory)
+            );
+        }
+    }
+    write_atomic(&dir.join("mass_range.csv"), m.as_bytes())?;
+    if figures {
+        for (ti, t) in p.spec.trajectories.iter().enumerate() {
+            let panel = |title: &str, which: usize| Panel {
+                title: title.to_owned(),
+                x_label: "t (s)".into(),
+                y_label: "‖η̃‖".into(),
+                series: p
+                    .spec
+                    .controllers
+                    .iter()
+                    .enumerate()
+                    .map(|(k, kind)| Series {
+                        name: kind.label().to_owned(),
+                        points: {
+                            let tr = &r.traces[ti][k];
+                            let pts = if which == 0 { &tr.0 } else { &tr.1 };
+                            pts.iter()
+                                .copied()
+                                .filter(|(_, y)| *y > 0.0 && y.is_finite())
+                                .collect()
+                        },
+                        color: PALETTE[k % PALETTE.len()],
+                        markers: false,
+                    })
+                    .collect(),
+                log_y: true,
+                equal_axes: false,
+            };
+            save(
+                dir,
+                &format!("fig_{}", slug(&t.name)),
+                &Figure {
+                    title: format!("{} — every controller", t.name),
+                    grid: (2, 1),
+                    panels: vec![
+                        panel("nominal plant", 0),
+                        panel("T200 thrusters at 16 V", 1),
+                    ],
+                    size: (1100, 900),
+                },
+            )?;
+        }
+    }
+    Ok(())
+}

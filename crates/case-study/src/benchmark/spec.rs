@@ -1,0 +1,364 @@
+//! The benchmark's specification and gains files (RON).
+
+use crate::baselines::{CascadeGains, PidGains, SmcGains};
+use crate::montecarlo::Uncertainty;
+use crate::scenario::{ActuatorSpec, EstimatorSpec, PathSpec, VehicleSource};
+use crate::sensors::SensorSpec;
+use serde::{Deserialize, Serialize};
+use sg_adaptive::ControllerConfig;
+
+/// The shipped benchmark of the BlueROV2 Heavy (`crates/case-study/benchmark/bluerov2_heavy.ron`).
+pub const DEFAULT_SPEC: &str = include_str!("../../benchmark/bluerov2_heavy.ron");
+/// Its gains, from the tuning procedure (`crates/case-study/benchmark/gains.ron`).
+pub const DEFAULT_GAINS: &str = include_str!("../../benchmark/gains.ron");
+
+/// A controller of the benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum ControllerKind {
+    /// The paper's digital speed-gradient controller (knows M; adapts all 15 arrays).
+    SgPaper,
+    /// The best variant this project has found: the paper's controller with σ-modification
+    /// (σ = [`super::BEST_LEAKAGE`]), the law the sensor study recommends.
+    SgRobust,
+    /// The speed-gradient controller with C(ν) computed from M, adapting D and g only.
+    SgFromMass,
+    /// The continuous-time speed-gradient law the paper digitises, sampled fast (h = 0.01 s).
+    SgFast,
+    /// ArduSub's cascade PID.
+    CascadePid,
+    /// PID with restoring-force compensation.
+    PidRestoring,
+    /// Computed torque (nonlinear PID) on the nominal model.
+    ComputedTorque,
+    /// Sliding mode with an adaptive switching gain.
+    AdaptiveSmc,
+}
+
+impl ControllerKind {
+    /// Every controller, in table order.
+    pub const ALL: [Self; 8] = [
+        Self::SgPaper,
+        Self::SgRobust,
+        Self::SgFromMass,
+        Self::SgFast,
+        Self::CascadePid,
+        Self::PidRestoring,
+        Self::ComputedTorque,
+        Self::AdaptiveSmc,
+    ];
+
+    /// The table's name.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::SgPaper => "SG digital (paper)",
+            Self::SgRobust => "SG digital + σ-mod (best variant)",
+            Self::SgFromMass => "SG digital, C(ν) from M",
+            Self::SgFast => "SG continuous (h = 0.01 s)",
+            Self::CascadePid => "cascade PID (ArduSub)",
+            Self::PidRestoring => "PID + restoring",
+            Self::ComputedTorque => "computed torque",
+            Self::AdaptiveSmc => "adaptive SMC",
+        }
+    }
+
+    /// What of the nominal model the controller uses.
+    pub fn knows(&self) -> &'static str {
+        match self {
+            Self::SgPaper | Self::SgRobust | Self::SgFromMass | Self::SgFast => "M",
+            Self::CascadePid => "diag M",
+            Self::PidRestoring | Self::AdaptiveSmc => "M, g",
+            Self::ComputedTorque => "M, C, D, g",
+        }
+    }
+
+    /// The gains of this controller for a bandwidth ω (rad/s), by the benchmark's fixed rule
+    /// (the one knob the tuning procedure turns).
+    pub fn gains_for_bandwidth(&self, omega: f64) -> LawGains {
+        match self {
+            Self::SgPaper | Self::SgRobust | Self::SgFromMass | Self::SgFast => {
+                LawGains::SpeedGradient(SgGains {
+                    k_p: omega,
+                    k_v: omega,
+                })
+            }
+            Self::CascadePid => LawGains::Cascade(CascadeGains::from_bandwidth(omega)),
+            Self::PidRestoring | Self::ComputedTorque => {
+                LawGains::Pid(PidGains::from_bandwidth(omega))
+            }
+            Self::AdaptiveSmc => LawGains::SlidingMode(SmcGains::from_bandwidth(omega)),
+        }
+    }
+}
+
+/// K_p, K_v of the speed-gradient laws ((14), (18); scalar gains).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SgGains {
+    /// K_p (1/s).
+    pub k_p: f64,
+    /// K_v.
+    pub k_v: f64,
+}
+
+/// The gains of one controller.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum LawGains {
+    /// A speed-gradient controller.
+    SpeedGradient(SgGains),
+    /// The cascade PID.
+    Cascade(CascadeGains),
+    /// The PID with restoring compensation, or computed torque.
+    Pid(PidGains),
+    /// The sliding mode.
+    SlidingMode(SmcGains),
+}
+
+/// One controller's tuned gains.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TunedLaw {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// The bandwidth the procedure chose (rad/s).
+    pub bandwidth: f64,
+    /// The gains it gives.
+    pub gains: LawGains,
+}
+
+/// One point of the tuning grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuningCost {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// ω (rad/s).
+    pub bandwidth: f64,
+    /// The training cost (None: the run diverged).
+    pub cost: Option<f64>,
+}
+
+/// The gains file: the procedure, its result and the costs it saw.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    /// The written procedure.
+    pub procedure: String,
+    /// Each controller's gains.
+    pub laws: Vec<TunedLaw>,
+    /// The costs of the grid.
+    #[serde(default)]
+    pub costs: Vec<TuningCost>,
+}
+
+impl Gains {
+    /// The gains of `kind`.
+    ///
+    /// # Errors
+    /// The file has none for it.
+    pub fn of(&self, kind: ControllerKind) -> Result<LawGains, String> {
+        self.laws
+            .iter()
+            .find(|l| l.controller == kind)
+            .map(|l| l.gains)
+            .ok_or_else(|| format!("the gains file has no entry for {kind:?}"))
+    }
+
+    /// Parses a gains file; `origin` names it in errors (with line and column).
+    ///
+    /// # Errors
+    /// Malformed RON.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, String> {
+        ron::from_str(text).map_err(|e| {
+            format!(
+                "{origin}:{}:{}: {}",
+                e.span.start.line, e.span.start.col, e.code
+            )
+        })
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), String> {
+        for l in &self.laws {
+            let ok = matches!(
+                (l.controller, &l.gains),
+                (
+                    ControllerKind::SgPaper
+                        | ControllerKind::SgRobust
+                        | ControllerKind::SgFromMass
+                        | ControllerKind::SgFast,
+                    LawGains::SpeedGradient(_)
+                ) | (ControllerKind::CascadePid, LawGains::Cascade(_))
+                    | (
+                        ControllerKind::PidRestoring | ControllerKind::ComputedTorque,
+                        LawGains::Pid(_)
+                    )
+                    | (ControllerKind::AdaptiveSmc, LawGains::SlidingMode(_))
+            );
+            if !ok {
+                return Err(format!(
+                    "gains: {:?} has gains of another controller: {:?}",
+                    l.controller, l.gains
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A trajectory of the benchmark.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trajectory {
+    /// Its name in the table.
+    pub name: String,
+    /// The reference.
+    pub path: PathSpec,
+    /// An earth-fixed current (NED, m/s).
+    #[serde(default)]
+    pub current: Option<[f64; 3]>,
+    /// The vehicle's initial pose minus the reference's.
+    #[serde(default)]
+    pub initial_offset: [f64; 6],
+}
+
+/// A benchmark specification.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchmarkSpec {
+    /// A title.
+    pub name: String,
+    /// The plant.
+    pub vehicle: VehicleSource,
+    /// The controllers, in table order.
+    pub controllers: Vec<ControllerKind>,
+    /// The speed-gradient base configuration (order, h, Γ); K_p, K_v come from the gains. Its h
+    /// is every controller's period (the continuous analogue's excepted).
+    pub sg: ControllerConfig,
+    /// The benchmark trajectories.
+    pub trajectories: Vec<Trajectory>,
+    /// The tuning procedure's training path (not a benchmark trajectory).
+    pub training: Trajectory,
+    /// The tuning grid of bandwidths ω (rad/s).
+    pub bandwidths: Vec<f64>,
+    /// The thruster condition (and the tuning's).
+    pub thrusters: ActuatorSpec,
+    /// The noisy condition's sensors (and the tuning's).
+    pub sensors: SensorSpec,
+    /// The estimator in front of every controller in the noisy condition.
+    pub estimator: EstimatorSpec,
+    /// The Monte Carlo condition's uncertainty (the plant only; the M error is its own
+    /// condition).
+    pub uncertainty: Uncertainty,
+    /// Monte Carlo runs per cell (≥ 1; the shipped benchmark: 200).
+    pub runs: usize,
+    /// The Monte Carlo seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// The grid of factors on the M each controller is given (must contain 1).
+    pub mass_errors: Vec<f64>,
+    /// The factor of the table's M-error row (one of `mass_errors`).
+    pub mass_error_row: f64,
+    /// A factor is tolerated when the run flies the path with a position RMSE ≤ this (m).
+    pub tolerance: f64,
+    /// The metrics' window starts here (s): the start-up transient is left out.
+    pub warmup: f64,
+    /// The plant integrator of every run (default: the scenarios' own, DOP853 at 3e-13).
+    #[serde(default)]
+    pub plant: Option<crate::scenario::PlantIntegrator>,
+    /// The plant integrator of the continuous analogue's runs (h = 0.01 s), default: the
+    /// scenarios' own (DOP853 at 3e-13). Over a 0.01 s period one RK4 step
+    /// (`Rk4(max_substep: 0.01)`) is within 1e-10 of it and several times cheaper.
+    #[serde(default)]
+    pub fast_plant: Option<crate::scenario::PlantIntegrator>,
+}
+
+impl BenchmarkSpec {
+    /// Parses a spec; `origin` names it in errors (with line and column).
+    ///
+    /// # Errors
+    /// Malformed RON (values are checked by [`BenchmarkSpec::validate`]).
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, String> {
+        ron::from_str(text).map_err(|e| {
+            format!(
+                "{origin}:{}:{}: {}",
+                e.span.start.line, e.span.start.col, e.code
+            )
+        })
+    }
+
+    /// Checks the values.
+    ///
+    /// # Errors
+    /// The first problem, naming the field and the value.
+    pub fn validate(&self) -> Result<(), String> {
+        let field = |f: &str, p: String| Err(format!("benchmark spec: field `{f}`: {p}"));
+        if self.controllers.is_empty() {
+            return field("controllers", "is empty".into());
+        }
+        if self.trajectories.is_empty() {
+            return field("trajectories", "is empty".into());
+        }
+        if !(1..=100_000).contains(&self.runs) {
+            return field(
+                "runs",
+                format!("must lie in 1 ..= 100000, got {}", self.runs),
+            );
+        }
+        if self.uncertainty.controller_mass.is_some() {
+            return field(
+                "uncertainty.controller_mass",
+                "the M error is the benchmark's own condition (`mass_errors`); leave it out".into(),
+            );
+        }
+        if self.uncertainty.thrust_limits.is_some() || self.uncertainty.thruster_lag.is_some() {
+            return field(
+                "uncertainty",
+                "thrust_limits and thruster_lag need thrusters; the uncertain condition has ideal actuation".into(),
+            );
+        }
+        if let Some(f) = self
+            .mass_errors
+            .iter()
+            .find(|f| !(f.is_finite() && **f > 0.0))
+        {
+            return field(
+                "mass_errors",
+                format!("factors must be finite and > 0, got {f}"),
+            );
+        }
+        if !self.mass_errors.iter().any(|f| (*f - 1.0).abs() < 1e-12) {
+            return field(
+                "mass_errors",
+                format!("must contain 1, got {:?}", self.mass_errors),
+            );
+        }
+        if !self
+            .mass_errors
+            .iter()
+            .any(|f| (*f - self.mass_error_row).abs() < 1e-12)
+        {
+            return field(
+                "mass_error_row",
+                format!(
+                    "{} is not one of mass_errors {:?}",
+                    self.mass_error_row, self.mass_errors
+                ),
+            );
+        }
+        if let Some(w) = self
+            .bandwidths
+            .iter()
+            .find(|w| !(w.is_finite() && **w > 0.0))
+        {
+            return field("bandwidths", format!("must be finite and > 0, got {w}"));
+        }
+        if self.bandwidths.is_empty() {
+            return field("bandwidths", "is empty".into());
+        }
+        for (name, v) in [("tolerance", self.tolerance), ("warmup", self.warmup)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return field(name, format!("must be finite and ≥ 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,97 @@
+//! The one tuning procedure every controller goes through ([`PROCEDURE`]).
+
+use super::{
+    BenchmarkSpec, ControllerKind, Gains, TunedLaw, TuningCost, build_law, metrics,
+    trajectory_scenario,
+};
+use crate::baselines::nominal_model;
+use crate::simulate::{RunOptions, run_law};
+use rayon::prelude::*;
+use std::path::Path;
+use vehicle_dynamics::VehicleModel;
+
+/// The written procedure (copied into the gains file and the report).
+pub const PROCEDURE: &str = "Each controller has one knob, a bandwidth ω (rad/s), and a fixed rule that gives all its gains from ω (SG: K_p = K_v = ω, the paper's Γ; cascade PID: position P = ω, velocity P = 4ω, velocity I = 2ω², integrator limits 40 N / 5 N m; PID + restoring and computed torque: K_p = ω², K_d = 2ω, K_i = 0.3ω³; adaptive SMC: λ = ω, K = 2ω, γ = 5, k̂ ≤ 1, boundary layer φ = k̂_max/K; the SG + σ-mod variant adds σ = 0.01 /s to the paper's law). Every controller is given the nominal model (never the plant). For each ω of the grid, the controller flies the training path (not a benchmark trajectory) with the benchmark's thrusters and sensors behind its estimator; the cost is RMS position error (m) + RMS attitude error (rad) after the warm-up, infinite if the run diverges; the ω of least cost is kept (the smaller ω on a tie).";
+
+/// Runs the procedure and returns the gains file's content.
+///
+/// # Errors
+/// An invalid spec, training path, or thread pool.
+pub fn tune(spec: &BenchmarkSpec, base: Option<&Path>, threads: usize) -> Result<Gains, String> {
+    spec.validate()?;
+    let training = trajectory_scenario(spec, &spec.training, true, true, base)?;
+    let nominal = nominal_model(&training.vehicle)?;
+    let layout = training
+        .actuation
+        .as_ref()
+        .map(|a| a.layout.clone())
+        .ok_or("the benchmark's vehicle has no thrusters")?;
+    let jobs: Vec<(ControllerKind, f64)> = spec
+        .controllers
+        .iter()
+        .flat_map(|k| spec.bandwidths.iter().map(move |w| (*k, *w)))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let costs: Vec<TuningCost> = pool.install(|| {
+        jobs.par_iter()
+            .map(|(kind, w)| {
+                let gains = kind.gains_for_bandwidth(*w);
+                let cost = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let mut law = build_law(
+                        *kind,
+                        &gains,
+                        &nominal.vehicle,
+                        nominal.vehicle.mass_matrix(),
+                        &spec.sg,
+                        spec.sg.period,
+                    )
+                    .ok()?;
+                    let run = run_law(
+                        &training,
+                        law.as_mut(),
+                        RunOptions {
+                            lean: true,
+                            ..RunOptions::default()
+                        },
+                    );
+                    let c = metrics(&run, spec.warmup, &layout).cost();
+                    c.is_finite().then_some(c)
+                }))
+                .ok()
+                .flatten();
+                TuningCost {
+                    controller: *kind,
+                    bandwidth: *w,
+                    cost,
+                }
+            })
+            .collect()
+    });
+    let mut laws = Vec::new();
+    for kind in &spec.controllers {
+        let best = costs
+            .iter()
+            .filter(|c| c.controller == *kind)
+            .filter_map(|c| c.cost.map(|x| (c.bandwidth, x)))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.total_cmp(&b.0)))
+            .ok_or_else(|| {
+                format!(
+                    "{}: every bandwidth of the grid diverged on the training path",
+                    kind.label()
+                )
+            })?;
+        laws.push(TunedLaw {
+            controller: *kind,
+            bandwidth: best.0,
+            gains: kind.gains_for_bandwidth(best.0),
+        });
+    }
+    Ok(Gains {
+        procedure: PROCEDURE.to_owned(),
+        laws,
+        costs,
+    })
+}

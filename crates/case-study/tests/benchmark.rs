@@ -1,0 +1,333 @@
+//! The back-to-back benchmark: each baseline controller against an exact statement, the nominal
+//! models, every cell of a (small) benchmark filled, determinism across thread counts, the
+//! shipped gains reproduced by the written tuning procedure, and bad specs refused.
+
+use case_study::baselines::{
+    AdaptiveSmc, CascadeGains, CascadePid, ComputedTorque, NominalSource, PidGains, PidLaw,
+    SmcGains, nominal_model,
+};
+use case_study::benchmark::{
+    self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Prepared,
+};
+use case_study::scenario::{PathSpec, Scenario, Segment, VehicleSource};
+use case_study::simulate::{ControlLaw, Outcome, RunOptions, run_law};
+use vehicle_dynamics::VehicleModel;
+
+fn paper() -> Scenario {
+    Scenario::paper().expect("the embedded scenario is valid")
+}
+
+fn hold_scenario(vehicle: &str, h: f64, duration: f64) -> Scenario {
+    let mut spec = paper().spec;
+    spec.vehicle = VehicleSource::Builtin(vehicle.into());
+    spec.controller.period = h;
+    spec.path = PathSpec {
+        start: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+        segments: vec![Segment::Hold { duration }],
+    };
+    spec.initial_offset = [0.2, 0.0, 0.0, 0.0, 0.0, 0.0];
+    Scenario::from_spec(spec, "test", None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn steady_rmse(run: &case_study::RunResult, after: f64) -> f64 {
+    let v: Vec<f64> = run
+        .records
+        .iter()
+        .filter(|r| r.t >= after)
+        .map(|r| (0..3).map(|i| (r.eta[i] - r.eta_r[i]).powi(2)).sum::<f64>())
+        .collect();
+    (v.iter().sum::<f64>() / v.len() as f64).sqrt()
+}
+
+/// Each baseline, given the Wu 2018 nominal model, flies the paper's manoeuvre on the von Benzon
+/// plant to within a few centimetres (their tuned gains).
+#[test]
+fn every_baseline_flies_the_paper_manoeuvre_on_the_nominal_model_of_another_published_set() {
+    let s = paper();
+    let nominal = nominal_model(&s.vehicle).expect("nominal");
+    assert_eq!(
+        nominal.source,
+        NominalSource::Published("bluerov2_heavy_wu2018".into())
+    );
+    let (v, m) = (&nominal.vehicle, *nominal.vehicle.mass_matrix());
+    let laws: Vec<(&str, Box<dyn ControlLaw>, f64)> = vec![
+        (
+            "cascade",
+            Box::new(CascadePid::new(&m, 0.1, &CascadeGains::from_bandwidth(3.0)).expect("valid")),
+            0.02,
+        ),
+        (
+            "pid",
+            Box::new(PidLaw::new(v, m, 0.1, &PidGains::from_bandwidth(8.0)).expect("valid")),
+            5e-3,
+        ),
+        (
+            "computed torque",
+            Box::new(
+                ComputedTorque::new(v, m, 0.1, &PidGains::from_bandwidth(8.0)).expect("valid"),
+            ),
+            5e-3,
+        ),
+        (
+            "smc",
+            Box::new(AdaptiveSmc::new(v, m, 0.1, &SmcGains::from_bandwidth(5.0)).expect("valid")),
+            0.03,
+        ),
+    ];
+    for (name, mut law, bound) in laws {
+        let run = run_law(&s, law.as_mut(), RunOptions::default());
+        assert_eq!(run.outcome, Outcome::Completed, "{name}");
+        let e = steady_rmse(&run, 10.0);
+        eprintln!("{name}: RMSE {e:.2e}");
+        assert!(e < bound, "{name}: RMSE {e} ≥ {bound}");
+    }
+}
+
+/// With the plant's own model and a short period, computed torque makes the error obey the
+/// linear law ë + K_d ė + K_p e + K_i∫e = 0: the closed loop's surge error against that ODE
+/// integrated independently (RK4 on the 3-state error system).
+#[test]
+fn computed_torque_with_the_exact_model_gives_the_linear_error_dynamics() {
+    let s = hold_scenario("bluerov2_heavy_vonbenzon2022", 0.002, 6.0);
+    let g = PidGains::from_bandwidth(2.0);
+    let mut law =
+        ComputedTorque::new(&s.vehicle, *s.vehicle.mass_matrix(), 0.002, &g).expect("valid");
+    let run = run_law(&s, &mut law, RunOptions::default());
+    assert_eq!(run.outcome, Outcome::Completed);
+    let (kp, kd, ki) = g.kp_kd_ki();
+    // x = [∫e, e, ė], e(0) = 0.2, ė(0) = 0.
+    let f = |x: [f64; 3]| [x[1], x[2], -ki * x[0] - kp * x[1] - kd * x[2]];
+    let mut x = [0.0, 0.2, 0.0];
+    let dt = 1e-4;
+    let mut t = 0.0;
+    let mut worst = 0.0f64;
+    for r in &run.records {
+        while t < r.t - 1e-12 {
+            let k1 = f(x);
+            let a = |k: [f64; 3], c: f64| core::array::from_fn(|i| x[i] + c * dt * k[i]);
+            let k2 = f(a(k1, 0.5));
+            let k3 = f(a(k2, 0.5));
+            let k4 = f(a(k3, 1.0));
+            for i in 0..3 {
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            t += dt;
+        }
+        worst = worst.max((r.eta[0] - r.eta_r[0] - x[1]).abs());
+    }
+    eprintln!("computed torque vs the linear law: {worst:.2e} m");
+    // Zero-order hold at h = 2 ms: within 1 % of the 0.2 m initial error.
+    assert!(
+        worst < 1e-3,
+        "largest deviation from the linear law: {worst} m"
+    );
+}
+
+/// The sliding mode's switching gain stays in [0, k_max], grows while |s| is outside the
+/// boundary layer and the state ends inside it.
+#[test]
+fn the_adaptive_smc_gain_is_bounded_and_the_state_reaches_the_boundary_layer() {
+    let s = hold_scenario("bluerov2_heavy_vonbenzon2022", 0.1, 30.0);
+    let nominal = nominal_model(&s.vehicle).expect("nominal");
+    let g = SmcGains::from_bandwidth(3.0);
+    let mut law =
+        AdaptiveSmc::new(&nominal.vehicle, *nominal.vehicle.mass_matrix(), 0.1, &g).expect("valid");
+    let run = run_law(&s, &mut law, RunOptions::default());
+    assert_eq!(run.outcome, Outcome::Completed);
+    let k = law.switching_gain();
+    assert!(k.iter().all(|x| (0.0..=g.k_max).contains(x)), "{k}");
+    let last = run.records.last().expect("records");
+    for i in 0..3 {
+        let e = last.eta[i] - last.eta_r[i];
+        let s_i = last.nu[i] + g.lambda * e; // heading 0, level: J = I
+        assert!(s_i.abs() < g.boundary[i], "DOF {i}: |s| = {}", s_i.abs());
+    }
+}
+
+/// The baselines use the scenario's vehicle: on the RexROV (no second published set) the
+/// nominal model is the RexROV perturbed by the stated amount, and the PID with it holds station
+/// (with a BlueROV2 nominal, as before, it never settled).
+#[test]
+fn on_another_vehicle_the_baselines_get_that_vehicles_nominal_model_and_settle() {
+    let s = hold_scenario("rexrov_berg2012", 0.1, 60.0);
+    let nominal = nominal_model(&s.vehicle).expect("nominal");
+    assert_eq!(nominal.source, NominalSource::Perturbed);
+    assert!(nominal.vehicle.name().contains("RexROV"));
+    assert_ne!(nominal.vehicle.params(), s.vehicle.params());
+    let mut pid = PidLaw::new(
+        &nominal.vehicle,
+        *nominal.vehicle.mass_matrix(),
+        0.1,
+        &PidGains::from_bandwidth(1.0),
+    )
+    .expect("valid");
+    let run = run_law(&s, &mut pid, RunOptions::default());
+    assert_eq!(run.outcome, Outcome::Completed);
+    let e = steady_rmse(&run, 40.0);
+    eprintln!("RexROV PID: {e:.2e}");
+    assert!(
+        e < 0.01,
+        "RexROV station keeping with its own nominal model: {e} m"
+    );
+}
+
+fn small_spec() -> BenchmarkSpec {
+    let mut spec = BenchmarkSpec::from_ron_str(DEFAULT_SPEC, "builtin").expect("parses");
+    spec.controllers = vec![ControllerKind::SgPaper, ControllerKind::CascadePid];
+    spec.trajectories.truncate(1);
+    spec.trajectories[0].path = PathSpec {
+        start: [0.0, 0.0, 2.0, 0.0, 0.0, 0.0],
+        segments: vec![
+            Segment::Hold { duration: 2.0 },
+            Segment::Move {
+                to: [2.0, 1.0, 4.0, 0.0, 0.0, 0.5],
+                duration: 15.0,
+            },
+        ],
+    };
+    spec.warmup = 5.0;
+    spec.runs = 6;
+    spec.mass_errors = vec![0.5, 1.0, 3.0, 8.0];
+    spec
+}
+
+fn gains() -> Gains {
+    Gains::from_ron_str(DEFAULT_GAINS, "builtin gains").expect("parses")
+}
+
+/// Every cell of the table is a measurement: a row per controller × trajectory × condition, each
+/// either flown with finite figures or stopped with a time and a cause; the same for 1 and 2
+/// threads, bit for bit.
+#[test]
+fn every_cell_is_filled_and_the_table_does_not_depend_on_the_thread_count() {
+    let p = Prepared::new(small_spec(), gains(), None).expect("valid");
+    let one = benchmark::run(&p, 1).expect("runs");
+    let two = benchmark::run(&p, 2).expect("runs");
+    assert_eq!(one.rows.len(), 2 * Condition::ALL.len());
+    for (a, b) in one.rows.iter().zip(&two.rows) {
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics));
+        assert_eq!(a.completed, b.completed);
+    }
+    for row in &one.rows {
+        let m = &row.metrics;
+        match &m.diverged {
+            None => {
+                for x in [
+                    m.rmse_position,
+                    m.rmse_attitude,
+                    m.max_error,
+                    m.energy,
+                    m.rms_thrust,
+                    m.saturated,
+                ] {
+                    assert!(x.is_finite(), "{row:?}");
+                }
+            }
+            Some((t, cause)) => assert!(t.is_finite() && !cause.is_empty(), "{row:?}"),
+        }
+        if row.condition == Condition::Uncertain {
+            assert_eq!(row.runs, 6);
+        }
+    }
+    // An M eight times too large is not tolerated; the range stops below it.
+    for r in &one.mass_ranges {
+        let (_, hi) = r.range.expect("the nominal M is tolerated");
+        assert!(hi < 8.0, "{r:?}");
+    }
+    let md = benchmark::output::markdown(&p, &one);
+    assert!(md.contains("| SG digital (paper) (M) |") && md.contains("cascade PID"));
+    let csv = benchmark::output::csv(&p, &one);
+    assert_eq!(csv.lines().count(), 1 + one.rows.len());
+}
+
+/// The shipped gains are what the written procedure gives: re-running it reproduces gains.ron.
+#[test]
+fn the_shipped_gains_are_the_tuning_procedures_result() {
+    let spec = BenchmarkSpec::from_ron_str(DEFAULT_SPEC, "builtin").expect("parses");
+    let tuned = benchmark::tune::tune(&spec, None, 2).expect("tunes");
+    let shipped = gains();
+    assert_eq!(
+        tuned.laws, shipped.laws,
+        "re-run `benchmark --tune` and commit gains.ron"
+    );
+    assert_eq!(tuned.procedure, shipped.procedure);
+    // The kept ω is the least cost of its grid.
+    for l in &tuned.laws {
+        let best = tuned
+            .costs
+            .iter()
+            .filter(|c| c.controller == l.controller)
+            .filter_map(|c| c.cost)
+            .fold(f64::INFINITY, f64::min);
+        let kept = tuned
+            .costs
+            .iter()
+            .find(|c| c.controller == l.controller && c.bandwidth == l.bandwidth)
+            .and_then(|c| c.cost)
+            .expect("kept cost");
+        assert_eq!(kept, best);
+    }
+}
+
+#[test]
+fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
+    let base = small_spec();
+    let mut s = base.clone();
+    s.mass_errors = vec![0.5, 2.0];
+    let e = Prepared::new(s, gains(), None).expect_err("refused");
+    assert!(
+        e.contains("mass_errors") && e.contains("must contain 1"),
+        "{e}"
+    );
+    let mut s = base.clone();
+    s.runs = 0;
+    let e = Prepared::new(s, gains(), None).expect_err("refused");
+    assert!(e.contains("`runs`") && e.contains("got 0"), "{e}");
+    let mut s = base.clone();
+    s.uncertainty.controller_mass = base.uncertainty.added_mass.clone();
+    let e = Prepared::new(s, gains(), None).expect_err("refused");
+    assert!(e.contains("controller_mass"), "{e}");
+    let mut s = base;
+    s.mass_error_row = 0.7;
+    let e = Prepared::new(s, gains(), None).expect_err("refused");
+    assert!(e.contains("mass_error_row") && e.contains("0.7"), "{e}");
+    let e = Gains::from_ron_str(
+        "(procedure: \"x\",\n laws: [ (controller: Nope) ])",
+        "g.ron",
+    )
+    .expect_err("refused");
+    assert!(e.starts_with("g.ron:2:"), "{e}");
+    let wrong = Gains::from_ron_str(
+        "(procedure: \"x\", laws: [(controller: SgPaper, bandwidth: 1.0, gains: Pid((omega: 1.0, zeta: 1.0, integral: 0.3)))])",
+        "g.ron",
+    )
+    .expect("parses");
+    let e = Prepared::new(small_spec(), wrong, None).expect_err("refused");
+    assert!(
+        e.contains("SgPaper") && e.contains("another controller"),
+        "{e}"
+    );
+    let e = BenchmarkSpec::from_ron_str("(name: 3)", "b.ron").expect_err("refused");
+    assert!(e.starts_with("b.ron:1:"), "{e}");
+}
+
+/// The M given to every law is the nominal M times the factor: a law built with factor f holds
+/// f·M (checked on the cascade PID, whose first output is linear in diag M).
+#[test]
+fn the_mass_factor_scales_the_m_a_law_is_given() {
+    let p = Prepared::new(small_spec(), gains(), None).expect("valid");
+    let s = &p.scenarios[0][0];
+    let r = s.reference.at(0.0);
+    let m = sg_adaptive::Measurement {
+        eta: vehicle_dynamics::Eta::from_vector(
+            r.eta.as_vector() + vehicle_dynamics::Vector6::repeat(0.05),
+        ),
+        nu: vehicle_dynamics::Nu::zeros(),
+    };
+    let tau = |f: f64| {
+        let mut law = p.law(ControllerKind::CascadePid, f).expect("law");
+        *law.step(0.0, &m, &r, &r).expect("step").tau.as_vector()
+    };
+    let (a, b) = (tau(1.0), tau(2.5));
+    assert!((b - a * 2.5).amax() < 1e-9 * a.amax(), "{a} {b}");
+}
