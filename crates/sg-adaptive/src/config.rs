@@ -18,7 +18,9 @@
 //!
 //! Every other field has a default: `input_model: ZeroOrderHold` (the same as the paper's for s = 1), `tau2: MinNormTau2`,
 //! `step_bound: 1.0`, `saturation: None`, `initial_estimates: None` (all U_i = 0),
-//! `discriminant_tolerance: 1e-9`.
+//! `discriminant_tolerance: 1e-9`, `robust: (leakage: 0.0, dead_zone: 0.0, projection: None)`
+//! ([`Robust`]), `coriolis: Adapted` ([`CoriolisModel`]; `FromMass` computes C(ν) from M and
+//! adapts only D and g).
 
 use ab_model::{AbCoefficients, InputModel};
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The controllers the field ships, as [`ControlLaw`]s, to compare the adaptive controller with
+//! The controllers the field ships, as [`ControlLaw`](crate::simulate::ControlLaw)s, to compare the adaptive controller with
 //! on the same plant, path and conditions (the back-to-back benchmark, [`crate::benchmark`]):
 //!
 //! - [`CascadePid`]: ArduSub's cascade, position P → body-velocity PID, with feed-forward of η̇_r;

@@ -8,8 +8,8 @@ use plotters::style::RGBColor;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The palette of the controllers (seven).
-const PALETTE: [RGBColor; 7] = [
+/// The palette of the controllers (eight).
+const PALETTE: [RGBColor; 8] = [
     COLORS[0],
     COLORS[1],
     COLORS[2],
@@ -17,7 +17,11 @@ const PALETTE: [RGBColor; 7] = [
     COLORS[4],
     COLORS[5],
     RGBColor(110, 110, 110),
+    RGBColor(140, 86, 75),
 ];
+
+/// ‖η̃‖ below this is drawn at it (the figure's floor: smaller errors are rounding-level).
+const FLOOR: f64 = 1e-7;
 
 fn num(x: f64, digits: usize) -> String {
     if x.is_nan() {
@@ -143,6 +147,109 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
     s
 }
 
+/// The compact table (the README's): per controller and condition, the position RMSE on each
+/// trajectory ("div. t s" for a run that diverged; Monte Carlo: median, with the share that flew
+/// when not all did), then the tolerated M range over all trajectories.
+pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
+    let mut s = String::new();
+    let names: Vec<&str> = p
+        .spec
+        .trajectories
+        .iter()
+        .map(|t| t.name.as_str())
+        .collect();
+    let _ = writeln!(
+        s,
+        "| controller (knows) | condition | {} |",
+        names
+            .iter()
+            .map(|n| format!("{n}: RMSE pos (m) / att (°)"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(s, "|---|---|{}", "---|".repeat(names.len()));
+    for kind in &p.spec.controllers {
+        for c in Condition::ALL {
+            let cells: Vec<String> = names
+                .iter()
+                .map(|n| {
+                    r.rows
+                        .iter()
+                        .find(|row| {
+                            row.controller == *kind && row.condition == c && row.trajectory == *n
+                        })
+                        .map_or("—".into(), |row| {
+                            let m = &row.metrics;
+                            let base = match (&m.diverged, row.condition) {
+                                (Some((t, _)), Condition::Uncertain) if row.completed == 0 => {
+                                    format!("all diverged (first at {t:.1} s)")
+                                }
+                                (Some((t, _)), _) if row.condition != Condition::Uncertain => {
+                                    format!("diverged at {t:.1} s")
+                                }
+                                _ => format!(
+                                    "{} / {}",
+                                    num(m.rmse_position, 4),
+                                    num(m.rmse_attitude.to_degrees(), 3)
+                                ),
+                            };
+                            if row.condition == Condition::Uncertain && row.completed < row.runs {
+                                format!(
+                                    "{base} ({:.0} % flew)",
+                                    100.0 * row.completed as f64 / row.runs as f64
+                                )
+                            } else {
+                                base
+                            }
+                        })
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "| {} ({}) | {} | {} |",
+                kind.label(),
+                kind.knows(),
+                c.label(&p.spec),
+                cells.join(" | ")
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n| controller | tolerated M factor (all trajectories) |\n|---|---|"
+    );
+    for kind in &p.spec.controllers {
+        let ranges: Vec<_> = r
+            .mass_ranges
+            .iter()
+            .filter(|m| m.controller == *kind)
+            .collect();
+        let first = ranges
+            .first()
+            .and_then(|m| m.tried.first())
+            .map_or(f64::NAN, |t| t.0);
+        let last = ranges
+            .first()
+            .and_then(|m| m.tried.last())
+            .map_or(f64::NAN, |t| t.0);
+        let both = ranges
+            .iter()
+            .try_fold((0.0f64, f64::INFINITY), |(lo, hi), m| {
+                m.range.map(|(a, b)| (lo.max(a), hi.min(b)))
+            });
+        let cell = match both {
+            Some((lo, hi)) => format!(
+                "{}{lo} – {}{hi}",
+                if lo <= first { "≤ " } else { "" },
+                if hi >= last { "≥ " } else { "" }
+            ),
+            None => "none".into(),
+        };
+        let _ = writeln!(s, "| {} | {cell} |", kind.label());
+    }
+    s
+}
+
 fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
         format!("\"{}\"", s.replace('"', "\"\""))
@@ -203,7 +310,7 @@ fn slug(name: &str) -> String {
     s.trim_matches('_').to_owned()
 }
 
-/// Writes `table.md`, `table.csv`, `mass_range.csv` and (unless `figures` is false) one figure per
+/// Writes `table.md`, `table.csv`, `compact.md` (the README's table), `mass_range.csv` and (unless `figures` is false) one figure per
 /// trajectory, `fig_<trajectory>.svg/png`: ‖η̃(t)‖ of every controller, nominal and with
 /// thrusters.
 ///
@@ -213,6 +320,7 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     write_atomic(&dir.join("table.md"), markdown(p, r).as_bytes())?;
     write_atomic(&dir.join("table.csv"), csv(p, r).as_bytes())?;
+    write_atomic(&dir.join("compact.md"), compact(p, r).as_bytes())?;
     let mut m =
         String::from("controller,trajectory,tolerated_min,tolerated_max,factor,rmse_position_m\n");
     for mr in &r.mass_ranges {
@@ -234,7 +342,7 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
             let panel = |title: &str, which: usize| Panel {
                 title: title.to_owned(),
                 x_label: "t (s)".into(),
-                y_label: "‖η̃‖".into(),
+                y_label: format!("‖η̃‖ (floor {FLOOR:.0e})"),
                 series: p
                     .spec
                     .controllers
@@ -246,8 +354,8 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
                             let tr = &r.traces[ti][k];
                             let pts = if which == 0 { &tr.0 } else { &tr.1 };
                             pts.iter()
-                                .copied()
-                                .filter(|(_, y)| *y > 0.0 && y.is_finite())
+                                .filter(|(_, y)| y.is_finite())
+                                .map(|(t, y)| (*t, y.max(FLOOR)))
                                 .collect()
                         },
                         color: PALETTE[k % PALETTE.len()],
