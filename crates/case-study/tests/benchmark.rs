@@ -331,3 +331,47 @@ fn the_mass_factor_scales_the_m_a_law_is_given() {
     let (a, b) = (tau(1.0), tau(2.5));
     assert!((b - a * 2.5).amax() < 1e-9 * a.amax(), "{a} {b}");
 }
+
+/// The continuous analogue is the paper's law at h = 0.01 s (with Γ × (h₀/h)² = 100), and it
+/// tracks about as much closer as the residual's ∝ h predicts.
+#[test]
+fn the_continuous_analogue_is_the_paper_law_at_a_tenth_of_the_period() {
+    let spec = BenchmarkSpec::from_ron_str(DEFAULT_SPEC, "builtin").expect("parses");
+    let nominal = nominal_model(&paper().vehicle).expect("nominal");
+    let m = *nominal.vehicle.mass_matrix();
+    let gains = ControllerKind::SgPaper.gains_for_bandwidth(3.0);
+    let build = |kind| {
+        benchmark::build_law(kind, &gains, &nominal.vehicle, &m, &spec.sg, spec.sg.period)
+            .expect("valid")
+    };
+    assert_eq!(build(ControllerKind::SgPaper).period(), 0.1);
+    assert_eq!(
+        build(ControllerKind::SgFast).period(),
+        benchmark::FAST_PERIOD
+    );
+    // The same law at h = 0.01 s flies the paper's manoeuvre ~10× closer (the residual ∝ h).
+    let s = paper();
+    let rmse = |kind| {
+        let mut law = build(kind);
+        let run = run_law(&s, law.as_mut(), RunOptions::default());
+        assert_eq!(run.outcome, Outcome::Completed, "{kind:?}");
+        steady_rmse(&run, 10.0)
+    };
+    let (slow, fast) = (rmse(ControllerKind::SgPaper), rmse(ControllerKind::SgFast));
+    assert!(fast < slow / 5.0, "h = 0.01 s: {fast}, h = 0.1 s: {slow}");
+    // Gains of another controller are refused by name.
+    let e = benchmark::build_law(
+        ControllerKind::CascadePid,
+        &gains,
+        &nominal.vehicle,
+        &m,
+        &spec.sg,
+        0.1,
+    )
+    .err()
+    .expect("refused");
+    assert!(
+        e.contains("cascade PID") && e.contains("another controller"),
+        "{e}"
+    );
+}

@@ -1,11 +1,11 @@
 //! Computed torque (a nonlinear PID) on a full nominal model.
 
-use super::pid::PidGains;
-use super::{check_gain, check_mass, plain};
+use super::pid::{PidGains, PoseLoop};
+use super::plain;
 use crate::simulate::{ControlLaw, LawOutput};
 use sg_adaptive::{Measurement, ReferencePoint};
 use vehicle_dynamics::rigid_body::coriolis_from_mass_matrix;
-use vehicle_dynamics::{Eta, Matrix6, Vector6, Vehicle, VehicleModel, j_inverse, j_matrix};
+use vehicle_dynamics::{Eta, Matrix6, Vehicle, VehicleModel, j_inverse, j_matrix};
 
 /// The step of the directional difference that gives J̇(η)ν (s).
 const J_DOT_STEP: f64 = 1e-6;
@@ -21,15 +21,7 @@ const J_DOT_STEP: f64 = 1e-6;
 /// difference. With the plant's own model and a small h the error obeys
 /// ë + K_d ė + K_p e + K_i ∫e = 0 (a test checks it).
 #[derive(Debug, Clone)]
-pub struct ComputedTorque {
-    h: f64,
-    nominal: Vehicle,
-    mass: Matrix6,
-    kp: f64,
-    kd: f64,
-    ki: f64,
-    integral: Vector6,
-}
+pub struct ComputedTorque(PoseLoop);
 
 impl ComputedTorque {
     /// Computed torque with the nominal model's D and g, inertia `mass` (the nominal M, or a
@@ -39,25 +31,13 @@ impl ComputedTorque {
     /// A gain that is not finite and positive, h ≤ 0, or an M that is not symmetric positive
     /// definite.
     pub fn new(nominal: &Vehicle, mass: Matrix6, h: f64, gains: &PidGains) -> Result<Self, String> {
-        gains.check()?;
-        check_gain("h", h, true)?;
-        check_mass(&mass)?;
-        let (kp, kd, ki) = gains.kp_kd_ki();
-        Ok(Self {
-            h,
-            nominal: nominal.clone(),
-            mass,
-            kp,
-            kd,
-            ki,
-            integral: Vector6::zeros(),
-        })
+        PoseLoop::new(nominal, mass, h, gains).map(Self)
     }
 }
 
 impl ControlLaw for ComputedTorque {
     fn period(&self) -> f64 {
-        self.h
+        self.0.h
     }
     fn step(
         &mut self,
@@ -75,13 +55,13 @@ impl ControlLaw for ComputedTorque {
             (j_matrix(&ahead).map_err(|e| e.to_string())? - j) / J_DOT_STEP * nu.as_vector();
         let e = eta.as_vector() - now.eta.as_vector();
         let e_dot = eta_dot - now.eta_dot;
-        self.integral += e * self.h;
-        let eta_ddot_r = (next.eta_dot - now.eta_dot) / self.h;
-        let a = eta_ddot_r - self.kd * e_dot - self.kp * e - self.ki * self.integral;
-        let tau = self.mass * (j_inv * (a - j_dot_nu))
-            + coriolis_from_mass_matrix(&self.mass, nu) * nu.as_vector()
-            + self.nominal.damping_force(nu)
-            + self.nominal.restoring(eta);
+        let p = &mut self.0;
+        let eta_ddot_r = (next.eta_dot - now.eta_dot) / p.h;
+        let a = eta_ddot_r + p.feedback(&e, &e_dot);
+        let tau = p.mass * (j_inv * (a - j_dot_nu))
+            + coriolis_from_mass_matrix(&p.mass, nu) * nu.as_vector()
+            + p.nominal.damping_force(nu)
+            + p.nominal.restoring(eta);
         Ok(plain(tau))
     }
 }

@@ -42,29 +42,26 @@ impl PidGains {
     }
 }
 
-/// A PID on the earth-frame pose error with computed-inertia scaling and restoring-force
-/// compensation from a nominal model: τ = M_nom J⁻¹(−K_p e − K_d ė − K_i ∫e) + g_nom(η), with
-/// e = η − η_r and ė = Jν − η̇_r. The shape of the PID controllers shipped with UUV Simulator and
-/// Fossen's MSS toolbox (per-DOF gains there; here the same ω for every DOF, [`PidGains`]).
+/// The pose loop shared by [`PidLaw`] and [`super::ComputedTorque`]: the nominal model, the M
+/// the law is given, the gains and ∫e.
 #[derive(Debug, Clone)]
-pub struct PidLaw {
-    h: f64,
-    nominal: Vehicle,
-    mass: Matrix6,
+pub(crate) struct PoseLoop {
+    pub(crate) h: f64,
+    pub(crate) nominal: Vehicle,
+    pub(crate) mass: Matrix6,
     kp: f64,
     kd: f64,
     ki: f64,
     integral: Vector6,
 }
 
-impl PidLaw {
-    /// A PID with the nominal model's g(η), inertia `mass` (the nominal M, or a wrong one) and
-    /// period h.
-    ///
-    /// # Errors
-    /// A gain that is not finite and positive, h ≤ 0, or an M that is not symmetric positive
-    /// definite.
-    pub fn new(nominal: &Vehicle, mass: Matrix6, h: f64, gains: &PidGains) -> Result<Self, String> {
+impl PoseLoop {
+    pub(crate) fn new(
+        nominal: &Vehicle,
+        mass: Matrix6,
+        h: f64,
+        gains: &PidGains,
+    ) -> Result<Self, String> {
         gains.check()?;
         check_gain("h", h, true)?;
         check_mass(&mass)?;
@@ -79,11 +76,36 @@ impl PidLaw {
             integral: Vector6::zeros(),
         })
     }
+
+    /// −K_p e − K_d ė − K_i ∫e, after adding e h to the integral.
+    pub(crate) fn feedback(&mut self, e: &Vector6, e_dot: &Vector6) -> Vector6 {
+        self.integral += e * self.h;
+        -self.kp * e - self.kd * e_dot - self.ki * self.integral
+    }
+}
+
+/// A PID on the earth-frame pose error with computed-inertia scaling and restoring-force
+/// compensation from a nominal model: τ = M_nom J⁻¹(−K_p e − K_d ė − K_i ∫e) + g_nom(η), with
+/// e = η − η_r and ė = Jν − η̇_r. The shape of the PID controllers shipped with UUV Simulator and
+/// Fossen's MSS toolbox (per-DOF gains there; here the same ω for every DOF, [`PidGains`]).
+#[derive(Debug, Clone)]
+pub struct PidLaw(PoseLoop);
+
+impl PidLaw {
+    /// A PID with the nominal model's g(η), inertia `mass` (the nominal M, or a wrong one) and
+    /// period h.
+    ///
+    /// # Errors
+    /// A gain that is not finite and positive, h ≤ 0, or an M that is not symmetric positive
+    /// definite.
+    pub fn new(nominal: &Vehicle, mass: Matrix6, h: f64, gains: &PidGains) -> Result<Self, String> {
+        PoseLoop::new(nominal, mass, h, gains).map(Self)
+    }
 }
 
 impl ControlLaw for PidLaw {
     fn period(&self) -> f64 {
-        self.h
+        self.0.h
     }
     fn step(
         &mut self,
@@ -96,10 +118,9 @@ impl ControlLaw for PidLaw {
         let j_inv = j_inverse(&m.eta).map_err(|e| e.to_string())?;
         let e = m.eta.as_vector() - now.eta.as_vector();
         let e_dot = j * m.nu.as_vector() - now.eta_dot;
-        self.integral += e * self.h;
-        let a = -self.kp * e - self.kd * e_dot - self.ki * self.integral;
+        let a = self.0.feedback(&e, &e_dot);
         Ok(plain(
-            self.mass * (j_inv * a) + self.nominal.restoring(&m.eta),
+            self.0.mass * (j_inv * a) + self.0.nominal.restoring(&m.eta),
         ))
     }
 }

@@ -37,10 +37,10 @@ fn num(x: f64, digits: usize) -> String {
 
 fn outcome(row: &Row) -> String {
     if row.condition == Condition::Uncertain {
-        let pct = 100.0 * row.completed as f64 / row.runs as f64;
         match &row.metrics.diverged {
-            Some((t, cause)) => format!("{pct:.0} % flew (first stop at {t:.1} s: {cause})"),
-            None => format!("{pct:.1} % flew"),
+            Some((t, cause)) => format!("none flew (first stop at {t:.1} s: {cause})"),
+            None if row.completed < row.runs => format!("{} of {} flew", row.completed, row.runs),
+            None => "all flew".into(),
         }
     } else {
         match &row.metrics.diverged {
@@ -67,18 +67,19 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
     );
     let _ = writeln!(
         s,
-        "| controller (knows) | trajectory | condition | outcome | RMSE pos (m) | RMSE att (°) | max ‖η̃‖ | ∫‖τ‖²dt (N²s) | RMS thrust (N) | saturated (%) |"
+        "| controller (knows) | trajectory | condition | flew (%) | outcome | RMSE pos (m) | RMSE att (°) | max ‖η̃‖ | ∫‖τ‖²dt (N²s) | RMS thrust (N) | saturated (%) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &r.rows {
         let m = &row.metrics;
         let _ = writeln!(
             s,
-            "| {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} ({}) | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
             row.controller.label(),
             row.controller.knows(),
             row.trajectory,
             row.condition.label(&p.spec),
+            100.0 * row.completed as f64 / row.runs as f64,
             outcome(row),
             num(m.rmse_position, 4),
             num(m.rmse_attitude.to_degrees(), 3),
