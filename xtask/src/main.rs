@@ -15,6 +15,12 @@ Commands:
   regen-snapshots     re-run every snapshot test with INSTA_UPDATE=always and list the
                       snapshot files that changed (review them with `git diff`)
   bench               run the benchmarks (release) and print their tables
+  bench --instructions [--update]
+                      count instructions with valgrind --tool=callgrind (independent of the
+                      machine's load): one closed-loop period of the case study (controller +
+                      plant, cold and warm sampler) and one controller step; compare them with
+                      xtask/instruction-budget.txt (fails if one is more than 2 % over;
+                      --update rewrites the file)
   help                this text
 
 Exit status: 0 on success; 2 if a command fails (for montecarlo: the binary refused its input or
@@ -144,10 +150,149 @@ fn regen_snapshots() -> Result<(), String> {
     result
 }
 
-fn bench() -> Result<(), String> {
+fn bench(args: &[String]) -> Result<(), String> {
+    if args.iter().any(|a| a == "--instructions") {
+        return instructions(args.iter().any(|a| a == "--update"));
+    }
+    if let Some(a) = args.first() {
+        return Err(format!(
+            "bench: unknown argument `{a}` (try --instructions)"
+        ));
+    }
     let mut c = cargo();
     c.args(["bench", "--workspace"]);
     status(c)
+}
+
+/// The instruction count (callgrind's "Collected") of `example mode` and the last number the
+/// example printed (its periods or steps).
+fn callgrind(example: &str, mode: &str) -> Result<(u64, u64), String> {
+    let binary = root().join("target/release/examples").join(example);
+    let out_file = std::env::temp_dir().join(format!(
+        "xtask-callgrind-{example}-{mode}-{}",
+        std::process::id()
+    ));
+    let output = Command::new("valgrind")
+        .arg("--tool=callgrind")
+        .arg(format!("--callgrind-out-file={}", out_file.display()))
+        .arg(&binary)
+        .arg(mode)
+        .output()
+        .map_err(|e| format!("cannot run valgrind (is it installed?): {e}"))?;
+    let _ = std::fs::remove_file(&out_file);
+    if !output.status.success() {
+        return Err(format!(
+            "valgrind {} {mode} failed: {}",
+            binary.display(),
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let collected = stderr
+        .lines()
+        .find_map(|l| l.split("Collected :").nth(1))
+        .and_then(|n| n.trim().parse::<u64>().ok())
+        .ok_or_else(|| format!("no instruction count in valgrind's output:\n{stderr}"))?;
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let count = stdout
+        .split_whitespace()
+        .last()
+        .and_then(|n| n.parse::<u64>().ok())
+        .unwrap_or(0);
+    Ok((collected, count))
+}
+
+const BUDGET: &str = "xtask/instruction-budget.txt";
+
+fn instructions(update: bool) -> Result<(), String> {
+    let mut c = cargo();
+    c.args([
+        "build",
+        "--release",
+        "-p",
+        "case-study",
+        "--example",
+        "plant_cost",
+        "--example",
+        "controller_cost",
+    ]);
+    status(c)?;
+    let (setup, _) = callgrind("plant_cost", "setup")?;
+    let mut rows = Vec::new();
+    for mode in ["cold", "warm"] {
+        let (total, periods) = callgrind("plant_cost", mode)?;
+        if periods == 0 {
+            return Err(format!("plant_cost {mode} ran no periods"));
+        }
+        rows.push((
+            format!("closed_loop_period_{mode}"),
+            total.saturating_sub(setup) / periods,
+        ));
+    }
+    let (none, _) = callgrind("controller_cost", "none")?;
+    for mode in ["full", "lean"] {
+        let (total, steps) = callgrind("controller_cost", mode)?;
+        if steps == 0 {
+            return Err(format!("controller_cost {mode} printed no step count"));
+        }
+        rows.push((
+            format!("controller_step_{mode}"),
+            total.saturating_sub(none) / steps,
+        ));
+    }
+    let path = root().join(BUDGET);
+    if update {
+        let mut text = String::from(
+            "# Instructions per unit (valgrind --tool=callgrind), written by `cargo xtask bench --instructions --update`.\n",
+        );
+        for (name, n) in &rows {
+            text.push_str(&format!("{name} {n}\n"));
+        }
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    let budget = std::fs::read_to_string(&path).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (create it with --update)",
+            path.display()
+        )
+    })?;
+    let mut over = Vec::new();
+    println!(
+        "{:<28} {:>12} {:>12} {:>8}",
+        "what", "instructions", "budget", "ratio"
+    );
+    for (name, n) in &rows {
+        let b = budget
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .find_map(|l| {
+                let mut it = l.split_whitespace();
+                (it.next() == Some(name.as_str()))
+                    .then(|| it.next().and_then(|x| x.parse::<u64>().ok()))
+            })
+            .flatten();
+        match b {
+            Some(b) => {
+                let ratio = *n as f64 / b as f64;
+                println!("{name:<28} {n:>12} {b:>12} {ratio:>8.3}");
+                if ratio > 1.02 {
+                    over.push(format!(
+                        "{name}: {n} instructions, {:.1} % over the budget {b}",
+                        100.0 * (ratio - 1.0)
+                    ));
+                }
+            }
+            None => {
+                println!("{name:<28} {n:>12} {:>12} {:>8}", "—", "—");
+                over.push(format!("{name}: no budget in {BUDGET} (run with --update)"));
+            }
+        }
+    }
+    if over.is_empty() {
+        Ok(())
+    } else {
+        Err(over.join("\n"))
+    }
 }
 
 fn main() -> ExitCode {
@@ -159,7 +304,7 @@ fn main() -> ExitCode {
         }
         Some("montecarlo") => montecarlo(&args[1..]),
         Some("regen-snapshots") => regen_snapshots(),
-        Some("bench") => bench(),
+        Some("bench") => bench(&args[1..]),
         Some(other) => Err(format!("unknown command `{other}`\n\n{HELP}")),
     };
     match result {

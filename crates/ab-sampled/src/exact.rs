@@ -25,8 +25,11 @@
 
 use crate::SampledError;
 use nalgebra::SVector;
-use rk_integrators::{AdaptiveError, AdaptiveSettings, dop853, dormand_prince, rk4_substeps};
-use vehicle_dynamics::{Plant, State, Tau, TimeFunction, VehicleModel};
+use rk_integrators::{
+    AdaptiveError, AdaptiveSettings, WarmStart, dop853, dop853_warm, dormand_prince,
+    dormand_prince_warm, rk4_substeps,
+};
+use vehicle_dynamics::{Plant, State, Tau, TimeFunction, Vector6, VehicleModel};
 
 /// The most RK4 substeps one period may take: a finer substep is refused
 /// ([`SampledError::TooManySubsteps`]) rather than run for hours.
@@ -50,6 +53,15 @@ pub enum Method {
         /// atol = rtol of the local error test.
         tolerance: f64,
     },
+}
+
+/// What one period of [`ExactSampler::advance_warm`] hands to the next: the adaptive
+/// integrator's last proposed step and f at the period's end point with the input then held.
+/// Start each run with [`SamplerWarm::default`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SamplerWarm {
+    inner: WarmStart<12>,
+    tau: Option<Vector6>,
 }
 
 /// Advances a [`Plant`] over one sampling period.
@@ -79,6 +91,20 @@ pub struct EstimatedStep {
     /// |x̂ − x| · 16/15 (the fourth-order error of x is 16× that of x̂); for the adaptive pairs
     /// with a 1000× tighter tolerance, |x̂ − x| (the error of x̂ is negligible next to it).
     pub error_estimate: f64,
+}
+
+impl SamplerWarm {
+    /// A fresh warm start for a plant's 12-vector [η; ν] whose damping has kinks where the
+    /// components of ν cross zero (|νᵢ|νᵢ): steps are cut at the crossings.
+    pub fn with_damping_kinks() -> Self {
+        Self {
+            inner: WarmStart {
+                kinks: 0b1111_1100_0000,
+                ..WarmStart::default()
+            },
+            tau: None,
+        }
+    }
 }
 
 impl ExactSampler {
@@ -125,6 +151,46 @@ impl ExactSampler {
         Vc: TimeFunction,
     {
         self.integrate(plant, t, x, |_| *tau, h, self.method)
+    }
+
+    /// [`ExactSampler::advance`] for a closed loop that calls it period after period: the adaptive
+    /// integrators start from the step size the previous period's controller proposed (instead of
+    /// a trial step of h, which periods with a zero crossing of some νᵢ reject), and reuse f at
+    /// the previous end point — f is affine in the held τ, ν̇ = M⁻¹τ + …, so the new period's first
+    /// derivative is the stored one plus [0; M⁻¹(τₙ − τₙ₋₁)] — instead of evaluating it again.
+    /// The result is the same solution to within the integrator's tolerance (not bit for bit:
+    /// the steps differ). A `warm` from another run or a state that is not the previous period's
+    /// end is detected and ignored (f is then evaluated).
+    ///
+    /// # Errors
+    /// As [`ExactSampler::advance`].
+    pub fn advance_warm<V, Tc, Vc>(
+        &self,
+        plant: &Plant<V, Tc, Vc>,
+        t: f64,
+        x: &State,
+        tau: &Tau,
+        h: f64,
+        warm: &mut SamplerWarm,
+    ) -> Result<State, SampledError>
+    where
+        V: VehicleModel,
+        Tc: TimeFunction,
+        Vc: TimeFunction,
+    {
+        if let (Some((_, _, k)), Some(old)) = (warm.inner.end.as_mut(), warm.tau) {
+            let d = plant.vehicle.inverse_mass_matrix() * (tau.as_vector() - old);
+            let mut nu_dot = k.fixed_rows_mut::<6>(6);
+            nu_dot += d;
+        }
+        warm.tau = Some(*tau.as_vector());
+        let r = self.integrate_warm(plant, t, x, |_| *tau, h, self.method, Some(&mut warm.inner));
+        if r.is_err() {
+            warm.inner.end = None;
+            warm.inner.step = None;
+            warm.tau = None;
+        }
+        r
     }
 
     /// x(t + h) from x(t) with a time-varying input τ(s), s ∈ [t, t + h] (no hold): used to study
@@ -204,6 +270,28 @@ impl ExactSampler {
         Tc: TimeFunction,
         Vc: TimeFunction,
     {
+        self.integrate_warm(plant, t, x, tau, h, method, None)
+    }
+
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "private; the public entry points each fix some of them"
+    )]
+    fn integrate_warm<V, Tc, Vc>(
+        &self,
+        plant: &Plant<V, Tc, Vc>,
+        t: f64,
+        x: &State,
+        tau: impl Fn(f64) -> Tau,
+        h: f64,
+        method: Method,
+        warm: Option<&mut WarmStart<12>>,
+    ) -> Result<State, SampledError>
+    where
+        V: VehicleModel,
+        Tc: TimeFunction,
+        Vc: TimeFunction,
+    {
         check_step(h)?;
         let f = |s: f64, y: &SVector<f64, 12>| {
             plant
@@ -219,20 +307,20 @@ impl ExactSampler {
                 let n = (n as usize).max(1);
                 rk4_substeps(f, t, &x.to_vector(), h, n)?
             }
-            Method::DormandPrince { tolerance } => adaptive_result(dormand_prince(
-                f,
-                t,
-                &x.to_vector(),
-                h,
-                &adaptive_settings(tolerance, h),
-            ))?,
-            Method::Dop853 { tolerance } => adaptive_result(dop853(
-                f,
-                t,
-                &x.to_vector(),
-                h,
-                &adaptive_settings(tolerance, h),
-            ))?,
+            Method::DormandPrince { tolerance } => {
+                let settings = adaptive_settings(tolerance, h);
+                adaptive_result(match warm {
+                    Some(w) => dormand_prince_warm(f, t, &x.to_vector(), h, &settings, w),
+                    None => dormand_prince(f, t, &x.to_vector(), h, &settings),
+                })?
+            }
+            Method::Dop853 { tolerance } => {
+                let settings = adaptive_settings(tolerance, h);
+                adaptive_result(match warm {
+                    Some(w) => dop853_warm(f, t, &x.to_vector(), h, &settings, w),
+                    None => dop853(f, t, &x.to_vector(), h, &settings),
+                })?
+            }
         };
         let out = State::from_vector(&y);
         if !out.is_finite() {

@@ -54,7 +54,7 @@ pub use ab_model::{
 };
 /// The plant-free Adams-Bashforth layer (re-exported from `ab-model`).
 pub use ab_model::{coefficients, history, model};
-pub use exact::{EstimatedStep, ExactSampler, Method};
+pub use exact::{EstimatedStep, ExactSampler, Method, SamplerWarm};
 
 use vehicle_dynamics::{KinematicsError, Plant, State, Tau, TimeFunction, VehicleModel, j_matrix};
 

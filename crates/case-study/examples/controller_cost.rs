@@ -89,7 +89,7 @@ fn run() -> Result<(), String> {
     };
     if let Some(mode) = mode {
         let (_, sum) = replay(&controller, &inputs, mode)?;
-        println!("checksum {sum:e}");
+        println!("checksum {sum:e} steps {}", inputs.len());
         return Ok(());
     }
     let (mut full, mut lean) = (Vec::new(), Vec::new());

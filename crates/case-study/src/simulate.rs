@@ -5,7 +5,7 @@ use crate::scenario::{
     DEFAULT_BIAS_WALK, EstimatorSpec, Feedback, Scenario, ScenarioSpec, estimator_config,
 };
 use crate::sensors::SensorSuite;
-use ab_sampled::ExactSampler;
+use ab_sampled::{ExactSampler, SamplerWarm};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
@@ -346,6 +346,9 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         }
     };
     let sampler: ExactSampler = spec.plant.sampler();
+    // Period after period: the last step size and f at the end point carried over, steps cut at
+    // the zero crossings of ν (`ExactSampler::advance_warm`).
+    let mut warm = SamplerWarm::with_damping_kinks();
     let reference = &scenario.reference;
     let duration = options.duration.unwrap_or(reference.duration());
     let steps = (duration / h + 1e-9).floor() as usize;
@@ -523,10 +526,10 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                         h,
                     )
                 } else {
-                    sampler.advance(&plant, t, &x, &Tau::from_vector(applied), h)
+                    sampler.advance_warm(&plant, t, &x, &Tau::from_vector(applied), h, &mut warm)
                 }
             }
-            _ => sampler.advance(&plant, t, &x, &out.tau, h),
+            _ => sampler.advance_warm(&plant, t, &x, &out.tau, h, &mut warm),
         };
         x = match advanced {
             Ok(x) => x,

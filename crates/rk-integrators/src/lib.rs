@@ -104,6 +104,72 @@ pub struct AdaptiveStats {
     pub evaluations: usize,
 }
 
+/// What one call of an adaptive integrator hands to the next call that continues from its end
+/// point (the next sampling period of a plant): the step size its controller proposed last, and
+/// f at the end point. Start with [`WarmStart::default`] (nothing known: the call begins with
+/// `first_step` and evaluates f); [`dop853_warm`] and [`dormand_prince_warm`] read and update it.
+///
+/// The derivative is used only when the next call starts at the very (t, x) it was evaluated at;
+/// a caller whose f changed in between (a new held input) must correct or clear it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmStart<const N: usize> {
+    /// The step size to try first (s).
+    pub step: Option<f64>,
+    /// (t, x, f(t, x)) at the end of the previous call.
+    pub end: Option<(f64, SVector<f64, N>, SVector<f64, N>)>,
+    /// Bit i: f is only C¹ where xᵢ changes sign (a |xᵢ|xᵢ damping term). A trial step across such
+    /// a crossing that fails the error test is cut at the crossing — located on the quadratic through xᵢ, ẋᵢ at the start and xᵢ at
+    /// the trial's end — so that each step sees a smooth f, instead of the error controller
+    /// rejecting its way down to the kink. Default 0 (none).
+    pub kinks: u64,
+}
+
+impl<const N: usize> Default for WarmStart<N> {
+    fn default() -> Self {
+        Self {
+            step: None,
+            end: None,
+            kinks: 0,
+        }
+    }
+}
+
+/// The earliest θ ∈ (0, 1) at which a component of `kinks` changes sign between x and x_new, on
+/// the quadratic p(θ) = x + θ dt ẋ + θ²(x_new − x − dt ẋ) (exact for a quadratic solution).
+fn first_crossing<const N: usize>(
+    kinks: u64,
+    x: &SVector<f64, N>,
+    dx: &SVector<f64, N>,
+    x_new: &SVector<f64, N>,
+    dt: f64,
+) -> Option<f64> {
+    let mut first: Option<f64> = None;
+    for i in 0..N.min(64) {
+        if kinks & (1 << i) == 0 || !(x[i] * x_new[i] < 0.0) {
+            continue;
+        }
+        let (a, b) = (x[i], dt * dx[i]);
+        let c = x_new[i] - a - b;
+        // The root of a + bθ + cθ² in (0, 1) (one exists: p(0) p(1) < 0).
+        let theta = if c.abs() < 1e-12 * (a.abs() + b.abs()) {
+            -a / b
+        } else {
+            let disc = (b * b - 4.0 * a * c).max(0.0);
+            let q = -0.5 * (b + b.signum() * disc.sqrt());
+            let (r1, r2) = (q / c, a / q);
+            if (0.0..=1.0).contains(&r1) && (!(0.0..=1.0).contains(&r2) || r1 < r2) {
+                r1
+            } else {
+                r2
+            }
+        };
+        if theta.is_finite() && theta > 0.0 && theta < 1.0 {
+            first = Some(first.map_or(theta, |f: f64| f.min(theta)));
+        }
+    }
+    first
+}
+
 /// Why [`dormand_prince`] failed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AdaptiveError<E> {
@@ -141,6 +207,7 @@ fn embedded_pair<const N: usize, E, F>(
     stages: usize,
     mut trial: impl FnMut(&mut F, f64, &SVector<f64, N>, &SVector<f64, N>, f64) -> Result<Trial<N>, E>,
     next_dt: impl Fn(f64, f64, bool) -> f64,
+    mut warm: Option<&mut WarmStart<N>>,
 ) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
 where
     F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
@@ -148,10 +215,28 @@ where
     let t_end = t0 + h;
     let mut t = t0;
     let mut x = *x0;
-    let mut dt = settings.first_step.min(h);
+    let remembered = warm
+        .as_deref()
+        .and_then(|w| w.step)
+        .filter(|s| s.is_finite() && *s > 0.0);
+    let mut dt = remembered.unwrap_or(settings.first_step).min(h);
     let mut stats = AdaptiveStats::default();
-    let mut k_start = f(t, &x).map_err(AdaptiveError::Rhs)?;
-    stats.evaluations += 1;
+    let known = warm
+        .as_deref()
+        .and_then(|w| w.end)
+        .filter(|(te, xe, _)| (te - t0).abs() <= 1e-12 * t0.abs().max(1.0) && xe == x0)
+        .map(|(_, _, k)| k);
+    let kinks = warm.as_deref().map_or(0, |w| w.kinks);
+    // Whether the current step (from this t, x) was already cut at a crossing.
+    let mut cut = false;
+    let mut k_start = match known {
+        Some(k) => k,
+        None => {
+            stats.evaluations += 1;
+            f(t, &x).map_err(AdaptiveError::Rhs)?
+        }
+    };
+
     let mut attempts = 0;
     while t < t_end {
         attempts += 1;
@@ -159,6 +244,8 @@ where
             return Err(AdaptiveError::StepLimit { t });
         }
         let last = t + dt >= t_end - 1e-12 * dt;
+        // The step the controller wanted, before the last one is shortened to land on t + h.
+        let planned = dt;
         if last {
             dt = t_end - t;
         }
@@ -169,10 +256,41 @@ where
             dt *= 0.2;
             continue;
         }
+        if kinks != 0
+            && !cut
+            && step.err > 1.0
+            && let Some(theta) = first_crossing(kinks, &x, &k_start, &step.x_new, dt)
+            && theta > 1e-3
+            && theta < 1.0 - 1e-3
+        {
+            // Land on the kink: the step up to it, then a fresh one after it.
+            cut = true;
+            stats.rejected += 1;
+            dt *= theta;
+            continue;
+        }
         if step.err <= 1.0 {
             stats.accepted += 1;
+            cut = false;
             t = if last { t_end } else { t + dt };
             x = step.x_new;
+            let proposed = next_dt(dt, step.err, true);
+            if last {
+                // f at the end point is needed only by a caller that continues from it.
+                if let Some(w) = warm.as_deref_mut() {
+                    let k = match step.k_end {
+                        Some(k) => k,
+                        None => {
+                            stats.evaluations += 1;
+                            f(t, &x).map_err(AdaptiveError::Rhs)?
+                        }
+                    };
+                    w.end = Some((t, x, k));
+                    // A shortened last step says little about the step the solution allows.
+                    w.step = Some(if dt < planned { planned } else { proposed });
+                }
+                break;
+            }
             k_start = match step.k_end {
                 Some(k) => k,
                 None => {
@@ -180,7 +298,7 @@ where
                     f(t, &x).map_err(AdaptiveError::Rhs)?
                 }
             };
-            dt = next_dt(dt, step.err, true);
+            dt = proposed;
         } else {
             stats.rejected += 1;
             dt = next_dt(dt, step.err, false);
@@ -206,6 +324,41 @@ pub fn dormand_prince<const N: usize, E, F>(
     x0: &SVector<f64, N>,
     h: f64,
     settings: &AdaptiveSettings,
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    dormand_prince_impl(f, t0, x0, h, settings, None)
+}
+
+/// [`dormand_prince`] continuing from a previous call ([`WarmStart`]): its first trial step is the one
+/// the previous call's controller proposed, f at the start is reused when the call starts where
+/// the previous one ended, and f at the end is stored for the next call (otherwise, it is not
+/// evaluated at all).
+///
+/// # Errors
+/// As [`dormand_prince`].
+pub fn dormand_prince_warm<const N: usize, E, F>(
+    f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    settings: &AdaptiveSettings,
+    warm: &mut WarmStart<N>,
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    dormand_prince_impl(f, t0, x0, h, settings, Some(warm))
+}
+
+fn dormand_prince_impl<const N: usize, E, F>(
+    f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    settings: &AdaptiveSettings,
+    warm: Option<&mut WarmStart<N>>,
 ) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
 where
     F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
@@ -283,7 +436,7 @@ where
             dt * factor.min(1.0)
         }
     };
-    embedded_pair(f, t0, x0, h, settings, 6, trial, next_dt)
+    embedded_pair(f, t0, x0, h, settings, 6, trial, next_dt, warm)
 }
 
 /// The DOP853 tableau (Dormand & Prince; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.10),
@@ -378,6 +531,41 @@ pub fn dop853<const N: usize, E, F>(
 where
     F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
 {
+    dop853_impl(f, t0, x0, h, settings, None)
+}
+
+/// [`dop853`] continuing from a previous call ([`WarmStart`]): its first trial step is the one
+/// the previous call's controller proposed, f at the start is reused when the call starts where
+/// the previous one ended, and f at the end is stored for the next call (otherwise, it is not
+/// evaluated at all).
+///
+/// # Errors
+/// As [`dop853`].
+pub fn dop853_warm<const N: usize, E, F>(
+    f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    settings: &AdaptiveSettings,
+    warm: &mut WarmStart<N>,
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    dop853_impl(f, t0, x0, h, settings, Some(warm))
+}
+
+fn dop853_impl<const N: usize, E, F>(
+    f: F,
+    t0: f64,
+    x0: &SVector<f64, N>,
+    h: f64,
+    settings: &AdaptiveSettings,
+    warm: Option<&mut WarmStart<N>>,
+) -> Result<(SVector<f64, N>, AdaptiveStats), AdaptiveError<E>>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
     use dop853_tableau::{A, B, BHH, C, E};
     let trial = |f: &mut F, t: f64, x: &SVector<f64, N>, k0: &SVector<f64, N>, dt: f64| {
         let mut k = [SVector::<f64, N>::zeros(); 12];
@@ -429,7 +617,7 @@ where
             dt / fac.max(1.0)
         }
     };
-    embedded_pair(f, t0, x0, h, settings, 11, trial, next_dt)
+    embedded_pair(f, t0, x0, h, settings, 11, trial, next_dt, warm)
 }
 
 /// `n` equal steps of the Dormand–Prince 5(4) pair over [t, t + h], with the error control off:
@@ -607,5 +795,29 @@ mod tests {
             "observed order {}",
             ratio.log2()
         );
+    }
+}
+
+#[cfg(test)]
+mod kink_tests {
+    use super::first_crossing;
+    use nalgebra::SVector;
+
+    #[test]
+    fn the_crossing_of_a_quadratic_is_found_exactly() {
+        // x(s) = 0.3 − 2s + 1.5s² over dt = 1: roots 0.1775… and 1.155…; x(1) = −0.2.
+        let x = SVector::<f64, 2>::new(7.0, 0.3);
+        let dx = SVector::<f64, 2>::new(0.0, -2.0);
+        let x_new = SVector::<f64, 2>::new(7.0, -0.2);
+        let theta = first_crossing(0b10, &x, &dx, &x_new, 1.0).expect("a crossing");
+        let root = (2.0 - (4.0f64 - 1.8).sqrt()) / 3.0;
+        assert!((theta - root).abs() < 1e-15, "{theta} vs {root}");
+        // Not monitored, or no sign change: nothing.
+        assert_eq!(first_crossing(0b01, &x, &dx, &x_new, 1.0), None);
+        assert_eq!(first_crossing(0b10, &x, &dx, &x, 1.0), None);
+        // Linear (no curvature): −x/ẋ.
+        let lin = SVector::<f64, 2>::new(7.0, 0.3 - 2.0 * 0.5);
+        let t = first_crossing(0b10, &x, &dx, &lin, 0.5).expect("a crossing");
+        assert!((t - 0.3).abs() < 1e-15, "{t}");
     }
 }
