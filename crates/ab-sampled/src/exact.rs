@@ -19,6 +19,14 @@
 //! prints c₁₂ = 0 instead of 1, wrong for a time-dependent right-hand side — the likely cause of
 //! the wrong one-period outputs an earlier prototype saw.)
 //!
+//! A closed loop calls the sampler period after period; [`ExactSampler::advance_warm`] makes use
+//! of that: it starts from the step size the previous period's controller proposed, reuses f at
+//! the previous end point (corrected for the new held input, f being affine in τ), and cuts a
+//! rejected trial step that crosses a zero of some νᵢ at the crossing (located on a quadratic),
+//! so that the steps on either side see a smooth f. Along the case study that takes 23.6
+//! right-hand sides per period instead of 33.1 (p99 118 instead of 229), at ≤ 9.2e-10 per period
+//! (`case-study`'s `plant_cost` example).
+//!
 //! [`ExactSampler::advance_with_estimate`] measures the sampler's own error: step halving for RK4
 //! (Richardson: the error of the coarse solution is 16/15 of the difference), a 1000× tighter
 //! tolerance for the adaptive pairs.

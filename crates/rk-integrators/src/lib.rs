@@ -145,7 +145,9 @@ fn first_crossing<const N: usize>(
 ) -> Option<f64> {
     let mut first: Option<f64> = None;
     for i in 0..N.min(64) {
-        if kinks & (1 << i) == 0 || !(x[i] * x_new[i] < 0.0) {
+        if kinks & (1 << i) == 0
+            || (x[i] * x_new[i]).partial_cmp(&0.0) != Some(core::cmp::Ordering::Less)
+        {
             continue;
         }
         let (a, b) = (x[i], dt * dx[i]);
