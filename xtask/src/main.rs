@@ -243,7 +243,7 @@ fn instructions(update: bool) -> Result<(), String> {
     let path = root().join(BUDGET);
     if update {
         let mut text = String::from(
-            "# Instructions per unit (valgrind --tool=callgrind), written by `cargo xtask bench --instructions --update`.\n",
+            "# Instructions per unit (valgrind --tool=callgrind), written by `cargo xtask bench --instructions --update`.\n# They depend on the toolchain, on glibc's libm variant for the CPU (FMA or not) and, by ~0.3 %, on the\n# checkout path; the check allows 2 %.\n",
         );
         for (name, n) in &rows {
             text.push_str(&format!("{name} {n}\n"));

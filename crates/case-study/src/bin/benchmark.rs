@@ -11,10 +11,11 @@ use std::process::ExitCode;
 /// continuous-time analogue), on the same vehicle, trajectories and conditions (nominal, Monte
 /// Carlo parameter uncertainty, T200 thrusters, sensor noise, an error in M).
 ///
-/// Writes table.md, table.csv, mass_range.csv and one figure per trajectory into --out. With
-/// --tune, runs the tuning procedure instead and writes the gains file (--gains, default: the
-/// spec's folder's gains.ron). Exit status: 0 on success (a diverged run is a filled cell), 2 on
-/// an invalid argument, spec, gains file or output folder.
+/// Writes table.md, table.csv, compact.md (the README's table), mass_range.csv and one figure per
+/// trajectory into --out. With --tune, runs the tuning procedure instead and writes the gains file
+/// (--gains; default: gains.ron beside --spec, or crates/case-study/benchmark/gains.ron from the
+/// workspace root). Exit status: 0 on success (a diverged run is a filled cell), 2 on an invalid
+/// argument, spec, gains file or output folder.
 #[derive(Parser, Debug)]
 #[command(version, about, long_about)]
 struct Args {
