@@ -1156,10 +1156,48 @@ mod tests {
             heading: CircleHeading::Along,
             duration: 10.0,
         });
-        let e = Scenario::from_spec(spec, "test", None).expect_err("refused");
+        let e = Scenario::from_spec(spec.clone(), "test", None).expect_err("refused");
         let text = e.to_string();
         assert!(
             text.contains("segments[10].radius") && text.contains("-1"),
+            "{text}"
+        );
+        for (turns, rise, field) in [
+            (0.0, 0.0, "turns"),
+            (f64::NAN, 0.0, "turns"),
+            (1.0, f64::INFINITY, "rise"),
+        ] {
+            let mut s = spec.clone();
+            s.path.segments[10] = Segment::Circle {
+                radius: 2.0,
+                turns,
+                rise,
+                heading: CircleHeading::Inward,
+                duration: 10.0,
+            };
+            let text = Scenario::from_spec(s, "test", None)
+                .expect_err("refused")
+                .to_string();
+            assert!(text.contains(&format!("segments[10].{field}")), "{text}");
+        }
+        // A huge radius is a valid (if slow-looking) circle; NaN in the earth current is not.
+        let mut s = spec.clone();
+        s.path.segments[10] = Segment::Circle {
+            radius: 1e6,
+            turns: 1.0,
+            rise: 0.0,
+            heading: CircleHeading::Along,
+            duration: 10.0,
+        };
+        assert!(Scenario::from_spec(s, "test", None).is_ok());
+        let mut s = spec;
+        s.path.segments.pop();
+        s.earth_current = Some([0.1, f64::NAN, 0.0]);
+        let text = Scenario::from_spec(s, "test", None)
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            text.contains("earth_current") && text.contains("NaN"),
             "{text}"
         );
     }

@@ -309,6 +309,21 @@ fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
     );
     let e = BenchmarkSpec::from_ron_str("(name: 3)", "b.ron").expect_err("refused");
     assert!(e.starts_with("b.ron:1:"), "{e}");
+    type Edit = fn(&mut BenchmarkSpec);
+    let edits: [(&str, Edit); 6] = [
+        ("bandwidths", |s| s.bandwidths = vec![1.0, f64::NAN]),
+        ("warmup", |s| s.warmup = -1.0),
+        ("tolerance", |s| s.tolerance = f64::INFINITY),
+        ("runs", |s| s.runs = 1_000_000),
+        ("mass_errors", |s| s.mass_errors = vec![1.0, 0.0]),
+        ("controllers", |s| s.controllers.clear()),
+    ];
+    for (field, edit) in edits {
+        let mut s = small_spec();
+        edit(&mut s);
+        let e = Prepared::new(s, gains(), None).expect_err("refused");
+        assert!(e.contains(&format!("`{field}`")), "{field}: {e}");
+    }
 }
 
 /// The M given to every law is the nominal M times the factor: a law built with factor f holds
