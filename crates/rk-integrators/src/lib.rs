@@ -111,7 +111,7 @@ pub struct AdaptiveStats {
 ///
 /// The derivative is used only when the next call starts at the very (t, x) it was evaluated at;
 /// a caller whose f changed in between (a new held input) must correct or clear it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WarmStart<const N: usize> {
     /// The step size to try first (s).
     pub step: Option<f64>,
@@ -122,16 +122,6 @@ pub struct WarmStart<const N: usize> {
     /// the trial's end — so that each step sees a smooth f, instead of the error controller
     /// rejecting its way down to the kink. Default 0 (none).
     pub kinks: u64,
-}
-
-impl<const N: usize> Default for WarmStart<N> {
-    fn default() -> Self {
-        Self {
-            step: None,
-            end: None,
-            kinks: 0,
-        }
-    }
 }
 
 /// The earliest θ ∈ (0, 1) at which a component of `kinks` changes sign between x and x_new, on

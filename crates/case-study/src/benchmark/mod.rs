@@ -343,10 +343,18 @@ pub const BEST_LEAKAGE: f64 = 0.01;
 /// The period of the continuous-time analogue (s).
 pub const FAST_PERIOD: f64 = 0.01;
 
+/// The conditions of one run each (the Monte Carlo one has `runs`), in job order.
+const SINGLE: [Condition; 4] = [
+    Condition::Nominal,
+    Condition::Thrusters,
+    Condition::Noisy,
+    Condition::MassError,
+];
+
 /// One job of the benchmark.
 #[derive(Clone, Copy, Debug)]
 enum Job {
-    Single { condition: usize },
+    Single(Condition),
     Mass { factor: usize },
     Draw { index: u64 },
 }
@@ -452,13 +460,13 @@ fn run_job(
     let spec = &p.spec;
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let (scenario, factor) = match job {
-            Job::Single { condition } => {
-                let s = match Condition::ALL[condition] {
+            Job::Single(condition) => {
+                let s = match condition {
                     Condition::Thrusters => p.scenarios[traj][1].clone(),
                     Condition::Noisy => p.scenarios[traj][2].clone(),
                     _ => p.scenarios[traj][0].clone(),
                 };
-                let f = if Condition::ALL[condition] == Condition::MassError {
+                let f = if condition == Condition::MassError {
                     spec.mass_error_row
                 } else {
                     1.0
@@ -521,19 +529,13 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
     let spec = &p.spec;
     let kinds = &spec.controllers;
     let mut jobs = Vec::new();
-    for (k, kind) in kinds.iter().enumerate() {
+    for kind in kinds {
         for traj in 0..spec.trajectories.len() {
-            for c in 0..Condition::ALL.len() {
-                if Condition::ALL[c] != Condition::Uncertain {
-                    jobs.push((k, *kind, traj, Job::Single { condition: c }));
-                }
-            }
-            for f in 0..spec.mass_errors.len() {
-                jobs.push((k, *kind, traj, Job::Mass { factor: f }));
-            }
-            for i in 0..spec.runs as u64 {
-                jobs.push((k, *kind, traj, Job::Draw { index: i }));
-            }
+            jobs.extend(SINGLE.iter().map(|c| (*kind, traj, Job::Single(*c))));
+            jobs.extend(
+                (0..spec.mass_errors.len()).map(|f| (*kind, traj, Job::Mass { factor: f })),
+            );
+            jobs.extend((0..spec.runs as u64).map(|i| (*kind, traj, Job::Draw { index: i })));
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -542,9 +544,9 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
         .map_err(|e| e.to_string())?;
     let results: Vec<(Metrics, Option<Trace>)> = pool.install(|| {
         jobs.par_iter()
-            .map(|(_, kind, traj, job)| {
+            .map(|(kind, traj, job)| {
                 let (m, run) = run_job(p, *kind, *traj, *job);
-                let keep = matches!(job, Job::Single { condition } if matches!(Condition::ALL[*condition], Condition::Nominal | Condition::Thrusters));
+                let keep = matches!(job, Job::Single(Condition::Nominal | Condition::Thrusters));
                 (m, if keep { run.as_ref().map(trace) } else { None })
             })
             .collect()
@@ -556,18 +558,16 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
     let mut i = 0;
     for (k, kind) in kinds.iter().enumerate() {
         for (traj, t) in spec.trajectories.iter().enumerate() {
-            let mut singles = Vec::new();
-            for c in 0..Condition::ALL.len() {
-                if Condition::ALL[c] != Condition::Uncertain {
-                    let (m, tr) = &results[i];
-                    match Condition::ALL[c] {
-                        Condition::Nominal => traces[traj][k].0 = tr.clone().unwrap_or_default(),
-                        Condition::Thrusters => traces[traj][k].1 = tr.clone().unwrap_or_default(),
-                        _ => {}
-                    }
-                    singles.push((Condition::ALL[c], m.clone()));
-                    i += 1;
+            let mut singles = Vec::with_capacity(SINGLE.len());
+            for c in SINGLE {
+                let (m, tr) = &results[i];
+                match c {
+                    Condition::Nominal => traces[traj][k].0 = tr.clone().unwrap_or_default(),
+                    Condition::Thrusters => traces[traj][k].1 = tr.clone().unwrap_or_default(),
+                    _ => {}
                 }
+                singles.push((c, m.clone()));
+                i += 1;
             }
             let mass: Vec<_> = results[i..i + spec.mass_errors.len()]
                 .iter()

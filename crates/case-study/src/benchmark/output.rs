@@ -35,6 +35,17 @@ fn num(x: f64, digits: usize) -> String {
     }
 }
 
+/// "lo – hi", with ≤ / ≥ where the range reaches the end of the factors `tried` (sorted).
+fn range_cell(lo: f64, hi: f64, tried: &[(f64, f64)]) -> String {
+    let first = tried.first().map_or(lo, |t| t.0);
+    let last = tried.last().map_or(hi, |t| t.0);
+    format!(
+        "{}{lo} – {}{hi}",
+        if lo <= first { "≤ " } else { "" },
+        if hi >= last { "≥ " } else { "" }
+    )
+}
+
 fn outcome(row: &Row) -> String {
     if row.condition == Condition::Uncertain {
         match &row.metrics.diverged {
@@ -115,15 +126,7 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
                     .iter()
                     .find(|m| m.controller == *kind && m.trajectory == t.name)
                     .map_or("—".into(), |m| match m.range {
-                        Some((lo, hi)) => {
-                            let first = m.tried.first().map_or(lo, |t| t.0);
-                            let last = m.tried.last().map_or(hi, |t| t.0);
-                            format!(
-                                "{}{lo} – {}{hi}",
-                                if lo <= first { "≤ " } else { "" },
-                                if hi >= last { "≥ " } else { "" }
-                            )
-                        }
+                        Some((lo, hi)) => range_cell(lo, hi, &m.tried),
                         None => "none (fails at ×1)".into(),
                     })
             })
@@ -225,25 +228,14 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
             .iter()
             .filter(|m| m.controller == *kind)
             .collect();
-        let first = ranges
-            .first()
-            .and_then(|m| m.tried.first())
-            .map_or(f64::NAN, |t| t.0);
-        let last = ranges
-            .first()
-            .and_then(|m| m.tried.last())
-            .map_or(f64::NAN, |t| t.0);
         let both = ranges
             .iter()
             .try_fold((0.0f64, f64::INFINITY), |(lo, hi), m| {
                 m.range.map(|(a, b)| (lo.max(a), hi.min(b)))
             });
+        let tried = ranges.first().map_or(&[][..], |m| &m.tried[..]);
         let cell = match both {
-            Some((lo, hi)) => format!(
-                "{}{lo} – {}{hi}",
-                if lo <= first { "≤ " } else { "" },
-                if hi >= last { "≥ " } else { "" }
-            ),
+            Some((lo, hi)) => range_cell(lo, hi, tried),
             None => "none".into(),
         };
         let _ = writeln!(s, "| {} | {cell} |", kind.label());
