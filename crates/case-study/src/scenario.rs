@@ -370,6 +370,72 @@ impl Default for Limits {
     }
 }
 
+/// The loop's timing: when each command reaches the vehicle. τ_n, computed at t_n, acts from
+/// t_n + δ_n until the next command arrives (the plant integrated piecewise inside the period:
+/// exact zero-order hold with the switch), with δ_n = `input_delay` + `jitter` × U[0, 1) drawn per
+/// period. Commands keep their order (a command cannot overtake the one before it).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingSpec {
+    /// The input delay δ (s), 0 ≤ δ; δ + jitter ≤ [`MAX_INPUT_DELAY_PERIODS`] periods.
+    #[serde(default)]
+    pub input_delay: f64,
+    /// The jitter bound (s): δ_n is drawn uniformly in [δ, δ + jitter) each period. 0 = none.
+    #[serde(default)]
+    pub jitter: f64,
+    /// Seed of the jitter's ChaCha8 generator (its own stream: noise and sensors unchanged).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// The longest input delay (δ + jitter) a scenario may state, in control periods.
+pub const MAX_INPUT_DELAY_PERIODS: f64 = 10.0;
+
+impl TimingSpec {
+    /// No delay: today's loop, bit for bit.
+    pub fn is_none(&self) -> bool {
+        self.input_delay == 0.0 && self.jitter == 0.0
+    }
+
+    /// A constant input delay of `delay` seconds.
+    pub fn delay(delay: f64) -> Self {
+        Self {
+            input_delay: delay,
+            ..Self::default()
+        }
+    }
+
+    /// What is wrong with the values at control period `h`, if anything: (field, problem).
+    ///
+    /// # Errors
+    /// The field and the value.
+    pub fn validate(&self, h: f64) -> Result<(), (String, String)> {
+        for (name, v) in [("input_delay", self.input_delay), ("jitter", self.jitter)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((
+                    format!("timing.{name}"),
+                    format!("must be finite and ≥ 0 (s), got {v}"),
+                ));
+            }
+        }
+        let total = self.input_delay + self.jitter;
+        let bound = MAX_INPUT_DELAY_PERIODS * h;
+        if total > bound {
+            return Err((
+                "timing.input_delay".into(),
+                format!(
+                    "input_delay + jitter = {total} s exceeds the bound of {MAX_INPUT_DELAY_PERIODS} periods = {bound} s"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn is_default_timing(t: &TimingSpec) -> bool {
+    *t == TimingSpec::default()
+}
+
 fn default_band() -> f64 {
     1e-2
 }
@@ -491,6 +557,9 @@ pub struct ScenarioSpec {
     /// Divergence limits.
     #[serde(default)]
     pub limits: Limits,
+    /// The loop's timing: input delay and jitter (default: none).
+    #[serde(default, skip_serializing_if = "is_default_timing")]
+    pub timing: TimingSpec,
     /// The residual band of ‖η̃‖ whose entry ends the transient.
     #[serde(default = "default_band")]
     pub residual_band: f64,
@@ -674,6 +743,9 @@ impl Scenario {
         sg_adaptive::Controller::new(&spec.controller, &controller_mass)
             .map_err(|e| invalid("controller", e.to_string()))?;
         let h = spec.controller.period;
+        spec.timing
+            .validate(h)
+            .map_err(|(field, problem)| invalid(&field, problem))?;
         if spec.path.segments.is_empty() {
             return Err(invalid(
                 "path.segments",

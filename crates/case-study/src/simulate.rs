@@ -73,6 +73,58 @@ pub trait ControlLaw {
     fn last_input_acceleration(&self) -> Option<Vector6> {
         None
     }
+    /// How far ahead of t_n the law wants its reference (s): a delay-aware law that acts on the
+    /// state predicted for t_n + L is given η_r(t_n + L) and η_r(t_n + L + h). Default: 0.
+    fn reference_lead(&self) -> f64 {
+        0.0
+    }
+}
+
+/// The most commands in flight at once (the input delay is bounded by
+/// [`crate::scenario::MAX_INPUT_DELAY_PERIODS`]).
+const MAX_IN_FLIGHT: usize = 16;
+
+/// The commands in flight: (arrival offset from the start of the current period, τ), oldest
+/// first, in a buffer allocated once.
+struct InFlight {
+    queue: Vec<(f64, Vector6)>,
+    active: Vector6,
+}
+
+impl InFlight {
+    fn new() -> Self {
+        Self {
+            queue: Vec::with_capacity(MAX_IN_FLIGHT),
+            active: Vector6::zeros(),
+        }
+    }
+
+    /// The pieces of constant input over [0, h) of the period that starts now, after `tau`
+    /// was sent with arrival offset `arrival` (≥ the previous arrival); `out` gets
+    /// (start, end, τ) with exact 0 and h at the ends.
+    fn pieces(&mut self, tau: Vector6, arrival: f64, h: f64, out: &mut Vec<(f64, f64, Vector6)>) {
+        out.clear();
+        let last = self.queue.last().map_or(0.0, |(a, _)| *a);
+        if self.queue.len() < MAX_IN_FLIGHT {
+            self.queue.push((arrival.max(last), tau));
+        }
+        let mut start = 0.0;
+        while let Some(&(a, t)) = self.queue.first() {
+            if a >= h {
+                break;
+            }
+            if a > start {
+                out.push((start, a, self.active));
+                start = a;
+            }
+            self.active = t;
+            self.queue.remove(0);
+        }
+        out.push((start, h, self.active));
+        for (a, _) in &mut self.queue {
+            *a -= h;
+        }
+    }
 }
 
 /// The speed-gradient controller as a [`ControlLaw`].
@@ -157,6 +209,9 @@ impl ControlLaw for SgLaw {
             .input_history()
             .get(0)
             .copied()
+    }
+    fn reference_lead(&self) -> f64 {
+        self.controller.lead()
     }
 }
 
@@ -370,6 +425,12 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     let thrusters = actuation.map_or(0, |a| a.layout.len());
     let lagged = actuation.is_some_and(|a| a.layout.lag().iter().any(|l| *l > 0.0));
     let mut thrust_records = Vec::with_capacity(if actuation.is_some() { steps } else { 0 });
+    // The loop's timing: commands in flight, the pieces of each period, the jitter's generator.
+    let timing = &spec.timing;
+    let mut in_flight = InFlight::new();
+    let mut pieces: Vec<(f64, f64, Vector6)> = Vec::with_capacity(MAX_IN_FLIGHT + 1);
+    let mut jitter_rng = ChaCha8Rng::seed_from_u64(timing.seed);
+    let lead = law.reference_lead();
     let diverged =
         |t: f64, cause: String, records: Vec<Record>, actuation: Vec<ActuationRecord>| RunResult {
             records,
@@ -464,7 +525,12 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                 Err(e) => return diverged(t, e.to_string(), records, thrust_records),
             };
         }
-        let out = match law.step(t, &measurement, &now, &next) {
+        let (law_now, law_next) = if lead == 0.0 {
+            (now, next)
+        } else {
+            (reference.at(t + lead), reference.at(t + lead + h))
+        };
+        let out = match law.step(t, &measurement, &law_now, &law_next) {
             Ok(o) => o,
             Err(cause) => {
                 return diverged(t, format!("controller: {cause}"), records, thrust_records);
@@ -487,20 +553,62 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
             u_norm: out.u_norm,
             ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
         });
+        // The pieces of constant command over the period: one, [0, h) with τ_n, without delay.
+        let arrival = if timing.is_none() {
+            0.0
+        } else {
+            let u: f64 = jitter_rng.random();
+            timing.input_delay + timing.jitter * u
+        };
+        in_flight.pieces(*out.tau.as_vector(), arrival, h, &mut pieces);
         let advanced = match (actuation, bank.as_mut()) {
             (Some(act), Some(bank)) => {
-                // Controller → allocator → thrusters (deadband, limits, lag) → plant.
-                let alloc = act.allocator.allocate(&act.layout, out.tau.as_vector());
-                let command = if act.lag_compensation {
-                    bank.lag_compensated(&alloc.thrust, h)
-                } else {
-                    alloc.thrust
-                };
-                let period = bank.period(&command, h);
-                let applied = act.layout.wrench(&period.mean);
+                // Controller → (delay) → allocator → thrusters (deadband, limits, lag) → plant.
+                let mut y = Ok(x);
+                let (mut mean_applied, mut mean_thrust) = (Vector6::zeros(), [0.0; MAX_THRUSTERS]);
+                let (mut achieved, mut at_limit) = (Vector6::zeros(), 0u32);
+                for &(a, b, tau) in &pieces {
+                    let Ok(xs) = y else { break };
+                    let dt = b - a;
+                    let alloc = act.allocator.allocate(&act.layout, &tau);
+                    let command = if act.lag_compensation {
+                        bank.lag_compensated(&alloc.thrust, dt)
+                    } else {
+                        alloc.thrust
+                    };
+                    let period = bank.period(&command, dt);
+                    let applied = act.layout.wrench(&period.mean);
+                    let w = dt / h;
+                    mean_applied += w * applied;
+                    for (m, f) in mean_thrust.iter_mut().zip(period.mean.iter()) {
+                        *m += w * f;
+                    }
+                    achieved += w * alloc.achieved;
+                    at_limit |= alloc.at_limit;
+                    let ts = t + a;
+                    y = if lagged {
+                        let layout = &act.layout;
+                        sampler.advance_with_input(
+                            &plant,
+                            ts,
+                            &xs,
+                            |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
+                            dt,
+                        )
+                    } else {
+                        sampler.advance_warm(
+                            &plant,
+                            ts,
+                            &xs,
+                            &Tau::from_vector(applied),
+                            dt,
+                            &mut warm,
+                        )
+                    };
+                }
                 let told = match act.feedback {
-                    Feedback::Measured => Some(applied),
-                    Feedback::Allocated => Some(alloc.achieved),
+                    Feedback::Measured => Some(mean_applied),
+                    Feedback::Allocated => Some(achieved),
                     Feedback::NotTold => None,
                 };
                 if let Some(w) = told
@@ -511,25 +619,28 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                 thrust_records.push(ActuationRecord {
                     t,
                     commanded: (*out.tau.as_vector()).into(),
-                    allocated: alloc.achieved.into(),
-                    applied: applied.into(),
-                    thrust: period.mean.into(),
-                    at_limit: alloc.at_limit,
+                    allocated: achieved.into(),
+                    applied: mean_applied.into(),
+                    thrust: mean_thrust,
+                    at_limit,
                 });
-                if lagged {
-                    let layout = &act.layout;
-                    sampler.advance_with_input(
-                        &plant,
-                        t,
-                        &x,
-                        |s| Tau::from_vector(layout.wrench(&period.at(s - t))),
-                        h,
-                    )
-                } else {
-                    sampler.advance_warm(&plant, t, &x, &Tau::from_vector(applied), h, &mut warm)
-                }
+                y
             }
-            _ => sampler.advance_warm(&plant, t, &x, &out.tau, h, &mut warm),
+            _ => {
+                let mut y = Ok(x);
+                for &(a, b, tau) in &pieces {
+                    let Ok(xs) = y else { break };
+                    y = sampler.advance_warm(
+                        &plant,
+                        t + a,
+                        &xs,
+                        &Tau::from_vector(tau),
+                        b - a,
+                        &mut warm,
+                    );
+                }
+                y
+            }
         };
         x = match advanced {
             Ok(x) => x,

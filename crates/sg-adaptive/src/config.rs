@@ -170,6 +170,19 @@ impl GammaSpec {
     }
 }
 
+/// K_p of [`ControllerConfig::robust`] (1/s).
+pub const ROBUST_K_P: f64 = 2.0;
+/// K_v of [`ControllerConfig::robust`] (1/s).
+pub const ROBUST_K_V: f64 = 2.0;
+/// T_a of [`ControllerConfig::robust`] (s).
+pub const ROBUST_ADAPTATION_TIME: f64 = 2.0;
+/// e_g of [`ControllerConfig::robust`] (m, rad).
+pub const ROBUST_TRANSIENT_GUARD: f64 = 0.2;
+/// τ₂'s factor in [`ControllerConfig::robust`].
+pub const ROBUST_TAU2_SCALE: f64 = 0.0;
+/// The declared delay of [`ControllerConfig::robust`] (s).
+pub const ROBUST_DELAY: f64 = 0.05;
+
 fn default_input_model() -> InputModel {
     InputModel::ZeroOrderHold
 }
@@ -268,6 +281,53 @@ pub struct ControllerConfig {
     /// Where the Coriolis term of Ĝ comes from (default: adapted, the paper's (19)).
     #[serde(default, skip_serializing_if = "is_default_coriolis")]
     pub coriolis: CoriolisModel,
+    /// The name of the configuration (a preset's name: `paper`, `robust`, …; None for one written
+    /// by hand). [`crate::Controller::config`] reports it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The declared input delay D (s): the time from the measurement at t_n to the instant τ_n
+    /// starts acting on the vehicle (computation, MAVLink/ROS transport, ESC). The controller
+    /// predicts the state at t_n + D with its own model and the commands still in flight (a
+    /// Smith predictor built on (7)/(10), `docs/derivation.md`, *Delay*), and expects the
+    /// reference at t_n + D. 0 (default) is the paper's law, bit for bit; at most
+    /// [`MAX_DELAY_PERIODS`] periods.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delay: f64,
+    /// The age of the measurement when it reaches the controller (s): the sensors' latency. The
+    /// prediction spans it too (the commands in flight over it are kept). 0 (default) = fresh.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub measurement_age: f64,
+    /// The adaptation time constant T_a (s): one update removes at most the fraction
+    /// κ ≤ h/T_a of the one-step prediction error (it lowers `step_bound` to h/T_a). The
+    /// adaptation then acts as an integrator of time constant ≈ T_a instead of a near-dead-beat
+    /// one; the delay margin grows with T_a (`docs/derivation.md`, *Margins*). None (default):
+    /// `step_bound` alone, the paper's reproduction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation_time: Option<f64>,
+    /// The transient guard e_g (m and rad together): the adaptation step is scaled by
+    /// 1 / (1 + (‖η̃‖/e_g)²), so that a large pose error (start-up, a push) is corrected by τ₁'s
+    /// PD and not learnt as a model error. None (default): off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transient_guard: Option<f64>,
+    /// τ₂ is multiplied by this factor in [0, 1] (1, default: the paper's τ₂ of (27)/(42); 0 is
+    /// [`Tau2Rule::Off`] with the branch still reported). τ₂ is a second near-dead-beat velocity
+    /// correction: scaling it trades tracking for delay margin.
+    #[serde(default = "default_one", skip_serializing_if = "is_one")]
+    pub tau2_scale: f64,
+}
+
+/// The longest declared delay, in periods (the in-flight buffer is fixed-size: no allocation
+/// per step).
+pub const MAX_DELAY_PERIODS: usize = 8;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
+}
+fn default_one() -> f64 {
+    1.0
 }
 
 fn is_default_coriolis(c: &CoriolisModel) -> bool {
@@ -297,6 +357,74 @@ impl ControllerConfig {
             discriminant_tolerance: default_discriminant_tolerance(),
             robust: Robust::default(),
             coriolis: CoriolisModel::Adapted,
+            name: Some("case_study".into()),
+            delay: 0.0,
+            measurement_age: 0.0,
+            adaptation_time: None,
+            transient_guard: None,
+            tau2_scale: 1.0,
+        }
+    }
+
+    /// `paper`: the §7 reproduction exactly as the README's table reports it — s = 1,
+    /// h = 0.1 s, K_p = K_v = 5I, the default Γ ([`GammaSpec::default_gains`]), τ₂ of (27)/(42),
+    /// no delay, no guard. Tracks to 1e-4 m in ideal conditions; its delay margin is ≈ 30 ms and
+    /// it diverges from a 1 m initial error (see [`crate::Controller::margins`] and the README):
+    /// a reference, not a setting to fly.
+    pub fn paper() -> Self {
+        Self {
+            k_v: Gain::Scalar(5.0),
+            name: Some("paper".into()),
+            ..Self::case_study()
+        }
+    }
+
+    /// The benchmark's one-knob rule for the speed-gradient law at bandwidth ω (rad/s):
+    /// K_p = K_v = ω, the paper's Γ, named `bandwidth(ω)`.
+    pub fn bandwidth(omega: f64) -> Self {
+        Self {
+            k_p: Gain::Scalar(omega),
+            k_v: Gain::Scalar(omega),
+            name: Some(format!("bandwidth({omega})")),
+            ..Self::paper()
+        }
+    }
+
+    /// `robust`, the default to fly: the paper's law with its adaptation slowed to a time
+    /// constant T_a, τ₂ scaled down, the transient guard on and the declared delay of a typical
+    /// small-ROV loop (`docs/derivation.md`, *Field configuration*; its measured margins are in the
+    /// README). Gains are per unit mass (τ = M × …), so the same preset serves any M.
+    pub fn robust() -> Self {
+        Self {
+            k_p: Gain::Scalar(ROBUST_K_P),
+            k_v: Gain::Scalar(ROBUST_K_V),
+            adaptation_time: Some(ROBUST_ADAPTATION_TIME),
+            transient_guard: Some(ROBUST_TRANSIENT_GUARD),
+            tau2_scale: ROBUST_TAU2_SCALE,
+            delay: ROBUST_DELAY,
+            name: Some("robust".into()),
+            ..Self::paper()
+        }
+    }
+
+    /// The named presets, by name: `paper`, `robust`, `case_study`.
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(Self::paper()),
+            "robust" => Some(Self::robust()),
+            "case_study" => Some(Self::case_study()),
+            _ => None,
+        }
+    }
+
+    /// The presets' names.
+    pub const PRESETS: [&'static str; 3] = ["paper", "robust", "case_study"];
+
+    /// κ_max as used: `step_bound`, lowered to h/T_a by `adaptation_time`.
+    pub fn effective_step_bound(&self) -> f64 {
+        match self.adaptation_time {
+            Some(t) => self.step_bound.min(self.period / t),
+            None => self.step_bound,
         }
     }
 
@@ -430,6 +558,53 @@ impl ControllerConfig {
             for g in gamma.iter_mut().take(6) {
                 *g = Matrix6::zeros();
             }
+        }
+        let h = self.period;
+        let max_delay = MAX_DELAY_PERIODS as f64 * h;
+        for (field, v) in [
+            ("delay", self.delay),
+            ("measurement_age", self.measurement_age),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::Timing {
+                    field,
+                    message: format!("must be finite and ≥ 0 (s), got {v}"),
+                });
+            }
+        }
+        if self.delay + self.measurement_age > max_delay {
+            return Err(ConfigError::Timing {
+                field: "delay",
+                message: format!(
+                    "delay + measurement_age = {} s exceeds the bound of {MAX_DELAY_PERIODS} periods = {max_delay} s",
+                    self.delay + self.measurement_age
+                ),
+            });
+        }
+        if let Some(t) = self.adaptation_time
+            && !(t.is_finite() && t > 0.0 && h / t < 2.0)
+        {
+            return Err(ConfigError::Timing {
+                field: "adaptation_time",
+                message: format!(
+                    "T_a must be finite and > h/2 = {} s (κ = h/T_a < 2), got {t}",
+                    h / 2.0
+                ),
+            });
+        }
+        if let Some(e) = self.transient_guard
+            && !(e.is_finite() && e > 0.0)
+        {
+            return Err(ConfigError::Timing {
+                field: "transient_guard",
+                message: format!("e_g must be finite and > 0 (m, rad), got {e}"),
+            });
+        }
+        if !(self.tau2_scale.is_finite() && (0.0..=1.0).contains(&self.tau2_scale)) {
+            return Err(ConfigError::Timing {
+                field: "tau2_scale",
+                message: format!("must lie in [0, 1], got {}", self.tau2_scale),
+            });
         }
         if !(self.discriminant_tolerance.is_finite() && self.discriminant_tolerance >= 0.0) {
             return Err(ConfigError::NonFinite {
@@ -643,6 +818,34 @@ pub enum ConfigError {
     /// The order or the period is not usable.
     #[error("{0}")]
     Sampled(String),
+    /// A timing or robustness field (delay, measurement age, adaptation time, guard, τ₂ scale)
+    /// with an invalid value.
+    #[error("{field}: {message}")]
+    Timing {
+        /// The field.
+        field: &'static str,
+        /// What is wrong, with the value.
+        message: String,
+    },
+    /// The linearised closed loop (`crate::margins`) is unstable at the declared delay: the
+    /// configuration cannot fly the loop it declares.
+    #[error(
+        "the configuration is unstable at its declared delay D = {delay} s: the linearised closed loop of DOF {dof} (K_p = {k_p}, K_v = {k_v}, κ = {kappa}) has spectral radius {radius:.4} ≥ 1 (see docs/derivation.md, Margins)"
+    )]
+    UnstableAtDelay {
+        /// The declared delay (s), measurement age included.
+        delay: f64,
+        /// 0-based DOF.
+        dof: usize,
+        /// K_p of that DOF.
+        k_p: f64,
+        /// K_v of that DOF.
+        k_v: f64,
+        /// The adaptation's effective gain κ_max.
+        kappa: f64,
+        /// The spectral radius.
+        radius: f64,
+    },
     /// The mass matrix given to the controller is not symmetric positive definite.
     #[error("the mass matrix M must be symmetric positive definite: {0}")]
     Mass(String),

@@ -38,7 +38,8 @@
 //! [`Controller::step_lean`]; both give bit-identical τ.
 
 use crate::N_ADAPTIVE;
-use crate::config::{ConfigError, ControllerConfig, CoriolisModel, Robust};
+use crate::config::{ConfigError, ControllerConfig, CoriolisModel, MAX_DELAY_PERIODS, Robust};
+use crate::margins::{self, Margins};
 use crate::quadratic::{Branch, Quadratic, Tau2, Tau2Rule, choose_tau2};
 use crate::regressor::{Psi, pack};
 use ab_model::{AbModel, InputModel, InputTerm, Sample, Staged};
@@ -231,6 +232,7 @@ pub struct Pending {
 #[derive(Clone, Debug)]
 pub struct Settings {
     h: f64,
+    order: usize,
     tau2_rule: Tau2Rule,
     saturation: Option<[f64; 6]>,
     step_bound: f64,
@@ -249,7 +251,17 @@ pub struct Settings {
     // U(0): the centre of the leakage and of the projection.
     initial: [Matrix6; N_ADAPTIVE],
     coriolis: CoriolisModel,
+    // The prediction horizon L = delay + measurement age = lead_k h + lead_f (0 ≤ lead_f < h).
+    lead: f64,
+    lead_k: usize,
+    lead_f: f64,
+    guard: Option<f64>,
+    tau2_scale: f64,
+    config: ControllerConfig,
 }
+
+/// Commands kept for the delay predictor: τ_{n−1} … τ_{n−1−MAX_DELAY_PERIODS}.
+const IN_FLIGHT: usize = MAX_DELAY_PERIODS + 1;
 
 /// The evolving part of a controller: what one period moves forward.
 #[derive(Clone, Debug)]
@@ -259,6 +271,9 @@ pub struct ControllerState {
     model: AbModel<24>,
     pending: Option<Pending>,
     steps: u64,
+    /// M⁻¹τ of the last commands, newest first: those still in flight at t_n when a delay is
+    /// declared (zero before the first step: the thrusters were idle).
+    in_flight: [Vector6; IN_FLIGHT],
 }
 
 impl ControllerState {
@@ -308,6 +323,14 @@ impl Settings {
     pub fn mass_matrix(&self) -> &Matrix6 {
         &self.mass
     }
+    /// The Adams-Bashforth order s.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+    /// Some Γᵢ is not zero: the law adapts.
+    pub fn adapts(&self) -> bool {
+        self.gamma_effect.iter().any(|g| *g > 0.0)
+    }
     /// K_p of (14), as used.
     pub fn k_p(&self) -> &Matrix6 {
         &self.k_p
@@ -315,6 +338,53 @@ impl Settings {
     /// K_v of (18), as used.
     pub fn k_v(&self) -> &Matrix6 {
         &self.k_v
+    }
+    /// The prediction horizon L = delay + measurement age (s): the measurement is predicted this
+    /// far ahead before the law of (13)–(28) is applied to it.
+    pub fn lead(&self) -> f64 {
+        self.lead
+    }
+    /// κ_max as used (`step_bound`, lowered to h/T_a by `adaptation_time`).
+    pub fn step_bound(&self) -> f64 {
+        self.step_bound
+    }
+
+    /// The Smith predictor of the delay-aware law (`docs/derivation.md`, *Delay*): the measured
+    /// (η, ν), taken L = delay + measurement age before the instant τ_n starts acting, carried
+    /// forward over L with the controller's own model ν̇ = Ĝ(η, ν) + M⁻¹τ (Ĝ of (19) with the
+    /// current U, and C(ν) from M with [`CoriolisModel::FromMass`]) and the commands in flight,
+    /// `in_flight` (M⁻¹τ, newest first). Each piece of constant input of length δ is one step of
+    /// the s = 1 model (7)/(10) with the second-order pose term: η ← η + δ J(η)(ν + δ/2 ν̇),
+    /// ν ← ν + δ ν̇ (exact for a double integrator).
+    ///
+    /// # Errors
+    /// [`KinematicsError`] when J(η) is singular at a predicted pose.
+    pub fn predict_ahead(
+        &self,
+        u: &[Matrix6; N_ADAPTIVE],
+        measurement: &Measurement,
+        in_flight: &[Vector6],
+    ) -> Result<Measurement, KinematicsError> {
+        let (mut eta, mut nu) = (*measurement.eta.as_vector(), *measurement.nu.as_vector());
+        let k = self.lead_k;
+        let first = (self.lead_f > 0.0).then_some((self.lead_f, k));
+        let pieces = first.into_iter().chain((0..k).rev().map(|i| (self.h, i)));
+        for (dt, i) in pieces {
+            let e = Eta::from_vector(eta);
+            let n = Nu::from_vector(nu);
+            let data = pack(&e, &n);
+            let psi = Psi::from_weights(core::iter::once((1.0, &data)));
+            let g_hat = psi.weighted_estimate(u, &self.m_inv)
+                + self.known_drift(core::iter::once((1.0, &data)));
+            let acc = g_hat + in_flight.get(i).copied().unwrap_or_else(Vector6::zeros);
+            let j = vehicle_kinematics::j_matrix(&e)?;
+            eta += dt * (j * (nu + (0.5 * dt) * acc));
+            nu += dt * acc;
+        }
+        Ok(Measurement {
+            eta: Eta::from_vector(eta),
+            nu: Nu::from_vector(nu),
+        })
     }
 
     /// η̃, ν_r, ṽ and Q at t_n (13)–(15), given J(η_{t_n})⁻¹ of the measured pose.
@@ -355,6 +425,11 @@ impl Settings {
         } else {
             1.0
         };
+        // The transient guard: a large pose error is τ₁'s to correct, not a model error to learn.
+        if let Some(e_g) = self.guard {
+            let r = errors.eta_tilde.norm() / e_g;
+            step_scale /= 1.0 + r * r;
+        }
         // The dead zone: errors at the noise level do not adapt.
         let d = self.robust.dead_zone;
         if d > 0.0 {
@@ -567,6 +642,12 @@ impl Controller {
             .map(|c| c.inverse())
             .ok_or_else(|| ConfigError::Mass("the Cholesky factorisation failed".into()))?;
         let r = config.resolve(mass)?;
+        let lead = config.delay + config.measurement_age;
+        let lead_k = (lead / config.period + 1e-9).floor() as usize;
+        let lead_f = {
+            let f = lead - lead_k as f64 * config.period;
+            if f < 1e-12 * config.period { 0.0 } else { f }
+        };
         let model = AbModel::new(config.order, config.period, config.input_model)
             .map_err(|e| ConfigError::Sampled(e.to_string()))?;
         let gamma_effect = core::array::from_fn(|k| {
@@ -580,12 +661,13 @@ impl Controller {
             let g = r.gamma[k][(0, 0)];
             (r.gamma[k] == Matrix6::identity() * g).then_some(g)
         });
-        Ok(Self {
+        let controller = Self {
             settings: Settings {
                 h: config.period,
+                order: config.order,
                 tau2_rule: config.tau2,
                 saturation: config.saturation,
-                step_bound: config.step_bound,
+                step_bound: config.effective_step_bound(),
                 normalised: config.normalised,
                 discriminant_tolerance: config.discriminant_tolerance,
                 mass: *mass,
@@ -598,14 +680,40 @@ impl Controller {
                 robust: config.robust,
                 initial: r.initial,
                 coriolis: config.coriolis,
+                lead,
+                lead_k,
+                lead_f,
+                guard: config.transient_guard,
+                tau2_scale: config.tau2_scale,
+                config: config.clone(),
             },
             state: ControllerState {
                 u: r.initial,
                 model,
                 pending: None,
                 steps: 0,
+                in_flight: [Vector6::zeros(); IN_FLIGHT],
             },
-        })
+        };
+        if let Some(e) = margins::check_declared(&controller.settings) {
+            return Err(e);
+        }
+        Ok(controller)
+    }
+
+    /// The configuration this controller was built from ([`ControllerConfig::name`] says which
+    /// preset, if any).
+    pub fn config(&self) -> &ControllerConfig {
+        &self.settings.config
+    }
+
+    /// The configuration's margins from the linearised discrete closed loop
+    /// ([`crate::margins`]): the delay margin (the largest loop delay up to which it stays
+    /// stable, with its declared delay compensated), the gain margins on the given M, per DOF.
+    /// None for s ≠ 1 (the linear model is the s = 1 law's). Computed on demand (≈ a few hundred
+    /// small eigenvalue problems).
+    pub fn margins(&self) -> Option<Margins> {
+        margins::of_settings(&self.settings)
     }
 
     /// The fixed settings.
@@ -654,11 +762,21 @@ impl Controller {
         self.state.pending = None;
     }
 
+    /// The declared prediction horizon L = delay + measurement age (s). The references given to
+    /// [`Controller::step`] are those of t_n + L and t_n + L + h.
+    pub fn lead(&self) -> f64 {
+        self.settings.lead
+    }
+
     /// The controller's own prediction of (η, ν) at the next sampling instant, made by its last
     /// step: η from (7), ν = ν_r + the predicted ṽ of (10) with the current U and the applied τ
     /// (after [`Controller::report_applied`], the reported one). What a model-based estimator
     /// ([`crate::estimation::EstimatorKind::Model`]) predicts with. None before the first step.
     pub fn predicted_state(&self) -> Option<(Eta, Nu)> {
+        if self.settings.lead > 0.0 {
+            // Its prediction is of t_{n+1} + L, not of the next measurement's instant.
+            return None;
+        }
         self.state.pending.as_ref().map(|p| {
             (
                 p.eta_next,
@@ -692,6 +810,9 @@ impl Controller {
         let pending = self.state.pending.as_mut().ok_or(ControlError::NoPeriod)?;
         pending.saturation_offset = pending.gain * (m_inv * (v - pending.commanded));
         self.state.model.amend_last_input(&(m_inv * v));
+        if self.settings.lead > 0.0 {
+            self.state.in_flight[0] = m_inv * v;
+        }
         Ok(())
     }
 
@@ -777,6 +898,22 @@ impl Controller {
         let kin = |which| move |source| ControlError::Kinematics { which, source };
         let s = &self.settings;
         check_inputs(measurement, reference_now, reference_next)?;
+        // With a declared delay, the law acts on the state predicted for the instant τ_n starts
+        // acting (the Smith predictor); without one, on the measurement itself.
+        let predicted;
+        let measurement = if s.lead > 0.0 {
+            predicted = s
+                .predict_ahead(&self.state.u, measurement, &self.state.in_flight)
+                .map_err(kin("predicted pose"))?;
+            if !(predicted.eta.is_finite() && predicted.nu.is_finite()) {
+                return Err(ControlError::NonFiniteOutput {
+                    u_norm: self.state.u_norm(),
+                });
+            }
+            &predicted
+        } else {
+            measurement
+        };
         let (j, j_inv) = j_matrix_and_inverse(&measurement.eta).map_err(kin("measured pose"))?;
         // 1. (13)–(15).
         let errors = s.path_errors(measurement, reference_now, &j_inv);
@@ -804,7 +941,11 @@ impl Controller {
         // 5. (24)–(26), then (27)/(42).
         let contraction_v = s.velocity_contraction(&errors, input.gain);
         let quad = s.quadratic(&errors, &next, &contraction_v, input.gain, a1);
-        let tau2 = choose_tau2(&quad, s.tau2_rule, &s.mass, &tau1);
+        let mut tau2 = choose_tau2(&quad, s.tau2_rule, &s.mass, &tau1);
+        if s.tau2_scale != 1.0 {
+            tau2.x *= s.tau2_scale;
+            tau2.tau2 *= s.tau2_scale;
+        }
         // 6. Saturation.
         let commanded = tau1 + tau2.tau2;
         let (applied, saturated) = s.saturate(commanded);
@@ -839,7 +980,12 @@ impl Controller {
     fn commit(&mut self, p: &Period) {
         let s = &self.settings;
         let st = &mut self.state;
-        st.model.commit(&p.sample, &(s.m_inv * p.applied));
+        let input = s.m_inv * p.applied;
+        st.model.commit(&p.sample, &input);
+        if s.lead > 0.0 {
+            st.in_flight.copy_within(0..IN_FLIGHT - 1, 1);
+            st.in_flight[0] = input;
+        }
         if let (Some(up), Some(previous)) = (&p.update, &st.pending) {
             for (uk, (vk, pk)) in st.u.iter_mut().zip(up.v.iter().zip(&previous.psi.0)) {
                 uk.ger(1.0, vk, pk, 1.0);

@@ -72,16 +72,20 @@ extern crate alloc;
 pub mod config;
 pub mod controller;
 pub mod estimation;
+pub mod margins;
 pub mod quadratic;
 pub mod regressor;
 
 /// The Adams-Bashforth model the controller predicts with (re-exported from `ab-model`).
 pub use ab_model;
-pub use config::{ConfigError, ControllerConfig, CoriolisModel, Gain, GammaSpec, Robust};
+pub use config::{
+    ConfigError, ControllerConfig, CoriolisModel, Gain, GammaSpec, MAX_DELAY_PERIODS, Robust,
+};
 pub use controller::{
     ControlError, ControlOutput, Controller, ControllerState, Diagnostics, LeanOutput, Measurement,
     PathErrors, Pending, PredictedReference, ReferencePoint, Settings, Update,
 };
+pub use margins::Margins;
 pub use quadratic::{Branch, Quadratic, Tau2Rule};
 /// The kinematic types the controller works in (re-exported from `vehicle-kinematics`).
 pub use vehicle_kinematics as kinematics;
