@@ -16,6 +16,7 @@ pub mod montecarlo;
 pub mod output;
 pub mod plots;
 pub mod report;
+pub mod robustness;
 pub mod scenario;
 pub mod sensors;
 pub mod simulate;

@@ -171,17 +171,23 @@ impl GammaSpec {
 }
 
 /// K_p of [`ControllerConfig::robust`] (1/s).
-pub const ROBUST_K_P: f64 = 2.0;
+pub const ROBUST_K_P: f64 = 3.0;
 /// K_v of [`ControllerConfig::robust`] (1/s).
-pub const ROBUST_K_V: f64 = 2.0;
+pub const ROBUST_K_V: f64 = 3.0;
 /// T_a of [`ControllerConfig::robust`] (s).
-pub const ROBUST_ADAPTATION_TIME: f64 = 2.0;
+pub const ROBUST_ADAPTATION_TIME: f64 = 0.7;
+/// γ of the restoring group Γ₁₄, Γ₁₅ = γ M Mᵀ in [`ControllerConfig::robust`] (the paper's: 20).
+/// With the normalised update the groups share one budget κ ≤ h/T_a; the restoring regressors
+/// g₁, g₂ are nearly constant and would spend it as a plain integrator, so the field preset gives
+/// the velocity-dependent groups (damping, Coriolis) the larger share: they then learn the drag
+/// as a feed-forward along the path instead of integrating it.
+pub const ROBUST_RESTORING_GAMMA: f64 = 1.0;
 /// e_g of [`ControllerConfig::robust`] (m, rad).
 pub const ROBUST_TRANSIENT_GUARD: f64 = 0.2;
 /// τ₂'s factor in [`ControllerConfig::robust`].
 pub const ROBUST_TAU2_SCALE: f64 = 0.0;
 /// The declared delay of [`ControllerConfig::robust`] (s).
-pub const ROBUST_DELAY: f64 = 0.05;
+pub const ROBUST_DELAY: f64 = 0.075;
 
 fn default_input_model() -> InputModel {
     InputModel::ZeroOrderHold
@@ -314,6 +320,30 @@ pub struct ControllerConfig {
     /// correction: scaling it trades tracking for delay margin.
     #[serde(default = "default_one", skip_serializing_if = "is_one")]
     pub tau2_scale: f64,
+    /// Where the regressors of Ĝ (19) are evaluated (default: at the measured state, the
+    /// paper's law).
+    #[serde(default, skip_serializing_if = "is_default_regressor")]
+    pub regressors: RegressorPoint,
+}
+
+/// Where the regressors φ_k of Ĝ (19) are evaluated.
+///
+/// At the measured state (the paper's law), Ĝ(η, ν) is a feedback: once U has learnt the damping
+/// −Dν, the law cancels it with the measured — noisy, delayed — ν, and the vehicle's own damping
+/// no longer steadies the loop. At the reference (Sadegh and Horowitz's *desired compensation*),
+/// Ĝ(η_r, ν_r) is a feed-forward along the path, known in advance and free of noise; the
+/// adaptation still learns from the measured ṽ. See `docs/derivation.md`, *Field configuration*.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RegressorPoint {
+    /// φ_k(η, ν) of the measurement (the paper's (19)).
+    #[default]
+    Measured,
+    /// φ_k(η_r, ν_r) with ν_r = J(η_r)⁻¹η̇_r: the desired compensation.
+    Reference,
+}
+
+fn is_default_regressor(r: &RegressorPoint) -> bool {
+    *r == RegressorPoint::Measured
 }
 
 /// The longest declared delay, in periods (the in-flight buffer is fixed-size: no allocation
@@ -363,6 +393,7 @@ impl ControllerConfig {
             adaptation_time: None,
             transient_guard: None,
             tau2_scale: 1.0,
+            regressors: RegressorPoint::Measured,
         }
     }
 
@@ -402,6 +433,13 @@ impl ControllerConfig {
             transient_guard: Some(ROBUST_TRANSIENT_GUARD),
             tau2_scale: ROBUST_TAU2_SCALE,
             delay: ROBUST_DELAY,
+            regressors: RegressorPoint::Reference,
+            gamma: GammaSpec::Grouped {
+                coriolis: Gain::Scalar(200.0),
+                linear_damping: Gain::Scalar(200.0),
+                quadratic_damping: Gain::Scalar(200.0),
+                restoring: Gain::MassScaled(ROBUST_RESTORING_GAMMA),
+            },
             name: Some("robust".into()),
             ..Self::paper()
         }

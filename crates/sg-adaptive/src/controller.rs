@@ -38,7 +38,9 @@
 //! [`Controller::step_lean`]; both give bit-identical τ.
 
 use crate::N_ADAPTIVE;
-use crate::config::{ConfigError, ControllerConfig, CoriolisModel, MAX_DELAY_PERIODS, Robust};
+use crate::config::{
+    ConfigError, ControllerConfig, CoriolisModel, MAX_DELAY_PERIODS, RegressorPoint, Robust,
+};
 use crate::margins::{self, Margins};
 use crate::quadratic::{Branch, Quadratic, Tau2, Tau2Rule, choose_tau2};
 use crate::regressor::{Psi, pack};
@@ -257,6 +259,7 @@ pub struct Settings {
     lead_f: f64,
     guard: Option<f64>,
     tau2_scale: f64,
+    regressors: RegressorPoint,
     config: ControllerConfig,
 }
 
@@ -685,6 +688,7 @@ impl Controller {
                 lead_f,
                 guard: config.transient_guard,
                 tau2_scale: config.tau2_scale,
+                regressors: config.regressors,
                 config: config.clone(),
             },
             state: ControllerState {
@@ -924,7 +928,16 @@ impl Controller {
             eta: measurement.eta,
             nu: measurement.nu,
             h: j * measurement.nu.as_vector(),
-            data: pack(&measurement.eta, &measurement.nu),
+            data: match s.regressors {
+                RegressorPoint::Measured => pack(&measurement.eta, &measurement.nu),
+                RegressorPoint::Reference => {
+                    let j_ref_inv = j_inverse(&reference_now.eta).map_err(kin("reference pose"))?;
+                    pack(
+                        &reference_now.eta,
+                        &Nu::from_vector(j_ref_inv * reference_now.eta_dot),
+                    )
+                }
+            },
         };
         let staged: Staged<'_, 24> = self.state.model.stage(&sample);
         let psi = Psi::from_weights(staged.weights());
