@@ -15,7 +15,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let gains = Gains::from_ron_str(benchmark::DEFAULT_GAINS, "gains")?;
     let p = Prepared::new(spec, gains, None)?;
     let mass = *vehicle_dynamics::VehicleModel::mass_matrix(&p.nominal.vehicle);
-    let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().unwrap_or(f64::NAN)).collect();
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().unwrap_or(f64::NAN))
+        .collect();
     let mut configs = Vec::new();
     for c in args.chunks(10) {
         let mut cfg = ControllerConfig::paper();
@@ -46,7 +49,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for cfg in configs {
         let make = |c: ControllerConfig| {
             move || -> Result<Box<dyn ControlLaw>, String> {
-                Ok(Box::new(SgLaw::lean(Controller::new(&c, &mass).map_err(|e| e.to_string())?)))
+                Ok(Box::new(SgLaw::lean(
+                    Controller::new(&c, &mass).map_err(|e| e.to_string())?,
+                )))
             }
         };
         let f = make(cfg.clone());
@@ -60,7 +65,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         println!(
             "K_p {:?} K_v {:?} T_a {:?} τ₂×{} guard {:?} delay {} {:?} {:?}: linear margin {:?}",
-            cfg.k_p, cfg.k_v, cfg.adaptation_time, cfg.tau2_scale, cfg.transient_guard, cfg.delay, cfg.coriolis, cfg.regressors,
+            cfg.k_p,
+            cfg.k_v,
+            cfg.adaptation_time,
+            cfg.tau2_scale,
+            cfg.transient_guard,
+            cfg.delay,
+            cfg.coriolis,
+            cfg.regressors,
             lin.map(|m| m.delay_margin)
         );
         for traj in [0, 3] {
@@ -76,7 +88,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let margin = robustness::simulated_delay_margin(s, factory, 0.4);
             let mut d = s.clone();
-            d.spec.timing = TimingSpec::delay(std::env::var("FIELD_D").ok().and_then(|v| v.parse().ok()).unwrap_or(0.05));
+            d.spec.timing = TimingSpec::delay(
+                std::env::var("FIELD_D")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0.05),
+            );
             let r05 = robustness::run_fresh(&d, factory)?;
             if std::env::var("FIELD_PROFILE").is_ok() {
                 for w in r05.records.chunks(50) {
@@ -85,8 +102,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
                 println!();
                 for r in r05.records.iter().rev().take(4) {
-                    let e: Vec<String> = (0..6).map(|i| format!("{:+.2e}", r.eta[i] - r.eta_r[i])).collect();
-                    println!("   t {:.1} e {:?} tau {:?}", r.t, e, r.tau.map(|x| (x * 100.0).round() / 100.0));
+                    let e: Vec<String> = (0..6)
+                        .map(|i| format!("{:+.2e}", r.eta[i] - r.eta_r[i]))
+                        .collect();
+                    println!(
+                        "   t {:.1} e {:?} tau {:?}",
+                        r.t,
+                        e,
+                        r.tau.map(|x| (x * 100.0).round() / 100.0)
+                    );
                 }
             }
             let m05 = benchmark::metrics(&r05, p.spec.warmup, &p.layout);
@@ -97,18 +121,41 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 n.spec.sensors = Some(SensorSpec::realistic(seed));
                 let r = robustness::run_fresh(&n, factory)?;
                 let mm = benchmark::metrics(&r, p.spec.warmup, &p.layout);
-                real.push(if robustness::completed(&r) { format!("{:.3}", mm.rmse_position) } else { "X".into() });
+                real.push(if robustness::completed(&r) {
+                    format!("{:.3}", mm.rmse_position)
+                } else {
+                    "X".into()
+                });
             }
             let mut dvl = noisy.clone();
             let mut sp = SensorSpec::typical(1.0, 7);
             sp.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
             dvl.spec.sensors = Some(sp);
             let rd = robustness::run_fresh(&dvl, factory)?;
-            let offset = robustness::largest_initial_offset(s, factory, [std::f64::consts::FRAC_1_SQRT_2, std::f64::consts::FRAC_1_SQRT_2, 0.0, 0.0, 0.0, 10f64.to_radians()], 4.0);
+            let offset = robustness::largest_initial_offset(
+                s,
+                factory,
+                [
+                    std::f64::consts::FRAC_1_SQRT_2,
+                    std::f64::consts::FRAC_1_SQRT_2,
+                    0.0,
+                    0.0,
+                    0.0,
+                    10f64.to_radians(),
+                ],
+                4.0,
+            );
             println!(
                 "  traj {traj}: RMSE {:.2e} ({}), δ=0.05 RMSE {:.2e} ({}), margin {:?}, realistic {:?}, 5 Hz DVL {} ({:.3}), offset ×(1 m, 10°) {:?}",
-                m.rmse_position, m.completed(), m05.rmse_position, m05.completed(), margin, real,
-                robustness::completed(&rd), benchmark::metrics(&rd, p.spec.warmup, &p.layout).rmse_position, offset
+                m.rmse_position,
+                m.completed(),
+                m05.rmse_position,
+                m05.completed(),
+                margin,
+                real,
+                robustness::completed(&rd),
+                benchmark::metrics(&rd, p.spec.warmup, &p.layout).rmse_position,
+                offset
             );
         }
     }

@@ -79,8 +79,8 @@ pub mod regressor;
 /// The Adams-Bashforth model the controller predicts with (re-exported from `ab-model`).
 pub use ab_model;
 pub use config::{
-    ConfigError, ControllerConfig, CoriolisModel, Gain, GammaSpec, MAX_DELAY_PERIODS, RegressorPoint,
-    Robust,
+    ConfigError, ControllerConfig, CoriolisModel, Gain, GammaSpec, MAX_DELAY_PERIODS,
+    RegressorPoint, Robust,
 };
 pub use controller::{
     ControlError, ControlOutput, Controller, ControllerState, Diagnostics, LeanOutput, Measurement,

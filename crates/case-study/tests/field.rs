@@ -1,0 +1,167 @@
+//! The field conditions as pass/fail criteria for the `robust` preset (and the `paper` preset's
+//! brittleness, stated as numbers): input delay, realistic sensors, a slow DVL, large initial
+//! errors, the linear margin against the simulated one. The benchmark's BlueROV2 Heavy: the von
+//! Benzon plant, the controller given the Wu 2018 M (its nominal model).
+
+use case_study::benchmark::{self, BenchmarkSpec, Gains, Prepared};
+use case_study::robustness::{self, LawFactory};
+use case_study::scenario::{Scenario, TimingSpec};
+use case_study::sensors::SensorSpec;
+use case_study::simulate::{ControlLaw, SgLaw};
+use sg_adaptive::{Controller, ControllerConfig};
+use std::sync::OnceLock;
+use vehicle_dynamics::{Matrix6, VehicleModel};
+
+const MANOEUVRE: usize = 0;
+const STATION: usize = 3;
+
+fn prepared() -> &'static Prepared {
+    static P: OnceLock<Prepared> = OnceLock::new();
+    P.get_or_init(|| {
+        let spec = BenchmarkSpec::from_ron_str(benchmark::DEFAULT_SPEC, "spec").expect("spec");
+        let gains = Gains::from_ron_str(benchmark::DEFAULT_GAINS, "gains").expect("gains");
+        Prepared::new(spec, gains, None).expect("valid")
+    })
+}
+
+fn factory(
+    config: ControllerConfig,
+    mass: Matrix6,
+) -> impl Fn() -> Result<Box<dyn ControlLaw>, String> + Sync {
+    move || {
+        let c = Controller::new(&config, &mass).map_err(|e| e.to_string())?;
+        Ok(Box::new(SgLaw::lean(c)) as Box<dyn ControlLaw>)
+    }
+}
+
+fn nominal_mass() -> Matrix6 {
+    *prepared().nominal.vehicle.mass_matrix()
+}
+
+fn rmse(s: &Scenario, make: &LawFactory<'_>) -> (bool, f64) {
+    let p = prepared();
+    let run = robustness::run_fresh(s, make).expect("law");
+    let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
+    (robustness::flies(&run), m.rmse_position)
+}
+
+/// 2 m horizontally and 20° of heading, per unit of scale.
+const OFFSET: [f64; 6] = [
+    std::f64::consts::FRAC_1_SQRT_2,
+    std::f64::consts::FRAC_1_SQRT_2,
+    0.0,
+    0.0,
+    0.0,
+    0.174_532_925_199_432_95,
+];
+
+#[test]
+fn robust_flies_the_field_conditions_on_the_bluerov2() {
+    let p = prepared();
+    let make = factory(ControllerConfig::robust(), nominal_mass());
+    let linear = Controller::new(&ControllerConfig::robust(), &nominal_mass())
+        .expect("valid")
+        .margins()
+        .and_then(|m| m.delay_margin)
+        .expect("rated");
+    for (traj, max_rmse) in [(MANOEUVRE, 3e-3), (STATION, 1e-3)] {
+        let s = &p.scenarios[traj][0];
+        let (ok, e) = rmse(s, &make);
+        println!("traj {traj}: nominal RMSE {e:.3e}");
+        assert!(ok && e <= max_rmse, "traj {traj}: RMSE {e}");
+        for delay in [0.05, 0.15] {
+            let mut d = s.clone();
+            d.spec.timing = TimingSpec::delay(delay);
+            let (ok, e) = rmse(&d, &make);
+            println!("traj {traj}: δ = {delay}: RMSE {e:.3e}");
+            assert!(ok, "traj {traj}: does not fly a {delay} s delay");
+        }
+        let margin = robustness::simulated_delay_margin(s, &make, 0.4).expect("flies at 0");
+        println!("traj {traj}: simulated delay margin {margin:.4} s, linear {linear:.4} s");
+        assert!(margin >= 0.15, "traj {traj}: margin {margin}");
+        // The linear figure is conservative (the vehicle's own damping is not in it), and
+        // within 30 % on the manoeuvre.
+        assert!(linear <= 1.3 * margin, "linear {linear} vs {margin}");
+        if traj == MANOEUVRE {
+            assert!(
+                (linear / margin - 1.0).abs() <= 0.3,
+                "linear {linear} vs {margin}"
+            );
+        }
+        for seed in 1..=3 {
+            let mut n = p.scenarios[traj][2].clone();
+            n.spec.sensors = Some(SensorSpec::realistic(seed));
+            let run = robustness::run_fresh(&n, &make).expect("law");
+            let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
+            println!(
+                "traj {traj}: realistic sensors, seed {seed}: RMSE {:.3}",
+                m.rmse_position
+            );
+            assert!(
+                robustness::completed(&run) && m.rmse_position < 0.15,
+                "seed {seed}: {m:?}"
+            );
+        }
+        let mut dvl = p.scenarios[traj][2].clone();
+        let mut sensors = SensorSpec::typical(1.0, 7);
+        sensors.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
+        dvl.spec.sensors = Some(sensors);
+        let run = robustness::run_fresh(&dvl, &make).expect("law");
+        let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
+        println!("traj {traj}: 5 Hz DVL: RMSE {:.4}", m.rmse_position);
+        assert!(
+            robustness::completed(&run) && m.rmse_position < 0.05,
+            "{m:?}"
+        );
+    }
+}
+
+#[test]
+fn a_declared_delay_equal_to_the_true_one_keeps_the_accuracy() {
+    let p = prepared();
+    let s = &p.scenarios[MANOEUVRE][0];
+    let none = ControllerConfig {
+        delay: 0.0,
+        ..ControllerConfig::robust()
+    };
+    let declared = ControllerConfig {
+        delay: 0.05,
+        ..ControllerConfig::robust()
+    };
+    let (ok0, e0) = rmse(s, &factory(none, nominal_mass()));
+    let mut d = s.clone();
+    d.spec.timing = TimingSpec::delay(0.05);
+    let (ok1, e1) = rmse(&d, &factory(declared, nominal_mass()));
+    println!("no delay: {e0:.3e}; 0.05 s declared and true: {e1:.3e}");
+    assert!(ok0 && ok1 && e1 <= 1.5 * e0, "{e1} vs {e0}");
+}
+
+#[test]
+fn robust_recovers_from_two_metres_and_twenty_degrees_on_both_vehicles() {
+    let p = prepared();
+    let make = factory(ControllerConfig::robust(), nominal_mass());
+    let s = &p.scenarios[STATION][0];
+    let k = robustness::largest_initial_offset(s, &make, OFFSET, 2.0).expect("flies");
+    println!("BlueROV2: recovers from ×{k} of (2 m, 20°)");
+    assert!(k >= 2.0, "{k}");
+    // The RexROV (1.9 t): the same preset, gains per unit mass; the controller knows its M.
+    let mut spec = p.spec.clone();
+    spec.vehicle = case_study::scenario::VehicleSource::Builtin("rexrov_berg2012".into());
+    let traj = &spec.trajectories[STATION];
+    let rex = benchmark::trajectory_scenario(&spec, traj, false, false, None).expect("valid");
+    let rex_mass = *rex.vehicle.mass_matrix();
+    let make = factory(ControllerConfig::robust(), rex_mass);
+    let k = robustness::largest_initial_offset(&rex, &make, OFFSET, 2.0).expect("flies");
+    println!("RexROV: recovers from ×{k} of (2 m, 20°)");
+    assert!(k >= 2.0, "{k}");
+}
+
+#[test]
+fn the_paper_preset_is_brittle_as_stated() {
+    let p = prepared();
+    let make = factory(ControllerConfig::paper(), nominal_mass());
+    let s = &p.scenarios[MANOEUVRE][0];
+    let margin = robustness::simulated_delay_margin(s, &make, 0.4).expect("flies at 0");
+    println!("paper preset: simulated delay margin {margin:.4} s");
+    assert!(margin < 0.06, "{margin}");
+}

@@ -1,0 +1,230 @@
+//! The loop's timing: a fractional input delay (piecewise zero-order hold with the switch inside
+//! the period), jitter, and their validation. Oracles: a fine RK4 integration with the switch
+//! placed by hand at t_n + δ, and a law that itself holds back its command by one period.
+
+use case_study::scenario::TimingSpec;
+use case_study::simulate::{ControlLaw, LawOutput, RunOptions, run_law};
+use case_study::{Outcome, Scenario};
+use sg_adaptive::{Measurement, ReferencePoint};
+use vehicle_dynamics::{Constant, Plant, State, Tau, Vector6, Zero};
+
+/// A law that ignores the measurement and commands a fixed, varying sequence τ_n.
+struct Sequence {
+    h: f64,
+    n: usize,
+    /// Output τ_{n−1} instead of τ_n (a one-period delay inside the law).
+    held_back: bool,
+}
+
+fn tau_of(n: usize) -> Vector6 {
+    let k = n as f64;
+    Vector6::new(
+        8.0 * (0.3 * k).sin(),
+        -5.0 * (0.21 * k).cos(),
+        3.0 + 2.0 * (0.17 * k).sin(),
+        0.1 * (0.4 * k).sin(),
+        -0.08 * (0.33 * k).cos(),
+        0.2 * (0.27 * k).sin(),
+    )
+}
+
+impl ControlLaw for Sequence {
+    fn period(&self) -> f64 {
+        self.h
+    }
+    fn step(
+        &mut self,
+        _t: f64,
+        _m: &Measurement,
+        _now: &ReferencePoint,
+        _next: &ReferencePoint,
+    ) -> Result<LawOutput, String> {
+        let tau = if self.held_back {
+            if self.n == 0 {
+                Vector6::zeros()
+            } else {
+                tau_of(self.n - 1)
+            }
+        } else {
+            tau_of(self.n)
+        };
+        self.n += 1;
+        Ok(LawOutput {
+            tau: Tau::from_vector(tau),
+            branch: None,
+            discriminant_is_noise: false,
+            saturated: false,
+            u_norm: f64::NAN,
+        })
+    }
+}
+
+fn scenario(timing: TimingSpec) -> Scenario {
+    let mut s = Scenario::paper().expect("valid");
+    s.spec.timing = timing;
+    s
+}
+
+fn run(s: &Scenario, held_back: bool, duration: f64) -> case_study::RunResult {
+    let mut law = Sequence {
+        h: 0.1,
+        n: 0,
+        held_back,
+    };
+    let r = run_law(
+        s,
+        &mut law,
+        RunOptions {
+            duration: Some(duration),
+            lean: true,
+        },
+    );
+    assert_eq!(r.outcome, Outcome::Completed);
+    r
+}
+
+#[test]
+fn the_piecewise_hold_matches_a_fine_rk4_with_the_switch_at_t_plus_delta() {
+    let h = 0.1;
+    for delta in [0.0, 0.03, 0.1, 0.137, 0.25] {
+        let s = scenario(TimingSpec::delay(delta));
+        let periods = 30;
+        let r = run(&s, false, periods as f64 * h);
+        // The oracle: RK4 with 2000 steps per piece, the input switching at t_k + δ exactly.
+        let plant = Plant::with_disturbances(&s.vehicle, Zero, Constant(Vector6::zeros()));
+        let mut x = State::new(
+            vehicle_dynamics::Eta::from_vector(Vector6::from(r.records[0].eta)),
+            vehicle_dynamics::Nu::from_vector(Vector6::from(r.records[0].nu)),
+        )
+        .to_vector();
+        // Breakpoints: every sampling instant (to compare) and every switch t_k + δ.
+        let end = periods as f64 * h;
+        let mut points: Vec<f64> = (0..=periods).map(|k| k as f64 * h).collect();
+        points.extend(
+            (0..periods)
+                .map(|k| k as f64 * h + delta)
+                .filter(|t| *t < end),
+        );
+        points.sort_by(f64::total_cmp);
+        points.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        // The command active at t: the last τ_k with t_k + δ ≤ t (zero before the first).
+        let active = |t: f64| {
+            (0..periods)
+                .rev()
+                .find(|&k| k as f64 * h + delta <= t + 1e-12)
+                .map_or_else(Vector6::zeros, tau_of)
+        };
+        let mut compared = 0;
+        for w in points.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let tau = Tau::from_vector(active(a));
+            x = rk_integrators::rk4_substeps(plant.right_hand_side(&tau), a, &x, b - a, 2000)
+                .expect("regular");
+            let n = (b / h).round() as usize;
+            if (b - n as f64 * h).abs() < 1e-12 && n < r.records.len() {
+                let got = State::new(
+                    vehicle_dynamics::Eta::from_vector(Vector6::from(r.records[n].eta)),
+                    vehicle_dynamics::Nu::from_vector(Vector6::from(r.records[n].nu)),
+                )
+                .to_vector();
+                let err = (got - x).amax();
+                assert!(err < 1e-8, "δ = {delta}, t = {b}: error {err:e}");
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, periods - 1, "δ = {delta}");
+    }
+}
+
+#[test]
+fn a_delay_of_one_period_is_a_law_that_holds_back_its_command() {
+    let one_period = run(&scenario(TimingSpec::delay(0.1)), false, 5.0);
+    let held = run(&scenario(TimingSpec::default()), true, 5.0);
+    for (a, b) in one_period.records.iter().zip(&held.records) {
+        assert_eq!(a.eta, b.eta, "t = {}", a.t);
+        assert_eq!(a.nu, b.nu, "t = {}", a.t);
+    }
+}
+
+#[test]
+fn jitter_is_deterministic_bounded_and_seeded() {
+    let jit = |seed| TimingSpec {
+        input_delay: 0.02,
+        jitter: 0.05,
+        seed,
+    };
+    let a = run(&scenario(jit(1)), false, 5.0);
+    let b = run(&scenario(jit(1)), false, 5.0);
+    let c = run(&scenario(jit(2)), false, 5.0);
+    assert_eq!(
+        a.records.last().map(|r| r.eta),
+        b.records.last().map(|r| r.eta)
+    );
+    assert_ne!(
+        a.records.last().map(|r| r.eta),
+        c.records.last().map(|r| r.eta)
+    );
+    // Bounded: the trajectory lies between those of the extreme constant delays, checked on
+    // the heave velocity's deviation from the no-delay run (a smooth, monotone-in-δ effect is
+    // not guaranteed, so only the size is bounded: no more than the 0.07 s run's deviation × 2).
+    let lo = run(&scenario(TimingSpec::delay(0.0)), false, 5.0);
+    let hi = run(&scenario(TimingSpec::delay(0.07)), false, 5.0);
+    let dev = |r: &case_study::RunResult| {
+        r.records
+            .iter()
+            .zip(&lo.records)
+            .map(|(x, y)| (Vector6::from(x.nu) - Vector6::from(y.nu)).amax())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        dev(&a) > 0.0 && dev(&a) <= 2.0 * dev(&hi),
+        "{} vs {}",
+        dev(&a),
+        dev(&hi)
+    );
+}
+
+fn refused(text: &str) -> String {
+    match Scenario::from_ron_str(text, "timing.ron", None) {
+        Ok(_) => panic!("accepted: {text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_timing_values_are_refused_with_file_field_and_value() {
+    let base = case_study::scenario::DEFAULT_SCENARIO;
+    let with = |t: &str| {
+        base.replacen(
+            "initial_offset:",
+            &format!("timing: ({t}),\n    initial_offset:"),
+            1,
+        )
+    };
+    for (t, field, value) in [
+        ("input_delay: -0.01", "timing.input_delay", "-0.01"),
+        ("input_delay: NaN", "timing.input_delay", "NaN"),
+        ("input_delay: inf", "timing.input_delay", "inf"),
+        ("input_delay: 2.0", "timing.input_delay", "2"),
+        ("jitter: -1.0", "timing.jitter", "-1"),
+        ("input_delay: 0.6, jitter: 0.5", "timing.input_delay", "1.1"),
+    ] {
+        let msg = refused(&with(t));
+        assert!(
+            msg.contains("timing.ron") && msg.contains(field) && msg.contains(value),
+            "{t}: {msg}"
+        );
+    }
+    // Unknown fields name line and column.
+    let msg = refused(&with("input_dealy: 0.1"));
+    assert!(
+        msg.starts_with("timing.ron:") && msg.contains("input_dealy"),
+        "{msg}"
+    );
+    // Absent: no delay; zero: the same.
+    let ok = Scenario::from_ron_str(&with("input_delay: 0.0"), "timing.ron", None).expect("zero");
+    assert!(ok.spec.timing.is_none());
+    let ok = Scenario::from_ron_str(&with("input_delay: 0.15, jitter: 0.02, seed: 3"), "t", None)
+        .expect("valid");
+    assert_eq!(ok.spec.timing.input_delay, 0.15);
+}
