@@ -7,7 +7,8 @@ use case_study::baselines::{
     SmcGains, nominal_model,
 };
 use case_study::benchmark::{
-    self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Prepared,
+    self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective,
+    Prepared,
 };
 use case_study::scenario::{PathSpec, Scenario, Segment, VehicleSource};
 use case_study::simulate::{ControlLaw, Outcome, RunOptions, run_law};
@@ -201,12 +202,25 @@ fn gains() -> Gains {
 #[test]
 fn every_cell_is_filled_and_the_table_does_not_depend_on_the_thread_count() {
     let p = Prepared::new(small_spec(), gains(), None).expect("valid");
-    let one = benchmark::run(&p, 1).expect("runs");
-    let two = benchmark::run(&p, 2).expect("runs");
+    let one = benchmark::run(&p, 1, true).expect("runs");
+    let two = benchmark::run(&p, 2, true).expect("runs");
     assert_eq!(one.rows.len(), 2 * Condition::ALL.len());
     for (a, b) in one.rows.iter().zip(&two.rows) {
         assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics));
         assert_eq!(a.completed, b.completed);
+    }
+    // The robustness searches and the fronts too.
+    assert_eq!(
+        format!("{:?}", one.robustness),
+        format!("{:?}", two.robustness)
+    );
+    assert_eq!(format!("{:?}", one.pareto), format!("{:?}", two.pareto));
+    assert_eq!(one.robustness.len(), 2 * p.spec.trajectories.len());
+    assert_eq!(one.pareto.len(), 2 * p.spec.bandwidths.len());
+    for x in &one.robustness {
+        if let Some(m) = x.delay_margin {
+            assert!((0.0..=benchmark::MARGIN_LIMIT).contains(&m), "{x:?}");
+        }
     }
     for row in &one.rows {
         let m = &row.metrics;
@@ -228,6 +242,9 @@ fn every_cell_is_filled_and_the_table_does_not_depend_on_the_thread_count() {
         if row.condition == Condition::Uncertain {
             assert_eq!(row.runs, 6);
         }
+        if row.condition == Condition::Realistic {
+            assert_eq!(row.runs, benchmark::REALISTIC_SEEDS.len());
+        }
     }
     // An M eight times too large is not tolerated; the range stops below it.
     for r in &one.mass_ranges {
@@ -240,16 +257,26 @@ fn every_cell_is_filled_and_the_table_does_not_depend_on_the_thread_count() {
     assert_eq!(csv.lines().count(), 1 + one.rows.len());
 }
 
-/// The shipped gains are what the written procedure gives: re-running it reproduces gains.ron.
+/// The shipped gains are what the written procedure gives: re-running it reproduces gains.ron
+/// and gains_field.ron.
 #[test]
 fn the_shipped_gains_are_the_tuning_procedures_result() {
     let spec = BenchmarkSpec::from_ron_str(DEFAULT_SPEC, "builtin").expect("parses");
-    let tuned = benchmark::tune::tune(&spec, None, 2).expect("tunes");
+    let field = benchmark::tune::tune(&spec, None, 2, Objective::Field).expect("tunes");
+    let shipped_field =
+        Gains::from_ron_str(benchmark::DEFAULT_FIELD_GAINS, "builtin").expect("parses");
+    assert_eq!(
+        (field.laws, field.objective),
+        (shipped_field.laws, Objective::Field),
+        "re-run `benchmark --tune` and commit gains_field.ron"
+    );
+    let tuned = benchmark::tune::tune(&spec, None, 2, Objective::IdealLoop).expect("tunes");
     let shipped = gains();
     assert_eq!(
         tuned.laws, shipped.laws,
         "re-run `benchmark --tune` and commit gains.ron"
     );
+    assert_eq!(tuned.objective, shipped.objective);
     assert_eq!(tuned.procedure, shipped.procedure);
     // The kept ω is the least cost of its grid.
     for l in &tuned.laws {

@@ -18,15 +18,17 @@ mod spec;
 pub mod tune;
 
 pub use spec::{
-    BenchmarkSpec, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, LawGains, SgGains,
-    Trajectory, TunedLaw, TuningCost,
+    BenchmarkSpec, ControllerKind, DEFAULT_FIELD_GAINS, DEFAULT_GAINS, DEFAULT_SPEC,
+    FIELD_TUNING_DELAY, Gains, LawGains, Objective, SgGains, Trajectory, TunedLaw, TuningCost,
 };
 
 use crate::baselines::{
     AdaptiveSmc, CascadePid, ComputedTorque, NominalModel, PidLaw, nominal_model,
 };
 use crate::montecarlo::SweepSpec;
-use crate::scenario::{Scenario, ScenarioSpec};
+use crate::robustness;
+use crate::scenario::{Scenario, ScenarioSpec, TimingSpec};
+use crate::sensors::SensorSpec;
 use crate::simulate::{ControlLaw, Outcome, RunOptions, RunResult, SgLaw, run_law};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -48,17 +50,73 @@ pub enum Condition {
     Noisy,
     /// The M each controller is given multiplied by the spec's `mass_error_row`.
     MassError,
+    /// An input delay of [`FIELD_DELAYS`]`[0]` (the command acts that long after the
+    /// measurement).
+    Delay50,
+    /// An input delay of [`FIELD_DELAYS`]`[1]`.
+    Delay150,
+    /// The realistic sensor suite (`SensorSpec::realistic`: USBL at 1 Hz, DVL at 5 Hz, …)
+    /// behind the spec's estimator, [`REALISTIC_SEEDS`] seeds.
+    Realistic,
+    /// The spec's sensors with the DVL (u, v, w) at [`DVL_RATE`] Hz.
+    Dvl5,
+    /// The trajectory's initial offset plus [`FIELD_OFFSET`] (2 m horizontally, 20° of
+    /// heading).
+    Offset,
+    /// The field loop: the spec's thrusters (with their lag) and sensors behind the estimator,
+    /// and an input delay of [`FIELD_TUNING_DELAY`].
+    Field,
 }
+
+/// The input delays of the delay conditions (s).
+pub const FIELD_DELAYS: [f64; 2] = [0.05, 0.15];
+/// The seeds of the realistic-sensors condition.
+pub const REALISTIC_SEEDS: [u64; 3] = [1, 2, 3];
+/// The DVL rate of the slow-DVL condition (Hz).
+pub const DVL_RATE: f64 = 5.0;
+/// The extra initial offset of the offset condition: 2 m at 45° in the horizontal plane and 20° of
+/// heading.
+pub const FIELD_OFFSET: [f64; 6] = [
+    std::f64::consts::SQRT_2,
+    std::f64::consts::SQRT_2,
+    0.0,
+    0.0,
+    0.0,
+    0.349_065_850_398_865_9,
+];
+/// The direction of the largest-offset search, per unit: 1 m at 45° and 10° of heading.
+pub const OFFSET_DIRECTION: [f64; 6] = [
+    std::f64::consts::FRAC_1_SQRT_2,
+    std::f64::consts::FRAC_1_SQRT_2,
+    0.0,
+    0.0,
+    0.0,
+    0.174_532_925_199_432_95,
+];
+/// The delay-margin search stops here (s).
+pub const MARGIN_LIMIT: f64 = 0.4;
+/// The offset search stops here (units of [`OFFSET_DIRECTION`]).
+pub const OFFSET_LIMIT: f64 = 4.0;
 
 impl Condition {
     /// Every condition, in table order.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 11] = [
         Self::Nominal,
         Self::Uncertain,
         Self::Thrusters,
         Self::Noisy,
         Self::MassError,
+        Self::Delay50,
+        Self::Delay150,
+        Self::Realistic,
+        Self::Dvl5,
+        Self::Offset,
+        Self::Field,
     ];
+    /// The conditions of several runs each (aggregated like Monte Carlo rows).
+    pub fn is_aggregate(&self) -> bool {
+        matches!(self, Self::Uncertain | Self::Realistic)
+    }
     /// The table's name.
     pub fn label(&self, spec: &BenchmarkSpec) -> String {
         match self {
@@ -67,6 +125,12 @@ impl Condition {
             Self::Thrusters => "thrusters".into(),
             Self::Noisy => "noisy sensors".into(),
             Self::MassError => format!("M × {}", spec.mass_error_row),
+            Self::Delay50 => format!("input delay {} s", FIELD_DELAYS[0]),
+            Self::Delay150 => format!("input delay {} s", FIELD_DELAYS[1]),
+            Self::Realistic => format!("realistic sensors ({} seeds)", REALISTIC_SEEDS.len()),
+            Self::Dvl5 => format!("{DVL_RATE} Hz DVL"),
+            Self::Offset => "offset 2 m / 20°".into(),
+            Self::Field => format!("field: thrusters + noise + {FIELD_TUNING_DELAY} s delay"),
         }
     }
 }
@@ -181,8 +245,8 @@ pub struct Prepared {
     pub gains: Gains,
     /// The nominal model every controller is given.
     pub nominal: NominalModel,
-    /// Per trajectory: the nominal, thruster-limited and noisy scenarios.
-    pub scenarios: Vec<[Scenario; 3]>,
+    /// Per trajectory: the nominal, thruster-limited, noisy and thrusters + noisy scenarios.
+    pub scenarios: Vec<[Scenario; 4]>,
     /// The T200 layout the metrics of ideal runs refer to.
     pub layout: ThrusterLayout,
     /// The Monte Carlo draws' spec.
@@ -233,12 +297,16 @@ impl Prepared {
     pub fn new(spec: BenchmarkSpec, gains: Gains, base: Option<&Path>) -> Result<Self, String> {
         spec.validate()?;
         gains.validate()?;
+        for kind in &spec.controllers {
+            gains.of(*kind)?;
+        }
         let mut scenarios = Vec::with_capacity(spec.trajectories.len());
         for t in &spec.trajectories {
             scenarios.push([
                 trajectory_scenario(&spec, t, false, false, base)?,
                 trajectory_scenario(&spec, t, true, false, base)?,
                 trajectory_scenario(&spec, t, false, true, base)?,
+                trajectory_scenario(&spec, t, true, true, base)?,
             ]);
         }
         let plant = &scenarios[0][0].vehicle;
@@ -302,10 +370,18 @@ pub fn build_law(
             ControllerKind::SgPaper
             | ControllerKind::SgRobust
             | ControllerKind::SgFromMass
-            | ControllerKind::SgFast,
+            | ControllerKind::SgFast
+            | ControllerKind::SgField,
             LawGains::SpeedGradient(g),
         ) => {
-            let mut c = sg.clone();
+            let mut c = if kind == ControllerKind::SgField {
+                sg_adaptive::ControllerConfig {
+                    period: sg.period,
+                    ..sg_adaptive::ControllerConfig::robust()
+                }
+            } else {
+                sg.clone()
+            };
             c.k_p = Gain::Scalar(g.k_p);
             c.k_v = Gain::Scalar(g.k_v);
             if kind == ControllerKind::SgRobust {
@@ -343,12 +419,18 @@ pub const BEST_LEAKAGE: f64 = 0.01;
 /// The period of the continuous-time analogue (s).
 pub const FAST_PERIOD: f64 = 0.01;
 
-/// The conditions of one run each (the Monte Carlo one has `runs`), in job order.
-const SINGLE: [Condition; 4] = [
+/// The conditions of one run each (the Monte Carlo and realistic ones have several), in job
+/// order.
+const SINGLE: [Condition; 9] = [
     Condition::Nominal,
     Condition::Thrusters,
     Condition::Noisy,
     Condition::MassError,
+    Condition::Delay50,
+    Condition::Delay150,
+    Condition::Dvl5,
+    Condition::Offset,
+    Condition::Field,
 ];
 
 /// One job of the benchmark.
@@ -357,6 +439,160 @@ enum Job {
     Single(Condition),
     Mass { factor: usize },
     Draw { index: u64 },
+    Seed { seed: u64 },
+}
+
+/// The scenario of a single-run condition (or of a realistic-sensors seed).
+fn condition_scenario(p: &Prepared, traj: usize, condition: Condition, seed: u64) -> Scenario {
+    let [nominal, thrusters, noisy, field] = &p.scenarios[traj];
+    match condition {
+        Condition::Thrusters => thrusters.clone(),
+        Condition::Noisy => noisy.clone(),
+        Condition::Delay50 | Condition::Delay150 => {
+            let mut s = nominal.clone();
+            let d = FIELD_DELAYS[usize::from(condition == Condition::Delay150)];
+            s.spec.timing = TimingSpec::delay(d);
+            s
+        }
+        Condition::Realistic => {
+            let mut s = noisy.clone();
+            s.spec.sensors = Some(SensorSpec::realistic(seed));
+            s
+        }
+        Condition::Dvl5 => {
+            let mut s = noisy.clone();
+            let mut sensors = p.spec.sensors.clone();
+            sensors.nu_rate[..3].fill(DVL_RATE);
+            s.spec.sensors = Some(sensors);
+            s
+        }
+        Condition::Offset => {
+            let mut s = nominal.clone();
+            for (o, d) in s.spec.initial_offset.iter_mut().zip(FIELD_OFFSET) {
+                *o += d;
+            }
+            s
+        }
+        Condition::Field => {
+            let mut s = field.clone();
+            s.spec.timing = TimingSpec::delay(FIELD_TUNING_DELAY);
+            s
+        }
+        Condition::Nominal | Condition::Uncertain | Condition::MassError => nominal.clone(),
+    }
+}
+
+/// A controller's robustness on one trajectory, measured in simulation
+/// ([`crate::robustness`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct RobustnessRow {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// The trajectory's name.
+    pub trajectory: String,
+    /// The simulated delay margin (s; None: does not fly without delay; [`MARGIN_LIMIT`]: at
+    /// least that).
+    pub delay_margin: Option<f64>,
+    /// The largest extra initial offset along [`OFFSET_DIRECTION`] it recovers from (units: m
+    /// with 10° of heading per m; None: not even its own; [`OFFSET_LIMIT`]: at least that).
+    pub offset: Option<f64>,
+    /// The linear margin of [`sg_adaptive::margins`] (speed-gradient laws with s = 1 only).
+    pub linear_margin: Option<f64>,
+}
+
+/// One point of a controller's front: its nominal RMSE against its delay margin at one ω.
+#[derive(Clone, Debug, Serialize)]
+pub struct ParetoPoint {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// ω (rad/s).
+    pub bandwidth: f64,
+    /// The position RMSE on the first trajectory, nominal (m; NaN: diverged).
+    pub rmse_position: f64,
+    /// The simulated delay margin on the first trajectory (s; None: does not fly).
+    pub delay_margin: Option<f64>,
+}
+
+/// The scenario a controller flies for `traj` (its own plant integrator for the fast analogue).
+fn for_kind(p: &Prepared, kind: ControllerKind, mut s: Scenario) -> Scenario {
+    if kind == ControllerKind::SgFast
+        && let Some(plant) = p.spec.fast_plant
+    {
+        s.spec.plant = plant;
+    }
+    s
+}
+
+fn robustness_row(p: &Prepared, kind: ControllerKind, traj: usize) -> RobustnessRow {
+    let s = for_kind(p, kind, p.scenarios[traj][0].clone());
+    let make = || p.law(kind, 1.0);
+    let linear = if kind == ControllerKind::SgFast {
+        None
+    } else {
+        sg_law_margin(p, kind)
+    };
+    RobustnessRow {
+        controller: kind,
+        trajectory: p.spec.trajectories[traj].name.clone(),
+        delay_margin: robustness::simulated_delay_margin(&s, &make, MARGIN_LIMIT),
+        offset: robustness::largest_initial_offset(&s, &make, OFFSET_DIRECTION, OFFSET_LIMIT),
+        linear_margin: linear,
+    }
+}
+
+/// The linear delay margin of a speed-gradient law of the benchmark with its tuned gains.
+fn sg_law_margin(p: &Prepared, kind: ControllerKind) -> Option<f64> {
+    let LawGains::SpeedGradient(g) = p.gains.of(kind).ok()? else {
+        return None;
+    };
+    let mut c = if kind == ControllerKind::SgField {
+        sg_adaptive::ControllerConfig::robust()
+    } else {
+        p.spec.sg.clone()
+    };
+    c.k_p = Gain::Scalar(g.k_p);
+    c.k_v = Gain::Scalar(g.k_v);
+    if kind == ControllerKind::SgFromMass {
+        c.coriolis = CoriolisModel::FromMass;
+    }
+    if kind == ControllerKind::SgRobust {
+        c.robust.leakage = BEST_LEAKAGE;
+    }
+    Controller::new(&c, p.nominal.vehicle.mass_matrix())
+        .ok()?
+        .margins()?
+        .delay_margin
+}
+
+fn pareto_point(p: &Prepared, kind: ControllerKind, omega: f64) -> ParetoPoint {
+    let gains = kind.gains_for_bandwidth(omega);
+    let nominal = &p.nominal.vehicle;
+    let make = || {
+        build_law(
+            kind,
+            &gains,
+            nominal,
+            nominal.mass_matrix(),
+            &p.spec.sg,
+            p.spec.sg.period,
+        )
+    };
+    let s = &p.scenarios[0][0];
+    let rmse_position = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        robustness::run_fresh(s, &make)
+            .ok()
+            .filter(robustness::completed)
+            .map_or(f64::NAN, |run| {
+                metrics(&run, p.spec.warmup, &p.layout).rmse_position
+            })
+    }))
+    .unwrap_or(f64::NAN);
+    ParetoPoint {
+        controller: kind,
+        bandwidth: omega,
+        rmse_position,
+        delay_margin: robustness::simulated_delay_margin(s, &make, MARGIN_LIMIT),
+    }
 }
 
 /// A row of the table: one controller, trajectory and condition.
@@ -404,6 +640,11 @@ pub struct BenchmarkResult {
     /// ‖η̃(t)‖ of each controller on each trajectory, nominal and with thrusters (for the
     /// figures): `[trajectory][controller] = (nominal, thrusters)`, sampled at 0.1 s.
     pub traces: Vec<Vec<(Trace, Trace)>>,
+    /// Per controller and trajectory: the simulated delay margin and largest offset.
+    pub robustness: Vec<RobustnessRow>,
+    /// Per controller (the continuous analogue excepted) and ω of the grid: nominal RMSE and
+    /// delay margin on the first trajectory. Empty unless asked for.
+    pub pareto: Vec<ParetoPoint>,
     /// Wall-clock seconds.
     pub seconds: f64,
     /// Runs made.
@@ -461,11 +702,7 @@ fn run_job(
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let (scenario, factor) = match job {
             Job::Single(condition) => {
-                let s = match condition {
-                    Condition::Thrusters => p.scenarios[traj][1].clone(),
-                    Condition::Noisy => p.scenarios[traj][2].clone(),
-                    _ => p.scenarios[traj][0].clone(),
-                };
+                let s = condition_scenario(p, traj, condition, 0);
                 let f = if condition == Condition::MassError {
                     spec.mass_error_row
                 } else {
@@ -474,6 +711,7 @@ fn run_job(
                 (s, f)
             }
             Job::Mass { factor } => (p.scenarios[traj][0].clone(), spec.mass_errors[factor]),
+            Job::Seed { seed } => (condition_scenario(p, traj, Condition::Realistic, seed), 1.0),
             Job::Draw { index } => {
                 let factors = p.sweep.sample(p.sweep.seed, index);
                 let s = crate::montecarlo::run::perturbed(
@@ -486,12 +724,7 @@ fn run_job(
                 (s, 1.0)
             }
         };
-        let mut scenario = scenario;
-        if kind == ControllerKind::SgFast
-            && let Some(plant) = spec.fast_plant
-        {
-            scenario.spec.plant = plant;
-        }
+        let scenario = for_kind(p, kind, scenario);
         let mut law = p.law(kind, factor)?;
         let run = run_law(
             &scenario,
@@ -524,7 +757,7 @@ fn run_job(
 ///
 /// # Errors
 /// The thread pool cannot be built.
-pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
+pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult, String> {
     let start = std::time::Instant::now();
     let spec = &p.spec;
     let kinds = &spec.controllers;
@@ -536,6 +769,7 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
                 (0..spec.mass_errors.len()).map(|f| (*kind, traj, Job::Mass { factor: f })),
             );
             jobs.extend((0..spec.runs as u64).map(|i| (*kind, traj, Job::Draw { index: i })));
+            jobs.extend(REALISTIC_SEEDS.map(|seed| (*kind, traj, Job::Seed { seed })));
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -549,6 +783,31 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
                 let keep = matches!(job, Job::Single(Condition::Nominal | Condition::Thrusters));
                 (m, if keep { run.as_ref().map(trace) } else { None })
             })
+            .collect()
+    });
+    let pairs: Vec<(ControllerKind, usize)> = kinds
+        .iter()
+        .flat_map(|k| (0..spec.trajectories.len()).map(move |t| (*k, t)))
+        .collect();
+    let robustness: Vec<RobustnessRow> = pool.install(|| {
+        pairs
+            .par_iter()
+            .map(|(kind, traj)| robustness_row(p, *kind, *traj))
+            .collect()
+    });
+    let fronts: Vec<(ControllerKind, f64)> = if pareto {
+        kinds
+            .iter()
+            .filter(|k| **k != ControllerKind::SgFast)
+            .flat_map(|k| spec.bandwidths.iter().map(move |w| (*k, *w)))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let pareto: Vec<ParetoPoint> = pool.install(|| {
+        fronts
+            .par_iter()
+            .map(|(kind, w)| pareto_point(p, *kind, *w))
             .collect()
     });
     let total_runs = jobs.len();
@@ -579,10 +838,18 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
                 .map(|r| r.0.clone())
                 .collect();
             i += spec.runs;
+            let seeds: Vec<_> = results[i..i + REALISTIC_SEEDS.len()]
+                .iter()
+                .map(|r| r.0.clone())
+                .collect();
+            i += REALISTIC_SEEDS.len();
             for c in Condition::ALL {
                 let (runs, completed, metrics) = if c == Condition::Uncertain {
                     let (ok, m) = aggregate(&draws);
                     (spec.runs, ok, m)
+                } else if c == Condition::Realistic {
+                    let (ok, m) = aggregate(&seeds);
+                    (seeds.len(), ok, m)
                 } else {
                     let m = singles
                         .iter()
@@ -607,6 +874,8 @@ pub fn run(p: &Prepared, threads: usize) -> Result<BenchmarkResult, String> {
         rows,
         mass_ranges,
         traces,
+        robustness,
+        pareto,
         seconds: start.elapsed().as_secs_f64(),
         total_runs,
     })

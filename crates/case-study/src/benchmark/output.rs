@@ -8,8 +8,8 @@ use plotters::style::RGBColor;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The palette of the controllers (eight).
-const PALETTE: [RGBColor; 8] = [
+/// The palette of the controllers (nine).
+const PALETTE: [RGBColor; 9] = [
     COLORS[0],
     COLORS[1],
     COLORS[2],
@@ -18,6 +18,7 @@ const PALETTE: [RGBColor; 8] = [
     COLORS[5],
     RGBColor(110, 110, 110),
     RGBColor(140, 86, 75),
+    RGBColor(188, 189, 34),
 ];
 
 /// ‖η̃‖ below this is drawn at it (the figure's floor: smaller errors are rounding-level).
@@ -47,7 +48,7 @@ fn range_cell(lo: f64, hi: f64, tried: &[(f64, f64)]) -> String {
 }
 
 fn outcome(row: &Row) -> String {
-    if row.condition == Condition::Uncertain {
+    if row.condition.is_aggregate() {
         match &row.metrics.diverged {
             Some((t, cause)) => format!("none flew (first stop at {t:.1} s: {cause})"),
             None if row.completed < row.runs => format!("{} of {} flew", row.completed, row.runs),
@@ -133,9 +134,11 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
             .collect();
         let _ = writeln!(s, "| {} | {} |", kind.label(), cells.join(" | "));
     }
+    let _ = writeln!(s, "\n## Robustness\n\n{}", robustness_table(p, r));
     let _ = writeln!(
         s,
-        "\n## Gains (tuning procedure)\n\n{}\n",
+        "\n## Gains (tuning procedure, {})\n\n{}\n",
+        p.gains.objective.label(),
         p.gains.procedure
     );
     let _ = writeln!(s, "| controller | ω (rad/s) | gains |\n|---|---|---|");
@@ -184,20 +187,19 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
                         })
                         .map_or("—".into(), |row| {
                             let m = &row.metrics;
-                            let base = match (&m.diverged, row.condition) {
-                                (Some((t, _)), Condition::Uncertain) if row.completed == 0 => {
+                            let aggregate = row.condition.is_aggregate();
+                            let base = match &m.diverged {
+                                Some((t, _)) if aggregate && row.completed == 0 => {
                                     format!("all diverged (first at {t:.1} s)")
                                 }
-                                (Some((t, _)), _) if row.condition != Condition::Uncertain => {
-                                    format!("diverged at {t:.1} s")
-                                }
+                                Some((t, _)) if !aggregate => format!("diverged at {t:.1} s"),
                                 _ => format!(
                                     "{} / {}",
                                     num(m.rmse_position, 4),
                                     num(m.rmse_attitude.to_degrees(), 3)
                                 ),
                             };
-                            if row.condition == Condition::Uncertain && row.completed < row.runs {
+                            if aggregate && row.completed < row.runs {
                                 format!(
                                     "{base} ({:.0} % flew)",
                                     100.0 * row.completed as f64 / row.runs as f64
@@ -240,7 +242,108 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
         };
         let _ = writeln!(s, "| {} | {cell} |", kind.label());
     }
+    s.push('\n');
+    s.push_str(&robustness_table(p, r));
     s
+}
+
+fn margin_cell(m: Option<f64>, limit: f64, digits: usize) -> String {
+    match m {
+        None => "does not fly".into(),
+        Some(x) if x >= limit => format!("≥ {limit}"),
+        Some(x) => format!("{x:.digits$}"),
+    }
+}
+
+/// Per controller and trajectory: the simulated delay margin (the linear one beside it for the
+/// speed-gradient laws) and the largest initial offset it recovers from.
+pub fn robustness_table(p: &Prepared, r: &BenchmarkResult) -> String {
+    let mut s = String::new();
+    let names: Vec<&str> = p
+        .spec
+        .trajectories
+        .iter()
+        .map(|t| t.name.as_str())
+        .collect();
+    let _ = writeln!(
+        s,
+        "| controller | {} |",
+        names
+            .iter()
+            .map(|n| format!("{n}: delay margin (s) / largest offset (m)"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(s, "|---|{}", "---|".repeat(names.len()));
+    for kind in &p.spec.controllers {
+        let cells: Vec<String> = names
+            .iter()
+            .map(|n| {
+                r.robustness
+                    .iter()
+                    .find(|x| x.controller == *kind && x.trajectory == *n)
+                    .map_or("—".into(), |x| {
+                        let linear = x
+                            .linear_margin
+                            .map_or(String::new(), |l| format!(" (linear {l:.3})"));
+                        format!(
+                            "{}{linear} / {}",
+                            margin_cell(x.delay_margin, super::MARGIN_LIMIT, 3),
+                            margin_cell(x.offset, super::OFFSET_LIMIT, 2)
+                        )
+                    })
+            })
+            .collect();
+        let _ = writeln!(s, "| {} | {} |", kind.label(), cells.join(" | "));
+    }
+    let _ = writeln!(
+        s,
+        "\nDelay margin: the largest input delay up to which every delay on a 10 ms grid flies (refined to 2.5 ms; flies: completes the path with max ‖η̃‖ ≤ {} over its second half). Largest offset: the extra initial offset along (1 m at 45°, 10° of heading) per unit it recovers from. Linear: `sg_adaptive::margins` (the s = 1 law on a double integrator, κ at its cap).",
+        crate::robustness::SETTLED_ERROR
+    );
+    s
+}
+
+/// Every controller's front: nominal RMSE on the first trajectory against the simulated delay
+/// margin, one point per ω of the grid that flew (a point whose margin reached the search limit is
+/// drawn at the limit).
+fn pareto_figure(p: &Prepared, r: &BenchmarkResult) -> Figure {
+    let series = p
+        .spec
+        .controllers
+        .iter()
+        .enumerate()
+        .filter_map(|(k, kind)| {
+            let points: Vec<(f64, f64)> = r
+                .pareto
+                .iter()
+                .filter(|x| x.controller == *kind && x.rmse_position.is_finite())
+                .filter_map(|x| x.delay_margin.map(|m| (m, x.rmse_position.max(FLOOR))))
+                .collect();
+            (!points.is_empty()).then(|| Series {
+                name: kind.label().to_owned(),
+                points,
+                color: PALETTE[k % PALETTE.len()],
+                markers: true,
+            })
+        })
+        .collect();
+    Figure {
+        title: format!(
+            "{}: accuracy against delay margin over each controller's ω grid",
+            p.spec.trajectories[0].name
+        ),
+        grid: (1, 1),
+        panels: vec![Panel {
+            title: "one point per ω (right and low is better)".into(),
+            x_label: "simulated delay margin (s)".into(),
+            y_label: "nominal RMSE position (m)".into(),
+            series,
+            log_y: true,
+            equal_axes: false,
+        }],
+        size: (1100, 750),
+    }
 }
 
 fn csv_field(s: &str) -> String {
@@ -330,6 +433,38 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
         }
     }
     write_atomic(&dir.join("mass_range.csv"), m.as_bytes())?;
+    let mut rb =
+        String::from("controller,trajectory,delay_margin_s,linear_margin_s,largest_offset_m\n");
+    let opt = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
+    for x in &r.robustness {
+        let _ = writeln!(
+            rb,
+            "{},{},{},{},{}",
+            csv_field(x.controller.label()),
+            csv_field(&x.trajectory),
+            opt(x.delay_margin),
+            opt(x.linear_margin),
+            opt(x.offset)
+        );
+    }
+    write_atomic(&dir.join("robustness.csv"), rb.as_bytes())?;
+    if !r.pareto.is_empty() {
+        let mut pc = String::from("controller,bandwidth,rmse_position_m,delay_margin_s\n");
+        for x in &r.pareto {
+            let _ = writeln!(
+                pc,
+                "{},{},{},{}",
+                csv_field(x.controller.label()),
+                x.bandwidth,
+                x.rmse_position,
+                opt(x.delay_margin)
+            );
+        }
+        write_atomic(&dir.join("pareto.csv"), pc.as_bytes())?;
+        if figures {
+            save(dir, "pareto", &pareto_figure(p, r))?;
+        }
+    }
     if figures {
         for (ti, t) in p.spec.trajectories.iter().enumerate() {
             let panel = |title: &str, which: usize| Panel {

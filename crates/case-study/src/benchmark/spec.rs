@@ -9,8 +9,11 @@ use sg_adaptive::ControllerConfig;
 
 /// The shipped benchmark of the BlueROV2 Heavy (`crates/case-study/benchmark/bluerov2_heavy.ron`).
 pub const DEFAULT_SPEC: &str = include_str!("../../benchmark/bluerov2_heavy.ron");
-/// Its gains, from the tuning procedure (`crates/case-study/benchmark/gains.ron`).
+/// Its gains, from the tuning procedure for the ideal loop (`crates/case-study/benchmark/gains.ron`).
 pub const DEFAULT_GAINS: &str = include_str!("../../benchmark/gains.ron");
+/// Its gains from the tuning procedure for the field loop (the same, with a 0.05 s input delay):
+/// `crates/case-study/benchmark/gains_field.ron`, the README's table.
+pub const DEFAULT_FIELD_GAINS: &str = include_str!("../../benchmark/gains_field.ron");
 
 /// A controller of the benchmark.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -24,6 +27,9 @@ pub enum ControllerKind {
     SgFromMass,
     /// The continuous-time speed-gradient law the paper digitises, sampled fast (h = 0.01 s).
     SgFast,
+    /// The field preset, `sg_adaptive::ControllerConfig::robust` (its K_p = K_v from the knob):
+    /// the delay-aware law with a slow adaptation, desired compensation and no τ₂.
+    SgField,
     /// ArduSub's cascade PID.
     CascadePid,
     /// PID with restoring-force compensation.
@@ -36,11 +42,12 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// Every controller, in table order.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 9] = [
         Self::SgPaper,
         Self::SgRobust,
         Self::SgFromMass,
         Self::SgFast,
+        Self::SgField,
         Self::CascadePid,
         Self::PidRestoring,
         Self::ComputedTorque,
@@ -54,6 +61,7 @@ impl ControllerKind {
             Self::SgRobust => "SG digital + σ-mod (best variant)",
             Self::SgFromMass => "SG digital, C(ν) from M",
             Self::SgFast => "SG continuous (h = 0.01 s)",
+            Self::SgField => "SG digital, field preset (robust)",
             Self::CascadePid => "cascade PID (ArduSub)",
             Self::PidRestoring => "PID + restoring",
             Self::ComputedTorque => "computed torque",
@@ -64,7 +72,7 @@ impl ControllerKind {
     /// What of the nominal model the controller uses.
     pub fn knows(&self) -> &'static str {
         match self {
-            Self::SgPaper | Self::SgRobust | Self::SgFromMass | Self::SgFast => "M",
+            Self::SgPaper | Self::SgRobust | Self::SgFromMass | Self::SgFast | Self::SgField => "M",
             Self::CascadePid => "diag M",
             Self::PidRestoring | Self::AdaptiveSmc => "M, g",
             Self::ComputedTorque => "M, C, D, g",
@@ -75,7 +83,7 @@ impl ControllerKind {
     /// (the one knob the tuning procedure turns).
     pub fn gains_for_bandwidth(&self, omega: f64) -> LawGains {
         match self {
-            Self::SgPaper | Self::SgRobust | Self::SgFromMass | Self::SgFast => {
+            Self::SgPaper | Self::SgRobust | Self::SgFromMass | Self::SgFast | Self::SgField => {
                 LawGains::SpeedGradient(SgGains {
                     k_p: omega,
                     k_v: omega,
@@ -137,12 +145,39 @@ pub struct TuningCost {
     pub cost: Option<f64>,
 }
 
+/// What a tuning run optimises: the training path in the benchmark's loop.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Objective {
+    /// The thrusters and the sensors behind the estimator, no delay (the procedure as first
+    /// written): the "nominal-tuned" rows.
+    #[default]
+    IdealLoop,
+    /// The same with [`FIELD_TUNING_DELAY`] of input delay: the field-tuned rows (the README's).
+    Field,
+}
+
+/// The input delay of the field tuning objective (s).
+pub const FIELD_TUNING_DELAY: f64 = 0.05;
+
+impl Objective {
+    /// A short name.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::IdealLoop => "ideal-loop-tuned",
+            Self::Field => "field-tuned",
+        }
+    }
+}
+
 /// The gains file: the procedure, its result and the costs it saw.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gains {
     /// The written procedure.
     pub procedure: String,
+    /// What the gains were tuned for (default: the ideal loop, the procedure as first written).
+    #[serde(default)]
+    pub objective: Objective,
     /// Each controller's gains.
     pub laws: Vec<TunedLaw>,
     /// The costs of the grid.
@@ -184,7 +219,8 @@ impl Gains {
                     ControllerKind::SgPaper
                         | ControllerKind::SgRobust
                         | ControllerKind::SgFromMass
-                        | ControllerKind::SgFast,
+                        | ControllerKind::SgFast
+                        | ControllerKind::SgField,
                     LawGains::SpeedGradient(_)
                 ) | (ControllerKind::CascadePid, LawGains::Cascade(_))
                     | (

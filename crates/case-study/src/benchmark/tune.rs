@@ -1,25 +1,34 @@
 //! The one tuning procedure every controller goes through ([`PROCEDURE`]).
 
 use super::{
-    BenchmarkSpec, ControllerKind, Gains, TunedLaw, TuningCost, build_law, metrics,
-    trajectory_scenario,
+    BenchmarkSpec, ControllerKind, FIELD_TUNING_DELAY, Gains, Objective, TunedLaw, TuningCost,
+    build_law, metrics, trajectory_scenario,
 };
 use crate::baselines::nominal_model;
+use crate::scenario::TimingSpec;
 use crate::simulate::{RunOptions, run_law};
 use rayon::prelude::*;
 use std::path::Path;
 use vehicle_dynamics::VehicleModel;
 
 /// The written procedure (copied into the gains file and the report).
-pub const PROCEDURE: &str = "Each controller has one knob, a bandwidth ω (rad/s), and a fixed rule that gives all its gains from ω (SG: K_p = K_v = ω, the paper's Γ; cascade PID: position P = ω, velocity P = 4ω, velocity I = 2ω², integrator limits 40 N / 5 N m; PID + restoring and computed torque: K_p = ω², K_d = 2ω, K_i = 0.3ω³; adaptive SMC: λ = ω, K = 2ω, γ = 5, k̂ ≤ 1, boundary layer φ = k̂_max/K; the SG + σ-mod variant adds σ = 0.01 /s to the paper's law). Every controller is given the nominal model (never the plant). For each ω of the grid, the controller flies the training path (not a benchmark trajectory) with the benchmark's thrusters and sensors behind its estimator; the cost is RMS position error (m) + RMS attitude error (rad) after the warm-up, infinite if the run diverges; the ω of least cost is kept (the smaller ω on a tie).";
+pub const PROCEDURE: &str = "Each controller has one knob, a bandwidth ω (rad/s), and a fixed rule that gives all its gains from ω (SG: K_p = K_v = ω, the paper's Γ; cascade PID: position P = ω, velocity P = 4ω, velocity I = 2ω², integrator limits 40 N / 5 N m; PID + restoring and computed torque: K_p = ω², K_d = 2ω, K_i = 0.3ω³; adaptive SMC: λ = ω, K = 2ω, γ = 5, k̂ ≤ 1, boundary layer φ = k̂_max/K; the SG + σ-mod variant adds σ = 0.01 /s to the paper's law; the SG field preset is `ControllerConfig::robust` with K_p = K_v = ω). Every controller is given the nominal model (never the plant). For each ω of the grid, the controller flies the training path (not a benchmark trajectory) with the benchmark's thrusters and sensors behind its estimator; the cost is RMS position error (m) + RMS attitude error (rad) after the warm-up, infinite if the run diverges; the ω of least cost is kept (the smaller ω on a tie; the smallest ω of the grid when every ω diverged). The field objective adds a 0.05 s input delay to the training loop.";
 
 /// Runs the procedure and returns the gains file's content.
 ///
 /// # Errors
 /// An invalid spec, training path, or thread pool.
-pub fn tune(spec: &BenchmarkSpec, base: Option<&Path>, threads: usize) -> Result<Gains, String> {
+pub fn tune(
+    spec: &BenchmarkSpec,
+    base: Option<&Path>,
+    threads: usize,
+    objective: Objective,
+) -> Result<Gains, String> {
     spec.validate()?;
-    let training = trajectory_scenario(spec, &spec.training, true, true, base)?;
+    let mut training = trajectory_scenario(spec, &spec.training, true, true, base)?;
+    if objective == Objective::Field {
+        training.spec.timing = TimingSpec::delay(FIELD_TUNING_DELAY);
+    }
     let nominal = nominal_model(&training.vehicle)?;
     let layout = training
         .actuation
@@ -72,17 +81,21 @@ pub fn tune(spec: &BenchmarkSpec, base: Option<&Path>, threads: usize) -> Result
     });
     let mut laws = Vec::new();
     for kind in &spec.controllers {
+        // A controller that flies the training path at no ω of the grid keeps the smallest ω
+        // (its costs, all None, are in the file; the table then shows where it stops).
         let best = costs
             .iter()
             .filter(|c| c.controller == *kind)
             .filter_map(|c| c.cost.map(|x| (c.bandwidth, x)))
             .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.total_cmp(&b.0)))
-            .ok_or_else(|| {
-                format!(
-                    "{}: every bandwidth of the grid diverged on the training path",
-                    kind.label()
-                )
-            })?;
+            .or_else(|| {
+                spec.bandwidths
+                    .iter()
+                    .copied()
+                    .min_by(f64::total_cmp)
+                    .map(|w| (w, f64::INFINITY))
+            })
+            .ok_or("the tuning grid `bandwidths` is empty")?;
         laws.push(TunedLaw {
             controller: *kind,
             bandwidth: best.0,
@@ -91,6 +104,7 @@ pub fn tune(spec: &BenchmarkSpec, base: Option<&Path>, threads: usize) -> Result
     }
     Ok(Gains {
         procedure: PROCEDURE.to_owned(),
+        objective,
         laws,
         costs,
     })

@@ -1,6 +1,7 @@
 //! The back-to-back benchmark: every controller on every trajectory and condition, one table.
 use case_study::benchmark::{
-    BenchmarkSpec, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Prepared, output, run, tune,
+    BenchmarkSpec, DEFAULT_FIELD_GAINS, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective, Prepared,
+    output, run, tune,
 };
 use clap::Parser;
 use std::path::PathBuf;
@@ -9,11 +10,17 @@ use std::process::ExitCode;
 /// The speed-gradient controller back to back with the controllers the field ships (ArduSub's
 /// cascade PID, PID + restoring compensation, computed torque, adaptive sliding mode, and the
 /// continuous-time analogue), on the same vehicle, trajectories and conditions (nominal, Monte
-/// Carlo parameter uncertainty, T200 thrusters, sensor noise, an error in M).
+/// Carlo parameter uncertainty, T200 thrusters, sensor noise, an error in M, and the field's:
+/// input delay 0.05 s and 0.15 s, realistic sensors, a 5 Hz DVL, a 2 m / 20° offset, and
+/// thrusters with noise and a 0.05 s delay), with each controller's simulated delay margin and
+/// largest initial offset.
 ///
-/// Writes table.md, table.csv, compact.md (the README's table), mass_range.csv and one figure per
-/// trajectory into --out. With --tune, runs the tuning procedure instead and writes the gains file
-/// (--gains; default: gains.ron beside --spec, or crates/case-study/benchmark/gains.ron from the
+/// Writes into --out the field-tuned table (table.md, table.csv, compact.md: the README's table),
+/// robustness.csv, mass_range.csv, pareto.csv with its figure (nominal RMSE against delay margin
+/// of every controller over its ω grid), one figure per trajectory, and the same tables for the
+/// ideal-loop-tuned gains in --out/ideal_loop_tuned/. With --tune, runs the tuning procedure for
+/// both objectives instead and writes the two gains files (--gains and --field-gains; default:
+/// gains.ron and gains_field.ron beside --spec, or in crates/case-study/benchmark/ from the
 /// workspace root). Exit status: 0 on success (a diverged run is a filled cell), 2 on an invalid
 /// argument, spec, gains file or output folder.
 #[derive(Parser, Debug)]
@@ -23,9 +30,14 @@ struct Args {
     /// (crates/case-study/benchmark/bluerov2_heavy.ron).
     #[arg(long, value_name = "FILE")]
     spec: Option<PathBuf>,
-    /// The gains file (RON). Default: gains.ron beside --spec, or the shipped gains.
+    /// The ideal-loop-tuned gains file (RON). Default: gains.ron beside --spec, or the shipped
+    /// gains.
     #[arg(long, value_name = "FILE")]
     gains: Option<PathBuf>,
+    /// The field-tuned gains file (RON). Default: gains_field.ron beside --spec, or the shipped
+    /// gains.
+    #[arg(long, value_name = "FILE")]
+    field_gains: Option<PathBuf>,
     /// Monte Carlo runs per cell (overrides the spec).
     #[arg(long, value_name = "N")]
     runs: Option<usize>,
@@ -38,10 +50,14 @@ struct Args {
     /// Run the tuning procedure and write the gains file instead of the table.
     #[arg(long)]
     tune: bool,
-    /// Skip the figures (`fig_<trajectory>.svg/png`): the tables are written as usual. CI runs
-    /// the benchmark this way.
+    /// Skip the figures (`fig_<trajectory>.svg/png`, `pareto.svg/png`): the tables are written as
+    /// usual. CI runs the benchmark this way.
     #[arg(long)]
     no_figures: bool,
+    /// Skip the front (pareto.csv and its figure: every controller's delay margin over its ω
+    /// grid, the most expensive part).
+    #[arg(long)]
+    no_pareto: bool,
 }
 
 fn read(path: &PathBuf) -> Result<String, String> {
@@ -65,45 +81,75 @@ fn go(args: &Args) -> Result<(), String> {
     if let Some(n) = args.runs {
         spec.runs = n;
     }
-    let gains_path = args.gains.clone().or_else(|| {
+    let beside = |name: &str| {
         args.spec
             .as_ref()
-            .and_then(|p| p.parent().map(|d| d.join("gains.ron")))
-    });
+            .and_then(|p| p.parent().map(|d| d.join(name)))
+    };
+    let gains_path = args.gains.clone().or_else(|| beside("gains.ron"));
+    let field_path = args
+        .field_gains
+        .clone()
+        .or_else(|| beside("gains_field.ron"));
     if args.tune {
-        let out =
-            gains_path.unwrap_or_else(|| PathBuf::from("crates/case-study/benchmark/gains.ron"));
         let start = std::time::Instant::now();
-        let gains = tune::tune(&spec, base.as_deref(), args.threads)?;
-        let text = ron::ser::to_string_pretty(&gains, ron::ser::PrettyConfig::default())
-            .map_err(|e| e.to_string())?;
-        case_study::output::write_atomic(
-            &out,
-            format!("// Written by `benchmark --tune`: the tuning procedure's result.\n{text}\n")
+        for (objective, path, default) in [
+            (
+                Objective::IdealLoop,
+                &gains_path,
+                "crates/case-study/benchmark/gains.ron",
+            ),
+            (
+                Objective::Field,
+                &field_path,
+                "crates/case-study/benchmark/gains_field.ron",
+            ),
+        ] {
+            let out = path.clone().unwrap_or_else(|| PathBuf::from(default));
+            let gains = tune::tune(&spec, base.as_deref(), args.threads, objective)?;
+            let text = ron::ser::to_string_pretty(&gains, ron::ser::PrettyConfig::default())
+                .map_err(|e| e.to_string())?;
+            case_study::output::write_atomic(
+                &out,
+                format!(
+                    "// Written by `benchmark --tune`: the tuning procedure's result.\n{text}\n"
+                )
                 .as_bytes(),
-        )?;
-        for l in &gains.laws {
-            println!("{:<28} ω = {}", l.controller.label(), l.bandwidth);
+            )?;
+            println!("{} ({}):", out.display(), objective.label());
+            for l in &gains.laws {
+                println!("  {:<36} ω = {}", l.controller.label(), l.bandwidth);
+            }
         }
-        println!(
-            "wrote {} ({:.1} s)",
-            out.display(),
-            start.elapsed().as_secs_f64()
-        );
+        println!("tuned in {:.1} s", start.elapsed().as_secs_f64());
         return Ok(());
     }
-    let gains = match &gains_path {
-        Some(p) => Gains::from_ron_str(&read(p)?, &p.display().to_string())?,
-        None => Gains::from_ron_str(DEFAULT_GAINS, "builtin benchmark gains.ron")?,
+    let load = |path: &Option<PathBuf>, builtin: &str, name: &str| match path {
+        Some(p) => Gains::from_ron_str(&read(p)?, &p.display().to_string()),
+        None => Gains::from_ron_str(builtin, name),
     };
-    let prepared = Prepared::new(spec, gains, base.as_deref())?;
-    let result = run(&prepared, args.threads)?;
-    output::write(&args.out, &prepared, &result, !args.no_figures)?;
+    let field = load(
+        &field_path,
+        DEFAULT_FIELD_GAINS,
+        "builtin benchmark gains_field.ron",
+    )?;
+    let ideal = load(&gains_path, DEFAULT_GAINS, "builtin benchmark gains.ron")?;
+    let mut total = 0;
+    let mut seconds = 0.0;
+    for (gains, dir, front) in [
+        (field, args.out.clone(), !args.no_pareto),
+        (ideal, args.out.join("ideal_loop_tuned"), false),
+    ] {
+        let prepared = Prepared::new(spec.clone(), gains, base.as_deref())?;
+        let result = run(&prepared, args.threads, front)?;
+        output::write(&dir, &prepared, &result, !args.no_figures)?;
+        total += result.total_runs;
+        seconds += result.seconds;
+    }
     println!(
-        "{} runs in {:.1} s; wrote {}/table.md, table.csv, mass_range.csv{}",
-        result.total_runs,
-        result.seconds,
+        "{total} table runs (and the robustness searches) in {seconds:.1} s; wrote {}/table.md, table.csv, compact.md, robustness.csv, mass_range.csv{}{} and ideal_loop_tuned/",
         args.out.display(),
+        if args.no_pareto { "" } else { ", pareto.csv" },
         if args.no_figures {
             ""
         } else {
