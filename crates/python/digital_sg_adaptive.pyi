@@ -68,11 +68,24 @@ def j_matrix(eta: Vec6) -> npt.NDArray[np.float64]:
 class Controller:
     """The digital speed-gradient adaptive controller: it is given M and its gains only."""
 
-    def __init__(self, mass: Mat6, config: Optional[StrPath] = None) -> None:
-        """`config`: a controller file (RON); None: the paper's case-study gains."""
+    def __init__(self, mass: Mat6, config: Optional[StrPath] = None, preset: Optional[str] = None) -> None:
+        """`config`: a controller file (RON), or `preset`: a preset's name (`Controller.presets()`);
+        neither: the field preset "robust"."""
+    @staticmethod
+    def presets() -> List[str]:
+        """The controller presets' names: "paper", "robust", "case_study"."""
+    @property
+    def lead(self) -> float:
+        """The declared delay + measurement age (s): `step` wants the reference at t_n + lead
+        and t_n + lead + h."""
+    @property
+    def config_name(self) -> Optional[str]:
+        """The preset's name, or None for a configuration written by hand."""
+    def margins(self) -> Optional[Dict[str, Any]]:
+        """The linearised closed loop's delay and gain margins (None for s != 1)."""
     def step(self, eta: Vec6, nu: Vec6, ref_now: RefPoint, ref_next: RefPoint) -> npt.NDArray[np.float64]:
-        """tau_n to hold over [t_n, t_n + h) for the measured eta, nu and the reference at t_n
-        and t_n + h. The controller's state is unchanged when it raises."""
+        """tau_n to hold over [t_n, t_n + h) for the measured eta, nu and the reference at
+        t_n + lead and t_n + lead + h. The controller's state is unchanged when it raises."""
     def diagnostics(self) -> Optional[Dict[str, Any]]:
         """The last step's diagnostics (eta_tilde, v_tilde, q, branch, tau1, tau2, ...)."""
     @property

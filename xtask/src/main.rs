@@ -21,9 +21,11 @@ Commands:
   bench --instructions [--update]
                       count instructions with valgrind --tool=callgrind (independent of the
                       machine's load): one closed-loop period of the case study (controller +
-                      plant, cold and warm sampler) and one controller step; compare them with
-                      xtask/instruction-budget.txt (fails if one is more than 2 % over;
-                      --update rewrites the file)
+                      plant, cold and warm sampler) and one controller step (full, lean, and
+                      the field preset's lean step); compare them with
+                      xtask/instruction-budget.txt (fails if one is more than 2 % over, or if
+                      the field step costs more than 1.3× the lean one; --update rewrites the
+                      file)
   package             the library crates as a registry sees them: `cargo publish --dry-run` of
                       the seven library crates, their .crate files unpacked into
                       target/unpacked/ and tested there (release), the no_std build of
@@ -240,7 +242,7 @@ fn instructions(update: bool) -> Result<(), String> {
         ));
     }
     let (none, _) = callgrind("controller_cost", "none")?;
-    for mode in ["full", "lean"] {
+    for mode in ["full", "lean", "field"] {
         let (total, steps) = callgrind("controller_cost", mode)?;
         if steps == 0 {
             return Err(format!("controller_cost {mode} printed no step count"));
@@ -298,12 +300,28 @@ fn instructions(update: bool) -> Result<(), String> {
             }
         }
     }
+    // The delay-aware law (the field preset) may cost at most 1.3× the paper's lean step.
+    let of = |name: &str| rows.iter().find(|(n, _)| n == name).map(|(_, n)| *n as f64);
+    if let (Some(field), Some(lean)) = (of("controller_step_field"), of("controller_step_lean")) {
+        let ratio = field / lean;
+        println!(
+            "controller_step_field / controller_step_lean = {ratio:.3} (at most {FIELD_STEP_RATIO})"
+        );
+        if ratio > FIELD_STEP_RATIO {
+            over.push(format!(
+                "the field preset's step costs {ratio:.3}× the paper's lean step (at most {FIELD_STEP_RATIO})"
+            ));
+        }
+    }
     if over.is_empty() {
         Ok(())
     } else {
         Err(over.join("\n"))
     }
 }
+
+/// The largest cost of the field preset's step relative to the paper's lean step.
+const FIELD_STEP_RATIO: f64 = 1.3;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

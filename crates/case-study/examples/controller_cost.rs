@@ -9,8 +9,11 @@
 //! valgrind --tool=callgrind cargo-built-binary full|lean|none            # instruction counts
 //! ```
 //!
-//! With an argument `full`, `lean` or `none` it replays once with that step (or none) and prints
-//! nothing else: the difference of two callgrind totals is the instruction count of the steps.
+//! With an argument `full`, `lean`, `field` or `none` it replays once with that step (or none)
+//! and prints nothing else: the difference of two callgrind totals is the instruction count of
+//! the steps. `field` is `step_lean` of the field preset (`ControllerConfig::robust`: the
+//! delay-aware law with its Smith predictor, desired compensation and start-up join), given the
+//! reference at t + L.
 
 use case_study::{RunOptions, Scenario, run_scenario};
 use sg_adaptive::{Controller, Measurement, ReferencePoint};
@@ -21,6 +24,7 @@ use std::time::Instant;
 enum Mode {
     Full,
     Lean,
+    Field,
     None,
 }
 
@@ -37,7 +41,7 @@ fn replay(
         let start = Instant::now();
         let tau = match mode {
             Mode::Full => c.step(m, now, next).map_err(|e| e.to_string())?.tau,
-            Mode::Lean => c.step_lean(m, now, next).map_err(|e| e.to_string())?.tau,
+            Mode::Lean | Mode::Field => c.step_lean(m, now, next).map_err(|e| e.to_string())?.tau,
             Mode::None => return Ok((times, sum)),
         };
         times.push(start.elapsed().as_nanos() as u64);
@@ -80,24 +84,51 @@ fn run() -> Result<(), String> {
         .collect();
     let controller =
         Controller::new(&s.spec.controller, &s.controller_mass).map_err(|e| e.to_string())?;
+    // The field preset, built in every mode (so that `none` subtracts its construction too), and
+    // its inputs with the reference at t + L.
+    let field = Controller::new(&sg_adaptive::ControllerConfig::robust(), &s.controller_mass)
+        .map_err(|e| e.to_string())?;
+    let lead = field.lead();
+    let field_inputs: Vec<_> = inputs
+        .iter()
+        .zip(&run.records)
+        .map(|((m, _, _), r)| {
+            (
+                *m,
+                s.reference.at(r.t + lead),
+                s.reference.at(r.t + lead + h),
+            )
+        })
+        .collect();
     let mode = match std::env::args().nth(1).as_deref() {
         None => None,
         Some("full") => Some(Mode::Full),
         Some("lean") => Some(Mode::Lean),
+        Some("field") => Some(Mode::Field),
         Some("none") => Some(Mode::None),
-        Some(other) => return Err(format!("unknown mode `{other}` (full, lean or none)")),
+        Some(other) => {
+            return Err(format!(
+                "unknown mode `{other}` (full, lean, field or none)"
+            ));
+        }
     };
     if let Some(mode) = mode {
-        let (_, sum) = replay(&controller, &inputs, mode)?;
+        let (_, sum) = if mode == Mode::Field {
+            replay(&field, &field_inputs, mode)?
+        } else {
+            replay(&controller, &inputs, mode)?
+        };
         println!("checksum {sum:e} steps {}", inputs.len());
         return Ok(());
     }
-    let (mut full, mut lean) = (Vec::new(), Vec::new());
+    let (mut full, mut lean, mut delay) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..20 {
         let (t, a) = replay(&controller, &inputs, Mode::Full)?;
         full.extend(t);
         let (t, b) = replay(&controller, &inputs, Mode::Lean)?;
         lean.extend(t);
+        let (t, _) = replay(&field, &field_inputs, Mode::Field)?;
+        delay.extend(t);
         if a != b {
             return Err(format!(
                 "the lean step gave another τ (checksum {a:e} vs {b:e})"
@@ -106,11 +137,16 @@ fn run() -> Result<(), String> {
     }
     full.sort_unstable();
     lean.sort_unstable();
+    delay.sort_unstable();
     println!(
         "{} states of the paper's case study × 20 repetitions, interleaved:",
         inputs.len()
     );
-    for (name, v) in [("step", &full), ("step_lean", &lean)] {
+    for (name, v) in [
+        ("step", &full),
+        ("step_lean", &lean),
+        ("field lean", &delay),
+    ] {
         println!(
             "  {name:<10} median {:7.0} ns   p99 {:7.0} ns",
             quantile(v, 0.5),
@@ -121,6 +157,11 @@ fn run() -> Result<(), String> {
         "  lean / full: median {:.2}, p99 {:.2}",
         quantile(&lean, 0.5) / quantile(&full, 0.5),
         quantile(&lean, 0.99) / quantile(&full, 0.99)
+    );
+    println!(
+        "  field lean / paper lean: median {:.2}, p99 {:.2}",
+        quantile(&delay, 0.5) / quantile(&lean, 0.5),
+        quantile(&delay, 0.99) / quantile(&lean, 0.99)
     );
     Ok(())
 }

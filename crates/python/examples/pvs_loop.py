@@ -39,12 +39,12 @@ def reference(t):
             np.array([2.0 * dp, 0.0, 0.5 * dp, 0.0, 0.0, 0.0]))
 
 
-controller = dsa.Controller(M)  # the paper's case-study gains, h = 0.1 s
-h = controller.period
+controller = dsa.Controller(M)  # the field preset "robust", h = 0.1 s, 0.075 s of delay declared
+h, lead = controller.period, controller.lead  # it wants the reference at t + lead
 eta, nu = np.array([0.1, -0.1, 5.05, 0.0, 0.0, 0.05]), np.zeros(6)
 for k in range(400):
     t = k * h
-    tau = controller.step(eta, nu, reference(t), reference(t + h))
+    tau = controller.step(eta, nu, reference(t + lead), reference(t + lead + h))
     for _ in range(10):  # the simulator's own step: 0.01 s
         eta, nu = rk4(eta, nu, tau, h / 10)
     if k % 50 == 0:

@@ -312,10 +312,22 @@ struct Controller {
     last: Option<sg_adaptive::Diagnostics>,
 }
 
-fn config_from(config: Option<&Bound<'_, PyAny>>) -> PyResult<sg_adaptive::ControllerConfig> {
-    match config {
-        None => Ok(sg_adaptive::ControllerConfig::case_study()),
-        Some(c) => {
+fn config_from(
+    config: Option<&Bound<'_, PyAny>>,
+    preset: Option<&str>,
+) -> PyResult<sg_adaptive::ControllerConfig> {
+    match (config, preset) {
+        (Some(_), Some(_)) => Err(ConfigError::new_err(
+            "give a controller file (config) or a preset name (preset), not both",
+        )),
+        (None, None) => Ok(sg_adaptive::ControllerConfig::robust()),
+        (None, Some(name)) => sg_adaptive::ControllerConfig::preset(name).ok_or_else(|| {
+            ConfigError::new_err(format!(
+                "no controller preset named `{name}`; the presets are {}",
+                sg_adaptive::ControllerConfig::PRESETS.join(", ")
+            ))
+        }),
+        (Some(c), None) => {
             let path: std::path::PathBuf = c.extract().map_err(|_| {
                 PyTypeError::new_err(format!(
                     "config must be a path to a controller file (RON) or None, got {}",
@@ -330,14 +342,19 @@ fn config_from(config: Option<&Bound<'_, PyAny>>) -> PyResult<sg_adaptive::Contr
 
 #[pymethods]
 impl Controller {
-    /// A controller for mass matrix `mass` (6×6) with the configuration file `config` (RON), or
-    /// the paper's case-study gains when `config` is None. Gains outside (38)–(39) raise
-    /// ConfigError with the numbers that broke them.
+    /// A controller for mass matrix `mass` (6×6) with the configuration file `config` (RON) or
+    /// the named `preset` (`Controller.presets()`: "robust", "paper", "case_study"); neither: the
+    /// field preset "robust". Gains outside (38)–(39), or a declared delay the linearised loop
+    /// cannot fly, raise ConfigError with the numbers that broke them.
     #[new]
-    #[pyo3(signature = (mass, config = None))]
-    fn new(mass: &Bound<'_, PyAny>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    #[pyo3(signature = (mass, config = None, preset = None))]
+    fn new(
+        mass: &Bound<'_, PyAny>,
+        config: Option<&Bound<'_, PyAny>>,
+        preset: Option<&str>,
+    ) -> PyResult<Self> {
         let mass = mat6("mass", mass)?;
-        let config = config_from(config)?;
+        let config = config_from(config, preset)?;
         let inner = sg_adaptive::Controller::new(&config, &mass)
             .map_err(|e| ConfigError::new_err(e.to_string()))?;
         Ok(Self { inner, last: None })
@@ -402,6 +419,53 @@ impl Controller {
     #[getter]
     fn period(&self) -> f64 {
         self.inner.period()
+    }
+
+    /// The declared delay + measurement age L (s): `step` expects the reference at t_n + L and
+    /// t_n + L + h.
+    #[getter]
+    fn lead(&self) -> f64 {
+        self.inner.lead()
+    }
+
+    /// The configuration's name (a preset's), or None for one written by hand.
+    #[getter]
+    fn config_name(&self) -> Option<String> {
+        self.inner.config().name.clone()
+    }
+
+    /// The names of the controller presets.
+    #[staticmethod]
+    fn presets() -> Vec<&'static str> {
+        sg_adaptive::ControllerConfig::PRESETS.to_vec()
+    }
+
+    /// The linearised closed loop's margins (None for s ≠ 1): declared (s), delay_margin (s; None:
+    /// beyond the scan), gain_margin_up, gain_margin_down, and per_dof (a list of six dicts with
+    /// k_p, k_v, kappa, radius_at_declared, delay_margin, gain_margin_up, gain_margin_down).
+    fn margins<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(m) = self.inner.margins() else {
+            return Ok(None);
+        };
+        let out = PyDict::new(py);
+        out.set_item("declared", m.declared)?;
+        out.set_item("delay_margin", m.delay_margin)?;
+        out.set_item("gain_margin_up", m.gain_margin_up)?;
+        out.set_item("gain_margin_down", m.gain_margin_down)?;
+        let per_dof = PyList::empty(py);
+        for d in &m.per_dof {
+            let x = PyDict::new(py);
+            x.set_item("k_p", d.law.k_p)?;
+            x.set_item("k_v", d.law.k_v)?;
+            x.set_item("kappa", d.law.kappa)?;
+            x.set_item("radius_at_declared", d.radius_at_declared)?;
+            x.set_item("delay_margin", d.delay_margin)?;
+            x.set_item("gain_margin_up", d.gain_margin_up)?;
+            x.set_item("gain_margin_down", d.gain_margin_down)?;
+            per_dof.append(x)?;
+        }
+        out.set_item("per_dof", per_dof)?;
+        Ok(Some(out))
     }
 }
 

@@ -277,3 +277,20 @@ def test_the_type_stubs_describe_the_module():
             stubbed = {f.name for f in node.body if isinstance(f, ast.FunctionDef)} - {"__init__"}
             actual = {m for m in dir(getattr(dsa, name)) if not m.startswith("_")}
             assert stubbed == actual, name
+
+
+def test_presets_margins_and_the_declared_delay():
+    m = dsa.Vehicle.preset("bluerov2_heavy_wu2018").mass_matrix()
+    assert set(dsa.Controller.presets()) == {"paper", "robust", "case_study"}
+    robust = dsa.Controller(m)
+    assert robust.config_name == "robust" and abs(robust.lead - 0.075) < 1e-15
+    paper = dsa.Controller(m, preset="paper")
+    assert paper.config_name == "paper" and paper.lead == 0.0
+    mr, mp = robust.margins(), paper.margins()
+    # The field preset is rated above its declared delay; the paper's law at ~20 ms.
+    assert mr["delay_margin"] > 0.12 > mr["declared"] and len(mr["per_dof"]) == 6
+    assert mp["delay_margin"] < 0.03
+    with pytest.raises(dsa.ConfigError, match="no controller preset named `fast`"):
+        dsa.Controller(m, preset="fast")
+    with pytest.raises(dsa.ConfigError, match="not both"):
+        dsa.Controller(m, config="x.ron", preset="paper")

@@ -175,7 +175,7 @@ pub const ROBUST_K_P: f64 = 3.0;
 /// K_v of [`ControllerConfig::robust`] (1/s).
 pub const ROBUST_K_V: f64 = 3.0;
 /// T_a of [`ControllerConfig::robust`] (s).
-pub const ROBUST_ADAPTATION_TIME: f64 = 0.7;
+pub const ROBUST_ADAPTATION_TIME: f64 = 0.8;
 /// γ of the restoring group Γ₁₄, Γ₁₅ = γ M Mᵀ in [`ControllerConfig::robust`] (the paper's: 20).
 /// With the normalised update the groups share one budget κ ≤ h/T_a; the restoring regressors
 /// g₁, g₂ are nearly constant and would spend it as a plain integrator, so the field preset gives
@@ -186,6 +186,8 @@ pub const ROBUST_RESTORING_GAMMA: f64 = 1.0;
 pub const ROBUST_TRANSIENT_GUARD: f64 = 0.2;
 /// τ₂'s factor in [`ControllerConfig::robust`].
 pub const ROBUST_TAU2_SCALE: f64 = 0.0;
+/// The start-up join time of [`ControllerConfig::robust`] (s).
+pub const ROBUST_STARTUP: f64 = 5.0;
 /// The declared delay of [`ControllerConfig::robust`] (s).
 pub const ROBUST_DELAY: f64 = 0.075;
 
@@ -324,6 +326,12 @@ pub struct ControllerConfig {
     /// paper's law).
     #[serde(default, skip_serializing_if = "is_default_regressor")]
     pub regressors: RegressorPoint,
+    /// Start-up join time T_j (s): at its first step the controller takes the offset between the
+    /// pose it acts on and the reference, and tracks η_r(t) + w(t)·offset with w falling from 1
+    /// to 0 over T_j by a minimum-jerk blend, so that a large initial error is closed along a
+    /// smooth path instead of by a step (`docs/derivation.md`, *Start-up*). None (default): off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub startup: Option<f64>,
 }
 
 /// Where the regressors φ_k of Ĝ (19) are evaluated.
@@ -394,6 +402,7 @@ impl ControllerConfig {
             transient_guard: None,
             tau2_scale: 1.0,
             regressors: RegressorPoint::Measured,
+            startup: None,
         }
     }
 
@@ -434,6 +443,7 @@ impl ControllerConfig {
             tau2_scale: ROBUST_TAU2_SCALE,
             delay: ROBUST_DELAY,
             regressors: RegressorPoint::Reference,
+            startup: Some(ROBUST_STARTUP),
             gamma: GammaSpec::Grouped {
                 coriolis: Gain::Scalar(200.0),
                 linear_damping: Gain::Scalar(200.0),
@@ -636,6 +646,14 @@ impl ControllerConfig {
             return Err(ConfigError::Timing {
                 field: "transient_guard",
                 message: format!("e_g must be finite and > 0 (m, rad), got {e}"),
+            });
+        }
+        if let Some(t) = self.startup
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(ConfigError::Timing {
+                field: "startup",
+                message: format!("the join time must be finite and > 0 (s), got {t}"),
             });
         }
         if !(self.tau2_scale.is_finite() && (0.0..=1.0).contains(&self.tau2_scale)) {

@@ -260,6 +260,7 @@ pub struct Settings {
     guard: Option<f64>,
     tau2_scale: f64,
     regressors: RegressorPoint,
+    startup: Option<f64>,
     config: ControllerConfig,
 }
 
@@ -277,6 +278,10 @@ pub struct ControllerState {
     /// M⁻¹τ of the last commands, newest first: those still in flight at t_n when a delay is
     /// declared (zero before the first step: the thrusters were idle).
     in_flight: [Vector6; IN_FLIGHT],
+    /// The pose offset at the first step, blended out over the start-up join time.
+    start_offset: Option<Vector6>,
+    /// Ĝ per second as the last step estimated it (Σ aᵢĜ / h): the drift of the delay predictor.
+    drift: Vector6,
 }
 
 impl ControllerState {
@@ -354,17 +359,18 @@ impl Settings {
 
     /// The Smith predictor of the delay-aware law (`docs/derivation.md`, *Delay*): the measured
     /// (η, ν), taken L = delay + measurement age before the instant τ_n starts acting, carried
-    /// forward over L with the controller's own model ν̇ = Ĝ(η, ν) + M⁻¹τ (Ĝ of (19) with the
-    /// current U, and C(ν) from M with [`CoriolisModel::FromMass`]) and the commands in flight,
-    /// `in_flight` (M⁻¹τ, newest first). Each piece of constant input of length δ is one step of
-    /// the s = 1 model (7)/(10) with the second-order pose term: η ← η + δ J(η)(ν + δ/2 ν̇),
-    /// ν ← ν + δ ν̇ (exact for a double integrator).
+    /// forward over L with the controller's own model ν̇ = Ĝ + M⁻¹τ and the commands in flight,
+    /// `in_flight` (M⁻¹τ, newest first). `drift` is Ĝ of (19) (per second) as the last step
+    /// estimated it — Σ aᵢĜ / h, with C(ν) from M under [`CoriolisModel::FromMass`] — held over
+    /// the horizon. Each piece of constant input of length δ is one step of the s = 1 model
+    /// (7)/(10) with the second-order pose term: η ← η + δ J(η)(ν + δ/2 ν̇), ν ← ν + δ ν̇ (exact
+    /// for a double integrator).
     ///
     /// # Errors
     /// [`KinematicsError`] when J(η) is singular at a predicted pose.
     pub fn predict_ahead(
         &self,
-        u: &[Matrix6; N_ADAPTIVE],
+        drift: &Vector6,
         measurement: &Measurement,
         in_flight: &[Vector6],
     ) -> Result<Measurement, KinematicsError> {
@@ -374,12 +380,7 @@ impl Settings {
         let pieces = first.into_iter().chain((0..k).rev().map(|i| (self.h, i)));
         for (dt, i) in pieces {
             let e = Eta::from_vector(eta);
-            let n = Nu::from_vector(nu);
-            let data = pack(&e, &n);
-            let psi = Psi::from_weights(core::iter::once((1.0, &data)));
-            let g_hat = psi.weighted_estimate(u, &self.m_inv)
-                + self.known_drift(core::iter::once((1.0, &data)));
-            let acc = g_hat + in_flight.get(i).copied().unwrap_or_else(Vector6::zeros);
+            let acc = drift + in_flight.get(i).copied().unwrap_or_else(Vector6::zeros);
             let j = vehicle_kinematics::j_matrix(&e)?;
             eta += dt * (j * (nu + (0.5 * dt) * acc));
             nu += dt * acc;
@@ -588,8 +589,28 @@ impl Settings {
     }
 }
 
+/// The minimum-jerk blend of the start-up join: (w, ẇ) at `t` since the first step, w falling
+/// from 1 to 0 over `join`.
+fn startup_weight(t: f64, join: f64) -> (f64, f64) {
+    if t >= join {
+        return (0.0, 0.0);
+    }
+    let s = (t / join).max(0.0);
+    let sigma = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+    let dsigma = 30.0 * s * s * (1.0 - s) * (1.0 - s) / join;
+    (1.0 - sigma, -dsigma)
+}
+
+/// The pose difference η − η_r, as the path error (13) takes it (angles not wrapped: the join
+/// starts exactly where the law's η̃ is zero).
+fn pose_offset(eta: &Eta, reference: &ReferencePoint) -> Vector6 {
+    eta.as_vector() - reference.eta.as_vector()
+}
+
 /// Everything a period computed before its commit.
 struct Period {
+    start_offset: Option<Vector6>,
+    g_hat: Vector6,
     eta_next: Eta,
     nu_ref_next: Vector6,
     errors: PathErrors,
@@ -689,6 +710,7 @@ impl Controller {
                 guard: config.transient_guard,
                 tau2_scale: config.tau2_scale,
                 regressors: config.regressors,
+                startup: config.startup,
                 config: config.clone(),
             },
             state: ControllerState {
@@ -697,6 +719,8 @@ impl Controller {
                 pending: None,
                 steps: 0,
                 in_flight: [Vector6::zeros(); IN_FLIGHT],
+                start_offset: None,
+                drift: Vector6::zeros(),
             },
         };
         if let Some(e) = margins::check_declared(&controller.settings) {
@@ -907,7 +931,7 @@ impl Controller {
         let predicted;
         let measurement = if s.lead > 0.0 {
             predicted = s
-                .predict_ahead(&self.state.u, measurement, &self.state.in_flight)
+                .predict_ahead(&self.state.drift, measurement, &self.state.in_flight)
                 .map_err(kin("predicted pose"))?;
             if !(predicted.eta.is_finite() && predicted.nu.is_finite()) {
                 return Err(ControlError::NonFiniteOutput {
@@ -917,6 +941,28 @@ impl Controller {
             &predicted
         } else {
             measurement
+        };
+        // The start-up join: the reference displaced by the first step's offset, blended out.
+        let start_offset = match (s.startup, self.state.start_offset) {
+            (None, _) => None,
+            (Some(_), Some(o)) => Some(o),
+            (Some(_), None) => Some(pose_offset(&measurement.eta, reference_now)),
+        };
+        let joined;
+        let (reference_now, reference_next) = match (s.startup, start_offset) {
+            (Some(join), Some(offset)) => {
+                let t = self.state.steps as f64 * s.h;
+                let shift = |r: &ReferencePoint, t: f64| {
+                    let (w, dw) = startup_weight(t, join);
+                    ReferencePoint {
+                        eta: Eta::from_vector(r.eta.as_vector() + w * offset),
+                        eta_dot: r.eta_dot + dw * offset,
+                    }
+                };
+                joined = (shift(reference_now, t), shift(reference_next, t + s.h));
+                (&joined.0, &joined.1)
+            }
+            _ => (reference_now, reference_next),
         };
         let (j, j_inv) = j_matrix_and_inverse(&measurement.eta).map_err(kin("measured pose"))?;
         // 1. (13)–(15).
@@ -930,13 +976,12 @@ impl Controller {
             h: j * measurement.nu.as_vector(),
             data: match s.regressors {
                 RegressorPoint::Measured => pack(&measurement.eta, &measurement.nu),
-                RegressorPoint::Reference => {
-                    let j_ref_inv = j_inverse(&reference_now.eta).map_err(kin("reference pose"))?;
-                    pack(
-                        &reference_now.eta,
-                        &Nu::from_vector(j_ref_inv * reference_now.eta_dot),
-                    )
-                }
+                // The reference pose and the path's feed-forward velocity J(η)⁻¹η̇_r (the
+                // measured attitude's J, already at hand: see docs/derivation.md).
+                RegressorPoint::Reference => pack(
+                    &reference_now.eta,
+                    &Nu::from_vector(j_inv * reference_now.eta_dot),
+                ),
             },
         };
         let staged: Staged<'_, 24> = self.state.model.stage(&sample);
@@ -968,6 +1013,8 @@ impl Controller {
             });
         }
         Ok(Period {
+            start_offset,
+            g_hat,
             eta_next: staged.eta_next(),
             nu_ref_next: next.nu_ref,
             errors,
@@ -998,6 +1045,7 @@ impl Controller {
         if s.lead > 0.0 {
             st.in_flight.copy_within(0..IN_FLIGHT - 1, 1);
             st.in_flight[0] = input;
+            st.drift = p.g_hat / s.h;
         }
         if let (Some(up), Some(previous)) = (&p.update, &st.pending) {
             for (uk, (vk, pk)) in st.u.iter_mut().zip(up.v.iter().zip(&previous.psi.0)) {
@@ -1037,5 +1085,8 @@ impl Controller {
             q: p.errors.q,
         });
         st.steps += 1;
+        if p.start_offset.is_some() {
+            st.start_offset = p.start_offset;
+        }
     }
 }

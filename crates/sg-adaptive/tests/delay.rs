@@ -90,9 +90,10 @@ fn the_predictor_is_exact_on_a_double_integrator() {
         };
         let predicted = c
             .settings()
-            .predict_ahead(c.estimates(), &start, &in_flight)
+            .predict_ahead(&Vector6::zeros(), &start, &in_flight)
             .expect("regular");
-        // The oracle: the plant from t_n − … : over [0, L) the pieces of the buffer, oldest first.
+        // U = 0: the controller's drift Ĝ is zero. The oracle: the plant over [0, L) under the
+        // pieces of the buffer, oldest first.
         let k = (lead / h + 1e-9).floor() as usize;
         let f = lead - k as f64 * h;
         let mut pieces = Vec::new();
@@ -180,10 +181,16 @@ proptest! {
         }
     }
 
-    /// With the regressors at the reference, Ĝ does not depend on the measurement: the τ of
-    /// two measurements differ by what the law without any model (U = 0) makes of them.
+    /// With the regressors at the reference, Ĝ does not depend on the measured position and
+    /// velocity (only, through J(η)⁻¹η̇_r, on the attitude): the τ of two measurements at one
+    /// attitude differ by what the law without any model (U = 0) makes of them.
     #[test]
     fn reference_regressors_take_g_hat_off_the_measurement(m1 in random_measurement(), m2 in random_measurement()) {
+        let m2 = Measurement { eta: Eta::from_vector({
+            let mut e = *m2.eta.as_vector();
+            e.fixed_rows_mut::<3>(3).copy_from(&m1.eta.as_vector().fixed_rows::<3>(3));
+            e
+        }), nu: m2.nu };
         let u0: Vec<_> = (0..15)
             .map(|k| vehicle_kinematics::Matrix6Spec::Full(core::array::from_fn(|i| core::array::from_fn(|j| 0.01 * ((i * 6 + j + k) % 7) as f64 - 0.03))))
             .collect();
@@ -456,4 +463,65 @@ fn presets_are_named_and_found_by_name() {
     let text = ron::to_string(&ControllerConfig::robust()).expect("serialises");
     let back = ControllerConfig::from_ron_str(&text, "robust.ron").expect("parses");
     assert_eq!(back, ControllerConfig::robust());
+}
+
+#[test]
+fn the_startup_join_begins_at_the_measured_pose_and_reaches_the_path() {
+    // 2 m and 20° off a held reference; the join starts the reference at the measured pose.
+    let meas = Measurement {
+        eta: Eta::new(1.4, 1.4, 5.0, 0.0, 0.0, 0.35),
+        nu: Nu::zeros(),
+    };
+    let with = |startup| ControllerConfig {
+        startup,
+        ..ControllerConfig::paper()
+    };
+    let mut joined = Controller::new(&with(Some(5.0)), &mass()).expect("valid");
+    let mut plain = Controller::new(&with(None), &mass()).expect("valid");
+    let first = joined.step(&meas, &hold(0.0), &hold(0.0)).expect("step");
+    assert!(
+        first.diagnostics.eta_tilde.amax() < 1e-12,
+        "{}",
+        first.diagnostics.eta_tilde
+    );
+    let abrupt = plain.step(&meas, &hold(0.0), &hold(0.0)).expect("step");
+    assert!(
+        first.tau.as_vector().norm() < 0.05 * abrupt.tau.as_vector().norm(),
+        "{} vs {}",
+        first.tau.as_vector().norm(),
+        abrupt.tau.as_vector().norm()
+    );
+    // Angles are taken as (13) takes them (not wrapped): the join starts at η̃ = 0 whatever the
+    // heading offset.
+    let mut wrap = Controller::new(&with(Some(5.0)), &mass()).expect("valid");
+    let far = Measurement {
+        eta: Eta::new(0.0, 0.0, 5.0, 0.0, 0.0, 350f64.to_radians()),
+        nu: Nu::zeros(),
+    };
+    let d = wrap
+        .step(&far, &hold(0.0), &hold(0.0))
+        .expect("step")
+        .diagnostics;
+    assert!(d.eta_tilde[5].abs() < 1e-9, "{}", d.eta_tilde);
+    // Holding the measured pose still, the reference the law tracks walks from it to the path
+    // over the join time: η̃ grows from 0 to the whole offset at T_j and stays there.
+    let mut c = Controller::new(&with(Some(1.0)), &mass()).expect("valid");
+    let mut last = -1.0;
+    for k in 0..15 {
+        let e = c
+            .step(&meas, &hold(0.0), &hold(0.0))
+            .expect("step")
+            .diagnostics
+            .eta_tilde;
+        let n = e.fixed_rows::<3>(0).norm();
+        assert!(n >= last - 1e-12, "step {k}: {n} < {last}");
+        last = n;
+        if k >= 10 {
+            assert!((n - 2.0f64.sqrt() * 1.4).abs() < 1e-9, "step {k}: {n}");
+        }
+    }
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let msg = refused(with(Some(bad)));
+        assert!(msg.contains("startup"), "{msg}");
+    }
 }
