@@ -184,8 +184,6 @@ pub const ROBUST_ADAPTATION_TIME: f64 = 0.8;
 pub const ROBUST_RESTORING_GAMMA: f64 = 1.0;
 /// e_g of [`ControllerConfig::robust`] (m, rad).
 pub const ROBUST_TRANSIENT_GUARD: f64 = 0.2;
-/// τ₂'s factor in [`ControllerConfig::robust`].
-pub const ROBUST_TAU2_SCALE: f64 = 0.0;
 /// The start-up join time of [`ControllerConfig::robust`] (s).
 pub const ROBUST_STARTUP: f64 = 5.0;
 /// The declared delay of [`ControllerConfig::robust`] (s).
@@ -440,7 +438,7 @@ impl ControllerConfig {
             k_v: Gain::Scalar(ROBUST_K_V),
             adaptation_time: Some(ROBUST_ADAPTATION_TIME),
             transient_guard: Some(ROBUST_TRANSIENT_GUARD),
-            tau2_scale: ROBUST_TAU2_SCALE,
+            tau2: Tau2Rule::Off,
             delay: ROBUST_DELAY,
             regressors: RegressorPoint::Reference,
             startup: Some(ROBUST_STARTUP),
