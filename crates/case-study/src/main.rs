@@ -117,12 +117,18 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
             s.v_err.median
         );
     }
-    say!(
-        "  optimal τ₂ share: transient {:.2}, steady {:.2}; peak ‖τ‖ {:.1}",
-        summary.branches_transient.optimal_fraction,
-        summary.branches_steady.optimal_fraction,
-        summary.peak_tau
-    );
+    if summary.branches_transient.optimal_fraction.is_nan()
+        && summary.branches_steady.optimal_fraction.is_nan()
+    {
+        say!("  τ₂ off; peak ‖τ‖ {:.1}", summary.peak_tau);
+    } else {
+        say!(
+            "  optimal τ₂ share: transient {:.2}, steady {:.2}; peak ‖τ‖ {:.1}",
+            summary.branches_transient.optimal_fraction,
+            summary.branches_steady.optimal_fraction,
+            summary.peak_tau
+        );
+    }
     if !args.no_figures {
         plots::run_figures(&args.out, &result.records, "case study")?;
         if let Some(a) = &scenario.actuation {

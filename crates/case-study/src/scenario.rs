@@ -514,6 +514,38 @@ impl PlantIntegrator {
     }
 }
 
+/// A scenario's `controller`: a `ControllerConfig` written out, or a preset's name.
+fn controller_or_preset<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<ControllerConfig, D::Error> {
+    struct Either;
+    impl<'de> serde::de::Visitor<'de> for Either {
+        type Value = ControllerConfig;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(
+                f,
+                "a controller configuration (k_p: …, …) or a preset's name, one of {:?}",
+                ControllerConfig::PRESETS
+            )
+        }
+        fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<ControllerConfig, E> {
+            ControllerConfig::preset(name).ok_or_else(|| {
+                E::custom(format!(
+                    "unknown controller preset {name:?}; the presets are {:?}",
+                    ControllerConfig::PRESETS
+                ))
+            })
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            map: A,
+        ) -> Result<ControllerConfig, A::Error> {
+            ControllerConfig::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    d.deserialize_any(Either)
+}
+
 /// A scenario file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -526,7 +558,9 @@ pub struct ScenarioSpec {
     /// anything else of the vehicle.
     #[serde(default)]
     pub controller_mass_from: Option<VehicleSource>,
-    /// The controller's configuration (see `sg_adaptive::ControllerConfig`).
+    /// The controller's configuration (see `sg_adaptive::ControllerConfig`): its fields, or the
+    /// name of a preset (`"robust"`, `"paper"`, `"case_study"`: `ControllerConfig::preset`).
+    #[serde(deserialize_with = "controller_or_preset")]
     pub controller: ControllerConfig,
     /// The reference path.
     pub path: PathSpec,
@@ -857,7 +891,7 @@ impl Scenario {
         }
         if let Some(sensors) = &spec.sensors {
             sensors
-                .validate()
+                .validate(h)
                 .map_err(|(field, problem)| invalid(&field, problem))?;
         }
         if let Some(c) = &spec.current

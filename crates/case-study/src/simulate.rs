@@ -379,7 +379,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
     );
     let plant = Plant::with_disturbances(&scenario.vehicle, Zero, current).with_earth_current(v_c);
     let earth_current = Vector6::new(v_c[0], v_c[1], v_c[2], 0.0, 0.0, 0.0);
-    let mut sensors = spec.sensors.as_ref().map(SensorSuite::new);
+    let mut sensors = spec.sensors.as_ref().map(|s| SensorSuite::new(s, h));
     let mut front_end = match spec
         .estimator
         .as_ref()
@@ -483,14 +483,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         };
         // What the sensors see: with an earth-fixed current the velocity sensors (a DVL in
         // bottom lock) measure the velocity over ground, ν + R(η)ᵀV_c = ν + [J⁻¹(η)[V_c; 0]]₁…₃.
-        let seen = if earth_current == Vector6::zeros() {
-            x
-        } else {
-            State::new(
-                x.eta,
-                Nu::from_vector(x.nu.as_vector() + j_inv * earth_current),
-            )
-        };
+        let seen = seen_by_sensors(&x, &j_inv, &earth_current);
         let mut measurement = Measurement {
             eta: seen.eta,
             nu: seen.nu,
@@ -511,7 +504,7 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         }
         let mut reading = None;
         if let Some(s) = sensors.as_mut() {
-            let r = s.read(t, &seen, h);
+            let r = s.read(t, &seen);
             measurement = Measurement {
                 eta: r.eta,
                 nu: r.nu,
@@ -586,6 +579,27 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                     achieved += w * alloc.achieved;
                     at_limit |= alloc.at_limit;
                     let ts = t + a;
+                    if let Some(suite) = sensors.as_mut() {
+                        let layout = &act.layout;
+                        let probe = |dt: f64| {
+                            if lagged {
+                                sampler.advance_with_input(
+                                    &plant,
+                                    ts,
+                                    &xs,
+                                    |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
+                                    dt,
+                                )
+                            } else {
+                                sampler.advance(&plant, ts, &xs, &Tau::from_vector(applied), dt)
+                            }
+                        };
+                        if let Err(e) =
+                            capture_inside(suite, (t, a, b, h), &xs, probe, &earth_current)
+                        {
+                            return diverged(t, format!("plant: {e}"), records, thrust_records);
+                        }
+                    }
                     y = if lagged {
                         let layout = &act.layout;
                         sampler.advance_with_input(
@@ -630,6 +644,16 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
                 let mut y = Ok(x);
                 for &(a, b, tau) in &pieces {
                     let Ok(xs) = y else { break };
+                    if let Some(suite) = sensors.as_mut() {
+                        let probe = |dt: f64| {
+                            sampler.advance(&plant, t + a, &xs, &Tau::from_vector(tau), dt)
+                        };
+                        if let Err(e) =
+                            capture_inside(suite, (t, a, b, h), &xs, probe, &earth_current)
+                        {
+                            return diverged(t, format!("plant: {e}"), records, thrust_records);
+                        }
+                    }
                     y = sampler.advance_warm(
                         &plant,
                         t + a,
@@ -654,6 +678,45 @@ pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOption
         actuation: thrust_records,
         thrusters,
     }
+}
+
+/// What the sensors see of the state x: with an earth-fixed current the velocity sensors (a DVL in
+/// bottom lock) measure the velocity over ground, ν + R(η)ᵀV_c = ν + [J⁻¹(η)[V_c; 0]]₁…₃.
+fn seen_by_sensors(x: &State, j_inv: &Matrix6, earth_current: &Vector6) -> State {
+    if *earth_current == Vector6::zeros() {
+        *x
+    } else {
+        State::new(
+            x.eta,
+            Nu::from_vector(x.nu.as_vector() + j_inv * earth_current),
+        )
+    }
+}
+
+/// The sensors' samples at their own instants inside the piece [t + a, t + b) of the period
+/// [t, t + h) (the control instants are [`SensorSuite::read`]'s): the state at each, from the
+/// piece's start `xs` by `probe(dt)` — the plant integrated dt further with the piece's input.
+fn capture_inside<E: std::fmt::Display>(
+    suite: &mut SensorSuite,
+    (t, a, b, h): (f64, f64, f64, f64),
+    xs: &State,
+    probe: impl Fn(f64) -> Result<State, E>,
+    earth_current: &Vector6,
+) -> Result<(), String> {
+    // The grid instants t and t + h belong to the readings.
+    let from = if a == 0.0 { t + 1e-9 } else { t + a };
+    let to = if b >= h { t + h - 1e-9 } else { t + b };
+    while let Some(s) = suite.pending_sample(from, to) {
+        let dt = s - (t + a);
+        let x = if dt > 0.0 {
+            probe(dt).map_err(|e| e.to_string())?
+        } else {
+            *xs
+        };
+        let j_inv = j_inverse(&x.eta).map_err(|e| e.to_string())?;
+        suite.capture(s, &seen_by_sensors(&x, &j_inv, earth_current));
+    }
+    Ok(())
 }
 
 /// Runs the scenario's own speed-gradient controller (knowing only the scenario's controller M).

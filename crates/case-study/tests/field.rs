@@ -90,7 +90,7 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
         }
         for seed in 1..=3 {
             let mut n = p.scenarios[traj][2].clone();
-            n.spec.sensors = Some(SensorSpec::realistic(seed));
+            n.spec.sensors = Some(SensorSpec::realistic_stamped(seed));
             let run = robustness::run_fresh(&n, &make).expect("law");
             let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
             println!(
@@ -105,6 +105,9 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
         let mut dvl = p.scenarios[traj][2].clone();
         let mut sensors = SensorSpec::typical(1.0, 7);
         sensors.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
+        sensors.nu_phase = [case_study::sensors::DVL_PHASE; 6];
+        sensors.nu_phase[3..].fill(0.0);
+        sensors.nu_latency[..3].fill(case_study::sensors::DVL_LATENCY);
         dvl.spec.sensors = Some(sensors);
         let run = robustness::run_fresh(&dvl, &make).expect("law");
         let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
@@ -164,4 +167,41 @@ fn the_paper_preset_is_brittle_as_stated() {
     let margin = robustness::simulated_delay_margin(s, &make, 0.4).expect("flies at 0");
     println!("paper preset: simulated delay margin {margin:.4} s");
     assert!(margin < 0.06, "{margin}");
+}
+
+/// The shipped field scenario (robust preset by name, 50 ms + 20 ms jitter of input delay, the
+/// realistic sensors with a DVL on its own clock, a 1.3 m / 11° start) flies: the start-up joins
+/// the path within its 5 s, and the error then stays at the USBL's noise level.
+#[test]
+fn the_field_scenario_file_flies() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field.ron");
+    let s = Scenario::from_file(std::path::Path::new(path)).expect("valid");
+    assert_eq!(s.spec.controller.name.as_deref(), Some("robust"));
+    let run = case_study::simulate::run_scenario(
+        &s,
+        case_study::simulate::RunOptions {
+            duration: None,
+            lean: true,
+        },
+    )
+    .expect("runs");
+    assert_eq!(run.outcome, case_study::Outcome::Completed);
+    assert!(run.records[0].eta_err > 1.2, "the start is off the path");
+    let after = |t0: f64| {
+        run.records
+            .iter()
+            .filter(|r| r.t >= t0)
+            .map(|r| r.eta_err)
+            .fold(0.0, f64::max)
+    };
+    assert!(after(10.0) < 0.3, "max ‖η̃‖ after 10 s: {}", after(10.0));
+    let mut late: Vec<f64> = run
+        .records
+        .iter()
+        .filter(|r| r.t >= 20.0)
+        .map(|r| r.eta_err)
+        .collect();
+    late.sort_by(f64::total_cmp);
+    let median = late[late.len() / 2];
+    assert!(median < 0.1, "median ‖η̃‖ after 20 s: {median}");
 }

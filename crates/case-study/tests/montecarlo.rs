@@ -532,3 +532,76 @@ fn a_noisy_sweep_with_an_estimator_is_deterministic_and_draws_noise_per_run() {
         std::fs::remove_dir_all(d).ok();
     }
 }
+
+#[test]
+fn the_field_sweep_draws_the_input_delay_per_run_and_is_deterministic() {
+    let text = include_str!("../scenarios/montecarlo_field.ron");
+    let mut spec = SweepSpec::from_ron_str(text, "montecarlo_field.ron").expect("valid");
+    spec.chunk = 2;
+    let names = spec.factor_names();
+    assert_eq!(
+        names.last().map(String::as_str),
+        Some("input_delay"),
+        "drawn last"
+    );
+    let delays: Vec<f64> = (0..4)
+        .map(|i| *spec.sample(1, i).last().expect("a draw"))
+        .collect();
+    assert!(
+        delays.iter().all(|d| (0.0..=0.15).contains(d)),
+        "{delays:?}"
+    );
+    assert!(delays.windows(2).all(|w| w[0] != w[1]), "a draw per run");
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios"));
+    let (x, y) = (tmp("field1"), tmp("field2"));
+    sweep(&spec, 1, 4, Some(dir), &options(&x, 1, (0, 1))).expect("sweep");
+    sweep(&spec, 1, 4, Some(dir), &options(&y, 2, (0, 1))).expect("sweep");
+    for f in ["runs.csv", "summary.json"] {
+        assert_eq!(
+            read(&x, f),
+            read(&y, f),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    let csv = String::from_utf8(read(&x, "runs.csv")).expect("utf8");
+    assert!(
+        csv.lines()
+            .next()
+            .is_some_and(|h| h.contains("input_delay")),
+        "{csv}"
+    );
+    // The robust preset flies every drawn delay of 0–0.15 s with the realistic sensors: no run
+    // diverges, and the median path error stays at the USBL's noise level (0.3 m σ), not the
+    // paper's residual band (so "not_settled").
+    let header: Vec<&str> = csv.lines().next().expect("a header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (outcome, median) = (col("outcome"), col("residual_median"));
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert!(
+            f[outcome] == "completed" || f[outcome] == "not_settled",
+            "{line}"
+        );
+        let m: f64 = f[median].parse().expect("a median");
+        assert!(m < 0.15, "median ‖η̃‖ {m}: {line}");
+    }
+    // A bound beyond ten periods is refused before anything is written; a negative one at parse.
+    spec.uncertainty.input_delay =
+        Some(case_study::montecarlo::Distribution::Uniform { lo: 0.0, hi: 1.2 });
+    let out = tmp("field-bad");
+    let e = sweep(&spec, 1, 4, Some(dir), &options(&out, 1, (0, 1))).expect_err("refused");
+    assert!(
+        e.to_string().contains("uncertainty.input_delay") && e.to_string().contains("1.2"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written");
+    let bad = text.replace(
+        "input_delay: Some(Uniform(lo: 0.0,",
+        "input_delay: Some(Uniform(lo: -0.1,",
+    );
+    let e = SweepSpec::from_ron_str(&bad, "spec.ron").expect_err("refused");
+    assert!(e.to_string().contains("uncertainty.input_delay"), "{e}");
+    for d in [x, y] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}

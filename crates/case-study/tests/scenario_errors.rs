@@ -226,6 +226,23 @@ fn sensor_estimator_current_and_robust_fields_are_validated() {
             "NaN",
         ),
         (
+            sensors(", eta_latency: (0.0, 0.0, 0.0, 0.0, 0.0, -0.01)"),
+            "sensors.eta_latency[5]",
+            "-0.01",
+        ),
+        (
+            sensors(
+                ", nu_rate: (5.0, 5.0, 5.0, 0.0, 0.0, 0.0), nu_latency: (0.0, 0.3, 0.0, 0.0, 0.0, 0.0)",
+            ),
+            "sensors.nu_latency[1]",
+            "0.3 s exceeds the channel's sample interval 0.2 s",
+        ),
+        (
+            sensors(", nu_phase: (inf, 0.0, 0.0, 0.0, 0.0, 0.0)"),
+            "sensors.nu_phase[0]",
+            "inf",
+        ),
+        (
             format!(
                 "{}\n    noise: Some((eta_sigma: (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), nu_sigma: (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), seed: 1)),",
                 sensors("")

@@ -228,3 +228,140 @@ fn bad_timing_values_are_refused_with_file_field_and_value() {
         .expect("valid");
     assert_eq!(ok.spec.timing.input_delay, 0.15);
 }
+
+/// A law that commands the fixed sequence and keeps every measurement it is given.
+struct Recorder {
+    inner: Sequence,
+    seen: Vec<(Vector6, Vector6)>,
+}
+
+impl ControlLaw for Recorder {
+    fn period(&self) -> f64 {
+        self.inner.h
+    }
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        now: &ReferencePoint,
+        next: &ReferencePoint,
+    ) -> Result<LawOutput, String> {
+        self.seen.push((*m.eta.as_vector(), *m.nu.as_vector()));
+        self.inner.step(t, m, now, next)
+    }
+}
+
+#[test]
+fn sensors_sample_at_their_own_instants_and_deliver_after_their_latency() {
+    // x at 4 Hz with 0.1 s latency; z every period with 0.06 s; u at 5 Hz on its own clock
+    // (phase 0.03 s) with 0.02 s; commands 0.037 s late (the samples fall inside pieces).
+    let h = 0.1;
+    let delta = 0.037;
+    let mut s = scenario(TimingSpec::delay(delta));
+    let mut sensors = case_study::sensors::SensorSpec::typical(0.0, 1);
+    sensors.eta_rate[0] = 4.0;
+    sensors.eta_latency[0] = 0.1;
+    sensors.eta_latency[2] = 0.06;
+    sensors.nu_rate[0] = 5.0;
+    sensors.nu_phase[0] = 0.03;
+    sensors.nu_latency[0] = 0.02;
+    sensors.validate(h).expect("valid sensors");
+    s.spec.noise = None;
+    s.spec.sensors = Some(sensors);
+    let periods = 25;
+    let mut law = Recorder {
+        inner: Sequence {
+            h,
+            n: 0,
+            held_back: false,
+        },
+        seen: Vec::new(),
+    };
+    let r = run_law(
+        &s,
+        &mut law,
+        RunOptions {
+            duration: Some(periods as f64 * h),
+            lean: true,
+        },
+    );
+    assert_eq!(r.outcome, Outcome::Completed);
+    // The oracle: a fine RK4 through every switch and every sample instant.
+    let end = periods as f64 * h;
+    let x_samples: Vec<f64> = (1..)
+        .map(|k| 0.25 * k as f64)
+        .take_while(|t| *t < end)
+        .collect();
+    let u_samples: Vec<f64> = (0..)
+        .map(|k| 0.03 + 0.2 * k as f64)
+        .take_while(|t| *t < end)
+        .collect();
+    let mut points: Vec<f64> = (0..=periods).map(|k| k as f64 * h).collect();
+    points.extend((0..periods).map(|k| k as f64 * h + delta));
+    points.extend(&x_samples);
+    points.extend(&u_samples);
+    points.retain(|t| *t <= end + 1e-12);
+    points.sort_by(f64::total_cmp);
+    points.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    let active = |t: f64| {
+        (0..periods)
+            .rev()
+            .find(|&k| k as f64 * h + delta <= t + 1e-12)
+            .map_or_else(Vector6::zeros, tau_of)
+    };
+    let plant = Plant::with_disturbances(&s.vehicle, Zero, Constant(Vector6::zeros()));
+    let mut x = State::new(
+        vehicle_dynamics::Eta::from_vector(Vector6::from(r.records[0].eta)),
+        vehicle_dynamics::Nu::from_vector(Vector6::from(r.records[0].nu)),
+    )
+    .to_vector();
+    let mut states = vec![(0.0, x)];
+    for w in points.windows(2) {
+        let tau = Tau::from_vector(active(w[0]));
+        x = rk_integrators::rk4_substeps(plant.right_hand_side(&tau), w[0], &x, w[1] - w[0], 2000)
+            .expect("regular");
+        states.push((w[1], x));
+    }
+    let at = |t: f64| {
+        states
+            .iter()
+            .find(|(s, _)| (s - t).abs() < 1e-9)
+            .map(|(_, x)| *x)
+            .expect("a breakpoint")
+    };
+    // The latest sample delivered by t (the start's reading before any).
+    let latest = |samples: &[f64], latency: f64, t: f64| {
+        samples
+            .iter()
+            .rev()
+            .find(|s| *s + latency <= t + 1e-9)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    for (n, (eta, nu)) in law.seen.iter().enumerate() {
+        let t = n as f64 * h;
+        let sx = latest(&x_samples, 0.1, t);
+        let su = latest(&u_samples, 0.02, t);
+        let z_grid: Vec<f64> = (1..=n).map(|k| k as f64 * h).collect();
+        let sz = latest(&z_grid, 0.06, t);
+        let (ex, eu, ez) = (at(sx)[0], at(su)[6], at(sz)[2]);
+        assert!(
+            (eta[0] - ex).abs() < 1e-8,
+            "t = {t}: x {} vs x({sx}) = {ex}",
+            eta[0]
+        );
+        assert!(
+            (nu[0] - eu).abs() < 1e-8,
+            "t = {t}: u {} vs u({su}) = {eu}",
+            nu[0]
+        );
+        assert!(
+            (eta[2] - ez).abs() < 1e-8,
+            "t = {t}: z {} vs z({sz}) = {ez}",
+            eta[2]
+        );
+        // A channel without latency at the control rate is the state at t.
+        assert!((eta[1] - at(t)[1]).abs() < 1e-8, "t = {t}: y");
+    }
+    assert_eq!(law.seen.len(), periods);
+}

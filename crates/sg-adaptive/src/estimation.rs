@@ -34,9 +34,10 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use vehicle_kinematics::{Eta, KinematicsError, Nu, Vector6, j_inverse, j_matrix};
 
-/// One reading of the sensors at t_n: the latest value of each of the 12 channels (η, then ν) and
+/// One reading of the sensors at t_n: the latest value of each of the 12 channels (η, then ν),
 /// which of them are new this period (a channel slower than the control rate, or a dropout, holds
-/// its last value and is not fresh).
+/// its last value and is not fresh) and how old each value is (its timestamp: a sample taken at
+/// s and read at t_n has the age t_n − s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reading {
     /// The latest η of the sensors.
@@ -45,16 +46,69 @@ pub struct Reading {
     pub nu: Nu,
     /// `fresh[i]`: channel i (0–5 η, 6–11 ν) has a new sample at t_n.
     pub fresh: [bool; 12],
+    /// `age[i]` ≥ 0: t_n minus the instant channel i's value was taken (s). The filters
+    /// ([`Estimator`], [`ForceInputFilter`]) compare a fresh value with their estimate of that
+    /// instant, not of t_n.
+    pub age: [f64; 12],
 }
 
 impl Reading {
-    /// Every channel fresh (a sensor at the control rate).
+    /// Every channel fresh and taken at t_n (a sensor at the control rate, no latency).
     pub fn all_fresh(eta: Eta, nu: Nu) -> Self {
         Self {
             eta,
             nu,
             fresh: [true; 12],
+            age: [0.0; 12],
         }
+    }
+
+    /// A reading from timestamps: channel i's value was taken at `taken[i]`, the reading is made
+    /// at `now` (the same clock).
+    ///
+    /// # Errors
+    /// [`EstimatorError::Timestamp`] for a non-finite timestamp or one after `now`.
+    pub fn stamped(
+        eta: Eta,
+        nu: Nu,
+        fresh: [bool; 12],
+        taken: &[f64; 12],
+        now: f64,
+    ) -> Result<Self, EstimatorError> {
+        let mut age = [0.0; 12];
+        for (a, s) in age.iter_mut().zip(taken) {
+            *a = now - s;
+        }
+        let r = Self {
+            eta,
+            nu,
+            fresh,
+            age,
+        };
+        r.check_ages()?;
+        Ok(r)
+    }
+
+    /// Every age finite and ≥ 0.
+    fn check_ages(&self) -> Result<(), EstimatorError> {
+        match self
+            .age
+            .iter()
+            .enumerate()
+            .find(|(_, a)| !(a.is_finite() && **a >= 0.0))
+        {
+            Some((channel, &age)) => Err(EstimatorError::Timestamp { channel, age }),
+            None => Ok(()),
+        }
+    }
+
+    /// The age of the rate group that starts at channel `first` (6: u, v, w; 9: p, q, r): the
+    /// oldest of its three values.
+    fn group_age(&self, first: usize) -> f64 {
+        self.age[first..first + 3]
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
     }
 }
 
@@ -120,6 +174,16 @@ pub enum EstimatorError {
     /// A non-finite reading.
     #[error("estimator: non-finite reading")]
     NonFinite,
+    /// A channel's age that is negative or not finite (a timestamp after the reading's instant).
+    #[error(
+        "estimator: channel {channel}'s age must be finite and ≥ 0, got {age} s (a timestamp after the reading, or not finite)"
+    )]
+    Timestamp {
+        /// The channel (0–5 η, 6–11 ν).
+        channel: usize,
+        /// The age (s).
+        age: f64,
+    },
     /// J(η̂) could not be formed.
     #[error("estimator: {0}")]
     Kinematics(#[from] KinematicsError),
@@ -184,6 +248,24 @@ fn scalar_update(x: &mut f64, y: &mut f64, cov: &mut (f64, f64, f64), first: boo
     } else {
         (a - k1 * b, b - k1 * c, c - k2 * c)
     };
+}
+
+/// One scalar Kalman update of (x, y) with covariance (a, b, c) by a measurement
+/// H = [1, k] with variance r and innovation e (a pose value of age a: k = −a).
+fn aged_update(x: &mut f64, y: &mut f64, cov: &mut (f64, f64, f64), k: f64, r: f64, e: f64) {
+    let (a, b, c) = *cov;
+    // P Hᵀ and H P Hᵀ + r.
+    let (ph1, ph2) = (a + k * b, b + k * c);
+    let s = ph1 + k * ph2 + r;
+    if s <= 1e-300 {
+        *x += e;
+        return;
+    }
+    let (k1, k2) = (ph1 / s, ph2 / s);
+    *x += k1 * e;
+    *y += k2 * e;
+    // P ← P − K (H P) with H P = (P Hᵀ)ᵀ.
+    *cov = (a - k1 * ph1, b - k1 * ph2, c - k2 * ph2);
 }
 
 impl Estimator {
@@ -272,6 +354,7 @@ impl Estimator {
         if !(reading.eta.is_finite() && reading.nu.is_finite()) {
             return Err(EstimatorError::NonFinite);
         }
+        reading.check_ages()?;
         if !self.started {
             let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
             for i in 0..6 {
@@ -314,19 +397,34 @@ impl Estimator {
         let z = reading.eta.as_vector();
         for i in 0..6 {
             if reading.fresh[i] {
+                // A value of age a measures η(t_n − a) = η − a w under the constant-velocity
+                // model: H = [1, −a].
+                let age = reading.age[i];
+                let predicted = pos[i] - age * rate[i];
                 let e = if i >= 3 {
-                    wrap(z[i] - pos[i])
+                    wrap(z[i] - predicted)
                 } else {
-                    z[i] - pos[i]
+                    z[i] - predicted
                 };
-                scalar_update(
-                    &mut pos[i],
-                    &mut rate[i],
-                    &mut cov[i],
-                    true,
-                    self.r_pos[i],
-                    e,
-                );
+                if age == 0.0 {
+                    scalar_update(
+                        &mut pos[i],
+                        &mut rate[i],
+                        &mut cov[i],
+                        true,
+                        self.r_pos[i],
+                        e,
+                    );
+                } else {
+                    aged_update(
+                        &mut pos[i],
+                        &mut rate[i],
+                        &mut cov[i],
+                        -age,
+                        self.r_pos[i],
+                        e,
+                    );
+                }
             }
         }
         let lin_fresh = reading.fresh[6..9].iter().all(|f| *f);
@@ -485,6 +583,7 @@ impl ForceInputFilter {
         if !(reading.eta.is_finite() && reading.nu.is_finite()) {
             return Err(EstimatorError::NonFinite);
         }
+        reading.check_ages()?;
         let h = self.h;
         if !self.started {
             let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
@@ -547,15 +646,50 @@ impl ForceInputFilter {
                 }
             }
         };
+        // A value of age a measures the state at t_n − a: with the acceleration u + d held,
+        // η(t_n − a) = η − a w + a²/2 (u + d) and w(t_n − a) = w − a (u + d).
+        let aged = |x: &mut [f64; 3], p: &mut [[f64; 3]; 3], hv: [f64; 3], r: f64, e: f64| {
+            let ph: [f64; 3] = core::array::from_fn(|j| (0..3).map(|k| p[j][k] * hv[k]).sum());
+            let s = (0..3).map(|k| hv[k] * ph[k]).sum::<f64>() + r;
+            if s <= 1e-300 {
+                return;
+            }
+            let gain: [f64; 3] = core::array::from_fn(|j| ph[j] / s);
+            for j in 0..3 {
+                x[j] += gain[j] * e;
+            }
+            for a in 0..3 {
+                for b in 0..3 {
+                    p[a][b] -= gain[a] * ph[b];
+                }
+            }
+        };
         let z = reading.eta.as_vector();
         for i in 0..6 {
             if reading.fresh[i] {
-                let e = if i >= 3 {
-                    wrap(z[i] - x[i][0])
+                let age = reading.age[i];
+                let [pp, w, d] = x[i];
+                let predicted = if age == 0.0 {
+                    pp
                 } else {
-                    z[i] - x[i][0]
+                    pp - age * w + 0.5 * age * age * (u[i] + d)
                 };
-                update(&mut x[i], &mut p[i], 0, self.r_pos[i], e);
+                let e = if i >= 3 {
+                    wrap(z[i] - predicted)
+                } else {
+                    z[i] - predicted
+                };
+                if age == 0.0 {
+                    update(&mut x[i], &mut p[i], 0, self.r_pos[i], e);
+                } else {
+                    aged(
+                        &mut x[i],
+                        &mut p[i],
+                        [1.0, -age, 0.5 * age * age],
+                        self.r_pos[i],
+                        e,
+                    );
+                }
             }
         }
         let lin_fresh = reading.fresh[6..9].iter().all(|f| *f);
@@ -565,10 +699,17 @@ impl ForceInputFilter {
                 x[i][0]
             })));
             let w = j_matrix(&eta)? * reading.nu.as_vector();
+            let (lin_age, ang_age) = (reading.group_age(6), reading.group_age(9));
             for i in 0..6 {
                 if (i < 3 && lin_fresh) || (i >= 3 && ang_fresh) {
-                    let e = w[i] - x[i][1];
-                    update(&mut x[i], &mut p[i], 1, self.r_rate[i], e);
+                    let age = if i < 3 { lin_age } else { ang_age };
+                    if age == 0.0 {
+                        let e = w[i] - x[i][1];
+                        update(&mut x[i], &mut p[i], 1, self.r_rate[i], e);
+                    } else {
+                        let e = w[i] - (x[i][1] - age * (u[i] + x[i][2]));
+                        aged(&mut x[i], &mut p[i], [0.0, 1.0, -age], self.r_rate[i], e);
+                    }
                 }
             }
         }

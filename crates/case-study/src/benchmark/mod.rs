@@ -55,10 +55,12 @@ pub enum Condition {
     Delay50,
     /// An input delay of [`FIELD_DELAYS`]`[1]`.
     Delay150,
-    /// The realistic sensor suite (`SensorSpec::realistic`: USBL at 1 Hz, DVL at 5 Hz, …)
-    /// behind the spec's estimator, [`REALISTIC_SEEDS`] seeds.
+    /// The realistic sensor suite with the DVL on its own clock
+    /// (`SensorSpec::realistic_stamped`: USBL at 1 Hz, DVL at 5 Hz sampled half a period off the
+    /// control instants, …) behind the spec's estimator, [`REALISTIC_SEEDS`] seeds.
     Realistic,
-    /// The spec's sensors with the DVL (u, v, w) at [`DVL_RATE`] Hz.
+    /// The spec's sensors with the DVL (u, v, w) at [`DVL_RATE`] Hz on its own clock (phase
+    /// `DVL_PHASE`, latency `DVL_LATENCY`).
     Dvl5,
     /// The trajectory's initial offset plus [`FIELD_OFFSET`] (2 m horizontally, 20° of
     /// heading).
@@ -456,13 +458,16 @@ fn condition_scenario(p: &Prepared, traj: usize, condition: Condition, seed: u64
         }
         Condition::Realistic => {
             let mut s = noisy.clone();
-            s.spec.sensors = Some(SensorSpec::realistic(seed));
+            s.spec.sensors = Some(SensorSpec::realistic_stamped(seed));
             s
         }
         Condition::Dvl5 => {
             let mut s = noisy.clone();
             let mut sensors = p.spec.sensors.clone();
             sensors.nu_rate[..3].fill(DVL_RATE);
+            // On its own clock, as in `SensorSpec::realistic_stamped`.
+            sensors.nu_phase[..3].fill(crate::sensors::DVL_PHASE);
+            sensors.nu_latency[..3].fill(crate::sensors::DVL_LATENCY);
             s.spec.sensors = Some(sensors);
             s
         }

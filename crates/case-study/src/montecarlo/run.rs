@@ -253,6 +253,7 @@ pub(crate) fn perturbed(
     };
     let limit_factor = u.thrust_limits.as_ref().map(|_| next());
     let lag = u.thruster_lag.as_ref().map(|_| next());
+    let input_delay = u.input_delay.as_ref().map(|_| next());
     let vehicle = Vehicle::from_params(p).map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
     let mut s = base.clone();
     // Each run its own noise (the seed mixed with the run index).
@@ -261,6 +262,12 @@ pub(crate) fn perturbed(
     }
     if let Some(sensors) = s.spec.sensors.as_mut() {
         sensors.seed = super::spec::run_noise_seed(sensors.seed, index);
+    }
+    if let Some(d) = input_delay {
+        s.spec.timing.input_delay = d;
+    }
+    if !s.spec.timing.is_none() {
+        s.spec.timing.seed = super::spec::run_noise_seed(s.spec.timing.seed, index);
     }
     if let Some(a) = s.actuation.as_mut() {
         if let Some(f) = limit_factor {

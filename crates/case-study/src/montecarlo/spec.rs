@@ -44,7 +44,7 @@ pub enum Distribution {
 }
 
 impl Distribution {
-    fn bounds(&self) -> (f64, f64) {
+    pub(crate) fn bounds(&self) -> (f64, f64) {
         match *self {
             Self::Uniform { lo, hi }
             | Self::Normal { lo, hi, .. }
@@ -152,6 +152,11 @@ pub struct Uncertainty {
     /// `actuators`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thruster_lag: Option<Distribution>,
+    /// The loop's input delay δ in seconds (not a factor: it replaces the timing's
+    /// `input_delay`, the jitter kept); δ + jitter within
+    /// [`MAX_INPUT_DELAY_PERIODS`](crate::scenario::MAX_INPUT_DELAY_PERIODS) periods.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_delay: Option<Distribution>,
 }
 
 /// How the controller's M is perturbed in a sweep ([`Uncertainty::controller_mass`]).
@@ -254,6 +259,10 @@ pub struct SweepSpec {
     /// Robust modifications of the adaptive law (replaces the base scenario's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust: Option<sg_adaptive::Robust>,
+    /// The loop's timing for every run (replaces the base scenario's `timing`); each run draws
+    /// its own jitter: the seed is mixed with the run index.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<crate::scenario::TimingSpec>,
 }
 
 /// The noise seed of run `index` for a base seed: distinct per run, the same for any thread
@@ -305,12 +314,14 @@ impl SweepSpec {
                 controller_mass_error: MassError::ScalarOfNominal,
                 thrust_limits: None,
                 thruster_lag: None,
+                input_delay: None,
             },
             chunk: default_chunk(),
             actuators: None,
             sensors: None,
             estimator: None,
             robust: None,
+            timing: None,
         }
     }
 
@@ -349,12 +360,21 @@ impl SweepSpec {
             ("controller_mass", &u.controller_mass),
             ("thrust_limits", &u.thrust_limits),
             ("thruster_lag", &u.thruster_lag),
+            ("input_delay", &u.input_delay),
         ] {
             if let Some(d) = d {
                 let field = format!("uncertainty.{name}");
                 d.check().map_err(|m| invalid(&field, m))?;
                 let (lo, hi) = d.bounds();
-                if name == "thruster_lag" {
+                if name == "input_delay" {
+                    // The bound in periods is checked with the base scenario's h (`sweep`).
+                    if lo < 0.0 {
+                        return Err(invalid(
+                            &field,
+                            format!("a delay must be ≥ 0 s, got lo = {lo}"),
+                        ));
+                    }
+                } else if name == "thruster_lag" {
                     if !(0.0..=1.0).contains(&lo) || hi > 1.0 {
                         return Err(invalid(
                             &field,
@@ -425,6 +445,7 @@ impl SweepSpec {
         for (d, n) in [
             (&u.thrust_limits, "thrust_limits"),
             (&u.thruster_lag, "thruster_lag"),
+            (&u.input_delay, "input_delay"),
         ] {
             if d.is_some() {
                 v.push(n.to_owned());
@@ -455,6 +476,7 @@ impl SweepSpec {
         // Drawn last, so that adding them leaves the other factors of a run unchanged.
         draw(&u.thrust_limits, 1);
         draw(&u.thruster_lag, 1);
+        draw(&u.input_delay, 1);
         v
     }
 }

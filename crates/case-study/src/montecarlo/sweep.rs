@@ -169,7 +169,8 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
     let overridden = spec.actuators.is_some()
         || spec.sensors.is_some()
         || spec.estimator.is_some()
-        || spec.robust.is_some();
+        || spec.robust.is_some()
+        || spec.timing.is_some();
     let base = if overridden {
         let mut s = base.spec.clone();
         if let Some(a) = &spec.actuators {
@@ -185,9 +186,12 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
         if let Some(r) = spec.robust {
             s.controller.robust = r;
         }
+        if let Some(t) = &spec.timing {
+            s.timing = t.clone();
+        }
         let mut with = Scenario::from_spec(
             s,
-            "the sweep's base scenario with the spec's actuators, sensors, estimator or robust settings",
+            "the sweep's base scenario with the spec's actuators, sensors, estimator, robust settings or timing",
             base.base_dir.as_deref(),
         )
         .map_err(scenario)?;
@@ -203,6 +207,22 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
             field: "uncertainty".into(),
             message: "`thrust_limits` and `thruster_lag` need thruster-limited runs: set `actuators` (in the sweep spec or the base scenario)".into(),
         });
+    }
+    if let Some(d) = &u.input_delay {
+        let (_, hi) = d.bounds();
+        let h = base.spec.controller.period;
+        let most = crate::scenario::MAX_INPUT_DELAY_PERIODS * h - base.spec.timing.jitter;
+        if hi > most + 1e-12 {
+            return Err(MonteCarloError::InvalidSpec {
+                origin: "the sweep spec".into(),
+                field: "uncertainty.input_delay".into(),
+                message: format!(
+                    "the bound hi = {hi} s with the jitter {} s exceeds {} periods of h = {h} s",
+                    base.spec.timing.jitter,
+                    crate::scenario::MAX_INPUT_DELAY_PERIODS
+                ),
+            });
+        }
     }
     Ok(base)
 }
