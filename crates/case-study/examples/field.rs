@@ -2,7 +2,11 @@
 //! nominal model's M, the von Benzon plant): nominal RMSE, simulated delay margin, realistic
 //! sensors, 5 Hz DVL, 2 m / 20° offset, against the linear margin.
 //!
-//! cargo run --release -p case-study --example field -- [K_p K_v T_a tau2_scale guard delay]...
+//! cargo run --release -p case-study --example field -- [K_p K_v T_a tau2_scale guard delay
+//! from_mass reference_regressors attitude_factor restoring_factor]...
+//!
+//! Environment: FIELD_MASS_FACTOR (the controller's M × this), FIELD_D (the delay of the second
+//! run, default 0.05 s), FIELD_PROFILE (print the RMSE per 10 s).
 use case_study::benchmark::{self, BenchmarkSpec, Gains, Prepared};
 use case_study::robustness::{self, LawFactory};
 use case_study::scenario::{Scenario, TimingSpec};
@@ -14,7 +18,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let spec = BenchmarkSpec::from_ron_str(benchmark::DEFAULT_SPEC, "spec")?;
     let gains = Gains::from_ron_str(benchmark::DEFAULT_GAINS, "gains")?;
     let p = Prepared::new(spec, gains, None)?;
-    let mass = *vehicle_dynamics::VehicleModel::mass_matrix(&p.nominal.vehicle);
+    // FIELD_MASS_FACTOR: the controller is given this factor × the nominal model's M.
+    let mass = *vehicle_dynamics::VehicleModel::mass_matrix(&p.nominal.vehicle)
+        * std::env::var("FIELD_MASS_FACTOR")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(1.0);
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().unwrap_or(f64::NAN))

@@ -205,3 +205,24 @@ fn the_field_scenario_file_flies() {
     let median = late[late.len() / 2];
     assert!(median < 0.1, "median ‖η̃‖ after 20 s: {median}");
 }
+
+/// A field default must survive the M a user has: the added mass is estimated, not known. The
+/// robust preset flies the manoeuvre with the controller given 0.5 × and 1.5 × the nominal
+/// model's M, and keeps a delay margin (measured: 0.031 s at 0.5 ×, where its gains are halved;
+/// 0.116 s at 1.5 ×).
+#[test]
+fn robust_tolerates_the_controllers_mass_off_by_half_either_way() {
+    let p = prepared();
+    let s = &p.scenarios[MANOEUVRE][0];
+    for (factor, least_margin) in [(0.5, 0.025), (1.5, 0.1)] {
+        let make = factory(ControllerConfig::robust(), nominal_mass() * factor);
+        let (ok, e) = rmse(s, &make);
+        let margin = robustness::simulated_delay_margin(s, &make, 0.4);
+        println!("M × {factor}: RMSE {e:.3e}, simulated delay margin {margin:?}");
+        assert!(ok && e < 1e-2, "M × {factor}: RMSE {e}");
+        assert!(
+            margin.is_some_and(|m| m >= least_margin),
+            "M × {factor}: margin {margin:?}"
+        );
+    }
+}

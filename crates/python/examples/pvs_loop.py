@@ -39,7 +39,7 @@ def reference(t):
             np.array([2.0 * dp, 0.0, 0.5 * dp, 0.0, 0.0, 0.0]))
 
 
-controller = dsa.Controller(M)  # the field preset "robust", h = 0.1 s, 0.075 s of delay declared
+controller = dsa.Controller(M)  # the field preset "robust", h = 0.1 s, 0.06 s of delay declared
 h, lead = controller.period, controller.lead  # it wants the reference at t + lead
 eta, nu = np.array([0.1, -0.1, 5.05, 0.0, 0.0, 0.05]), np.zeros(6)
 for k in range(400):

@@ -283,7 +283,7 @@ def test_presets_margins_and_the_declared_delay():
     m = dsa.Vehicle.preset("bluerov2_heavy_wu2018").mass_matrix()
     assert set(dsa.Controller.presets()) == {"paper", "robust", "case_study"}
     robust = dsa.Controller(m)
-    assert robust.config_name == "robust" and abs(robust.lead - 0.075) < 1e-15
+    assert robust.config_name == "robust" and abs(robust.lead - 0.06) < 1e-15
     paper = dsa.Controller(m, preset="paper")
     assert paper.config_name == "paper" and paper.lead == 0.0
     mr, mp = robust.margins(), paper.margins()

@@ -174,8 +174,8 @@ impl GammaSpec {
 pub const ROBUST_K_P: f64 = 3.0;
 /// K_v of [`ControllerConfig::robust`] (1/s).
 pub const ROBUST_K_V: f64 = 3.0;
-/// T_a of [`ControllerConfig::robust`] (s).
-pub const ROBUST_ADAPTATION_TIME: f64 = 0.8;
+/// T_a of [`ControllerConfig::robust`] (s): κ ≤ h/T_a = 0.11.
+pub const ROBUST_ADAPTATION_TIME: f64 = 0.9;
 /// γ of the restoring group Γ₁₄, Γ₁₅ = γ M Mᵀ in [`ControllerConfig::robust`] (the paper's: 20).
 /// With the normalised update the groups share one budget κ ≤ h/T_a; the restoring regressors
 /// g₁, g₂ are nearly constant and would spend it as a plain integrator, so the field preset gives
@@ -186,8 +186,12 @@ pub const ROBUST_RESTORING_GAMMA: f64 = 1.0;
 pub const ROBUST_TRANSIENT_GUARD: f64 = 0.2;
 /// The start-up join time of [`ControllerConfig::robust`] (s).
 pub const ROBUST_STARTUP: f64 = 5.0;
-/// The declared delay of [`ControllerConfig::robust`] (s).
-pub const ROBUST_DELAY: f64 = 0.075;
+/// The declared delay of [`ControllerConfig::robust`] (s). Declaring more widens the delay
+/// margin and narrows the tolerated M error upwards (the Smith predictor over-predicts a
+/// shorter true delay, and a vehicle lighter than its M is a larger loop gain): 0.075 s gave a
+/// margin of 0.161 s but diverged with the controller's M 1.3 × the vehicle's; 0.06 s gives
+/// 0.158 s and flies from 0.5 × to 1.5 × (measured on the benchmark's BlueROV2).
+pub const ROBUST_DELAY: f64 = 0.06;
 
 fn default_input_model() -> InputModel {
     InputModel::ZeroOrderHold
@@ -429,9 +433,9 @@ impl ControllerConfig {
     }
 
     /// `robust`, the default to fly: the paper's law with its adaptation slowed to a time
-    /// constant T_a, τ₂ scaled down, the transient guard on and the declared delay of a typical
-    /// small-ROV loop (`docs/derivation.md`, *Field configuration*; its measured margins are in the
-    /// README). Gains are per unit mass (τ = M × …), so the same preset serves any M.
+    /// constant T_a, τ₂ off, the transient guard on, desired-compensation regressors, a 5 s
+    /// start-up join and the declared delay of a typical small-ROV loop (`docs/derivation.md`,
+    /// *The field configuration*; its measured margins are in the README). Gains are per unit mass (τ = M × …), so the same preset serves any M.
     pub fn robust() -> Self {
         Self {
             k_p: Gain::Scalar(ROBUST_K_P),

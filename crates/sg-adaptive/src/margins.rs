@@ -58,11 +58,13 @@ pub struct DofMargins {
     /// The largest D (s) with the loop stable for every true delay in [0, D]; None when stable
     /// up to [`DELAY_SCAN_LIMIT`].
     pub delay_margin: Option<f64>,
-    /// The largest μ ≥ 1 (the vehicle lighter than the given M by that factor) stable at the
-    /// declared delay; None when stable up to [`GAIN_SCAN_LIMIT`].
+    /// The largest μ ≥ 1 (the vehicle lighter than the given M by that factor) stable for every
+    /// true delay in [0, L] (L the declared delay: the Smith predictor over-predicts a shorter
+    /// one, and that is where a larger μ breaks the loop first); None when stable up to
+    /// [`GAIN_SCAN_LIMIT`].
     pub gain_margin_up: Option<f64>,
-    /// The smallest μ ≤ 1 (the vehicle heavier) stable at the declared delay; 0 when stable
-    /// down to 1/[`GAIN_SCAN_LIMIT`].
+    /// The smallest μ ≤ 1 (the vehicle heavier) stable for every true delay in [0, L]; 0 when
+    /// stable down to 1/[`GAIN_SCAN_LIMIT`].
     pub gain_margin_down: f64,
 }
 
@@ -207,12 +209,33 @@ pub fn delay_margin(law: &LinearLaw, mu: f64) -> Option<f64> {
     first_failure(|d| stable(law, d, mu), 0.0, DELAY_GRID, DELAY_SCAN_LIMIT)
 }
 
+/// The grid of true delays a declared one covers: 0, [`DECLARED_GRID`], …, and L itself.
+fn declared_delays(lead: f64) -> impl Iterator<Item = f64> {
+    let steps = (lead / DECLARED_GRID).ceil() as usize;
+    (0..=steps).map(move |i| {
+        if i == steps {
+            lead
+        } else {
+            i as f64 * DECLARED_GRID
+        }
+    })
+}
+
+/// The spacing of the true delays checked in [0, L] (s).
+const DECLARED_GRID: f64 = 5e-3;
+
+/// Stable at μ for every true delay in [0, L].
+fn stable_over_declared(law: &LinearLaw, mu: f64) -> bool {
+    declared_delays(law.lead).all(|d| stable(law, d, mu))
+}
+
 /// The margins of one DOF.
 pub fn dof_margins(law: &LinearLaw) -> DofMargins {
     let at = law.lead;
-    let up = if stable(law, at, 1.0) {
+    let nominal = stable_over_declared(law, 1.0);
+    let up = if nominal {
         first_failure(
-            |l| stable(law, at, l.exp()),
+            |l| stable_over_declared(law, l.exp()),
             0.0,
             0.02,
             GAIN_SCAN_LIMIT.ln(),
@@ -221,9 +244,9 @@ pub fn dof_margins(law: &LinearLaw) -> DofMargins {
     } else {
         Some(1.0)
     };
-    let down = if stable(law, at, 1.0) {
+    let down = if nominal {
         first_failure(
-            |l| stable(law, at, (-l).exp()),
+            |l| stable_over_declared(law, (-l).exp()),
             0.0,
             0.02,
             GAIN_SCAN_LIMIT.ln(),
@@ -298,13 +321,11 @@ pub(crate) fn check_declared(s: &Settings) -> Option<ConfigError> {
         return None;
     }
     let laws = laws(s)?;
-    let steps = (lead / 5e-3).ceil() as usize;
     for (dof, law) in laws.iter().enumerate() {
         if laws[..dof].contains(law) {
             continue;
         }
-        for i in 0..=steps {
-            let d = if i == steps { lead } else { i as f64 * 5e-3 };
+        for d in declared_delays(lead) {
             let radius = spectral_radius(law, d, 1.0);
             if radius >= 1.0 {
                 return Some(ConfigError::UnstableAtDelay {

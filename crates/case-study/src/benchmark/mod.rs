@@ -516,6 +516,48 @@ pub struct ParetoPoint {
     pub rmse_position: f64,
     /// The simulated delay margin on the first trajectory (s; None: does not fly).
     pub delay_margin: Option<f64>,
+    /// The first trajectory with the realistic sensors completes on every seed with a position
+    /// RMSE below [`FIELD_REALISTIC_RMSE`].
+    pub realistic: bool,
+    /// … with the 5 Hz DVL, a position RMSE below [`FIELD_DVL_RMSE`].
+    pub dvl: bool,
+    /// … from the 2 m / 20° offset, it flies ([`robustness::flies`]).
+    pub offset: bool,
+}
+
+/// The field targets on delay: a simulated delay margin of at least this (s).
+pub const FIELD_MARGIN_TARGET: f64 = 0.15;
+/// A controller flies the realistic suite when its position RMSE stays below this (m): the USBL's
+/// 0.3 m noise filtered, not a divergence or a metre-scale oscillation.
+pub const FIELD_REALISTIC_RMSE: f64 = 0.15;
+/// A controller flies the 5 Hz DVL when its position RMSE stays below this (m).
+pub const FIELD_DVL_RMSE: f64 = 0.05;
+
+impl ParetoPoint {
+    /// All the field targets at once: margin ≥ [`FIELD_MARGIN_TARGET`], the realistic suite, the
+    /// slow DVL and the large offset.
+    pub fn meets_field_targets(&self) -> bool {
+        self.delay_margin.is_some_and(|m| m >= FIELD_MARGIN_TARGET)
+            && self.realistic
+            && self.dvl
+            && self.offset
+            && self.rmse_position.is_finite()
+    }
+}
+
+/// The most accurate point (nominal RMSE on the first trajectory) of each controller that meets
+/// every field target; controllers with none are left out.
+pub fn field_front(points: &[ParetoPoint]) -> Vec<&ParetoPoint> {
+    let mut best: Vec<&ParetoPoint> = Vec::new();
+    for x in points.iter().filter(|x| x.meets_field_targets()) {
+        match best.iter_mut().find(|b| b.controller == x.controller) {
+            Some(b) if x.rmse_position < b.rmse_position => *b = x,
+            Some(_) => {}
+            None => best.push(x),
+        }
+    }
+    best.sort_by(|a, b| a.rmse_position.total_cmp(&b.rmse_position));
+    best
 }
 
 /// The scenario a controller flies for `traj` (its own plant integrator for the fast analogue).
@@ -592,11 +634,41 @@ fn pareto_point(p: &Prepared, kind: ControllerKind, omega: f64) -> ParetoPoint {
             })
     }))
     .unwrap_or(f64::NAN);
+    let delay_margin = robustness::simulated_delay_margin(s, &make, MARGIN_LIMIT);
+    // The other field targets, only where the margin is met (they cost a run each).
+    let checked = delay_margin.is_some_and(|m| m >= FIELD_MARGIN_TARGET);
+    let rmse_below = |c: Condition, seed: u64, limit: f64| {
+        let sc = for_kind(p, kind, condition_scenario(p, 0, c, seed));
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            robustness::run_fresh(&sc, &make)
+                .ok()
+                .filter(robustness::completed)
+                .is_some_and(|run| metrics(&run, p.spec.warmup, &p.layout).rmse_position < limit)
+        }))
+        .unwrap_or(false)
+    };
+    let realistic = checked
+        && REALISTIC_SEEDS
+            .iter()
+            .all(|seed| rmse_below(Condition::Realistic, *seed, FIELD_REALISTIC_RMSE));
+    let dvl = checked && rmse_below(Condition::Dvl5, 0, FIELD_DVL_RMSE);
+    let offset = checked && {
+        let sc = for_kind(p, kind, condition_scenario(p, 0, Condition::Offset, 0));
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            robustness::run_fresh(&sc, &make)
+                .ok()
+                .is_some_and(|run| robustness::flies(&run))
+        }))
+        .unwrap_or(false)
+    };
     ParetoPoint {
         controller: kind,
         bandwidth: omega,
         rmse_position,
-        delay_margin: robustness::simulated_delay_margin(s, &make, MARGIN_LIMIT),
+        delay_margin,
+        realistic,
+        dvl,
+        offset,
     }
 }
 

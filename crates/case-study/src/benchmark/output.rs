@@ -301,6 +301,54 @@ pub fn robustness_table(p: &Prepared, r: &BenchmarkResult) -> String {
         "\nDelay margin: the largest input delay up to which every delay on a 10 ms grid flies (refined to 2.5 ms; flies: completes the path with max ‖η̃‖ ≤ {} over its second half). Largest offset: the extra initial offset along (1 m at 45°, 10° of heading) per unit it recovers from. Linear: `sg_adaptive::margins` (the s = 1 law on a double integrator, κ at its cap).",
         crate::robustness::SETTLED_ERROR
     );
+    s.push_str(&field_front_table(r));
+    s
+}
+
+/// The most accurate setting of each controller over its ω grid that meets every field target
+/// (empty without the front).
+pub fn field_front_table(r: &BenchmarkResult) -> String {
+    let mut s = String::new();
+    if r.pareto.is_empty() {
+        return s;
+    }
+    let front = super::field_front(&r.pareto);
+    let _ = writeln!(
+        s,
+        "\n| controller | most accurate ω meeting every field target | sea-bottom manoeuvre: RMSE pos (m), nominal | delay margin (s) |\n|---|---|---|---|"
+    );
+    for x in &front {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2e} | {:.3} |",
+            x.controller.label(),
+            x.bandwidth,
+            x.rmse_position,
+            x.delay_margin.unwrap_or(f64::NAN)
+        );
+    }
+    let missing: Vec<&str> = super::ControllerKind::ALL
+        .iter()
+        .filter(|k| {
+            r.pareto.iter().any(|x| x.controller == **k)
+                && !front.iter().any(|x| x.controller == **k)
+        })
+        .map(super::ControllerKind::label)
+        .collect();
+    let _ = writeln!(
+        s,
+        "\nField targets (on the sea-bottom manoeuvre, over each controller's ω grid): simulated delay margin ≥ {} s; the realistic sensors on all {} seeds with a position RMSE < {} m; the {} Hz DVL with < {} m; recovery from 2 m / 20°. No ω meets them: {}.",
+        super::FIELD_MARGIN_TARGET,
+        super::REALISTIC_SEEDS.len(),
+        super::FIELD_REALISTIC_RMSE,
+        super::DVL_RATE,
+        super::FIELD_DVL_RMSE,
+        if missing.is_empty() {
+            "—".to_owned()
+        } else {
+            missing.join(", ")
+        }
+    );
     s
 }
 
@@ -449,15 +497,21 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
     }
     write_atomic(&dir.join("robustness.csv"), rb.as_bytes())?;
     if !r.pareto.is_empty() {
-        let mut pc = String::from("controller,bandwidth,rmse_position_m,delay_margin_s\n");
+        let mut pc = String::from(
+            "controller,bandwidth,rmse_position_m,delay_margin_s,realistic,dvl,offset,meets_field_targets\n",
+        );
         for x in &r.pareto {
             let _ = writeln!(
                 pc,
-                "{},{},{},{}",
+                "{},{},{},{},{},{},{},{}",
                 csv_field(x.controller.label()),
                 x.bandwidth,
                 x.rmse_position,
-                opt(x.delay_margin)
+                opt(x.delay_margin),
+                x.realistic,
+                x.dvl,
+                x.offset,
+                x.meets_field_targets()
             );
         }
         write_atomic(&dir.join("pareto.csv"), pc.as_bytes())?;
