@@ -5,6 +5,8 @@
 //! cargo run --release -p case-study --example field -- [K_p K_v T_a tau2_scale guard delay
 //! from_mass reference_regressors attitude_factor restoring_factor]...
 //!
+//! Without arguments: the robust preset (K_p = K_v = FIELD_K when set).
+//!
 //! Environment: FIELD_MASS_FACTOR (the controller's M × this), FIELD_D (the delay of the second
 //! run, default 0.05 s), FIELD_PROFILE (print the RMSE per 10 s).
 use case_study::benchmark::{self, BenchmarkSpec, Gains, Prepared};
@@ -29,6 +31,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|a| a.parse().unwrap_or(f64::NAN))
         .collect();
     let mut configs = Vec::new();
+    if !args.len().is_multiple_of(10) || args.iter().any(|a| !a.is_finite()) {
+        return Err("give the configurations as groups of 10 numbers (see the doc comment)".into());
+    }
     for c in args.chunks(10) {
         let mut cfg = ControllerConfig::paper();
         let r = c[8];
@@ -53,7 +58,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         configs.push(cfg);
     }
     if configs.is_empty() {
-        configs.push(ControllerConfig::robust());
+        let mut cfg = ControllerConfig::robust();
+        if let Some(k) = std::env::var("FIELD_K")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+        {
+            cfg.k_p = Gain::Scalar(k);
+            cfg.k_v = Gain::Scalar(k);
+        }
+        configs.push(cfg);
     }
     for cfg in configs {
         let make = |c: ControllerConfig| {

@@ -190,7 +190,8 @@ pub const ROBUST_STARTUP: f64 = 5.0;
 /// margin and narrows the tolerated M error upwards (the Smith predictor over-predicts a
 /// shorter true delay, and a vehicle lighter than its M is a larger loop gain): 0.075 s gave a
 /// margin of 0.161 s but diverged with the controller's M 1.3 × the vehicle's; 0.06 s gives
-/// 0.158 s and flies from 0.5 × to 1.5 × (measured on the benchmark's BlueROV2).
+/// 0.156 s and flies from 0.5 × to 1.5 × (measured on the benchmark's BlueROV2, sea-bottom
+/// manoeuvre; 0.4 × to 1.4 × on all four of its paths).
 pub const ROBUST_DELAY: f64 = 0.06;
 
 fn default_input_model() -> InputModel {

@@ -740,6 +740,11 @@ impl Controller {
     /// stable, with its declared delay compensated), the gain margins on the given M, per DOF.
     /// None for s ≠ 1 (the linear model is the s = 1 law's). Computed on demand (≈ a few hundred
     /// small eigenvalue problems).
+    ///
+    /// A model figure, not a measurement: it leaves out the vehicle's damping, τ₂ and the
+    /// coupling between DOF. Measured against simulation on the benchmark's BlueROV2, it is
+    /// within 4 % (below) of the simulated delay margin for the robust preset on the manoeuvres,
+    /// and far below it for the paper's law (`docs/derivation.md`, *Margins*).
     pub fn margins(&self) -> Option<Margins> {
         margins::of_settings(&self.settings)
     }

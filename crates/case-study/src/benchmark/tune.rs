@@ -12,7 +12,7 @@ use std::path::Path;
 use vehicle_dynamics::VehicleModel;
 
 /// The written procedure (copied into the gains file and the report).
-pub const PROCEDURE: &str = "Each controller has one knob, a bandwidth ω (rad/s), and a fixed rule that gives all its gains from ω (SG: K_p = K_v = ω, the paper's Γ; cascade PID: position P = ω, velocity P = 4ω, velocity I = 2ω², integrator limits 40 N / 5 N m; PID + restoring and computed torque: K_p = ω², K_d = 2ω, K_i = 0.3ω³; adaptive SMC: λ = ω, K = 2ω, γ = 5, k̂ ≤ 1, boundary layer φ = k̂_max/K; the SG + σ-mod variant adds σ = 0.01 /s to the paper's law; the SG field preset is `ControllerConfig::robust` with K_p = K_v = ω). Every controller is given the nominal model (never the plant). For each ω of the grid, the controller flies the training path (not a benchmark trajectory) with the benchmark's thrusters and sensors behind its estimator; the cost is RMS position error (m) + RMS attitude error (rad) after the warm-up, infinite if the run diverges; the ω of least cost is kept (the smaller ω on a tie; the smallest ω of the grid when every ω diverged). The field objective adds a 0.05 s input delay to the training loop.";
+pub const PROCEDURE: &str = "Each controller has one knob, a bandwidth ω (rad/s), and a fixed rule that gives all its gains from ω (SG: K_p = K_v = ω, the paper's Γ; cascade PID: position P = ω, velocity P = 4ω, velocity I = 2ω², integrator limits 40 N / 5 N m; PID + restoring and computed torque: K_p = ω², K_d = 2ω, K_i = 0.3ω³; adaptive SMC: λ = ω, K = 2ω, γ = 5, k̂ ≤ 1, boundary layer φ = k̂_max/K; the SG + σ-mod variant adds σ = 0.01 /s to the paper's law; the SG field preset is `ControllerConfig::robust` with K_p = K_v = ω). Every controller is given the nominal model (never the plant). For each ω of the grid, the controller flies the training path (not a benchmark trajectory) with the benchmark's thrusters and sensors behind its estimator; the cost is RMS position error (m) + RMS attitude error (rad) after the warm-up, infinite if the run diverges; the ω of least cost is kept (the smaller ω on a tie; the smallest ω of the grid when every ω diverged). The field objective flies the training path three times — as above, with a 0.05 s input delay added, and ideal (exact actuation and sensors, no delay: the true delay is not known exactly, and one shorter than a delay-aware law declares must not break it) — and keeps the worst of the three costs.";
 
 /// Runs the procedure and returns the gains file's content.
 ///
@@ -25,9 +25,22 @@ pub fn tune(
     objective: Objective,
 ) -> Result<Gains, String> {
     spec.validate()?;
-    let mut training = trajectory_scenario(spec, &spec.training, true, true, base)?;
+    let training = trajectory_scenario(spec, &spec.training, true, true, base)?;
+    // The loops each ω flies; its cost is the worst of them.
+    let mut loops = vec![training.clone()];
     if objective == Objective::Field {
-        training.spec.timing = TimingSpec::delay(FIELD_TUNING_DELAY);
+        let mut delayed = training.clone();
+        delayed.spec.timing = TimingSpec::delay(FIELD_TUNING_DELAY);
+        loops.push(delayed);
+        // Exact actuation and sensors, no delay: a delay-aware law declares a delay, and a true
+        // one shorter than declared must not break it.
+        loops.push(trajectory_scenario(
+            spec,
+            &spec.training,
+            false,
+            false,
+            base,
+        )?);
     }
     let nominal = nominal_model(&training.vehicle)?;
     let layout = training
@@ -49,25 +62,32 @@ pub fn tune(
             .map(|(kind, w)| {
                 let gains = kind.gains_for_bandwidth(*w);
                 let cost = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    let mut law = build_law(
-                        *kind,
-                        &gains,
-                        &nominal.vehicle,
-                        nominal.vehicle.mass_matrix(),
-                        &spec.sg,
-                        spec.sg.period,
-                    )
-                    .ok()?;
-                    let run = run_law(
-                        &training,
-                        law.as_mut(),
-                        RunOptions {
-                            lean: true,
-                            ..RunOptions::default()
-                        },
-                    );
-                    let c = metrics(&run, spec.warmup, &layout).cost();
-                    c.is_finite().then_some(c)
+                    let mut worst: Option<f64> = None;
+                    for scenario in &loops {
+                        let mut law = build_law(
+                            *kind,
+                            &gains,
+                            &nominal.vehicle,
+                            nominal.vehicle.mass_matrix(),
+                            &spec.sg,
+                            spec.sg.period,
+                        )
+                        .ok()?;
+                        let run = run_law(
+                            scenario,
+                            law.as_mut(),
+                            RunOptions {
+                                lean: true,
+                                ..RunOptions::default()
+                            },
+                        );
+                        let c = metrics(&run, spec.warmup, &layout).cost();
+                        if !c.is_finite() {
+                            return None;
+                        }
+                        worst = Some(worst.map_or(c, |w| w.max(c)));
+                    }
+                    worst
                 }))
                 .ok()
                 .flatten();
