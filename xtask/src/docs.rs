@@ -2,7 +2,7 @@
 //! generated HTML of this workspace's crates for raw TeX. The maths in rustdoc is Unicode (in
 //! `text` blocks where it is a display formula): docs.rs runs no KaTeX for these crates, so a
 //! `$$ … $$` or `\frac` would reach the reader as source.
-use crate::{cargo, root, status};
+use crate::{cargo, root, status, target_dir};
 use std::path::{Path, PathBuf};
 
 /// What only TeX source looks like: display delimiters and common commands.
@@ -72,10 +72,7 @@ pub fn docs(args: &[String]) -> Result<(), String> {
     c.args(["doc", "--workspace", "--no-deps"])
         .env("RUSTDOCFLAGS", "-D warnings");
     status(c)?;
-    let doc = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("target"))
-        .join("doc");
+    let doc = target_dir().join("doc");
     let mut pages = Vec::new();
     let crates = std::fs::read_dir(root().join("crates"))
         .map_err(|e| format!("cannot read crates/: {e}"))?;

@@ -58,15 +58,15 @@ fn status(mut c: Command) -> Result<(), String> {
     }
 }
 
-/// The path of the executable that `cargo build --message-format=json` reports for the binary
-/// target `name`, from its output (one JSON object a line): wherever CARGO_TARGET_DIR or
-/// `build.target-dir` put it.
-fn executable_of(json_lines: &str, name: &str) -> Option<PathBuf> {
+/// The path of the executable that `cargo build --message-format=json` reports for the target
+/// `name` of kind `kind` (`bin`, `example`), from its output (one JSON object a line): wherever
+/// CARGO_TARGET_DIR or `build.target-dir` put it.
+fn executable_of(json_lines: &str, name: &str, kind: &str) -> Option<PathBuf> {
     json_lines
         .lines()
         .filter(|l| l.contains("\"reason\":\"compiler-artifact\""))
         .filter(|l| l.contains(&format!("\"name\":\"{name}\"")))
-        .filter(|l| l.contains("\"kind\":[\"bin\"]"))
+        .filter(|l| l.contains(&format!("\"kind\":[\"{kind}\"]")))
         .find_map(|l| {
             let start = l.find("\"executable\":\"")? + "\"executable\":\"".len();
             let mut path = String::new();
@@ -82,7 +82,37 @@ fn executable_of(json_lines: &str, name: &str) -> Option<PathBuf> {
         })
 }
 
-fn montecarlo(args: &[String]) -> Result<(), String> {
+/// The `"target_directory"` of `cargo metadata`'s JSON.
+fn target_directory_of(metadata: &str) -> Option<PathBuf> {
+    let key = "\"target_directory\":\"";
+    let start = metadata.find(key)? + key.len();
+    let mut path = String::new();
+    let mut chars = metadata[start..].chars();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' => return Some(PathBuf::from(path)),
+            '\\' => path.push(chars.next()?),
+            c => path.push(c),
+        }
+    }
+    None
+}
+
+/// The workspace's target directory as cargo resolves it (CARGO_TARGET_DIR, `build.target-dir`
+/// in a config file, or `target/`); `target/` under the root if cargo cannot be asked.
+pub(crate) fn target_dir() -> PathBuf {
+    let mut c = cargo();
+    c.args(["metadata", "--no-deps", "--format-version", "1"]);
+    c.output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| target_directory_of(&String::from_utf8_lossy(&o.stdout)))
+        .unwrap_or_else(|| root().join("target"))
+}
+
+/// Builds `targets` of case-study in release (`("bin" | "example", name)`) and returns their
+/// executables, where cargo says it put them.
+fn build_case_study(targets: &[(&str, &str)]) -> Result<Vec<PathBuf>, String> {
     let mut build = cargo();
     build.args([
         "build",
@@ -90,10 +120,10 @@ fn montecarlo(args: &[String]) -> Result<(), String> {
         "--message-format=json-render-diagnostics",
         "-p",
         "case-study",
-        "--bin",
-        "montecarlo",
     ]);
-    build.current_dir(root());
+    for (kind, name) in targets {
+        build.args([format!("--{kind}"), (*name).to_owned()]);
+    }
     build.stderr(std::process::Stdio::inherit());
     let out = build
         .output()
@@ -102,8 +132,22 @@ fn montecarlo(args: &[String]) -> Result<(), String> {
         return Err(format!("{build:?} failed ({})", out.status));
     }
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let exe = executable_of(&stdout, "montecarlo")
-        .ok_or("cargo built the montecarlo binary but did not say where (no executable in its JSON output)")?;
+    targets
+        .iter()
+        .map(|(kind, name)| {
+            executable_of(&stdout, name, kind).ok_or_else(|| {
+                format!(
+                    "cargo built the {kind} `{name}` but did not say where (no executable in its JSON output)"
+                )
+            })
+        })
+        .collect()
+}
+
+fn montecarlo(args: &[String]) -> Result<(), String> {
+    let exe = build_case_study(&[("bin", "montecarlo")])?
+        .pop()
+        .ok_or("no montecarlo executable")?;
     // The user's working directory, so that relative --spec and --out paths mean what they say.
     let mut run = Command::new(exe);
     run.args(args);
@@ -176,10 +220,13 @@ fn bench(args: &[String]) -> Result<(), String> {
     status(c)
 }
 
-/// The instruction count (callgrind's "Collected") of `example mode` and the last number the
+/// The instruction count (callgrind's "Collected") of `binary mode` and the last number the
 /// example printed (its periods or steps).
-fn callgrind(example: &str, mode: &str) -> Result<(u64, u64), String> {
-    let binary = root().join("target/release/examples").join(example);
+fn callgrind(binary: &Path, mode: &str) -> Result<(u64, u64), String> {
+    let example = binary
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let out_file = std::env::temp_dir().join(format!(
         "xtask-callgrind-{example}-{mode}-{}",
         std::process::id()
@@ -187,7 +234,7 @@ fn callgrind(example: &str, mode: &str) -> Result<(u64, u64), String> {
     let output = Command::new("valgrind")
         .arg("--tool=callgrind")
         .arg(format!("--callgrind-out-file={}", out_file.display()))
-        .arg(&binary)
+        .arg(binary)
         .arg(mode)
         .output()
         .map_err(|e| format!("cannot run valgrind (is it installed?): {e}"))?;
@@ -217,22 +264,12 @@ fn callgrind(example: &str, mode: &str) -> Result<(u64, u64), String> {
 const BUDGET: &str = "xtask/instruction-budget.txt";
 
 fn instructions(update: bool) -> Result<(), String> {
-    let mut c = cargo();
-    c.args([
-        "build",
-        "--release",
-        "-p",
-        "case-study",
-        "--example",
-        "plant_cost",
-        "--example",
-        "controller_cost",
-    ]);
-    status(c)?;
-    let (setup, _) = callgrind("plant_cost", "setup")?;
+    let built = build_case_study(&[("example", "plant_cost"), ("example", "controller_cost")])?;
+    let (plant_cost, controller_cost) = (&built[0], &built[1]);
+    let (setup, _) = callgrind(plant_cost, "setup")?;
     let mut rows = Vec::new();
     for mode in ["cold", "warm"] {
-        let (total, periods) = callgrind("plant_cost", mode)?;
+        let (total, periods) = callgrind(plant_cost, mode)?;
         if periods == 0 {
             return Err(format!("plant_cost {mode} ran no periods"));
         }
@@ -241,9 +278,9 @@ fn instructions(update: bool) -> Result<(), String> {
             total.saturating_sub(setup) / periods,
         ));
     }
-    let (none, _) = callgrind("controller_cost", "none")?;
+    let (none, _) = callgrind(controller_cost, "none")?;
     for mode in ["full", "lean", "field"] {
-        let (total, steps) = callgrind("controller_cost", mode)?;
+        let (total, steps) = callgrind(controller_cost, mode)?;
         if steps == 0 {
             return Err(format!("controller_cost {mode} printed no step count"));
         }
@@ -323,20 +360,77 @@ fn instructions(update: bool) -> Result<(), String> {
 /// The largest cost of the field preset's step relative to the paper's lean step.
 const FIELD_STEP_RATIO: f64 = 1.3;
 
+/// The part of [`HELP`] that describes `command`: every entry line naming it (`bench` has two)
+/// and the indented lines under them.
+fn command_help(command: &str) -> Option<String> {
+    let mut text = format!("cargo xtask {command}\n\n");
+    let mut inside = false;
+    let mut found = false;
+    for l in HELP.lines() {
+        let entry = l.len() > 2 && l.starts_with("  ") && !l.starts_with("   ");
+        if entry {
+            inside = l.split_whitespace().next() == Some(command);
+        } else if !l.starts_with("   ") {
+            inside = false;
+        }
+        if inside {
+            found = true;
+            text.push_str(l);
+            text.push('\n');
+        }
+    }
+    found.then_some(text)
+}
+
+/// What `cargo xtask ARGS` does: print a help text, or run a command with its arguments.
+#[derive(Debug, PartialEq)]
+enum Route<'a> {
+    Help(String),
+    Run(&'a str, &'a [String]),
+}
+
+fn route(args: &[String]) -> Result<Route<'_>, String> {
+    let Some(command) = args.first().map(String::as_str) else {
+        return Ok(Route::Help(HELP.to_owned()));
+    };
+    let rest = &args[1..];
+    match command {
+        "help" | "--help" | "-h" => Ok(Route::Help(HELP.to_owned())),
+        // The montecarlo binary has its own --help.
+        "montecarlo" => Ok(Route::Run(command, rest)),
+        "regen-snapshots" | "bench" | "package" | "docs" => {
+            if rest.iter().any(|a| a == "--help" || a == "-h") {
+                let help =
+                    command_help(command).ok_or_else(|| format!("no help text for `{command}`"))?;
+                return Ok(Route::Help(help));
+            }
+            if command == "regen-snapshots"
+                && let Some(a) = rest.first()
+            {
+                return Err(format!(
+                    "`cargo xtask regen-snapshots` takes no arguments, got `{a}`"
+                ));
+            }
+            Ok(Route::Run(command, rest))
+        }
+        other => Err(format!("unknown command `{other}`\n\n{HELP}")),
+    }
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.first().map(String::as_str) {
-        None | Some("help" | "--help" | "-h") => {
-            print!("{HELP}");
+    let result = route(&args).and_then(|r| match r {
+        Route::Help(text) => {
+            print!("{text}");
             Ok(())
         }
-        Some("montecarlo") => montecarlo(&args[1..]),
-        Some("regen-snapshots") => regen_snapshots(),
-        Some("bench") => bench(&args[1..]),
-        Some("package") => package::package(&args[1..]),
-        Some("docs") => docs::docs(&args[1..]),
-        Some(other) => Err(format!("unknown command `{other}`\n\n{HELP}")),
-    };
+        Route::Run("montecarlo", rest) => montecarlo(rest),
+        Route::Run("regen-snapshots", _) => regen_snapshots(),
+        Route::Run("bench", rest) => bench(rest),
+        Route::Run("package", rest) => package::package(rest),
+        Route::Run("docs", rest) => docs::docs(rest),
+        Route::Run(other, _) => Err(format!("unknown command `{other}`")),
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -360,9 +454,86 @@ mod tests {
             r#"{"reason":"build-finished","success":true}"#
         );
         assert_eq!(
-            executable_of(lines, "montecarlo"),
+            executable_of(lines, "montecarlo", "bin"),
             Some(PathBuf::from("/elsewhere/t\\x/release/montecarlo"))
         );
-        assert_eq!(executable_of(lines, "case-study"), None);
+        assert_eq!(executable_of(lines, "case-study", "bin"), None);
+        assert_eq!(executable_of(lines, "montecarlo", "example"), None);
+    }
+
+    #[test]
+    fn the_target_directory_is_read_from_cargo_metadata() {
+        let json = r#"{"packages":[],"target_directory":"/build/my \"t\"","version":1}"#;
+        assert_eq!(
+            target_directory_of(json),
+            Some(PathBuf::from("/build/my \"t\""))
+        );
+        assert_eq!(target_directory_of("{}"), None);
+        // And cargo answers for this workspace: an absolute path.
+        assert!(target_dir().is_absolute());
+    }
+
+    #[test]
+    fn an_examples_executable_is_read_from_cargos_json() {
+        let lines = concat!(
+            r#"{"reason":"compiler-artifact","target":{"kind":["example"],"crate_types":["bin"],"name":"plant_cost","src_path":"/r/e.rs"},"executable":"/custom/target/release/examples/plant_cost","fresh":false}"#,
+            "\n",
+            r#"{"reason":"compiler-artifact","target":{"kind":["bin"],"crate_types":["bin"],"name":"plant_cost","src_path":"/r/b.rs"},"executable":"/custom/target/release/plant_cost","fresh":false}"#,
+        );
+        assert_eq!(
+            executable_of(lines, "plant_cost", "example"),
+            Some(PathBuf::from("/custom/target/release/examples/plant_cost"))
+        );
+    }
+
+    fn strings(a: &[&str]) -> Vec<String> {
+        a.iter().map(|s| (*s).to_owned()).collect()
+    }
+
+    #[test]
+    fn help_is_printed_not_run_for_every_command_that_takes_it() {
+        for command in ["regen-snapshots", "bench", "package", "docs"] {
+            for flag in ["--help", "-h"] {
+                let args = strings(&[command, flag]);
+                match route(&args) {
+                    Ok(Route::Help(text)) => {
+                        assert!(text.contains(&format!("  {command}")), "{command}: {text}");
+                        assert!(text.lines().count() >= 3, "{command}: {text}");
+                    }
+                    other => panic!("{command} {flag}: {other:?}"),
+                }
+            }
+        }
+        // `bench --instructions --help` is help too, not a measurement.
+        let args = strings(&["bench", "--instructions", "--help"]);
+        assert!(matches!(route(&args), Ok(Route::Help(_))));
+        // The bench help names its --instructions option (the indented lines are kept).
+        let Ok(Route::Help(text)) = route(&strings(&["bench", "--help"])) else {
+            panic!("bench --help");
+        };
+        assert!(text.contains("--instructions"), "{text}");
+        assert!(!text.contains("  package"), "{text}");
+    }
+
+    #[test]
+    fn regen_snapshots_refuses_an_argument_instead_of_regenerating() {
+        let args = strings(&["regen-snapshots", "--check"]);
+        let e = route(&args).expect_err("refused");
+        assert!(
+            e.contains("takes no arguments") && e.contains("--check"),
+            "{e}"
+        );
+        assert_eq!(
+            route(&strings(&["regen-snapshots"])),
+            Ok(Route::Run("regen-snapshots", &[]))
+        );
+    }
+
+    #[test]
+    fn montecarlo_passes_help_to_its_binary_and_unknown_commands_are_refused() {
+        let args = strings(&["montecarlo", "--help"]);
+        assert_eq!(route(&args), Ok(Route::Run("montecarlo", &args[1..])));
+        assert!(route(&strings(&["frobnicate"])).is_err());
+        assert!(matches!(route(&[]), Ok(Route::Help(_))));
     }
 }

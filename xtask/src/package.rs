@@ -9,8 +9,8 @@
 //! 3. The `no_std` builds, on the unpacked sources: `sg-adaptive` (and the crates under it)
 //!    without default features, with no `std` feature enabled anywhere in its dependency tree;
 //!    `vehicle-dynamics` without default features, with neither serde nor ron in its tree.
-use crate::{cargo, root, status};
-use std::path::{Path, PathBuf};
+use crate::{cargo, root, status, target_dir};
+use std::path::Path;
 use std::process::Command;
 
 /// The crates published, in dependency order.
@@ -23,12 +23,6 @@ pub const PUBLISHED: [&str; 7] = [
     "ab-sampled",
     "sg-adaptive",
 ];
-
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("target"))
-}
 
 fn version() -> Result<String, String> {
     let text = std::fs::read_to_string(root().join("Cargo.toml"))
