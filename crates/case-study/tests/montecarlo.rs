@@ -174,6 +174,33 @@ fn bad_specs_are_refused_with_the_position() {
         e.contains("> 0") && e.contains("uncertainty.linear_damping"),
         "{e}"
     );
+    // Bounds a truncated distribution cannot reach: hundreds of σ from the centre.
+    for (field, dist) in [
+        (
+            "net_weight",
+            "Normal(mean: 1.0, sd: 0.01, lo: 5.0, hi: 6.0)",
+        ),
+        (
+            "added_mass",
+            "LogNormal(mu: 0.0, sigma: 0.01, lo: 0.1, hi: 0.5)",
+        ),
+        // Within reach, but a sliver: 0.4 % of the probability (1.5 % is fine).
+        (
+            "linear_damping",
+            "Normal(mean: 1.0, sd: 0.1, lo: 1.265, hi: 2.0)",
+        ),
+    ] {
+        let text = format!("(scenario: Paper, uncertainty: ({field}: Some({dist})))");
+        let e = SweepSpec::from_ron_str(&text, "mc.ron").expect_err(dist);
+        let m = e.to_string();
+        assert!(
+            matches!(&e, MonteCarloError::InvalidSpec { field: f, .. } if *f == format!("uncertainty.{field}")),
+            "{e:?}"
+        );
+        assert!(m.contains("probability") && m.contains("0.01"), "{m}");
+    }
+    let text = "(scenario: Paper, uncertainty: (linear_damping: Some(Normal(mean: 1.0, sd: 0.1, lo: 1.217, hi: 2.0))))";
+    SweepSpec::from_ron_str(text, "mc.ron").expect("1.5 % of the probability is enough");
 }
 
 /// End to end on a real Slurm cluster. Ignored by a plain `cargo test` (a skip must not count as

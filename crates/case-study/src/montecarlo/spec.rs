@@ -77,8 +77,32 @@ impl Distribution {
                 Err(format!("LogNormal bounds must be > 0, got lo = {lo}"))
             }
             _ => {
-                // The bounds must be reachable with a useful probability (no endless redraw).
-                Ok(())
+                // The bounds must hold a useful share of the probability: draws outside are
+                // redrawn (up to 1000 times, then clamped), so a share below MIN_MASS would
+                // give a sweep of clamped bounds instead of the distribution asked for.
+                let mass = self.mass_inside();
+                if mass < MIN_MASS {
+                    Err(format!(
+                        "[{lo}, {hi}] holds {mass:.1e} of the distribution's probability (at \
+                         least {MIN_MASS} is needed: draws outside the bounds are redrawn); \
+                         widen the bounds or move the centre"
+                    ))
+                } else {
+                    Ok(())
+                }
+            }
+        }
+    }
+
+    /// The probability of [lo, hi] under the untruncated distribution.
+    fn mass_inside(&self) -> f64 {
+        let (lo, hi) = self.bounds();
+        let between = |a: f64, b: f64| standard_normal_cdf(b) - standard_normal_cdf(a);
+        match *self {
+            Self::Uniform { .. } => 1.0,
+            Self::Normal { mean, sd, .. } => between((lo - mean) / sd, (hi - mean) / sd),
+            Self::LogNormal { mu, sigma, .. } => {
+                between((lo.ln() - mu) / sigma, (hi.ln() - mu) / sigma)
             }
         }
     }
@@ -94,6 +118,27 @@ impl Distribution {
                 (mu + sigma * r.sample::<f64, _>(StandardNormal)).exp()
             }),
         }
+    }
+}
+
+/// The least probability a truncated distribution's bounds must hold: with 1000 redraws, a
+/// draw is clamped with probability below 0.99¹⁰⁰⁰ ≈ 4e-5.
+const MIN_MASS: f64 = 0.01;
+
+/// Φ(x), the standard normal CDF, from erfc by Abramowitz & Stegun 7.1.26 (absolute error
+/// below 1.5e-7: enough to compare with [`MIN_MASS`]).
+fn standard_normal_cdf(x: f64) -> f64 {
+    let z = x / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * z.abs());
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let erfc_abs = poly * (-z * z).exp();
+    if z >= 0.0 {
+        1.0 - 0.5 * erfc_abs
+    } else {
+        0.5 * erfc_abs
     }
 }
 
@@ -478,5 +523,64 @@ impl SweepSpec {
         draw(&u.thruster_lag, 1);
         draw(&u.input_delay, 1);
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_normal_cdf_matches_the_tables() {
+        // Textbook values of Φ (Abramowitz & Stegun, table 26.1).
+        for (x, phi) in [
+            (0.0, 0.5),
+            (1.0, 0.841_344_746),
+            (1.96, 0.975_002_105),
+            (-3.0, 0.001_349_898),
+            (-1.5, 0.066_807_201),
+            (2.5, 0.993_790_335),
+        ] {
+            let got = standard_normal_cdf(x);
+            assert!((got - phi).abs() < 2e-7, "Φ({x}) = {got}, table {phi}");
+        }
+        assert_eq!(standard_normal_cdf(-40.0), 0.0);
+        assert_eq!(standard_normal_cdf(40.0), 1.0);
+    }
+
+    #[test]
+    fn the_mass_inside_the_bounds_is_that_of_the_untruncated_law() {
+        let n = Distribution::Normal {
+            mean: 1.0,
+            sd: 0.5,
+            lo: 0.5,
+            hi: 1.5,
+        };
+        assert!((n.mass_inside() - 0.682_689_49).abs() < 1e-6);
+        // exp(N(0, 1)) inside [e⁻², e²]: the ±2σ share.
+        let l = Distribution::LogNormal {
+            mu: 0.0,
+            sigma: 1.0,
+            lo: (-2.0f64).exp(),
+            hi: 2.0f64.exp(),
+        };
+        assert!((l.mass_inside() - 0.954_499_74).abs() < 1e-6);
+        // The shipped sweep's own laws pass.
+        for d in [
+            Distribution::Normal {
+                mean: 1.0,
+                sd: 0.03,
+                lo: 0.9,
+                hi: 1.1,
+            },
+            Distribution::LogNormal {
+                mu: 0.0,
+                sigma: 0.35,
+                lo: 0.5,
+                hi: 2.0,
+            },
+        ] {
+            assert!(d.check().is_ok(), "{d:?}");
+        }
     }
 }

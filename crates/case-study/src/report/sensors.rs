@@ -299,8 +299,14 @@ fn cell(
         peak_tau_after_1s: all.iter().map(|f| f.peak).fold(0.0, f64::max),
         rms_tau_after_1s: median(all.iter().map(|f| f.rms).collect()),
         chatter: median(all.iter().map(|f| f.chatter).collect()),
-        outside_envelope: all.iter().map(|f| f.outside).fold(0.0, f64::max),
+        outside_envelope: largest_known(all.iter().map(|f| f.outside)),
     })
+}
+
+/// The largest of the values that are known; NaN when none is (a vehicle without thrusters has
+/// no envelope: `f64::max` from 0 would report that as 0 %).
+fn largest_known(values: impl Iterator<Item = f64>) -> f64 {
+    values.fold(f64::NAN, f64::max)
 }
 
 /// The station-keeping scenario: the paper's start pose held for `seconds` in the current
@@ -741,4 +747,32 @@ pub fn sensor_markdown(st: &SensorStudy) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_thrusters_the_envelope_column_is_unknown_not_zero() {
+        assert!(largest_known([f64::NAN, f64::NAN].into_iter()).is_nan());
+        assert!(largest_known(std::iter::empty()).is_nan());
+        assert_eq!(largest_known([f64::NAN, 0.25, 0.0].into_iter()), 0.25);
+        // A cell on a vehicle without thrusters (no envelope), run for real.
+        let scenario = Scenario::paper().expect("paper");
+        let row = cell(
+            &scenario,
+            "no thrusters".into(),
+            (1.0, FrontEnd::Raw, Robust::default(), "—"),
+            &|seed| Some(SensorSpec::typical(0.1, seed)),
+            None,
+            &[1],
+            None,
+        )
+        .expect("runs");
+        assert!(row.outside_envelope.is_nan(), "{}", row.outside_envelope);
+        let line = row_line(&row);
+        assert!(line.trim_end().ends_with("| — |"), "{line}");
+        assert!(!line.contains("0.0 %"), "{line}");
+    }
 }
