@@ -341,6 +341,16 @@ fn zero_runs_and_unvalidated_fields_are_refused_before_anything_is_written() {
     let e = sweep(&spec, 1, 0, None, &options(&d, 1, (0, 1))).expect_err("zero runs");
     assert!(e.to_string().contains("--runs must lie in 1"), "{e}");
     assert!(!d.exists(), "nothing may be created for a refused sweep");
+    // A worker pool that cannot start leaves no folder behind.
+    let e = sweep(&spec, 1, 4, None, &options(&d, 1 << 20, (0, 1))).expect_err("threads");
+    assert!(
+        matches!(&e, MonteCarloError::InvalidOptions(m) if m.contains("threads")),
+        "{e}"
+    );
+    assert!(
+        !d.exists(),
+        "a pool that cannot start leaves no output folder"
+    );
     for (text, field) in [
         ("(scenario: Paper, runs: 0, uncertainty: ())", "runs"),
         ("(scenario: Paper, chunk: 0, uncertainty: ())", "chunk"),
@@ -424,6 +434,33 @@ fn a_resume_after_an_input_was_edited_or_rows_were_lost_is_refused() {
         matches!(&e, MonteCarloError::ForeignSweep { what, .. } if what.contains("base.ron") && what.contains("edited")),
         "{e}"
     );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn a_merge_of_shards_run_on_different_versions_of_the_scenario_file_is_refused() {
+    let d = tmp("merge-edited");
+    std::fs::create_dir_all(&d).expect("dir");
+    let scenario = d.join("base.ron");
+    std::fs::write(&scenario, case_study::scenario::DEFAULT_SCENARIO).expect("write");
+    let mut spec = small_spec();
+    spec.scenario = case_study::montecarlo::BaseScenario::File("base.ron".into());
+    let (s0, s1) = (d.join("s0"), d.join("s1"));
+    sweep(&spec, 1, 4, Some(&d), &options(&s0, 1, (0, 2))).expect("shard 0");
+    // The scenario edited between the two shards' runs (a comment changes its hash).
+    std::fs::write(
+        &scenario,
+        format!("// edited\n{}", case_study::scenario::DEFAULT_SCENARIO),
+    )
+    .expect("edit");
+    sweep(&spec, 1, 4, Some(&d), &options(&s1, 1, (1, 2))).expect("shard 1");
+    let out = d.join("merged");
+    let e = merge(&[s0.clone(), s1.clone()], &out).expect_err("two versions");
+    assert!(
+        matches!(&e, MonteCarloError::ForeignSweep { what, .. } if what.contains("base.ron")),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written");
     std::fs::remove_dir_all(&d).ok();
 }
 

@@ -56,8 +56,16 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
     }
     let mut seen = vec![false; first.shards];
     for (d, m) in dirs.iter().zip(&manifests) {
-        if (m.spec.as_str(), m.runs, m.seed, m.shards)
-            != (first.spec.as_str(), first.runs, first.seed, first.shards)
+        // The inputs too: a scenario file edited between two shards' runs makes them samples of
+        // two different sweeps, even with the same spec text.
+        if (m.spec.as_str(), m.runs, m.seed, m.shards, &m.inputs)
+            != (
+                first.spec.as_str(),
+                first.runs,
+                first.seed,
+                first.shards,
+                &first.inputs,
+            )
         {
             let as_first = Manifest {
                 shard: first.shard,

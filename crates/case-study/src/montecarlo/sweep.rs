@@ -102,7 +102,7 @@ pub(crate) struct Checkpoint {
 /// How a sweep runs (not part of its result).
 #[derive(Clone, Debug)]
 pub struct SweepOptions {
-    /// Worker threads (0: rayon's default).
+    /// Worker threads (0: rayon's default; at most [`MAX_THREADS`]).
     pub threads: usize,
     /// Shard K of N.
     pub shard: (usize, usize),
@@ -227,6 +227,9 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
     Ok(base)
 }
 
+/// The most worker threads a sweep starts.
+pub const MAX_THREADS: usize = 1024;
+
 /// Runs (or resumes) the sweep, or one shard of it, into `options.out`, and — when the shard is
 /// complete and it is the only shard — writes the summary and the figures.
 ///
@@ -263,6 +266,17 @@ pub fn sweep(
             "the base scenario has {steps} periods; the sweep's ‖η̃‖(t) envelope supports at most {MAX_ENVELOPE_STEPS}"
         )));
     }
+    // The worker pool before the folder: a pool that cannot start leaves nothing behind.
+    if options.threads > MAX_THREADS {
+        return Err(MonteCarloError::InvalidOptions(format!(
+            "threads: {} is more than {MAX_THREADS}",
+            options.threads
+        )));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads)
+        .build()
+        .map_err(|e| MonteCarloError::InvalidOptions(format!("thread pool: {e}")))?;
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
     let _lock = lock_folder(out)?;
@@ -340,10 +354,6 @@ pub fn sweep(
     write_file(&csv_path, &csv_text(&kept)?)?;
     let resumed = checkpoint.rows.min(indices.len());
     let todo = &indices[resumed..];
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.threads)
-        .build()
-        .map_err(|e| MonteCarloError::InvalidOptions(format!("thread pool: {e}")))?;
     let bar = if options.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let b = indicatif::ProgressBar::new(indices.len() as u64);
         if let Ok(style) = indicatif::ProgressStyle::with_template(
