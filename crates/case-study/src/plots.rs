@@ -602,6 +602,21 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
             .map(|r| (r.t, r.eta_err))
             .collect::<Vec<_>>()
     };
+    // τ₂ off (the robust preset): no branch to draw, so no (empty) figure — and none left over
+    // from an earlier run in the same folder.
+    if records
+        .iter()
+        .all(|r| matches!(r.branch, None | Some(Branch::Off)))
+    {
+        for ext in ["svg", "png"] {
+            let stale = dir.join(format!("branches.{ext}"));
+            if stale.exists() {
+                std::fs::remove_file(&stale)
+                    .map_err(|e| format!("cannot remove {}: {e}", stale.display()))?;
+            }
+        }
+        return Ok(());
+    }
     save(
         dir,
         "branches",

@@ -48,6 +48,35 @@ fn exe() -> Command {
 }
 
 #[test]
+fn without_tau2_there_is_no_empty_branch_figure() {
+    // The field scenario's robust preset has τ₂ off: no sample has a branch. Its folder first
+    // holds a paper run's branches figure, which must not survive as a stale file.
+    let dir = std::env::temp_dir().join(format!("cs-no-tau2-{}", std::process::id()));
+    let run = |scenario: Option<&str>| {
+        let mut c = exe();
+        c.args(["--no-studies", "--out"]).arg(&dir);
+        if let Some(s) = scenario {
+            c.args(["--scenario", s]);
+        }
+        let out = c.output().expect("runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(None);
+    assert!(dir.join("branches.png").exists());
+    let field = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field.ron");
+    run(Some(field));
+    assert!(dir.join("errors.png").exists());
+    for f in ["branches.png", "branches.svg"] {
+        assert!(!dir.join(f).exists(), "{f} drawn or left over without τ₂");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn the_command_line_writes_every_output_and_refuses_bad_scenarios() {
     let dir = std::env::temp_dir().join(format!("cs-cli-{}", std::process::id()));
     let out = exe()
