@@ -170,7 +170,7 @@ pub fn spectral_radius(law: &LinearLaw, delay: f64, mu: f64) -> f64 {
     closed_loop(law, delay, mu)
         .complex_eigenvalues()
         .iter()
-        .fold(0.0f64, |r, e| r.max(e.norm()))
+        .fold(0.0f64, |r, e| r.max(nalgebra::ComplexField::modulus(*e)))
 }
 
 fn stable(law: &LinearLaw, delay: f64, mu: f64) -> bool {
