@@ -24,9 +24,13 @@ pub type Thrusts = SVector<f64, MAX_THRUSTERS>;
 /// ```ron
 /// (position: (0.140, 0.092, 0.0), direction: (-0.707, 0.707, 0.0), model: T200(volts: 16.0))
 /// ```
+///
+/// `#[non_exhaustive]`: fields may be added (as `lag` and `deadband` were); build one with
+/// [`ThrusterSpec::new`] and the `with_…` methods, or read it from a file.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+#[non_exhaustive]
 pub struct ThrusterSpec {
     /// r: where the thrust acts, body frame (m).
     pub position: [f64; 3],
@@ -41,6 +45,30 @@ pub struct ThrusterSpec {
     /// Commands with |f| below this (N) produce no thrust (an ESC deadband); 0 = none.
     #[cfg_attr(feature = "serde", serde(default))]
     pub deadband: f64,
+}
+
+impl ThrusterSpec {
+    /// A thruster at `position` pushing along `direction` (body frame) with the limits of
+    /// `model`; no lag, no deadband. Checked when a layout is built ([`ThrusterLayout::new`]).
+    pub fn new(position: [f64; 3], direction: [f64; 3], model: ThrustModel) -> Self {
+        Self {
+            position,
+            direction,
+            model,
+            lag: 0.0,
+            deadband: 0.0,
+        }
+    }
+
+    /// The same with a first-order lag time constant (s).
+    pub fn with_lag(self, lag: f64) -> Self {
+        Self { lag, ..self }
+    }
+
+    /// The same with an ESC deadband (N).
+    pub fn with_deadband(self, deadband: f64) -> Self {
+        Self { deadband, ..self }
+    }
 }
 
 /// Why a thruster specification was refused: the field (e.g. `thrusters[3].direction`) and the

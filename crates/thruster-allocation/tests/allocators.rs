@@ -218,13 +218,21 @@ proptest! {
 }
 
 fn spec(position: [f64; 3], direction: [f64; 3], model: ThrustModel) -> ThrusterSpec {
-    ThrusterSpec {
-        position,
-        direction,
-        model,
-        lag: 0.0,
-        deadband: 0.0,
-    }
+    ThrusterSpec::new(position, direction, model)
+}
+
+#[test]
+fn a_spec_built_by_its_constructor_has_what_it_was_given() {
+    let t200 = ThrustModel::T200 { volts: 16.0 };
+    let s = ThrusterSpec::new([0.1, 0.2, 0.3], [0.0, 0.0, 1.0], t200)
+        .with_lag(0.05)
+        .with_deadband(0.3);
+    assert_eq!(
+        (s.position, s.direction, s.model, s.lag, s.deadband),
+        ([0.1, 0.2, 0.3], [0.0, 0.0, 1.0], t200, 0.05, 0.3)
+    );
+    let plain = ThrusterSpec::new([0.0; 3], [1.0, 0.0, 0.0], t200);
+    assert_eq!((plain.lag, plain.deadband), (0.0, 0.0));
 }
 
 #[test]

@@ -75,9 +75,13 @@ impl QuadraticDampingSpec {
 /// The published parameters of a vehicle, as written in a vehicle file (see the module docs for
 /// the format and conventions). Fields are public so that a study can perturb them (e.g. a Monte
 /// Carlo sweep); [`crate::Vehicle::from_params`] validates them again.
+///
+/// `#[non_exhaustive]`: fields may be added (as `thrusters` was), so build one from a file, a
+/// preset, or [`VehicleParams::new`] and the `with_…` methods, then change fields as needed.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+#[non_exhaustive]
 pub struct VehicleParams {
     /// A short human-readable name.
     pub name: String,
@@ -244,6 +248,55 @@ const DAMPING_HINT: &str = "damping coefficients are magnitudes: the drag force 
 const ADDED_MASS_HINT: &str = "added-mass coefficients are magnitudes: M = M_RB + M_A";
 
 impl VehicleParams {
+    /// The parameters from their parts (SNAME notation, magnitudes as in a vehicle file): the
+    /// centres of gravity and buoyancy at the origin, no source or conversions recorded, ideal
+    /// 6-DOF actuation (no thrusters). Not validated here: [`crate::Vehicle::from_params`] does.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: impl Into<String>,
+        mass: f64,
+        inertia_cg: Matrix3Spec,
+        added_mass: Matrix6Spec,
+        linear_damping: Matrix6Spec,
+        quadratic_damping: QuadraticDampingSpec,
+        weight: f64,
+        buoyancy: f64,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            source: String::new(),
+            conversions: Vec::new(),
+            mass,
+            inertia_cg,
+            r_g: [0.0; 3],
+            added_mass,
+            linear_damping,
+            quadratic_damping,
+            weight,
+            buoyancy,
+            r_b: [0.0; 3],
+            thrusters: Vec::new(),
+        }
+    }
+
+    /// The same with the centres of gravity r_g and buoyancy r_b (body FRD, m).
+    pub fn with_centres(self, r_g: [f64; 3], r_b: [f64; 3]) -> Self {
+        Self { r_g, r_b, ..self }
+    }
+
+    /// The same with the citation of the numbers.
+    pub fn with_source(self, source: impl Into<String>) -> Self {
+        Self {
+            source: source.into(),
+            ..self
+        }
+    }
+
+    /// The same with thrusters.
+    pub fn with_thrusters(self, thrusters: Vec<thruster_allocation::ThrusterSpec>) -> Self {
+        Self { thrusters, ..self }
+    }
+
     /// Parses a vehicle file's text. `origin` names it in error messages (usually the path).
     ///
     /// # Errors

@@ -406,3 +406,43 @@ fn cases_zero_direction() -> String {
         "(position: (0.0, 1.0, 0.0), direction: (0.0, 0.0, 0.0), model: T200(volts: 12.0))",
     )))
 }
+
+/// `VehicleParams` is `#[non_exhaustive]`: outside the crate it is built by its constructor. The
+/// shipped BlueROV2 Heavy rebuilt from its parts is the file's vehicle, field for field.
+#[test]
+fn a_vehicle_built_from_its_parts_is_the_file_vehicle() {
+    let file = vehicle_dynamics::Vehicle::bluerov2_heavy();
+    let p = file.params().clone();
+    let mut rebuilt = vehicle_dynamics::VehicleParams::new(
+        p.name.clone(),
+        p.mass,
+        p.inertia_cg.clone(),
+        p.added_mass.clone(),
+        p.linear_damping.clone(),
+        p.quadratic_damping.clone(),
+        p.weight,
+        p.buoyancy,
+    )
+    .with_centres(p.r_g, p.r_b)
+    .with_source(p.source.clone())
+    .with_thrusters(p.thrusters.clone());
+    rebuilt.conversions = p.conversions.clone();
+    assert_eq!(rebuilt, p);
+    let v = vehicle_dynamics::Vehicle::from_params(rebuilt).expect("valid");
+    use vehicle_dynamics::VehicleModel;
+    assert_eq!(v.mass_matrix(), file.mass_matrix());
+    // The defaults of the constructor: centres at the origin, no thrusters.
+    let bare = vehicle_dynamics::VehicleParams::new(
+        "bare",
+        p.mass,
+        p.inertia_cg.clone(),
+        p.added_mass.clone(),
+        p.linear_damping.clone(),
+        p.quadratic_damping.clone(),
+        p.weight,
+        p.buoyancy,
+    );
+    assert_eq!((bare.r_g, bare.r_b), ([0.0; 3], [0.0; 3]));
+    assert!(bare.thrusters.is_empty() && bare.source.is_empty());
+    vehicle_dynamics::Vehicle::from_params(bare).expect("a vehicle without thrusters is valid");
+}
