@@ -547,8 +547,12 @@ fn controller_or_preset<'de, D: serde::Deserializer<'de>>(
 }
 
 /// A scenario file.
+///
+/// `#[non_exhaustive]` (fields are added, as `timing` was): start from a file or
+/// [`Scenario::paper`]'s spec and change fields.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct ScenarioSpec {
     /// A title.
     pub name: String,

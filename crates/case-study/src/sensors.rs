@@ -18,8 +18,12 @@ use sg_adaptive::estimation::Reading;
 use vehicle_dynamics::{Eta, Nu, State, Vector6};
 
 /// The sensors of a scenario (12 channels: η = x, y, z, φ, θ, ψ, then ν = u, v, w, p, q, r).
+///
+/// `#[non_exhaustive]` (fields are added, as the latencies and phases were): start from
+/// [`SensorSpec::typical`], [`SensorSpec::realistic`] or a file and change fields.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct SensorSpec {
     /// White-noise σ of each η channel (m, rad).
     pub eta_sigma: [f64; 6],
