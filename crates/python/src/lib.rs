@@ -81,6 +81,35 @@ fn describe(obj: &Bound<'_, PyAny>) -> String {
     }
 }
 
+/// The error for a NumPy array that is not what was asked for: a wrong dtype (anything but
+/// float64) is a `TypeError`, a float64 array of the wrong shape a `ValueError`, whatever the
+/// dtype's kind (float32 and int64 alike are `TypeError`s).
+fn array_error(obj: &Bound<'_, PyAny>, message: String) -> PyErr {
+    let float64 = obj
+        .getattr("dtype")
+        .and_then(|d| d.getattr("name"))
+        .and_then(|n| n.extract::<String>())
+        .is_ok_and(|n| n == "float64");
+    if float64 {
+        PyValueError::new_err(message)
+    } else {
+        PyTypeError::new_err(message)
+    }
+}
+
+/// [`vec6`] with every component finite: the model's functions return NaN matrices for a NaN
+/// input, which is never what a caller meant.
+fn finite_vec6(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vector6> {
+    let v = vec6(name, obj)?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name}[{i}] must be finite, got {}",
+            v[i]
+        )));
+    }
+    Ok(v)
+}
+
 /// A vector of six floats: a float64 array of shape (6,) (any strides) or a sequence of six
 /// numbers.
 fn vec6(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vector6> {
@@ -96,20 +125,13 @@ fn vec6(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vector6> {
     }
     if obj.hasattr("dtype")? {
         // A NumPy array, but not a one-dimensional float64 one.
-        let float = obj
-            .getattr("dtype")?
-            .getattr("kind")?
-            .extract::<String>()
-            .is_ok_and(|k| k == "f");
-        let message = format!(
-            "{name} must be a float64 array of shape (6,), got {}",
-            describe(obj)
-        );
-        return Err(if float {
-            PyValueError::new_err(message)
-        } else {
-            PyTypeError::new_err(message)
-        });
+        return Err(array_error(
+            obj,
+            format!(
+                "{name} must be a float64 array of shape (6,), got {}",
+                describe(obj)
+            ),
+        ));
     }
     match obj.extract::<Vec<f64>>() {
         Ok(v) if v.len() == 6 => Ok(Vector6::from_column_slice(&v)),
@@ -137,10 +159,13 @@ fn mat6(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Matrix6> {
         return Ok(Matrix6::from_fn(|i, j| view[[i, j]]));
     }
     if obj.hasattr("dtype")? {
-        return Err(PyTypeError::new_err(format!(
-            "{name} must be a float64 array of shape (6, 6), got {}",
-            describe(obj)
-        )));
+        return Err(array_error(
+            obj,
+            format!(
+                "{name} must be a float64 array of shape (6, 6), got {}",
+                describe(obj)
+            ),
+        ));
     }
     let rows: Vec<Vec<f64>> = obj.extract().map_err(|_| {
         PyTypeError::new_err(format!(
@@ -247,7 +272,7 @@ impl Vehicle {
         py: Python<'py>,
         nu: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let nu = Nu::from_vector(vec6("nu", nu)?);
+        let nu = Nu::from_vector(finite_vec6("nu", nu)?);
         array66(py, &self.inner.coriolis(&nu))
     }
 
@@ -257,7 +282,7 @@ impl Vehicle {
         py: Python<'py>,
         nu: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let nu = Nu::from_vector(vec6("nu", nu)?);
+        let nu = Nu::from_vector(finite_vec6("nu", nu)?);
         array66(py, &self.inner.damping(&nu))
     }
 
@@ -267,7 +292,7 @@ impl Vehicle {
         py: Python<'py>,
         eta: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let eta = Eta::from_vector(vec6("eta", eta)?);
+        let eta = Eta::from_vector(finite_vec6("eta", eta)?);
         Ok(array6(py, &self.inner.restoring(&eta)))
     }
 
@@ -279,9 +304,9 @@ impl Vehicle {
         nu: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let eta = Eta::from_vector(vec6("eta", eta)?);
-        let nu = Nu::from_vector(vec6("nu", nu)?);
-        let tau = vec6("tau", tau)?;
+        let eta = Eta::from_vector(finite_vec6("eta", eta)?);
+        let nu = Nu::from_vector(finite_vec6("nu", nu)?);
+        let tau = finite_vec6("tau", tau)?;
         Ok(array6(py, &self.inner.acceleration(&eta, &nu, &tau)))
     }
 
@@ -293,7 +318,7 @@ impl Vehicle {
 /// J(η) (6×6), eq (2): η̇ = J(η)ν. Raises ValueError within reach of θ = ±90°.
 #[pyfunction]
 fn j_matrix<'py>(py: Python<'py>, eta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let eta = Eta::from_vector(vec6("eta", eta)?);
+    let eta = Eta::from_vector(finite_vec6("eta", eta)?);
     let j = vehicle_dynamics::kinematics::j_matrix(&eta)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     array66(py, &j)
@@ -512,8 +537,13 @@ fn records_dict<'py>(py: Python<'py>, run: &case_study::RunResult) -> PyResult<B
     out.set_item("Q", column(&|x| x.q))?;
     out.set_item("eta_err", column(&|x| x.eta_err))?;
     out.set_item("v_err", column(&|x| x.v_err))?;
+    // A NumPy array of str, like every other column (the docs say arrays).
     let branches: Vec<&str> = r.iter().map(|x| branch_name(x.branch)).collect();
-    out.set_item("branch", PyList::new(py, branches)?)?;
+    let numpy = py.import("numpy")?;
+    out.set_item(
+        "branch",
+        numpy.call_method1("array", (PyList::new(py, branches)?,))?,
+    )?;
     let (outcome, t, cause) = match &run.outcome {
         case_study::Outcome::Completed => ("completed", None, None),
         case_study::Outcome::Diverged { t, cause } => ("diverged", Some(*t), Some(cause.clone())),
@@ -812,7 +842,15 @@ fn montecarlo<'py>(
     Ok(result)
 }
 
-/// The Python module.
+/// digital_sg_adaptive — the digital speed-gradient adaptive controller (Jordán & Bustamante) for
+/// vehicles with uncertain dynamics, Fossen's 6-DOF vehicle models and the paper's case study,
+/// from Python. Nothing is re-implemented here: every call runs the Rust crates.
+///
+/// Vehicle: a shipped preset (`Vehicle.presets()`) or a vehicle file; M, C(ν), D(ν), g(η), ν̇.
+/// Controller: given M only (and a preset or a controller file); `step` gives τ.
+/// Scenario / run_scenario: a closed-loop run as NumPy arrays. Plant: the exact sampled plant.
+/// montecarlo: a parameter-uncertainty sweep. j_matrix: J(η).
+/// Errors are `Error` subclasses carrying the Rust messages.
 #[pymodule]
 fn digital_sg_adaptive(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();

@@ -59,7 +59,7 @@ def test_the_paper_case_equals_the_rust_binarys_samples_bit_for_bit(tmp_path, pa
         # The CSV writes the shortest round-trip decimal of every f64: parsing it back is exact.
         rust = np.array([float(r[name]) for r in rows])
         assert np.array_equal(rust, paper_records[name]), name
-    assert [r["branch"] for r in rows] == paper_records["branch"]
+    assert [r["branch"] for r in rows] == paper_records["branch"].tolist()
     assert paper_records["outcome"] == "completed" and paper_records["cause"] is None
 
 
@@ -197,6 +197,48 @@ def test_arrays_of_the_wrong_shape_or_dtype_are_refused_clearly():
         dsa.j_matrix([0.0, 0.0, 0.0])
     # Lists and non-contiguous float64 views are fine.
     assert c.step(list(np.zeros(6)), np.zeros(12)[::2], hold, hold).shape == (6,)
+    # A wrong dtype is a TypeError whatever its kind (float32 as int64); a wrong shape of
+    # float64 a ValueError.
+    with pytest.raises(TypeError, match=r"dtype float32"):
+        c.step(np.zeros(6), np.zeros(6, dtype=np.float32), hold, hold)
+    with pytest.raises(TypeError, match=r"mass must be a float64 array of shape \(6, 6\), got an array of dtype float32"):
+        dsa.Controller(np.eye(6, dtype=np.float32))
+    with pytest.raises(ValueError, match=r"mass must be a float64 array of shape \(6, 6\), got an array of dtype float64 and shape \(36,\)"):
+        dsa.Controller(np.zeros(36))
+
+
+def test_the_model_refuses_non_finite_inputs_instead_of_returning_nan():
+    v = dsa.Vehicle.preset("bluerov2_heavy")
+    nan = [0.0, float("nan"), 0.0, 0.0, 0.0, 0.0]
+    for call in (
+        lambda: v.coriolis(nan),
+        lambda: v.damping(nan),
+        lambda: v.restoring(nan),
+        lambda: v.acceleration(np.zeros(6), nan, np.zeros(6)),
+        lambda: v.acceleration(np.zeros(6), np.zeros(6), [0, 0, 0, 0, 0, float("inf")]),
+        lambda: dsa.j_matrix(nan),
+    ):
+        with pytest.raises(ValueError, match=r"\[\d\] must be finite, got (nan|NaN|inf)"):
+            call()
+    # Finite inputs still work.
+    assert np.isfinite(v.coriolis(np.ones(6))).all()
+
+
+def test_short_preset_names_docs_and_array_columns():
+    # The Rust constructors' names: bluerov2_heavy is the von Benzon 2022 set, rexrov Berg 2012.
+    short = dsa.Vehicle.preset("bluerov2_heavy")
+    full = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
+    assert short.name == full.name
+    assert np.array_equal(short.mass_matrix(), full.mass_matrix())
+    assert dsa.Vehicle.preset("rexrov").name == dsa.Vehicle.preset("rexrov_berg2012").name
+    with pytest.raises(dsa.VehicleError, match="bluerov2_heavy"):
+        dsa.Vehicle.preset("bluerov3")
+    # help(dsa) says what the module is.
+    assert "speed-gradient" in dsa.__doc__ and "Controller" in dsa.__doc__
+    # Every column of a run is a NumPy array, the branch names included.
+    r = dsa.run_scenario()
+    assert isinstance(r["branch"], np.ndarray) and r["branch"].shape == r["t"].shape
+    assert set(r["branch"].tolist()) <= {"optimal", "suboptimal", "off", ""}
 
 
 # --- long runs -----------------------------------------------------------------------------------

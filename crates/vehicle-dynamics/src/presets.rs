@@ -62,7 +62,15 @@ impl Preset {
         }
     }
 
-    /// The preset whose [`file_name`](Self::file_name) is `name`, with or without `.ron`.
+    /// The short names, as the constructors call them: `bluerov2_heavy` is
+    /// [`Vehicle::bluerov2_heavy`] (von Benzon 2022), `rexrov` is [`Vehicle::rexrov`].
+    pub const ALIASES: [(&'static str, Self); 2] = [
+        ("bluerov2_heavy", Self::BlueRov2HeavyVonBenzon2022),
+        ("rexrov", Self::RexRovBerg2012),
+    ];
+
+    /// The preset whose [`file_name`](Self::file_name) is `name`, with or without `.ron`, or
+    /// one of the [`ALIASES`](Self::ALIASES).
     ///
     /// # Errors
     /// [`VehicleError::UnknownPreset`] listing the presets there are.
@@ -71,9 +79,19 @@ impl Preset {
         Self::ALL
             .into_iter()
             .find(|p| p.file_name().strip_suffix(".ron") == Some(stem))
+            .or_else(|| {
+                Self::ALIASES
+                    .iter()
+                    .find(|(alias, _)| *alias == stem)
+                    .map(|(_, p)| *p)
+            })
             .ok_or_else(|| VehicleError::UnknownPreset {
                 name: name.to_owned(),
-                known: Self::ALL.map(Self::file_name).join(", "),
+                known: format!(
+                    "{} (or {})",
+                    Self::ALL.map(Self::file_name).join(", "),
+                    Self::ALIASES.map(|(a, _)| a).join(", ")
+                ),
             })
     }
 

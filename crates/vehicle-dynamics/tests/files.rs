@@ -76,6 +76,17 @@ fn every_file_in_vehicles_is_a_preset_with_the_same_parameters() {
         msg.contains("`bluerov3`") && msg.contains("bluerov2_heavy_wu2018.ron"),
         "{msg}"
     );
+    // The short names the constructors use are names too, and the message lists them.
+    assert!(
+        msg.contains("bluerov2_heavy,") || msg.contains("or bluerov2_heavy"),
+        "{msg}"
+    );
+    let short = Preset::from_name("bluerov2_heavy")
+        .expect("alias")
+        .vehicle();
+    assert_eq!(short.params(), Vehicle::bluerov2_heavy().params());
+    let rex = Preset::from_name("rexrov.ron").expect("alias").vehicle();
+    assert_eq!(rex.params(), Vehicle::rexrov().params());
 }
 
 #[test]
