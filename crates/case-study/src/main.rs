@@ -122,10 +122,15 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     {
         say!("  τ₂ off; peak ‖τ‖ {:.1}", summary.peak_tau);
     } else {
+        // Counts beside the shares: 5 suboptimal steps of 2041 would round to "1.00".
+        let (t, st) = (&summary.branches_transient, &summary.branches_steady);
         say!(
-            "  optimal τ₂ share: transient {:.2}, steady {:.2}; peak ‖τ‖ {:.1}",
-            summary.branches_transient.optimal_fraction,
-            summary.branches_steady.optimal_fraction,
+            "  optimal τ₂: transient {}/{} periods, steady {}/{} ({} suboptimal); peak ‖τ‖ {:.1}",
+            t.optimal,
+            t.optimal + t.suboptimal,
+            st.optimal,
+            st.optimal + st.suboptimal,
+            t.suboptimal + st.suboptimal,
             summary.peak_tau
         );
     }

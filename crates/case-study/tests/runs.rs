@@ -64,11 +64,28 @@ fn without_tau2_there_is_no_empty_branch_figure() {
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
+        String::from_utf8_lossy(&out.stdout).into_owned()
     };
-    run(None);
+    let paper = run(None);
     assert!(dir.join("branches.png").exists());
+    // The few suboptimal steps are counted, not rounded away ("1.00").
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("json"))
+            .expect("valid");
+    let suboptimal = summary["branches_transient"]["suboptimal"]
+        .as_u64()
+        .expect("count")
+        + summary["branches_steady"]["suboptimal"]
+            .as_u64()
+            .expect("count");
+    assert!(suboptimal > 0, "the paper run has suboptimal steps");
+    assert!(
+        paper.contains(&format!("({suboptimal} suboptimal)")),
+        "{paper}"
+    );
     let field = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field.ron");
-    run(Some(field));
+    let field_out = run(Some(field));
+    assert!(field_out.contains("τ₂ off"), "{field_out}");
     assert!(dir.join("errors.png").exists());
     for f in ["branches.png", "branches.svg"] {
         assert!(!dir.join(f).exists(), "{f} drawn or left over without τ₂");
