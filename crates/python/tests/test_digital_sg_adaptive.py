@@ -2,7 +2,8 @@
 clear refusals of wrong arrays, the GIL released during long runs.
 
 The Rust executables (`case-study`, `montecarlo`) are the independent side of the comparisons:
-they are found in $DSA_BIN_DIR (CI sets it) or in the workspace's target/release. A missing
+they are found in $DSA_BIN_DIR (CI sets it), in $CARGO_TARGET_DIR/release, or in the workspace's
+target/release. A missing
 executable fails the test; nothing here skips.
 """
 
@@ -22,7 +23,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 
 
 def executable(name):
-    folder = pathlib.Path(os.environ.get("DSA_BIN_DIR", ROOT / "target" / "release"))
+    # $DSA_BIN_DIR, else the release folder of $CARGO_TARGET_DIR, else the workspace's target/.
+    default = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
+    folder = pathlib.Path(os.environ.get("DSA_BIN_DIR", default))
     path = folder / name
     assert path.is_file(), (
         f"the Rust executable {path} is missing: build it with "
