@@ -339,3 +339,26 @@ def test_presets_margins_and_the_declared_delay():
         dsa.Controller(m, preset="fast")
     with pytest.raises(dsa.ConfigError, match="not both"):
         dsa.Controller(m, config="x.ron", preset="paper")
+
+
+def test_the_installed_extension_is_stripped():
+    # Built with the workspace's release profile (line tables kept for Rust backtraces) the
+    # extension is 40 MB; stripped (pyproject's `strip = true`) under 10 MB.
+    ext = pathlib.Path(dsa.__file__).parent
+    (so,) = [p for p in ext.iterdir() if p.suffix in (".so", ".pyd")]
+    assert so.stat().st_size < 10_000_000, f"{so}: {so.stat().st_size} bytes: debug information kept?"
+    # No DWARF section left: the ELF section headers name none (.debug_*).
+    data = so.read_bytes()
+    if data[:4] == b"\x7fELF" and data[4] == 2:  # 64-bit ELF (Linux)
+        import struct
+
+        shoff = struct.unpack_from("<Q", data, 0x28)[0]
+        shentsize, shnum, shstrndx = struct.unpack_from("<HHH", data, 0x3A)
+        strtab_off = struct.unpack_from("<Q", data, shoff + shstrndx * shentsize + 0x18)[0]
+        names = []
+        for i in range(shnum):
+            name_off = struct.unpack_from("<I", data, shoff + i * shentsize)[0]
+            end = data.index(b"\0", strtab_off + name_off)
+            names.append(data[strtab_off + name_off : end].decode())
+        assert ".text" in names, names
+        assert not [n for n in names if n.startswith(".debug")], names
