@@ -449,6 +449,19 @@ fn series(name: &str, records: &[Record], color: RGBColor, f: impl Fn(&Record) -
     }
 }
 
+/// A zero-order-hold signal as stairs: each value from its sample to the next sample.
+fn stairs(records: &[Record], f: impl Fn(&Record) -> f64) -> Vec<(f64, f64)> {
+    let mut points = Vec::with_capacity(2 * records.len());
+    for (k, r) in records.iter().enumerate() {
+        let v = f(r);
+        points.push((r.t, v));
+        if let Some(next) = records.get(k + 1) {
+            points.push((next.t, v));
+        }
+    }
+    points
+}
+
 fn panel(title: &str, y: &str, series: Vec<Series>, log_y: bool) -> Panel {
     Panel {
         title: title.to_owned(),
@@ -470,16 +483,9 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
         title: name.to_owned(),
         x_label: xl.to_owned(),
         y_label: yl.to_owned(),
+        // The vehicle first, the (thinner) reference over it: both stay visible where they
+        // coincide.
         series: vec![
-            Series {
-                name: "reference".into(),
-                points: records
-                    .iter()
-                    .map(|r| (r.eta_r[i], sign * r.eta_r[j]))
-                    .collect(),
-                color: REFERENCE,
-                markers: false,
-            },
             Series {
                 name: "vehicle".into(),
                 points: records
@@ -487,6 +493,15 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
                     .map(|r| (r.eta[i], sign * r.eta[j]))
                     .collect(),
                 color: COLORS[0],
+                markers: false,
+            },
+            Series {
+                name: "reference".into(),
+                points: records
+                    .iter()
+                    .map(|r| (r.eta_r[i], sign * r.eta_r[j]))
+                    .collect(),
+                color: REFERENCE,
                 markers: false,
             },
         ],
@@ -523,9 +538,10 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
                     panel(
                         names[i],
                         names[i],
+                        // The reference (1 px, black) over the 2 px response.
                         vec![
-                            series(&format!("{what}_r"), records, REFERENCE, |r| f(r, i).1),
                             series(what, records, COLORS[i], |r| f(r, i).0),
+                            series(&format!("{what}_r"), records, REFERENCE, |r| f(r, i).1),
                         ],
                         false,
                     )
@@ -557,22 +573,40 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
         "errors",
         &Figure {
             title: format!("{title}: path errors"),
-            grid: (2, 1),
+            grid: (3, 1),
+            // Position and attitude apart (metres and radians do not add); ṽ is the paper's
+            // 6-vector of (14), whose norm mixes m/s and rad/s, and is labelled so.
             panels: vec![
                 panel(
-                    "‖η̃‖",
-                    "‖η̃‖",
-                    vec![series("‖η̃‖", records, COLORS[0], |r| r.eta_err)],
+                    "position error ‖(η − η_r)₁…₃‖",
+                    "position error (m)",
+                    vec![series("position", records, COLORS[0], |r| {
+                        (0..3)
+                            .map(|i| (r.eta[i] - r.eta_r[i]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    })],
                     true,
                 ),
                 panel(
-                    "‖ṽ‖",
-                    "‖ṽ‖",
+                    "attitude error ‖(η − η_r)₄…₆‖",
+                    "attitude error (rad)",
+                    vec![series("attitude", records, COLORS[3], |r| {
+                        (3..6)
+                            .map(|i| (r.eta[i] - r.eta_r[i]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    })],
+                    true,
+                ),
+                panel(
+                    "‖ṽ‖ of (14)",
+                    "‖ṽ‖ (m/s and rad/s together)",
                     vec![series("‖ṽ‖", records, COLORS[1], |r| r.v_err)],
                     true,
                 ),
             ],
-            size: (1300, 800),
+            size: (1300, 1100),
         },
     )?;
     let tau_names = ["X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)"];
@@ -584,10 +618,16 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
             grid: (3, 2),
             panels: (0..6)
                 .map(|i| {
+                    // τ as applied: held over each period (zero-order hold), so stairs.
                     panel(
                         tau_names[i],
                         tau_names[i],
-                        vec![series("τ", records, COLORS[i], |r| r.tau[i])],
+                        vec![Series {
+                            name: "τ".into(),
+                            points: stairs(records, |r| r.tau[i]),
+                            color: COLORS[i],
+                            markers: false,
+                        }],
                         false,
                     )
                 })
@@ -745,7 +785,8 @@ pub fn thruster_figures(
 
 /// The polylines of an SVG written by plotters: stroke colour and points (pixels).
 /// An RGB colour as the SVG writes it.
-type Rgb = (u8, u8, u8);
+/// An RGB colour as the SVG writes it.
+pub type Rgb = (u8, u8, u8);
 
 /// The value of the attribute `name` in an SVG element's text.
 fn svg_attr<'a>(element: &'a str, name: &str) -> Option<&'a str> {
@@ -763,7 +804,9 @@ fn hex_rgb(colour: &str) -> Rgb {
     (byte(0), byte(1), byte(2))
 }
 
-fn polylines(svg: &str) -> Vec<(Rgb, Vec<(f64, f64)>)> {
+/// The polylines of an SVG written by plotters, in document (drawing) order: stroke colour and
+/// points (pixels).
+pub fn polylines(svg: &str) -> Vec<(Rgb, Vec<(f64, f64)>)> {
     let mut out = Vec::new();
     for element in svg.split("<polyline").skip(1) {
         let (Some(stroke), Some(points)) =

@@ -373,3 +373,68 @@ fn the_fidelity_oracle_catches_a_blank_stretch_and_a_stray_stroke() {
     }
     assert!(audit(&text, &stray).1 > 0.01);
 }
+
+/// What the case study's figures show, read back from the SVGs: τ as the stairs of the
+/// zero-order hold actually applied, the reference drawn over the response (visible where they
+/// coincide), position and attitude errors apart, each axis with its unit.
+#[test]
+fn the_case_study_figures_show_stairs_the_reference_and_units() {
+    let scenario = case_study::Scenario::paper().expect("valid");
+    let run = case_study::run_scenario(&scenario, case_study::RunOptions::default()).expect("runs");
+    let dir = std::env::temp_dir().join(format!("figures-content-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    case_study::plots::run_figures(&dir, &run.records, "case study").expect("figures");
+    let svg = |name: &str| std::fs::read_to_string(dir.join(name)).expect(name);
+    let long = |text: &str| -> Vec<(case_study::plots::Rgb, Vec<(f64, f64)>)> {
+        case_study::plots::polylines(text)
+            .into_iter()
+            .filter(|(_, p)| p.len() > 50)
+            .collect()
+    };
+    // τ: six data lines, each only horizontal and vertical segments, both kinds present.
+    let tau = long(&svg("tau.svg"));
+    assert_eq!(tau.len(), 6, "{} τ lines", tau.len());
+    for (colour, pts) in &tau {
+        let (mut flat, mut steep) = (0, 0);
+        for w in pts.windows(2) {
+            let (dx, dy) = ((w[1].0 - w[0].0).abs(), (w[1].1 - w[0].1).abs());
+            assert!(dx < 1e-9 || dy < 1e-9, "{colour:?}: a sloped segment {w:?}");
+            if dy < 1e-9 && dx > 0.0 {
+                flat += 1;
+            } else if dx < 1e-9 && dy > 0.0 {
+                steep += 1;
+            }
+        }
+        assert!(
+            flat > 100 && steep > 10,
+            "{colour:?}: {flat} holds, {steep} jumps"
+        );
+    }
+    // Figs 2–4: in every panel the black reference is drawn after (over) the response.
+    for name in ["fig2_path.svg", "fig3_eta.svg", "fig4_nu.svg"] {
+        let lines = long(&svg(name));
+        let black = lines.iter().filter(|(c, _)| *c == (0, 0, 0)).count();
+        assert!(black >= 3, "{name}: {black} reference lines");
+        for (k, (c, _)) in lines.iter().enumerate() {
+            if *c == (0, 0, 0) {
+                assert!(
+                    k > 0 && lines[k - 1].0 != (0, 0, 0),
+                    "{name}: reference line {k} not drawn over a response"
+                );
+            }
+        }
+    }
+    // Errors: position and attitude in their own panels, with units.
+    let errors = svg("errors.svg");
+    for label in [
+        "position error (m)",
+        "attitude error (rad)",
+        "‖ṽ‖ (m/s and rad/s together)",
+    ] {
+        assert!(
+            errors.contains(label),
+            "errors.svg lacks the axis label {label:?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
