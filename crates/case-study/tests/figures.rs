@@ -274,8 +274,8 @@ fn cell(h: f64, order: usize, diverged: bool) -> GridCell {
     }
 }
 
-/// An order whose every cell diverged gets no line but marked points named with the h, placed
-/// above every residual; orders that settled get their lines.
+/// A cell that diverged is not a result: it is named in its order's one legend entry, never drawn
+/// at a made-up height; an order whose every cell diverged has an entry and no points.
 #[test]
 fn a_diverged_order_is_marked_not_silently_empty() {
     let grid = vec![
@@ -286,10 +286,19 @@ fn a_diverged_order_is_marked_not_silently_empty() {
     ];
     let series = grid_series(&grid);
     let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
-    assert_eq!(names, vec!["s = 1", "s = 4 diverged (h = 0.05, 0.1)"]);
-    assert!(!series[0].markers && series[1].markers && series[1].points.len() == 2);
-    let top = series[0].points.iter().map(|p| p.1).fold(0.0, f64::max);
-    assert!(series[1].points.iter().all(|p| p.1 > top));
+    assert_eq!(names, vec!["s = 1", "s = 4 (diverged at h = 0.05, 0.1)"]);
+    assert!(!series[0].markers && series[0].points.len() == 2);
+    assert!(series[1].points.is_empty(), "{:?}", series[1].points);
+    // One entry per order, whatever mix of settled and diverged cells it has.
+    let grid = vec![
+        cell(0.05, 3, false),
+        cell(0.1, 3, true),
+        cell(0.2, 3, false),
+    ];
+    let series = grid_series(&grid);
+    assert_eq!(series.len(), 1);
+    assert_eq!(series[0].name, "s = 3 (diverged at h = 0.1)");
+    assert_eq!(series[0].points.len(), 2);
     // An order that settled at one h only is drawn as a point (a one-point line shows nothing).
     let grid = vec![cell(0.05, 2, false), cell(0.1, 2, true)];
     let series = grid_series(&grid);
@@ -298,7 +307,8 @@ fn a_diverged_order_is_marked_not_silently_empty() {
         "{:?}",
         series[0]
     );
-    assert_eq!(series[1].name, "s = 2 diverged (h = 0.1)");
+    assert_eq!(series.len(), 1);
+    assert_eq!(series[0].name, "s = 2 (diverged at h = 0.1)");
 }
 
 /// Every figure of the paper's case study: no stretch of a data line is missing from the PNG and

@@ -278,27 +278,22 @@ fn settled(c: &super::studies::GridCell) -> Option<f64> {
 /// cells that did not (diverged, or never settled) — hollow markers on a row above every
 /// residual, named with the h they failed at, so that no s is listed without a trace.
 pub fn grid_series(grid: &[super::studies::GridCell]) -> Vec<Series> {
-    let top = grid.iter().filter_map(settled).fold(f64::NAN, f64::max);
-    let mark_at = if top.is_finite() { top * 10.0 } else { 1.0 };
     let mut series = Vec::new();
     for order in 1..=4 {
         let cells: Vec<_> = grid.iter().filter(|c| c.order == order).collect();
+        if cells.is_empty() {
+            continue;
+        }
         let points: Vec<(f64, f64)> = cells
             .iter()
             .filter_map(|c| settled(c).map(|r| (c.h.log10(), r)))
             .collect();
         let failed: Vec<_> = cells.iter().filter(|c| settled(c).is_none()).collect();
-        if !points.is_empty() {
-            // A single settled cell is a point, not a line (a line of one point draws nothing).
-            let markers = points.len() == 1;
-            series.push(Series {
-                name: format!("s = {order}"),
-                points,
-                color: COLORS[order - 1],
-                markers,
-            });
-        }
-        if !failed.is_empty() {
+        // A cell without a residual is not a result: it is named in the legend, not drawn at a
+        // made-up height, and each order has one entry.
+        let name = if failed.is_empty() {
+            format!("s = {order}")
+        } else {
             let what = if failed
                 .iter()
                 .all(|c| matches!(c.summary.outcome, Outcome::Diverged { .. }))
@@ -308,19 +303,22 @@ pub fn grid_series(grid: &[super::studies::GridCell]) -> Vec<Series> {
                 "diverged or did not settle"
             };
             let hs: Vec<String> = failed.iter().map(|c| format!("{}", c.h)).collect();
-            series.push(Series {
-                name: format!("s = {order} {what} (h = {})", hs.join(", ")),
-                points: failed.iter().map(|c| (c.h.log10(), mark_at)).collect(),
-                color: COLORS[order - 1],
-                markers: true,
-            });
-        }
+            format!("s = {order} ({what} at h = {})", hs.join(", "))
+        };
+        // A single settled cell is a point, not a line (a line of one point draws nothing).
+        let markers = points.len() == 1;
+        series.push(Series {
+            name,
+            points,
+            color: COLORS[order - 1],
+            markers,
+        });
     }
     series
 }
 
 /// Writes the grid figure (median residual against h for each s; the cells that diverged
-/// marked above the curves).
+/// named in the legend).
 ///
 /// # Errors
 /// A drawing or I/O error.
@@ -335,7 +333,7 @@ pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), String> {
             panels: vec![Panel {
                 title: "median ‖η̃‖ after the transient".into(),
                 x_label: "log₁₀ h (s)".into(),
-                y_label: "median ‖η̃‖".into(),
+                y_label: "median ‖η̃‖ (m and rad together, as in (13))".into(),
                 series,
                 log_y: true,
                 equal_axes: false,

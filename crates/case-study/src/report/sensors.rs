@@ -303,6 +303,55 @@ fn cell(
     })
 }
 
+/// One front-end's line over the noise levels: only the levels where every seed completed are
+/// results; a level where a run diverged is not drawn as a point but named in the legend.
+fn noise_series(
+    name: &str,
+    rows: &[&NoiseRow],
+    color: plotters::style::RGBColor,
+    f: &dyn Fn(&NoiseRow) -> f64,
+) -> Series {
+    let diverged: Vec<String> = rows
+        .iter()
+        .filter(|r| r.diverged > 0)
+        .map(|r| format!("× {}", r.scale))
+        .collect();
+    Series {
+        name: if diverged.is_empty() {
+            name.to_owned()
+        } else {
+            format!("{name} (diverged at σ {})", diverged.join(", "))
+        },
+        points: rows
+            .iter()
+            .filter(|r| r.diverged == 0)
+            .map(|r| (r.scale, f(r)))
+            .collect(),
+        color,
+        markers: false,
+    }
+}
+
+/// A run of the hour's ‖U‖(t); a run that diverged ends in a marker, named with the time.
+fn hour_series(h: &HourRow, color: plotters::style::RGBColor) -> Vec<Series> {
+    let mut out = vec![Series {
+        name: h.name.clone(),
+        points: h.u_norm.clone(),
+        color,
+        markers: false,
+    }];
+    if let (Outcome::Diverged { t, .. }, Some(last)) = (&h.outcome, h.u_norm.last()) {
+        out[0].name = format!("{} (diverged at {t:.0} s)", h.name);
+        out.push(Series {
+            name: String::new(),
+            points: vec![*last],
+            color,
+            markers: true,
+        });
+    }
+    out
+}
+
 /// The largest of the values that are known; NaN when none is (a vehicle without thrusters has
 /// no envelope: `f64::max` from 0 would report that as 0 %).
 fn largest_known(values: impl Iterator<Item = f64>) -> f64 {
@@ -589,16 +638,13 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
 /// # Errors
 /// A drawing or I/O error.
 pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), String> {
-    let series = |front: FrontEnd, i: usize, f: &dyn Fn(&NoiseRow) -> f64| Series {
-        name: front.name().to_owned(),
-        points: st
+    let series = |front: FrontEnd, i: usize, f: &dyn Fn(&NoiseRow) -> f64| {
+        let rows: Vec<&NoiseRow> = st
             .sweep
             .iter()
             .filter(|r| r.front_end == front.name())
-            .map(|r| (r.scale, f(r)))
-            .collect(),
-        color: COLORS[i],
-        markers: false,
+            .collect();
+        noise_series(front.name(), &rows, COLORS[i], f)
     };
     let panel = |title: &str, y: &str, f: &dyn Fn(&NoiseRow) -> f64, log_y: bool| Panel {
         title: title.to_owned(),
@@ -619,16 +665,21 @@ pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), String> {
             title: "the paper's manoeuvre on noisy measurements (median over 3 seeds)".into(),
             grid: (1, 3),
             panels: vec![
-                panel("median ‖η̃‖ after 10 s", "‖η̃‖", &|r| r.median_eta, true),
+                panel(
+                    "median ‖η̃‖ after 10 s",
+                    "‖η̃‖ (m and rad together)",
+                    &|r| r.median_eta,
+                    true,
+                ),
                 panel(
                     "peak ‖τ‖ after 1 s",
-                    "‖τ‖ (N)",
+                    "‖τ‖ (N and N m together)",
                     &|r| r.peak_tau_after_1s,
                     true,
                 ),
                 panel(
                     "chatter: RMS ‖Δτ‖ per period",
-                    "‖Δτ‖ (N)",
+                    "‖Δτ‖ (N and N m together)",
                     &|r| r.chatter,
                     true,
                 ),
@@ -650,12 +701,7 @@ pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), String> {
                     .hour
                     .iter()
                     .enumerate()
-                    .map(|(i, h)| Series {
-                        name: h.name.clone(),
-                        points: h.u_norm.clone(),
-                        color: COLORS[i % COLORS.len()],
-                        markers: false,
-                    })
+                    .flat_map(|(i, h)| hour_series(h, COLORS[i % COLORS.len()]))
                     .collect(),
                 log_y: false,
                 equal_axes: false,
@@ -752,6 +798,70 @@ pub fn sensor_markdown(st: &SensorStudy) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn row(scale: f64, diverged: usize, median: f64) -> NoiseRow {
+        NoiseRow {
+            name: format!("σ × {scale}"),
+            scale,
+            front_end: "raw".into(),
+            robust: "—".into(),
+            runs: 3,
+            diverged,
+            first_divergence: (diverged > 0).then_some(1.0),
+            median_eta: median,
+            median_eta_range: (median, median),
+            peak_tau_after_1s: 10.0,
+            rms_tau_after_1s: 1.0,
+            chatter: 1.0,
+            outside_envelope: f64::NAN,
+        }
+    }
+
+    #[test]
+    fn a_noise_level_that_diverged_is_named_not_drawn_as_a_result() {
+        let rows = [row(0.5, 0, 1e-2), row(1.0, 1, 2e-2), row(1.5, 3, 5e-2)];
+        let refs: Vec<&NoiseRow> = rows.iter().collect();
+        let s = noise_series("raw", &refs, plotters::style::RGBColor(1, 2, 3), &|r| {
+            r.median_eta
+        });
+        assert_eq!(s.points, vec![(0.5, 1e-2)]);
+        assert_eq!(s.name, "raw (diverged at σ × 1, × 1.5)");
+        let ok = [row(0.5, 0, 1e-2), row(1.0, 0, 2e-2)];
+        let refs: Vec<&NoiseRow> = ok.iter().collect();
+        let s = noise_series(
+            "kinematic",
+            &refs,
+            plotters::style::RGBColor(1, 2, 3),
+            &|r| r.median_eta,
+        );
+        assert_eq!((s.name.as_str(), s.points.len()), ("kinematic", 2));
+    }
+
+    #[test]
+    fn a_diverged_hour_ends_in_a_marker_named_with_the_time() {
+        let h = HourRow {
+            name: "raw".into(),
+            outcome: Outcome::Diverged {
+                t: 2205.4,
+                cause: "‖η̃‖ exceeds the limit".into(),
+            },
+            u_max_first_10min: 1.0,
+            u_max_last_10min: 2.0,
+            ratio: 2.0,
+            median_eta: f64::NAN,
+            u_norm: vec![(0.0, 1.0), (2205.0, 3.0)],
+        };
+        let s = hour_series(&h, plotters::style::RGBColor(1, 2, 3));
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].name, "raw (diverged at 2205 s)");
+        assert!(s[1].markers && s[1].points == vec![(2205.0, 3.0)] && s[1].name.is_empty());
+        let mut done = h.clone();
+        done.outcome = Outcome::Completed;
+        assert_eq!(
+            hour_series(&done, plotters::style::RGBColor(1, 2, 3)).len(),
+            1
+        );
+    }
 
     #[test]
     fn without_thrusters_the_envelope_column_is_unknown_not_zero() {
