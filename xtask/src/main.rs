@@ -2,6 +2,7 @@
 //! release binaries of the workspace that these commands build and run.
 mod docs;
 mod package;
+mod reference;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -33,6 +34,9 @@ Commands:
                       without serde and ron
   docs                `cargo doc --workspace --no-deps` with warnings as errors, then fail on
                       raw TeX (`$$`, `\\frac`, …) in the generated HTML of this workspace's crates
+  reference [--check] write docs/reference.md, the reference of every file format, from the doc
+                      comments of the types the files are read into (--check: fail if it is out
+                      of date)
   help                this text
 
 Exit status: 0 on success; 2 if a command fails (for montecarlo: the binary refused its input or
@@ -398,7 +402,7 @@ fn route(args: &[String]) -> Result<Route<'_>, String> {
         "help" | "--help" | "-h" => Ok(Route::Help(HELP.to_owned())),
         // The montecarlo binary has its own --help.
         "montecarlo" => Ok(Route::Run(command, rest)),
-        "regen-snapshots" | "bench" | "package" | "docs" => {
+        "regen-snapshots" | "bench" | "package" | "docs" | "reference" => {
             if rest.iter().any(|a| a == "--help" || a == "-h") {
                 let help =
                     command_help(command).ok_or_else(|| format!("no help text for `{command}`"))?;
@@ -429,6 +433,7 @@ fn main() -> ExitCode {
         Route::Run("bench", rest) => bench(rest),
         Route::Run("package", rest) => package::package(rest),
         Route::Run("docs", rest) => docs::docs(rest),
+        Route::Run("reference", rest) => reference::reference(rest),
         Route::Run(other, _) => Err(format!("unknown command `{other}`")),
     });
     match result {
@@ -492,7 +497,7 @@ mod tests {
 
     #[test]
     fn help_is_printed_not_run_for_every_command_that_takes_it() {
-        for command in ["regen-snapshots", "bench", "package", "docs"] {
+        for command in ["regen-snapshots", "bench", "package", "docs", "reference"] {
             for flag in ["--help", "-h"] {
                 let args = strings(&[command, flag]);
                 match route(&args) {
