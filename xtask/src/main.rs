@@ -3,6 +3,7 @@
 mod docs;
 mod package;
 mod reference;
+mod results;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -37,6 +38,8 @@ Commands:
   reference [--check] write docs/reference.md, the reference of every file format, from the doc
                       comments of the types the files are read into (--check: fail if it is out
                       of date)
+  check-results DIR   the tables of docs/benchmark-results.md and the README's benchmark section
+                      are the rows the benchmark wrote into DIR (CI: after running it)
   help                this text
 
 Exit status: 0 on success; 2 if a command fails (for montecarlo: the binary refused its input or
@@ -402,7 +405,7 @@ fn route(args: &[String]) -> Result<Route<'_>, String> {
         "help" | "--help" | "-h" => Ok(Route::Help(HELP.to_owned())),
         // The montecarlo binary has its own --help.
         "montecarlo" => Ok(Route::Run(command, rest)),
-        "regen-snapshots" | "bench" | "package" | "docs" | "reference" => {
+        "regen-snapshots" | "bench" | "package" | "docs" | "reference" | "check-results" => {
             if rest.iter().any(|a| a == "--help" || a == "-h") {
                 let help =
                     command_help(command).ok_or_else(|| format!("no help text for `{command}`"))?;
@@ -434,6 +437,7 @@ fn main() -> ExitCode {
         Route::Run("package", rest) => package::package(rest),
         Route::Run("docs", rest) => docs::docs(rest),
         Route::Run("reference", rest) => reference::reference(rest),
+        Route::Run("check-results", rest) => results::check_results(rest),
         Route::Run(other, _) => Err(format!("unknown command `{other}`")),
     });
     match result {
