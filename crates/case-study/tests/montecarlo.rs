@@ -339,7 +339,9 @@ fn zero_runs_and_unvalidated_fields_are_refused_before_anything_is_written() {
     let spec = small_spec();
     let d = tmp("zero");
     let e = sweep(&spec, 1, 0, None, &options(&d, 1, (0, 1))).expect_err("zero runs");
-    assert!(e.to_string().contains("--runs must lie in 1"), "{e}");
+    assert!(e.to_string().contains("runs must lie in 1"), "{e}");
+    // Library errors use the library's words, not the command line's flags.
+    assert!(!e.to_string().contains("--"), "{e}");
     assert!(!d.exists(), "nothing may be created for a refused sweep");
     // A worker pool that cannot start leaves no folder behind.
     let e = sweep(&spec, 1, 4, None, &options(&d, 1 << 20, (0, 1))).expect_err("threads");

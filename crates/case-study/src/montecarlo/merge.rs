@@ -26,7 +26,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
             && o.starts_with(&d_abs)
         {
             return Err(MonteCarloError::Shards(format!(
-                "--out {} is (inside) the shard folder {}: it would overwrite an input",
+                "the output folder {} is (inside) the shard folder {}: it would overwrite an input",
                 out.display(),
                 d.display()
             )));

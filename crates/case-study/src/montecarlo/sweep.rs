@@ -245,11 +245,12 @@ pub fn sweep(
     let started = std::time::Instant::now();
     // Everything is checked before anything is created.
     spec.validate("the sweep spec")?;
-    check_runs(runs).map_err(|m| MonteCarloError::InvalidOptions(format!("--runs {m}")))?;
+    // Library words, not command-line flags: Python and Rust callers see these too.
+    check_runs(runs).map_err(|m| MonteCarloError::InvalidOptions(format!("runs {m}")))?;
     let (k, n) = options.shard;
     if n == 0 || k >= n {
         return Err(MonteCarloError::InvalidOptions(format!(
-            "--shard K/N needs 0 ≤ K < N, got {k}/{n}"
+            "shard K/N needs 0 ≤ K < N, got {k}/{n}"
         )));
     }
     let base = load_base(spec, spec_dir)?;
