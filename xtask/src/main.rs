@@ -65,6 +65,22 @@ fn status(mut c: Command) -> Result<(), String> {
     }
 }
 
+/// The string value of `"key":"…"` in a line of JSON (escapes undone), if the key is there.
+fn json_string(json: &str, key: &str) -> Option<String> {
+    let pattern = format!("\"{key}\":\"");
+    let start = json.find(&pattern)? + pattern.len();
+    let mut value = String::new();
+    let mut chars = json[start..].chars();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' => return Some(value),
+            '\\' => value.push(chars.next()?),
+            c => value.push(c),
+        }
+    }
+    None
+}
+
 /// The path of the executable that `cargo build --message-format=json` reports for the target
 /// `name` of kind `kind` (`bin`, `example`), from its output (one JSON object a line): wherever
 /// CARGO_TARGET_DIR or `build.target-dir` put it.
@@ -74,35 +90,12 @@ fn executable_of(json_lines: &str, name: &str, kind: &str) -> Option<PathBuf> {
         .filter(|l| l.contains("\"reason\":\"compiler-artifact\""))
         .filter(|l| l.contains(&format!("\"name\":\"{name}\"")))
         .filter(|l| l.contains(&format!("\"kind\":[\"{kind}\"]")))
-        .find_map(|l| {
-            let start = l.find("\"executable\":\"")? + "\"executable\":\"".len();
-            let mut path = String::new();
-            let mut chars = l[start..].chars();
-            while let Some(c) = chars.next() {
-                match c {
-                    '"' => return Some(PathBuf::from(path)),
-                    '\\' => path.push(chars.next()?),
-                    c => path.push(c),
-                }
-            }
-            None
-        })
+        .find_map(|l| json_string(l, "executable").map(PathBuf::from))
 }
 
 /// The `"target_directory"` of `cargo metadata`'s JSON.
 fn target_directory_of(metadata: &str) -> Option<PathBuf> {
-    let key = "\"target_directory\":\"";
-    let start = metadata.find(key)? + key.len();
-    let mut path = String::new();
-    let mut chars = metadata[start..].chars();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' => return Some(PathBuf::from(path)),
-            '\\' => path.push(chars.next()?),
-            c => path.push(c),
-        }
-    }
-    None
+    json_string(metadata, "target_directory").map(PathBuf::from)
 }
 
 /// The workspace's target directory as cargo resolves it (CARGO_TARGET_DIR, `build.target-dir`

@@ -449,6 +449,13 @@ fn series(name: &str, records: &[Record], color: RGBColor, f: impl Fn(&Record) -
     }
 }
 
+/// ‖(η − η_r)ᵢ‖ over the DOF `dofs` (0..3 position in m, 3..6 attitude in rad).
+fn pose_error(r: &Record, dofs: std::ops::Range<usize>) -> f64 {
+    dofs.map(|i| (r.eta[i] - r.eta_r[i]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// A zero-order-hold signal as stairs: each value from its sample to the next sample.
 fn stairs(records: &[Record], f: impl Fn(&Record) -> f64) -> Vec<(f64, f64)> {
     let mut points = Vec::with_capacity(2 * records.len());
@@ -581,10 +588,7 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
                     "position error ‖(η − η_r)₁…₃‖",
                     "position error (m)",
                     vec![series("position", records, COLORS[0], |r| {
-                        (0..3)
-                            .map(|i| (r.eta[i] - r.eta_r[i]).powi(2))
-                            .sum::<f64>()
-                            .sqrt()
+                        pose_error(r, 0..3)
                     })],
                     true,
                 ),
@@ -592,10 +596,7 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
                     "attitude error ‖(η − η_r)₄…₆‖",
                     "attitude error (rad)",
                     vec![series("attitude", records, COLORS[3], |r| {
-                        (3..6)
-                            .map(|i| (r.eta[i] - r.eta_r[i]).powi(2))
-                            .sum::<f64>()
-                            .sqrt()
+                        pose_error(r, 3..6)
                     })],
                     true,
                 ),
