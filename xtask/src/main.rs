@@ -36,10 +36,18 @@ Commands:
   docs                `cargo doc --workspace --no-deps` with warnings as errors, then fail on
                       raw TeX (`$$`, `\\frac`, …) in the generated HTML of this workspace's crates
   reference [--check] write docs/reference.md, the reference of every file format, from the doc
-                      comments of the types the files are read into (--check: fail if it is out
-                      of date)
-  check-results DIR   the tables of docs/benchmark-results.md and the README's benchmark section
-                      are the rows the benchmark wrote into DIR (CI: after running it)
+                      comments of the types the files are read into, and docs/cli.md, every
+                      flag and exit status, from the executables' --help (--check: fail if
+                      docs/reference.md is out of date; cargo test checks docs/cli.md)
+  check-results --case-study DIR --benchmark DIR [--sampled-data FILE] [--update]
+                      every result the docs show is what the binaries wrote into those output
+                      folders (CI: after running both): docs/results/case-study.md is the
+                      report, docs/results/benchmark.md the benchmark's compact.md files,
+                      docs/results/sampled-data.md the convergence example's output (FILE), each
+                      `<!-- generated: … -->` block of the README and docs/ the named section,
+                      docs/figures/*.png the case study's figures, and every number in
+                      scientific notation in their prose occurs in an output (--update: rewrite
+                      the pages, blocks and figures from the folders)
   help                this text
 
 Exit status: 0 on success; 2 if a command fails (for montecarlo: the binary refused its input or
@@ -111,15 +119,17 @@ pub(crate) fn target_dir() -> PathBuf {
 }
 
 /// Builds `targets` of case-study in release (`("bin" | "example", name)`) and returns their
-/// executables, where cargo says it put them.
+/// executables, where cargo says it put them. The features are resolved for the whole workspace
+/// (`--workspace`, the targets selected by name), as `cargo test --workspace --release` resolves
+/// them: `-p case-study` would resolve them for case-study alone and rebuild much of the
+/// dependency set after the tests (stable cargo has no `resolver.feature-unification`).
 fn build_case_study(targets: &[(&str, &str)]) -> Result<Vec<PathBuf>, String> {
     let mut build = cargo();
     build.args([
         "build",
         "--release",
         "--message-format=json-render-diagnostics",
-        "-p",
-        "case-study",
+        "--workspace",
     ]);
     for (kind, name) in targets {
         build.args([format!("--{kind}"), (*name).to_owned()]);

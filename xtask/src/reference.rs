@@ -357,6 +357,28 @@ pub fn reference(args: &[String]) -> Result<(), String> {
     }
     std::fs::write(&path, page).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     println!("wrote {PAGE}");
+    // docs/cli.md: the executables' own --help, written by the test that checks it.
+    let status =
+        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args([
+                "test",
+                "--release",
+                "-q",
+                "-p",
+                "case-study",
+                "--test",
+                "cli_reference",
+            ])
+            .env("DSA_UPDATE_REFERENCE", "1")
+            .current_dir(root())
+            .status()
+            .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !status.success() {
+        return Err(
+            "writing docs/cli.md failed (cargo test -p case-study --test cli_reference)".into(),
+        );
+    }
+    println!("wrote docs/cli.md");
     Ok(())
 }
 

@@ -71,3 +71,13 @@ pub enum SetupError {
         known: String,
     },
 }
+
+/// The how-to guides' Rust, compiled and run as doctests (so the pages cannot rot).
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/how-to/add-a-vehicle.md")]
+struct HowToAddAVehicle;
+
+/// See [`HowToAddAVehicle`].
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/how-to/add-a-controller.md")]
+struct HowToAddAController;

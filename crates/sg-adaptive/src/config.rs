@@ -409,7 +409,7 @@ impl ControllerConfig {
         }
     }
 
-    /// `paper`: the §7 reproduction exactly as the README's table reports it — s = 1,
+    /// `paper`: the §7 reproduction exactly as the README's reproduction table reports it — s = 1,
     /// h = 0.1 s, K_p = K_v = 5I, the default Γ ([`GammaSpec::default_gains`]), τ₂ of (27)/(42),
     /// no delay, no guard. Tracks to 1e-4 m in ideal conditions; its delay margin is ≈ 30 ms and
     /// it diverges from a 1 m initial error (see [`crate::Controller::margins`] and the README):

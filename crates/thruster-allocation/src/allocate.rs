@@ -101,7 +101,8 @@ fn group_ratio(layout: &ThrusterLayout, f: &Thrusts) -> (f64, u32) {
 }
 
 impl GroupScaling {
-    /// The common case of a frame whose two groups use disjoint thrusters (the BlueROV2 Heavy):
+    /// A frame whose two groups use disjoint thrusters (e.g. horizontal thrusters in the plane of the
+    /// origin; not the BlueROV2 Heavy with its published poses, whose horizontal thrusters pitch it):
     /// f = B⁺τ in one product, each thruster scaled by its own group's ratio.
     #[inline]
     fn disjoint(layout: &ThrusterLayout, tau: &Vector6) -> Allocation {
@@ -184,7 +185,7 @@ impl Allocator for GroupScaling {
         }
         let (f, clamped) = layout.clamp(&scaled);
         // At a limit: the thrusters the scaling put on one and that the other group does not
-        // use (on the BlueROV2 Heavy the groups share no thruster), or that the clamp cut.
+        // use (with disjoint groups that is every one it put there), or that the clamp cut.
         let (used_v, used_h) = layout.group_usage();
         let on_limit = (mv & !used_h) | (mh & !used_v);
         // Nothing clipped: B f = τ_v/r_v + τ_h/r_h (B B⁺ = I), no product needed.

@@ -22,7 +22,7 @@ pub type Thrusts = SVector<f64, MAX_THRUSTERS>;
 /// acts along `direction` at `position`, so its wrench is f·[d; r × d] (Fossen 2021 §11.2).
 ///
 /// ```ron
-/// (position: (0.140, 0.092, 0.0), direction: (-0.707, 0.707, 0.0), model: T200(volts: 16.0))
+/// (position: (0.156, 0.111, 0.085), direction: (-0.707, 0.707, 0.0), model: T200(volts: 16.0))
 /// ```
 ///
 /// `#[non_exhaustive]`: fields may be added (as `lag` and `deadband` were); build one with

@@ -15,10 +15,11 @@
 //! use vehicle_kinematics::Vector6;
 //!
 //! let layout = ThrusterLayout::new(&bluerov2_heavy(ThrustModel::T200 { volts: 16.0 }))?;
-//! // 200 N of surge is more than the four horizontal T200s can give (≈ 129 N at 16 V).
+//! // 200 N of surge is more than the four horizontal T200s can give (≈ 129 N at 16 V); the
+//! // closest attainable wrench leaves 0.03 N·m of yaw (Table A1's arms differ by 1 mm).
 //! let tau = Vector6::new(200.0, 0.0, 0.0, 0.0, 0.0, 0.0);
 //! let exact = BoxLeastSquares::default().allocate(&layout, &tau);
-//! assert!((exact.achieved[0] - 129.3).abs() < 0.1 && exact.achieved.rows(1, 5).amax() < 1e-6);
+//! assert!((exact.achieved[0] - 129.3).abs() < 0.1 && exact.achieved.rows(1, 5).amax() < 0.05);
 //! assert_eq!(exact.limited(), 4);
 //! // A pure 20 N heave is attainable: every allocator gives it exactly.
 //! let heave = PseudoInverseClamp.allocate(&layout, &Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0));
@@ -51,20 +52,25 @@ pub use layout::{
 pub use model::{T200_TABLE, ThrustModel, t200_limits, von_benzon_peak, von_benzon_thrust};
 
 /// The BlueROV2 Heavy's eight thrusters (vectored 6-DOF frame), all with the limits `model`, no
-/// lag and no deadband. Poses from the public BlueROV2 Heavy simulation model
-/// (clydemcqueen/bluerov2_gz, FLU converted to FRD); the sign pattern equals ArduSub's
-/// `SUB_FRAME_VECTORED_6DOF`, so T1…T8 are ArduSub's MOT_1…8 (`../shared/vehicles.md` §4).
+/// lag and no deadband. Positions from the vehicle's own publication: von Benzon et al. (2022),
+/// *An Open-Source Benchmark Simulator: Control of a BlueROV2 Underwater Robot*, J. Mar. Sci. Eng.
+/// 10(12):1898, Table A1 (heavy configuration; the same arms as Wu 2018's thrust matrix): the
+/// horizontal thrusters at R_z(α)·(0.156, 0.111, 0.085) m — 0.085 m below the origin, so their
+/// thrust has roll and pitch arms — and the vertical ones at R_z(α)·(0.12, 0.218, 0) m, body frame
+/// forward-starboard-down. Directions: ArduSub's `SUB_FRAME_VECTORED_6DOF` sign pattern, so T1…T8
+/// are ArduSub's MOT_1…8 (Table A1's directions carry the opposite "positive thrust" convention,
+/// not another geometry; `../shared/vehicles.md` §4).
 pub fn bluerov2_heavy(model: ThrustModel) -> Vec<ThrusterSpec> {
     const S: f64 = 0.707;
     let poses: [([f64; 3], [f64; 3]); 8] = [
-        ([0.140, 0.092, 0.0], [-S, S, 0.0]),
-        ([0.140, -0.092, 0.0], [-S, -S, 0.0]),
-        ([-0.150, 0.092, 0.0], [S, S, 0.0]),
-        ([-0.150, -0.092, 0.0], [S, -S, 0.0]),
-        ([0.118, 0.215, -0.064], [0.0, 0.0, 1.0]),
-        ([0.118, -0.215, -0.064], [0.0, 0.0, 1.0]),
-        ([-0.118, 0.215, -0.064], [0.0, 0.0, 1.0]),
-        ([-0.118, -0.215, -0.064], [0.0, 0.0, 1.0]),
+        ([0.156, 0.111, 0.085], [-S, S, 0.0]),
+        ([0.156, -0.110, 0.085], [-S, -S, 0.0]),
+        ([-0.157, 0.110, 0.085], [S, S, 0.0]),
+        ([-0.156, -0.111, 0.085], [S, -S, 0.0]),
+        ([0.120, 0.218, 0.0], [0.0, 0.0, 1.0]),
+        ([0.120, -0.218, 0.0], [0.0, 0.0, 1.0]),
+        ([-0.121, 0.218, 0.0], [0.0, 0.0, 1.0]),
+        ([-0.120, -0.218, 0.0], [0.0, 0.0, 1.0]),
     ];
     poses
         .iter()

@@ -30,7 +30,7 @@
 //!
 //! ```ron
 //! thrusters: [
-//!     (position: (0.140, 0.092, 0.0), direction: (-0.707, 0.707, 0.0), model: T200(volts: 16.0)),
+//!     (position: (0.156, 0.111, 0.085), direction: (-0.707, 0.707, 0.0), model: T200(volts: 16.0)),
 //!     // … one entry per thruster; `model` is T200(volts: v), VonBenzon or
 //!     // Limits(forward: f, reverse: r); optional `lag: T` (s) and `deadband: d` (N).
 //! ],

@@ -154,7 +154,124 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
     s
 }
 
-/// The compact table (the README's): per controller and condition, the position RMSE on each
+/// A row's position / attitude RMSE ("diverged at t s" for a run that diverged; an aggregate
+/// condition: "all diverged" or the share that flew when not all did).
+fn rmse_cell(row: &Row) -> String {
+    let m = &row.metrics;
+    let aggregate = row.condition.is_aggregate();
+    let base = match &m.diverged {
+        Some((t, _)) if aggregate && row.completed == 0 => {
+            format!("all diverged (first at {t:.1} s)")
+        }
+        Some((t, _)) if !aggregate => format!("diverged at {t:.1} s"),
+        _ => format!(
+            "{} / {}",
+            num(m.rmse_position, 4),
+            num(m.rmse_attitude.to_degrees(), 3)
+        ),
+    };
+    if aggregate && row.completed < row.runs {
+        format!(
+            "{base} ({:.0} % flew)",
+            100.0 * row.completed as f64 / row.runs as f64
+        )
+    } else {
+        base
+    }
+}
+
+/// The field preset against the paper's law on the first trajectory, condition by condition,
+/// with the robustness figures: what the field configuration tolerates (the how-to's table).
+pub fn preset_table(p: &Prepared, r: &BenchmarkResult) -> String {
+    use super::ControllerKind::{SgField, SgPaper};
+    let mut s = String::new();
+    let Some(first) = p.spec.trajectories.first().map(|t| t.name.as_str()) else {
+        return s;
+    };
+    let kinds = [SgField, SgPaper];
+    if !kinds.iter().all(|k| p.spec.controllers.contains(k)) {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "On the {first} (position / attitude RMSE over t ≥ 10 s, m / °; every trajectory and condition: the benchmark's tables *Position and attitude RMSE* and *Delay margin and largest initial offset*, docs/results/benchmark.md).\n\n| condition | {} (ω = {}) | {} (ω = {}) |\n|---|---|---|",
+        SgField.label(),
+        omega(p, SgField),
+        SgPaper.label(),
+        omega(p, SgPaper)
+    );
+    for c in Condition::ALL {
+        let cells: Vec<String> = kinds
+            .iter()
+            .map(|k| {
+                r.rows
+                    .iter()
+                    .find(|row| {
+                        row.controller == *k && row.condition == c && row.trajectory == first
+                    })
+                    .map_or("—".into(), rmse_cell)
+            })
+            .collect();
+        let _ = writeln!(s, "| {} | {} |", c.label(&p.spec), cells.join(" | "));
+    }
+    let margins: Vec<String> = kinds
+        .iter()
+        .map(|k| {
+            r.robustness
+                .iter()
+                .find(|x| x.controller == *k && x.trajectory == first)
+                .map_or("—".into(), |x| {
+                    let linear = x
+                        .linear_margin
+                        .map_or(String::new(), |l| format!(" (linear model {l:.3})"));
+                    format!(
+                        "{}{linear} / {}",
+                        margin_cell(x.delay_margin, super::MARGIN_LIMIT, 3),
+                        margin_cell(x.offset, super::OFFSET_LIMIT, 2)
+                    )
+                })
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "| simulated delay margin (s) / largest initial offset (m) | {} |",
+        margins.join(" | ")
+    );
+    let ranges: Vec<String> = kinds
+        .iter()
+        .map(|k| {
+            let ranges: Vec<_> = r
+                .mass_ranges
+                .iter()
+                .filter(|m| m.controller == *k)
+                .collect();
+            let both = ranges
+                .iter()
+                .try_fold((0.0f64, f64::INFINITY), |(lo, hi), m| {
+                    m.range.map(|(a, b)| (lo.max(a), hi.min(b)))
+                });
+            let tried = ranges.first().map_or(&[][..], |m| &m.tried[..]);
+            both.map_or("none".into(), |(lo, hi)| range_cell(lo, hi, tried))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "| the M it is given off by a factor (tolerated on all trajectories) | {} |",
+        ranges.join(" | ")
+    );
+    s
+}
+
+/// The bandwidth a controller was run with.
+fn omega(p: &Prepared, kind: super::ControllerKind) -> String {
+    p.gains
+        .laws
+        .iter()
+        .find(|g| g.controller == kind)
+        .map_or("—".into(), |g| format!("{}", g.bandwidth))
+}
+
+/// The compact tables (docs/results/benchmark.md): per controller and condition, the position RMSE on each
 /// trajectory ("div. t s" for a run that diverged; Monte Carlo: median, with the share that flew
 /// when not all did), then the tolerated M range over all trajectories.
 pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
@@ -165,6 +282,7 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
         .iter()
         .map(|t| t.name.as_str())
         .collect();
+    let _ = writeln!(s, "### Position and attitude RMSE\n");
     let _ = writeln!(
         s,
         "| controller (knows) | condition | {} |",
@@ -185,29 +303,7 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
                         .find(|row| {
                             row.controller == *kind && row.condition == c && row.trajectory == *n
                         })
-                        .map_or("—".into(), |row| {
-                            let m = &row.metrics;
-                            let aggregate = row.condition.is_aggregate();
-                            let base = match &m.diverged {
-                                Some((t, _)) if aggregate && row.completed == 0 => {
-                                    format!("all diverged (first at {t:.1} s)")
-                                }
-                                Some((t, _)) if !aggregate => format!("diverged at {t:.1} s"),
-                                _ => format!(
-                                    "{} / {}",
-                                    num(m.rmse_position, 4),
-                                    num(m.rmse_attitude.to_degrees(), 3)
-                                ),
-                            };
-                            if aggregate && row.completed < row.runs {
-                                format!(
-                                    "{base} ({:.0} % flew)",
-                                    100.0 * row.completed as f64 / row.runs as f64
-                                )
-                            } else {
-                                base
-                            }
-                        })
+                        .map_or("—".into(), rmse_cell)
                 })
                 .collect();
             let _ = writeln!(
@@ -222,7 +318,7 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
     }
     let _ = writeln!(
         s,
-        "\n| controller | tolerated M factor (all trajectories) |\n|---|---|"
+        "\n### Tolerated error of the given M\n\n| controller | tolerated M factor (all trajectories) |\n|---|---|"
     );
     for kind in &p.spec.controllers {
         let ranges: Vec<_> = r
@@ -242,8 +338,15 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
         };
         let _ = writeln!(s, "| {} | {cell} |", kind.label());
     }
-    s.push('\n');
+    let _ = writeln!(s, "\n### Delay margin and largest initial offset\n");
     s.push_str(&robustness_table(p, r));
+    let table = preset_table(p, r);
+    if !table.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n### The field preset against the paper's law\n\n{table}"
+        );
+    }
     s
 }
 
@@ -315,7 +418,7 @@ pub fn field_front_table(r: &BenchmarkResult) -> String {
     let front = super::field_front(&r.pareto);
     let _ = writeln!(
         s,
-        "\n| controller | most accurate ω meeting every field target | sea-bottom manoeuvre: RMSE pos (m), nominal | delay margin (s) |\n|---|---|---|---|"
+        "\n### Field targets\n\n| controller | most accurate ω meeting every field target | sea-bottom manoeuvre: RMSE pos (m), nominal | delay margin (s) |\n|---|---|---|---|"
     );
     for x in &front {
         let _ = writeln!(
@@ -454,7 +557,7 @@ fn slug(name: &str) -> String {
     s.trim_matches('_').to_owned()
 }
 
-/// Writes `table.md`, `table.csv`, `compact.md` (the README's table), `mass_range.csv` and (unless `figures` is false) one figure per
+/// Writes `table.md`, `table.csv`, `compact.md` (the results page's tables), `mass_range.csv` and (unless `figures` is false) one figure per
 /// trajectory, `fig_<trajectory>.svg/png`: ‖η̃(t)‖ of every controller, nominal and with
 /// thrusters.
 ///

@@ -12,7 +12,7 @@ pub const DEFAULT_SPEC: &str = include_str!("../../benchmark/bluerov2_heavy.ron"
 /// Its gains, from the tuning procedure for the ideal loop (`crates/case-study/benchmark/gains.ron`).
 pub const DEFAULT_GAINS: &str = include_str!("../../benchmark/gains.ron");
 /// Its gains from the tuning procedure for the field loop (the same, with a 0.05 s input delay):
-/// `crates/case-study/benchmark/gains_field.ron`, the README's table.
+/// `crates/case-study/benchmark/gains_field.ron`, the results page's tables.
 pub const DEFAULT_FIELD_GAINS: &str = include_str!("../../benchmark/gains_field.ron");
 
 /// A controller of the benchmark.
@@ -152,7 +152,7 @@ pub enum Objective {
     /// written): the "nominal-tuned" rows.
     #[default]
     IdealLoop,
-    /// The same with [`FIELD_TUNING_DELAY`] of input delay: the field-tuned rows (the README's).
+    /// The same with [`FIELD_TUNING_DELAY`] of input delay: the field-tuned rows (the results page's).
     Field,
 }
 

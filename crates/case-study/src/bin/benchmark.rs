@@ -15,7 +15,7 @@ use std::process::ExitCode;
 /// thrusters with noise and a 0.05 s delay), with each controller's simulated delay margin and
 /// largest initial offset.
 ///
-/// Writes into --out the field-tuned table (table.md, table.csv, compact.md: the README's table),
+/// Writes into --out the field-tuned table (table.md, table.csv, compact.md: the results page's tables),
 /// robustness.csv, mass_range.csv, pareto.csv with its figure (nominal RMSE against delay margin
 /// of every controller over its ω grid), one figure per trajectory, and the same tables for the
 /// ideal-loop-tuned gains in --out/ideal_loop_tuned/. With --tune, runs the tuning procedure for

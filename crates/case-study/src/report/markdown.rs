@@ -127,6 +127,208 @@ pub fn thruster_table(rows: &[super::thrusters::ThrusterRow]) -> String {
     s
 }
 
+/// A median steady ‖η̃‖, or None when the run did not complete and settle.
+fn settled_median(m: &Summary) -> Option<f64> {
+    match (&m.outcome, m.steady) {
+        (Outcome::Completed, Some(x)) if m.transient.is_some() => Some(x.eta_err.median),
+        _ => None,
+    }
+}
+
+/// `{:.1e}` with the exponent as written in the text ("2.4e-4").
+fn e1(x: f64) -> String {
+    format!("{x:.1e}")
+}
+
+/// The paper's §7 claims against this run and its studies: a table of claim, what was measured
+/// and a verdict read off the numbers (the README's and the results page's reproduction table).
+pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| paper's claim (§7) | measured here | verdict |\n|---|---|---|"
+    );
+    // 1. A transient of about 5 s.
+    let off = scenario.spec.initial_offset;
+    let pos = (off[0] * off[0] + off[1] * off[1] + off[2] * off[2]).sqrt();
+    let ang = (off[3] * off[3] + off[4] * off[4] + off[5] * off[5]).sqrt();
+    let transient = main
+        .transient
+        .map_or("never".into(), |t| format!("at {t:.1} s"));
+    let verdict = match main.transient {
+        Some(t) if t <= 5.0 => {
+            "reproduces (the paper gives neither its gains nor its initial error)"
+        }
+        Some(_) => "slower than the paper's",
+        None => "does not reproduce",
+    };
+    let _ = writeln!(
+        s,
+        "| transient of about 5 s | ‖η̃‖ enters and stays below {:e} {transient}; first below 1e-3 at {} s, below 1e-4 at {} s (initial offset {pos:.2} m / {ang:.2} rad, ν = 0) | {verdict} |",
+        scenario.spec.residual_band,
+        fmt_opt(main.first_below[1]),
+        fmt_opt(main.first_below[2]),
+    );
+    // 2. A residual set of order 1e-4.
+    match main.steady {
+        Some(x) => {
+            let part = |v: Option<crate::summary::Stat>| v.map_or("—".into(), |v| e1(v.median));
+            let order = x.eta_err.median.log10().round();
+            let verdict = if order <= -3.0 {
+                "reproduces"
+            } else {
+                "does not reproduce"
+            };
+            let _ = writeln!(
+                s,
+                "| residual set of order 1e-4 | steady-state median ‖η̃‖ {} ({} while moving, {} while holding); max {} | {verdict} |",
+                e1(x.eta_err.median),
+                part(x.eta_err_moving),
+                part(x.eta_err_holding),
+                e1(x.eta_err.max)
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "| residual set of order 1e-4 | no steady state | does not reproduce |"
+            );
+        }
+    }
+    // 3. Optimal and suboptimal τ₂ alternate, more often in the stationary phase.
+    if !st.branches_vs_k_v.is_empty() {
+        let cells: Vec<String> = st
+            .branches_vs_k_v
+            .iter()
+            .map(|r| {
+                let m = &r.summary;
+                format!(
+                    "{}: {:.2} then {:.2} switches/s",
+                    r.name.split(" (").next().unwrap_or(&r.name),
+                    m.branches_first_10s.switches_per_second,
+                    m.branches_after_10s.switches_per_second
+                )
+            })
+            .collect();
+        let as_claimed: Vec<&str> = st
+            .branches_vs_k_v
+            .iter()
+            .filter(|r| {
+                // "Much more often": at least twice the rate, and at least one switch in 10 s.
+                let m = &r.summary;
+                let (before, after) = (
+                    m.branches_first_10s.switches_per_second,
+                    m.branches_after_10s.switches_per_second,
+                );
+                after >= 0.1 && after >= 2.0 * before
+            })
+            .map(|r| r.name.split(" (").next().unwrap_or(&r.name))
+            .collect();
+        let main_sub = main.branches_first_10s.suboptimal + main.branches_after_10s.suboptimal;
+        let main_all = main_sub + main.branches_first_10s.optimal + main.branches_after_10s.optimal;
+        let verdict = if as_claimed.len() == st.branches_vs_k_v.len() {
+            "reproduces".to_owned()
+        } else if as_claimed.is_empty() {
+            "does not reproduce for any K_v tried".to_owned()
+        } else {
+            format!(
+                "reproduces only for {}: a property of the gains, not of the method",
+                as_claimed.join(", ")
+            )
+        };
+        let _ = writeln!(
+            s,
+            "| optimal and suboptimal τ₂ alternate, much more often in the stationary phase (after 10 s) than in the adaptation phase | this run: suboptimal in {main_sub} of {} periods; against K_v, first 10 s then after: {} | {verdict} |",
+            main_all,
+            cells.join("; ")
+        );
+    }
+    // 4. Comparable with the continuous-time analogue (h → 0).
+    let small_h = st.baselines.iter().find(|r| r.name.contains("h = 0.01 s"));
+    if let (Some(c), Some(m)) = (small_h, settled_median(main)) {
+        match settled_median(&c.summary) {
+            Some(cm) => {
+                let _ = writeln!(
+                    s,
+                    "| comparable with the analogous controller at h → 0 | the same controller at h = 0.01 s (Γ × 100): median {} against {} ({:.0}× smaller), peak ‖τ‖ {:.0} N against {:.0} N | comparable; the residual shrinks with h |",
+                    e1(cm),
+                    e1(m),
+                    m / cm,
+                    c.summary.peak_tau,
+                    main.peak_tau
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| comparable with the analogous controller at h → 0 | the same controller at h = 0.01 s: {} | not comparable |",
+                    outcome(&c.summary)
+                );
+            }
+        }
+    }
+    // 5. The residual depends on ε ∈ O(h^s).
+    let at = |order: usize| -> Vec<(f64, Option<f64>)> {
+        st.grid
+            .iter()
+            .filter(|c| c.order == order)
+            .map(|c| (c.h, settled_median(&c.summary)))
+            .collect()
+    };
+    let first = at(1);
+    if first.len() >= 2 {
+        let pts: Vec<(f64, f64)> = first
+            .iter()
+            .filter_map(|(h, m)| m.map(|m| (h.ln(), m.ln())))
+            .collect();
+        let slope = if pts.len() >= 2 {
+            let n = pts.len() as f64;
+            let (mx, my) = (
+                pts.iter().map(|p| p.0).sum::<f64>() / n,
+                pts.iter().map(|p| p.1).sum::<f64>() / n,
+            );
+            let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+            let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+            Some(sxy / sxx)
+        } else {
+            None
+        };
+        let list = |v: &[(f64, Option<f64>)]| {
+            v.iter()
+                .map(|(h, m)| format!("{} at h = {h}", m.map_or("—".into(), e1)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let higher: Vec<String> = (2..=4)
+            .map(|o| format!("s = {o}: {}", list(&at(o))))
+            .collect();
+        let better = (2..=4).any(|o| {
+            at(o)
+                .iter()
+                .zip(&first)
+                .all(|((_, a), (_, b))| match (a, b) {
+                    (Some(a), Some(b)) => *a < 0.8 * b,
+                    _ => false,
+                })
+        });
+        let verdict = match (slope, better) {
+            (Some(k), false) if k > 0.5 => {
+                "partly: the residual shrinks with h, but not with s".to_owned()
+            }
+            (Some(k), true) if k > 0.5 => "reproduces".to_owned(),
+            _ => "does not reproduce".to_owned(),
+        };
+        let _ = writeln!(
+            s,
+            "| the residual depends on the model error ε ∈ O(h^s) | with Γ × (h₀/h)², s = 1: {} (slope of log median against log h: {}); {} (— : diverged or never settled) | {verdict} |",
+            list(&first),
+            slope.map_or("—".into(), |k| format!("{k:.2}")),
+            higher.join("; ")
+        );
+    }
+    s
+}
+
 /// The report as Markdown.
 pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     let mut s = String::new();
@@ -140,6 +342,11 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
         scenario.spec.controller.order,
         scenario.spec.controller.period,
         scenario.spec.residual_band
+    );
+    let _ = writeln!(
+        s,
+        "## Reproduction of the paper's claims\n\n{}",
+        claims(scenario, main, st)
     );
     let _ = writeln!(s, "## The run\n");
     let _ = writeln!(
