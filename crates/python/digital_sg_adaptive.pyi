@@ -49,6 +49,10 @@ class Vehicle:
     @staticmethod
     def from_file(path: StrPath) -> "Vehicle":
         """A vehicle file (RON); errors name the file, line and column, or field and value."""
+    @staticmethod
+    def from_dict(params: Dict[str, Any]) -> "Vehicle":
+        """A vehicle from a dict of the vehicle file's fields (matrices as {"Diagonal": [...]}
+        etc.), validated as a file is: VehicleError with the field and the value."""
     @property
     def name(self) -> str: ...
     def mass_matrix(self) -> npt.NDArray[np.float64]:
@@ -68,12 +72,16 @@ def j_matrix(eta: Vec6) -> npt.NDArray[np.float64]:
 class Controller:
     """The digital speed-gradient adaptive controller: it is given M and its gains only."""
 
-    def __init__(self, mass: Mat6, config: Optional[StrPath] = None, preset: Optional[str] = None) -> None:
-        """`config`: a controller file (RON), or `preset`: a preset's name (`Controller.presets()`);
+    def __init__(self, mass: Mat6, config: Optional[Union[StrPath, Dict[str, Any]]] = None, preset: Optional[str] = None) -> None:
+        """`config`: a controller file (RON) or a dict of its fields, or `preset`: a preset's name
+        (`Controller.presets()`), or a preset with a dict of the fields that differ from it;
         neither: the field preset "robust"."""
     @staticmethod
     def presets() -> List[str]:
         """The controller presets' names: "paper", "robust", "case_study"."""
+    @staticmethod
+    def preset_config(name: str) -> Dict[str, Any]:
+        """A preset's configuration as a dict of the controller file's fields."""
     @property
     def lead(self) -> float:
         """The declared delay + measurement age (s): `step` wants the reference at t_n + lead

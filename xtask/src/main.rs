@@ -29,7 +29,7 @@ Commands:
                       the field step costs more than 1.3× the lean one; --update rewrites the
                       file)
   package             the library crates as a registry sees them: `cargo publish --dry-run` of
-                      the seven library crates, their .crate files unpacked into
+                      the eight library crates, their .crate files unpacked into
                       target/unpacked/ and tested there (release), the no_std build of
                       sg-adaptive (no `std` feature anywhere in its tree) and vehicle-dynamics
                       without serde and ron

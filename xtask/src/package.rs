@@ -14,8 +14,9 @@ use std::path::Path;
 use std::process::Command;
 
 /// The crates published, in dependency order.
-pub const PUBLISHED: [&str; 7] = [
+pub const PUBLISHED: [&str; 8] = [
     "vehicle-kinematics",
+    "state-estimation",
     "rk-integrators",
     "thruster-allocation",
     "vehicle-dynamics",
@@ -178,7 +179,7 @@ pub fn package(args: &[String]) -> Result<(), String> {
         .env("CARGO_TARGET_DIR", target_dir());
     status(c)?;
 
-    println!("== no_std: sg-adaptive (and ab-model, vehicle-kinematics) without default features");
+    println!("== no_std: sg-adaptive (and state-estimation, ab-model, vehicle-kinematics) without default features");
     let tree = build_without_default_features(&unpacked, "sg-adaptive", "{p} [{f}]")?;
     let with_std = packages_with_feature(&tree, "std");
     if !with_std.is_empty() {

@@ -199,6 +199,7 @@ fn estimator_step(bencher: Bencher, kind: &str) {
             measurement_sigma: [0.01; 12],
             acceleration_sigma: [1.0; 6],
             delayed: false,
+            bias_walk: None,
         },
         0.1,
     )

@@ -610,7 +610,7 @@ pub struct ScenarioSpec {
 }
 
 /// The default random walk of the force-input filter's unknown acceleration (σ per √s, per DOF).
-pub const DEFAULT_BIAS_WALK: [f64; 6] = [0.05; 6];
+pub use sg_adaptive::estimation::DEFAULT_BIAS_WALK;
 
 /// The estimator configuration of a scenario: its `estimator` with the defaults filled in from
 /// its `sensors` or `noise` levels and [`default_acceleration_sigma`].
@@ -642,6 +642,7 @@ pub fn estimator_config(
             .unwrap_or_else(|| default_acceleration_sigma(e.kind)),
         // A computation delay of the sensors is compensated by the estimator.
         delayed: spec.sensors.as_ref().is_some_and(|s| s.delay),
+        bias_walk: e.bias_walk,
     }
 }
 

@@ -1,19 +1,15 @@
 //! The closed loop: the exact sampled plant under a digital control law, with optional measurement
 //! noise, divergence detection and per-sample records.
 
-use crate::scenario::{
-    DEFAULT_BIAS_WALK, EstimatorSpec, Feedback, Scenario, ScenarioSpec, estimator_config,
-};
+use crate::scenario::{EstimatorSpec, Feedback, Scenario, ScenarioSpec, estimator_config};
 use crate::sensors::SensorSuite;
 use ab_sampled::{ExactSampler, SamplerWarm};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::Serialize;
-use sg_adaptive::estimation::{
-    Estimator, EstimatorError, EstimatorKind, ForceInputFilter, Reading,
-};
 use sg_adaptive::{Branch, Controller, ControllerConfig, Measurement, ReferencePoint};
+use state_estimation::{EstimatorError, Filter, Knowledge, Reading};
 use vehicle_dynamics::thrusters::{Allocator, MAX_THRUSTERS, ThrusterBank};
 use vehicle_dynamics::{Constant, Zero};
 use vehicle_dynamics::{Eta, Matrix6, Nu, Plant, State, Tau, Vector6, VehicleModel, j_inverse};
@@ -265,15 +261,10 @@ pub struct ActuationRecord {
     pub at_limit: u32,
 }
 
-/// The estimator of a scenario's `estimator`: a constant-velocity filter (`Kinematic`, `Model`)
-/// or the force-input filter.
+/// The estimator of a scenario's `estimator` (`state_estimation::Filter`, any kind), fed with
+/// what the law knows.
 #[derive(Clone, Debug)]
-pub enum FrontEnd {
-    /// [`Estimator`].
-    Filter(Estimator),
-    /// [`ForceInputFilter`].
-    ForceInput(ForceInputFilter),
-}
+pub struct FrontEnd(Filter);
 
 impl FrontEnd {
     /// The front-end of `e` in the scenario `spec` (its sensors' σ and the defaults filled in by
@@ -282,18 +273,7 @@ impl FrontEnd {
     /// # Errors
     /// An invalid σ or period.
     pub fn new(spec: &ScenarioSpec, e: &EstimatorSpec, h: f64) -> Result<Self, EstimatorError> {
-        let c = estimator_config(spec, e);
-        if e.kind == EstimatorKind::ForceInput {
-            ForceInputFilter::new(
-                &c.measurement_sigma,
-                &c.acceleration_sigma,
-                &e.bias_walk.unwrap_or(DEFAULT_BIAS_WALK),
-                h,
-            )
-            .map(Self::ForceInput)
-        } else {
-            Estimator::new(&c, h).map(Self::Filter)
-        }
+        Filter::new(&estimator_config(spec, e), h).map(Self)
     }
 
     /// One period: the reading into the estimate the law is given, with what the law knows (its
@@ -306,10 +286,11 @@ impl FrontEnd {
         reading: &Reading,
         law: &dyn ControlLaw,
     ) -> Result<Measurement, EstimatorError> {
-        match self {
-            Self::Filter(f) => f.estimate(reading, law.predicted_state()),
-            Self::ForceInput(f) => f.estimate(reading, law.last_input_acceleration()),
-        }
+        let known = Knowledge {
+            prediction: law.predicted_state(),
+            input_acceleration: law.last_input_acceleration(),
+        };
+        self.0.estimate(reading, &known)
     }
 }
 

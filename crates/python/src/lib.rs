@@ -255,6 +255,21 @@ impl Vehicle {
             .map_err(|e| VehicleError::new_err(e.to_string()))
     }
 
+    /// A vehicle from a dict of its parameters: the fields of a vehicle file (`docs/reference.md`,
+    /// *Vehicle files*) with the same names and units, matrices written as in the file's variants
+    /// (`{"Diagonal": [...]}`, `{"Full": [[...], ...]}`). Validated as a file is: a mass matrix
+    /// that is not positive definite, a negative damping, a thruster layout of rank < 6 raise
+    /// VehicleError with the field and the value.
+    #[staticmethod]
+    fn from_dict(params: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let value = dict_json("params", params)?;
+        let params: vehicle_dynamics::VehicleParams = serde_json::from_value(value)
+            .map_err(|e| VehicleError::new_err(format!("vehicle dict: {e}")))?;
+        vehicle_dynamics::Vehicle::from_params(params)
+            .map(|inner| Self { inner })
+            .map_err(|e| VehicleError::new_err(e.to_string()))
+    }
+
     /// The vehicle's name.
     #[getter]
     fn name(&self) -> String {
@@ -327,6 +342,32 @@ fn j_matrix<'py>(py: Python<'py>, eta: &Bound<'py, PyAny>) -> PyResult<Bound<'py
 // ---------------------------------------------------------------------------------------------
 // The controller.
 
+/// A dict argument as a JSON value (through Python's `json` module, so its numbers, strings,
+/// lists, dicts and None; NaN or infinity is refused: JSON has none). The value then fills the
+/// same Rust type a RON file does: a struct is a dict of its fields, an enum variant a dict of
+/// one key (`{"Diagonal": [6.36, 7.12, 18.68, 0.19, 0.14, 0.22]}`, `{"T200": {"volts": 16.0}}`),
+/// a unit variant its name as a string, `Some(x)` just `x` and `None` None.
+fn dict_json(arg: &str, obj: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+    if !obj.is_instance_of::<PyDict>() {
+        return Err(PyTypeError::new_err(format!(
+            "{arg} must be a dict, got {}",
+            describe(obj)
+        )));
+    }
+    let json = obj.py().import("json")?;
+    let kwargs = PyDict::new(obj.py());
+    kwargs.set_item("allow_nan", false)?;
+    let text: String = json
+        .call_method("dumps", (obj,), Some(&kwargs))
+        .map_err(|e| {
+            PyValueError::new_err(format!(
+                "{arg}: not a plain dict of numbers, strings, lists and dicts ({e})"
+            ))
+        })?
+        .extract()?;
+    serde_json::from_str(&text).map_err(|e| PyValueError::new_err(format!("{arg}: {e}")))
+}
+
 /// The digital speed-gradient adaptive controller. It is given the mass matrix M (and its
 /// configuration) and nothing else of the vehicle; each `step` takes the measured η, ν and two
 /// reference points and returns τ to hold over the next period.
@@ -341,21 +382,49 @@ fn config_from(
     config: Option<&Bound<'_, PyAny>>,
     preset: Option<&str>,
 ) -> PyResult<sg_adaptive::ControllerConfig> {
-    match (config, preset) {
-        (Some(_), Some(_)) => Err(ConfigError::new_err(
-            "give a controller file (config) or a preset name (preset), not both",
-        )),
-        (None, None) => Ok(sg_adaptive::ControllerConfig::robust()),
-        (None, Some(name)) => sg_adaptive::ControllerConfig::preset(name).ok_or_else(|| {
+    let named = |name: &str| {
+        sg_adaptive::ControllerConfig::preset(name).ok_or_else(|| {
             ConfigError::new_err(format!(
                 "no controller preset named `{name}`; the presets are {}",
                 sg_adaptive::ControllerConfig::PRESETS.join(", ")
             ))
-        }),
+        })
+    };
+    let from_value = |value: serde_json::Value| {
+        serde_json::from_value::<sg_adaptive::ControllerConfig>(value)
+            .map_err(|e| ConfigError::new_err(format!("controller dict: {e}")))
+    };
+    match (config, preset) {
+        (None, None) => Ok(sg_adaptive::ControllerConfig::robust()),
+        (None, Some(name)) => named(name),
+        // A dict: every field of a controller file, or with a preset the fields that differ
+        // from it.
+        (Some(c), preset) if c.is_instance_of::<PyDict>() => {
+            let fields = dict_json("config", c)?;
+            match preset {
+                None => from_value(fields),
+                Some(name) => {
+                    let mut base = serde_json::to_value(named(name)?)
+                        .map_err(|e| ConfigError::new_err(e.to_string()))?;
+                    if let (Some(b), Some(f)) = (base.as_object_mut(), fields.as_object()) {
+                        // No longer the preset itself, unless the dict names it.
+                        b.insert("name".into(), serde_json::Value::Null);
+                        for (k, v) in f {
+                            b.insert(k.clone(), v.clone());
+                        }
+                    }
+                    from_value(base)
+                }
+            }
+        }
+        (Some(_), Some(_)) => Err(ConfigError::new_err(
+            "give a controller file (config) or a preset name (preset), not both (a dict config \
+             may go with a preset: the fields that differ from it)",
+        )),
         (Some(c), None) => {
             let path: std::path::PathBuf = c.extract().map_err(|_| {
                 PyTypeError::new_err(format!(
-                    "config must be a path to a controller file (RON) or None, got {}",
+                    "config must be a path to a controller file (RON), a dict or None, got {}",
                     describe(c)
                 ))
             })?;
@@ -367,9 +436,11 @@ fn config_from(
 
 #[pymethods]
 impl Controller {
-    /// A controller for mass matrix `mass` (6×6) with the configuration file `config` (RON) or
-    /// the named `preset` (`Controller.presets()`: "robust", "paper", "case_study"); neither: the
-    /// field preset "robust". Gains outside (38)–(39), or a declared delay the linearised loop
+    /// A controller for mass matrix `mass` (6×6) with the configuration `config` — a controller
+    /// file (RON) or a dict of its fields (`docs/reference.md`, *Controller configurations*) — or
+    /// the named `preset` (`Controller.presets()`: "robust", "paper", "case_study"), or a preset
+    /// and a dict of the fields that differ from it (`preset="robust", config={"k_p": {"Scalar":
+    /// 4.0}}`); neither: the field preset "robust". Gains outside (38)–(39), or a declared delay the linearised loop
     /// cannot fly, raise ConfigError with the numbers that broke them.
     #[new]
     #[pyo3(signature = (mass, config = None, preset = None))]
@@ -463,6 +534,16 @@ impl Controller {
     #[staticmethod]
     fn presets() -> Vec<&'static str> {
         sg_adaptive::ControllerConfig::PRESETS.to_vec()
+    }
+
+    /// A preset's configuration as a dict (the fields of a controller file): a start for a
+    /// configuration of your own, which `Controller(M, config=d)` takes back.
+    #[staticmethod]
+    fn preset_config(py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+        let config = config_from(None, Some(name))?;
+        let text =
+            serde_json::to_string(&config).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
     }
 
     /// The linearised closed loop's margins (None for s ≠ 1): declared (s), delay_margin (s; None:

@@ -362,3 +362,75 @@ def test_the_installed_extension_is_stripped():
             names.append(data[strtab_off + name_off : end].decode())
         assert ".text" in names, names
         assert not [n for n in names if n.startswith(".debug")], names
+
+
+def test_a_vehicle_and_a_controller_configuration_from_dicts(tmp_path):
+    # The vehicle: a dict with the fields of a vehicle file gives the same vehicle as the file.
+    ron = """(
+    name: "dict check",
+    source: "test",
+    mass: 20.0,
+    inertia_cg: Diagonal((0.4, 0.5, 0.6)),
+    r_g: (0.0, 0.0, 0.0),
+    added_mass: Diagonal((8.0, 12.0, 20.0, 0.2, 0.2, 0.3)),
+    linear_damping: Diagonal((15.0, 20.0, 30.0, 1.0, 1.0, 1.0)),
+    quadratic_damping: Diagonal((120.0, 180.0, 200.0, 1.5, 1.5, 1.5)),
+    weight: 196.0,
+    buoyancy: 198.0,
+    r_b: (0.0, 0.0, -0.02),
+)"""
+    path = tmp_path / "v.ron"
+    path.write_text(ron)
+    params = {
+        "name": "dict check",
+        "source": "test",
+        "mass": 20.0,
+        "inertia_cg": {"Diagonal": [0.4, 0.5, 0.6]},
+        "r_g": [0.0, 0.0, 0.0],
+        "added_mass": {"Diagonal": [8.0, 12.0, 20.0, 0.2, 0.2, 0.3]},
+        "linear_damping": {"Diagonal": [15.0, 20.0, 30.0, 1.0, 1.0, 1.0]},
+        "quadratic_damping": {"Diagonal": [120.0, 180.0, 200.0, 1.5, 1.5, 1.5]},
+        "weight": 196.0,
+        "buoyancy": 198.0,
+        "r_b": [0.0, 0.0, -0.02],
+    }
+    a, b = dsa.Vehicle.from_file(path), dsa.Vehicle.from_dict(params)
+    nu = np.array([0.3, -0.1, 0.2, 0.05, -0.02, 0.1])
+    assert np.array_equal(a.mass_matrix(), b.mass_matrix())
+    assert np.array_equal(a.damping(nu), b.damping(nu))
+    assert b.mass_matrix()[0, 0] == 28.0  # m + X_u̇
+    # Validated as a file is: a negative damping names the field.
+    bad = dict(params, linear_damping={"Diagonal": [15.0, 20.0, -30.0, 1.0, 1.0, 1.0]})
+    with pytest.raises(dsa.VehicleError, match="linear_damping"):
+        dsa.Vehicle.from_dict(bad)
+    with pytest.raises(dsa.VehicleError, match="missing field `mass`"):
+        dsa.Vehicle.from_dict({k: v for k, v in params.items() if k != "mass"})
+    with pytest.raises(ValueError, match="params"):
+        dsa.Vehicle.from_dict(dict(params, mass=float("nan")))
+    with pytest.raises(TypeError, match="params must be a dict"):
+        dsa.Vehicle.from_dict([1, 2])
+
+    # The controller: a preset's dict comes back as the same controller (same τ, bit for bit).
+    m = b.mass_matrix()
+    ref = (np.array([1.0, 0.0, 5.0, 0.0, 0.0, 0.2]), np.zeros(6))
+    eta, nu0 = np.array([0.8, 0.1, 5.2, 0.0, 0.0, 0.0]), np.zeros(6)
+    for name in dsa.Controller.presets():
+        d = dsa.Controller.preset_config(name)
+        assert isinstance(d, dict) and d["name"] == name
+        x, y = dsa.Controller(m, preset=name), dsa.Controller(m, config=d)
+        assert np.array_equal(x.step(eta, nu0, ref, ref), y.step(eta, nu0, ref, ref))
+        assert y.config_name == name
+    # A preset with the fields that differ: no longer the preset, and the gain takes effect.
+    c = dsa.Controller(m, preset="robust", config={"k_p": {"Scalar": 4.0}})
+    assert c.config_name is None
+    base = dsa.Controller(m, preset="robust")
+    assert not np.array_equal(c.step(eta, nu0, ref, ref), base.step(eta, nu0, ref, ref))
+    # Refused with the reason: an unknown field, a gain outside (38)-(39), NaN.
+    with pytest.raises(dsa.ConfigError, match="unknown field `k_q`"):
+        dsa.Controller(m, preset="robust", config={"k_q": {"Scalar": 4.0}})
+    with pytest.raises(dsa.ConfigError):
+        dsa.Controller(m, preset="paper", config={"k_v": {"Scalar": 1000.0}})
+    with pytest.raises(ValueError, match="config"):
+        dsa.Controller(m, preset="robust", config={"k_p": {"Scalar": float("inf")}})
+    with pytest.raises(dsa.ConfigError, match="no controller preset named"):
+        dsa.Controller(m, preset="fast", config={})

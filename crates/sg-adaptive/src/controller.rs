@@ -68,14 +68,9 @@ pub struct ReferencePoint {
     pub eta_dot: Vector6,
 }
 
-/// A measurement of the vehicle's state at t_n.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Measurement {
-    /// Measured η.
-    pub eta: Eta,
-    /// Measured ν.
-    pub nu: Nu,
-}
+/// A measurement of the vehicle's state at t_n (defined in `state-estimation`, whose filters
+/// produce it).
+pub use state_estimation::Measurement;
 
 /// What one step computed, for logging and analysis.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -71,7 +71,8 @@ extern crate alloc;
 
 pub mod config;
 pub mod controller;
-pub mod estimation;
+/// The state estimators in front of the controller (the `state-estimation` crate, re-exported).
+pub use state_estimation as estimation;
 pub mod margins;
 pub mod quadratic;
 pub mod regressor;

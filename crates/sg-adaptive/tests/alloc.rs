@@ -92,6 +92,7 @@ fn estimator_steps_and_robust_updates_do_not_allocate() {
                 measurement_sigma: [0.01; 12],
                 acceleration_sigma: [0.5; 6],
                 delayed: false,
+                bias_walk: None,
             },
             0.1,
         )

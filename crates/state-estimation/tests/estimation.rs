@@ -1,7 +1,7 @@
 //! The estimators against the Kalman filter's own theory (the steady-state Riccati solution,
 //! computed here independently), on known signals with known noise.
 
-use sg_adaptive::estimation::{Estimator, EstimatorConfig, EstimatorError, EstimatorKind, Reading};
+use state_estimation::{Estimator, EstimatorConfig, EstimatorError, EstimatorKind, Reading};
 use vehicle_kinematics::{Eta, Nu};
 
 /// A deterministic standard normal (Box–Muller on a xorshift), independent of the code under
@@ -50,6 +50,7 @@ fn config(kind: EstimatorKind, sigma: f64, sa: f64) -> EstimatorConfig {
         measurement_sigma: [sigma; 12],
         acceleration_sigma: [sa; 6],
         delayed: false,
+        bias_walk: None,
     }
 }
 
@@ -241,7 +242,7 @@ fn a_delayed_reading_is_predicted_forward_to_the_present() {
 /// a constant unknown acceleration is learnt by its third state.
 #[test]
 fn the_force_input_filter_uses_the_known_acceleration_and_learns_the_unknown_one() {
-    use sg_adaptive::estimation::ForceInputFilter;
+    use state_estimation::ForceInputFilter;
     use vehicle_kinematics::Vector6;
     let (h, sigma) = (0.1, 0.01);
     let mut force = ForceInputFilter::new(&[sigma; 12], &[0.01; 6], &[0.05; 6], h).expect("valid");
@@ -316,4 +317,91 @@ fn a_prev(k: u32) -> f64 {
     } else {
         -0.3
     }
+}
+
+#[test]
+fn one_api_builds_every_kind_and_gives_the_specific_filters_estimates() {
+    use state_estimation::{DEFAULT_BIAS_WALK, Filter, ForceInputFilter, Knowledge};
+    use vehicle_kinematics::Vector6;
+    let h = 0.1;
+    let known = Knowledge {
+        prediction: Some((Eta::new(0.01, 0.0, 5.0, 0.0, 0.0, 0.0), Nu::zeros())),
+        input_acceleration: Some(Vector6::new(0.1, 0.0, -0.05, 0.0, 0.0, 0.02)),
+    };
+    let readings: Vec<Reading> = (0..30)
+        .map(|n| {
+            let t = n as f64 * h;
+            Reading::all_fresh(
+                Eta::new(
+                    0.2 * t + 0.003 * (n % 3) as f64,
+                    0.0,
+                    5.0,
+                    0.0,
+                    0.0,
+                    0.01 * t,
+                ),
+                Nu::new(0.2, 0.0, 0.0, 0.0, 0.0, 0.01),
+            )
+        })
+        .collect();
+    for kind in [
+        EstimatorKind::Kinematic,
+        EstimatorKind::Model,
+        EstimatorKind::ForceInput,
+    ] {
+        let c = config(kind, 0.01, 0.2);
+        let mut any = Filter::new(&c, h).expect("every kind");
+        assert_eq!(any.kind(), kind);
+        for r in &readings {
+            let a = any.estimate(r, &known).expect("estimate");
+            // The same reading through the kind's own type: the same estimate, bit for bit.
+            let b = match kind {
+                EstimatorKind::ForceInput => {
+                    let mut f = ForceInputFilter::new(
+                        &c.measurement_sigma,
+                        &c.acceleration_sigma,
+                        &DEFAULT_BIAS_WALK,
+                        h,
+                    )
+                    .expect("valid");
+                    let mut last = None;
+                    for r2 in &readings {
+                        last = Some(f.estimate(r2, known.input_acceleration).expect("estimate"));
+                        if std::ptr::eq(r2, r) {
+                            break;
+                        }
+                    }
+                    last.expect("one")
+                }
+                _ => {
+                    let mut f = Estimator::new(&c, h).expect("valid");
+                    let mut last = None;
+                    for r2 in &readings {
+                        last = Some(f.estimate(r2, known.prediction).expect("estimate"));
+                        if std::ptr::eq(r2, r) {
+                            break;
+                        }
+                    }
+                    last.expect("one")
+                }
+            };
+            assert_eq!(a, b, "{kind:?}");
+        }
+    }
+    // The specific constant-velocity type still refuses the force-input kind, with the reason.
+    assert_eq!(
+        Estimator::new(&config(EstimatorKind::ForceInput, 0.01, 0.2), h).err(),
+        Some(EstimatorError::Kind)
+    );
+    // A bad σ is refused by the one API as by the specific types.
+    let mut bad = config(EstimatorKind::ForceInput, 0.01, 0.2);
+    bad.bias_walk = Some([0.05, 0.05, -1.0, 0.05, 0.05, 0.05]);
+    assert!(matches!(
+        Filter::new(&bad, h),
+        Err(EstimatorError::Sigma {
+            field: "bias_walk",
+            index: 2,
+            ..
+        })
+    ));
 }

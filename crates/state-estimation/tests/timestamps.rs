@@ -4,7 +4,7 @@
 //! honours the ages converges to the true state, and one that ignores them keeps the bias
 //! velocity × age.
 
-use sg_adaptive::estimation::{
+use state_estimation::{
     Estimator, EstimatorConfig, EstimatorError, EstimatorKind, ForceInputFilter, Reading,
 };
 use vehicle_kinematics::{Eta, Nu, Vector6, j_inverse};
@@ -31,6 +31,7 @@ fn kinematic_error(pose_age: f64, told: f64) -> f64 {
         measurement_sigma: [0.01; 12],
         acceleration_sigma: [0.05; 6],
         delayed: false,
+        bias_walk: None,
     };
     let mut f = Estimator::new(&config, H).expect("valid");
     let mut last = f64::NAN;
@@ -132,6 +133,7 @@ fn timestamps_after_the_reading_or_not_finite_are_refused() {
         measurement_sigma: [0.01; 12],
         acceleration_sigma: [0.05; 6],
         delayed: false,
+        bias_walk: None,
     };
     let mut f = Estimator::new(&config, H).expect("valid");
     let mut bad = Reading::all_fresh(eta, nu);

@@ -1,18 +1,24 @@
-//! State estimation in front of the controller (beyond the paper): the controller's (13)–(28) use
-//! η and ν directly, so measurement noise enters τ at once and the one-step-delayed gradient
-//! amplifies it. An [`Estimator`] turns sensor [`Reading`]s — noisy, at their own rates, with
-//! dropouts — into the [`Measurement`] the controller is given.
+//! # state-estimation
+//!
+//! State estimation in front of a vehicle's controller (beyond the paper Jordán & Bustamante's
+//! digital speed-gradient controller implements; it is the `sg_adaptive::estimation` module of
+//! that controller's crate, and serves any other controller as well): the controller's (13)–(28)
+//! use η and ν directly, so measurement noise enters τ at once and the one-step-delayed gradient
+//! amplifies it. A [`Filter`] turns sensor [`Reading`]s — noisy, at their own rates, with
+//! dropouts, each channel timestamped — into the [`Measurement`] the controller is given.
 //!
 //! Honest like the controller: an estimator may use the period h, the sensors' noise levels,
-//! J(η), and the controller's own one-step prediction of (7)/(10)
-//! ([`crate::Controller::predicted_state`], which uses M, the current U and the applied τ) —
-//! never the plant's parameters. Two kinds:
+//! J(η), and what the controller tells it ([`Knowledge`]): its own one-step prediction (the
+//! speed-gradient controller's `Controller::predicted_state` of (7)/(10), from M, its current U
+//! and the applied τ) or the body acceleration M⁻¹τ of the force it applied — never the plant's
+//! parameters. This crate depends on `vehicle-kinematics` alone, so it cannot reach a plant.
+//! Three kinds, all built by [`Filter::new`] from one [`EstimatorConfig`]:
 //! - [`EstimatorKind::Kinematic`]: a constant-velocity prediction, η⁻ = η̂ + h J(η̂) ν̂, ν⁻ = ν̂;
 //! - [`EstimatorKind::Model`]: the controller's prediction of (η, ν) at t_{n+1} (falls back to the
 //!   kinematic one before the controller has one).
 //!
-//! A third, [`ForceInputFilter`] ([`EstimatorKind::ForceInput`]), adds the unknown acceleration as
-//! a state per DOF and predicts with the applied force M⁻¹τ as a known input.
+//! - [`EstimatorKind::ForceInput`] ([`ForceInputFilter`]): the unknown acceleration as a third
+//!   state per DOF, the applied force's M⁻¹τ as a known input.
 //!
 //! The first two are a constant-velocity Kalman filter per DOF in the earth frame, on the pair
 //! (ηᵢ, wᵢ) with w = J(η)ν = η̇: the position-like channel is measured directly, the rate by
@@ -24,7 +30,8 @@
 //! hundred flops; the rotated rate noise is taken as isotropic within its group (exact for equal
 //! σ on u, v, w; an approximation for the angular rates away from level).
 
-use crate::controller::Measurement;
+#![cfg_attr(not(feature = "std"), no_std)]
+#![deny(missing_docs)]
 // Without std, f64's sqrt, sin, cos … come from libm through this trait (unused with std, and
 // in a no_std build where a feature-unified dependency enables nalgebra's std).
 #[cfg(not(feature = "std"))]
@@ -33,6 +40,16 @@ use nalgebra::ComplexField as _;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use vehicle_kinematics::{Eta, KinematicsError, Nu, Vector6, j_inverse, j_matrix};
+
+/// A measurement of the vehicle's state at t_n: what a controller is given (the estimate of a
+/// filter, or the sensors' values themselves).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Measurement {
+    /// Measured η.
+    pub eta: Eta,
+    /// Measured ν.
+    pub nu: Nu,
+}
 
 /// One reading of the sensors at t_n: the latest value of each of the 12 channels (η, then ν),
 /// which of them are new this period (a channel slower than the control rate, or a dropout, holds
@@ -121,7 +138,8 @@ pub enum EstimatorKind {
     /// The controller's own one-step prediction (7)/(10) with M, U and the applied τ.
     Model,
     /// A third state per DOF, the unknown acceleration, beside the known one of the applied
-    /// force, M⁻¹τ: [`ForceInputFilter`] ([`Estimator::new`] refuses this kind).
+    /// force, M⁻¹τ: [`ForceInputFilter`] ([`Estimator::new`] refuses this kind; [`Filter::new`]
+    /// builds it).
     ForceInput,
 }
 
@@ -142,7 +160,14 @@ pub struct EstimatorConfig {
     /// corrected by how far the filter moved the previous output.
     #[serde(default)]
     pub delayed: bool,
+    /// [`EstimatorKind::ForceInput`] only: the random walk of the unknown acceleration per DOF
+    /// (σ per √s; None: [`DEFAULT_BIAS_WALK`]).
+    #[serde(default)]
+    pub bias_walk: Option<[f64; 6]>,
 }
+
+/// The default random walk of the force-input filter's unknown acceleration (σ per √s, per DOF).
+pub const DEFAULT_BIAS_WALK: [f64; 6] = [0.05; 6];
 
 /// Why an estimator could not be built or stepped.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -495,6 +520,107 @@ impl Estimator {
         })
     }
 }
+
+/// What the controller tells its filter each period (the only model knowledge a filter gets).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Knowledge {
+    /// The controller's prediction of (η, ν) at this t_n, made one period ago
+    /// ([`EstimatorKind::Model`]; the speed-gradient controller's `predicted_state`).
+    pub prediction: Option<(Eta, Nu)>,
+    /// The body acceleration M⁻¹τ of the force applied over the last period
+    /// ([`EstimatorKind::ForceInput`]; the speed-gradient controller's `last_input_acceleration`).
+    pub input_acceleration: Option<Vector6>,
+}
+
+/// Any estimator of this crate, built from one [`EstimatorConfig`]: a constant-velocity filter
+/// ([`EstimatorKind::Kinematic`], [`EstimatorKind::Model`]: [`Estimator`]) or the force-input
+/// filter ([`EstimatorKind::ForceInput`]: [`ForceInputFilter`]).
+///
+/// ```
+/// use state_estimation::{EstimatorConfig, EstimatorKind, Filter, Knowledge, Reading};
+/// use vehicle_kinematics::{Eta, Nu};
+///
+/// // A vehicle holding still at 5 m depth, sensed with 1 cm / 1 cm/s noise at 10 Hz.
+/// let config = EstimatorConfig {
+///     kind: EstimatorKind::ForceInput,
+///     measurement_sigma: [0.01; 12],
+///     acceleration_sigma: [0.1; 6],
+///     delayed: false,
+///     bias_walk: None,
+/// };
+/// let mut filter = Filter::new(&config, 0.1)?;
+/// let truth = Eta::new(0.0, 0.0, 5.0, 0.0, 0.0, 0.0);
+/// let mut estimate = None;
+/// for n in 0..100 {
+///     // The readings wobble ±1 cm around the truth; the estimate settles closer than that.
+///     let wobble = if n % 2 == 0 { 0.01 } else { -0.01 };
+///     let eta = Eta::new(wobble, -wobble, 5.0 + wobble, 0.0, 0.0, 0.0);
+///     let reading = Reading::all_fresh(eta, Nu::zeros());
+///     let known = Knowledge { input_acceleration: Some(Default::default()), ..Default::default() };
+///     estimate = Some(filter.estimate(&reading, &known)?);
+/// }
+/// let e = estimate.expect("estimated");
+/// assert!((e.eta.as_vector() - truth.as_vector()).norm() < 0.01);
+/// # Ok::<(), state_estimation::EstimatorError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum Filter {
+    /// A constant-velocity Kalman filter (kinematic or model prediction).
+    ConstantVelocity(Estimator),
+    /// The force-input filter.
+    ForceInput(ForceInputFilter),
+}
+
+impl Filter {
+    /// The filter of `config.kind` at period `h`.
+    ///
+    /// # Errors
+    /// [`EstimatorError`] for a negative or non-finite σ or a bad period.
+    pub fn new(config: &EstimatorConfig, h: f64) -> Result<Self, EstimatorError> {
+        match config.kind {
+            EstimatorKind::ForceInput => ForceInputFilter::new(
+                &config.measurement_sigma,
+                &config.acceleration_sigma,
+                &config.bias_walk.unwrap_or(DEFAULT_BIAS_WALK),
+                h,
+            )
+            .map(Self::ForceInput),
+            EstimatorKind::Kinematic | EstimatorKind::Model => {
+                Estimator::new(config, h).map(Self::ConstantVelocity)
+            }
+        }
+    }
+
+    /// Its kind.
+    pub fn kind(&self) -> EstimatorKind {
+        match self {
+            Self::ConstantVelocity(f) => f.kind(),
+            Self::ForceInput(_) => EstimatorKind::ForceInput,
+        }
+    }
+
+    /// One period: the reading into the estimate, with what the controller knows (each kind
+    /// uses its own part of `known`, and falls back to its kinematic prediction without it).
+    ///
+    /// # Errors
+    /// As [`Estimator::estimate`] and [`ForceInputFilter::estimate`]; the estimate is then
+    /// unchanged.
+    pub fn estimate(
+        &mut self,
+        reading: &Reading,
+        known: &Knowledge,
+    ) -> Result<Measurement, EstimatorError> {
+        match self {
+            Self::ConstantVelocity(f) => f.estimate(reading, known.prediction),
+            Self::ForceInput(f) => f.estimate(reading, known.input_acceleration),
+        }
+    }
+}
+
+/// The README's examples, compiled and run as doctests (so the published README cannot rot).
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
 
 #[cfg(test)]
 mod tests {
