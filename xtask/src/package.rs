@@ -179,7 +179,9 @@ pub fn package(args: &[String]) -> Result<(), String> {
         .env("CARGO_TARGET_DIR", target_dir());
     status(c)?;
 
-    println!("== no_std: sg-adaptive (and state-estimation, ab-model, vehicle-kinematics) without default features");
+    println!(
+        "== no_std: sg-adaptive (and state-estimation, ab-model, vehicle-kinematics) without default features"
+    );
     let tree = build_without_default_features(&unpacked, "sg-adaptive", "{p} [{f}]")?;
     let with_std = packages_with_feature(&tree, "std");
     if !with_std.is_empty() {

@@ -123,13 +123,15 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
 fn a_declared_delay_equal_to_the_true_one_keeps_the_accuracy() {
     let p = prepared();
     let s = &p.scenarios[MANOEUVRE][0];
-    let none = ControllerConfig {
-        delay: 0.0,
-        ..ControllerConfig::robust()
+    let none = {
+        let mut config = ControllerConfig::robust();
+        config.delay = 0.0;
+        config
     };
-    let declared = ControllerConfig {
-        delay: 0.05,
-        ..ControllerConfig::robust()
+    let declared = {
+        let mut config = ControllerConfig::robust();
+        config.delay = 0.05;
+        config
     };
     let (ok0, e0) = rmse(s, &factory(none, nominal_mass()));
     let mut d = s.clone();

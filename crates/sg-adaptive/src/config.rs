@@ -245,10 +245,23 @@ pub struct Robust {
     pub projection: Option<f64>,
 }
 
-/// The controller's configuration. Construct in code or read from RON
-/// ([`ControllerConfig::from_ron_str`], [`ControllerConfig::from_file`]).
+/// The controller's configuration. Start from a preset ([`ControllerConfig::robust`],
+/// [`ControllerConfig::paper`], [`ControllerConfig::case_study`]) and change what differs — with
+/// the `with_…` methods or by assigning the public fields — or read it from RON
+/// ([`ControllerConfig::from_ron_str`], [`ControllerConfig::from_file`]). `#[non_exhaustive]`: the
+/// configuration grows (the delay and the field options were added), so it is not built by a struct
+/// literal outside this crate.
+///
+/// ```
+/// use sg_adaptive::{ControllerConfig, Gain};
+/// let mut config = ControllerConfig::robust().with_period(0.05).with_delay(0.08);
+/// config.k_p = Gain::Scalar(2.5);
+/// assert_eq!((config.period, config.delay), (0.05, 0.08));
+/// assert_eq!(config.name, None); // changed: no longer the preset itself
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct ControllerConfig {
     /// s, the Adams-Bashforth order (1 ≤ s ≤ 12).
     pub order: usize,
@@ -455,6 +468,40 @@ impl ControllerConfig {
             },
             name: Some("robust".into()),
             ..Self::paper()
+        }
+    }
+
+    /// The same with the sampling period h (s). Clears [`ControllerConfig::name`]: the result is
+    /// no longer the preset it started from.
+    #[must_use]
+    pub fn with_period(self, period: f64) -> Self {
+        Self {
+            period,
+            name: None,
+            ..self
+        }
+    }
+
+    /// The same with the scalar gains K_p = k_p·I and K_v = k_v·I (per unit mass: τ = M × …).
+    /// Clears [`ControllerConfig::name`].
+    #[must_use]
+    pub fn with_gains(self, k_p: f64, k_v: f64) -> Self {
+        Self {
+            k_p: Gain::Scalar(k_p),
+            k_v: Gain::Scalar(k_v),
+            name: None,
+            ..self
+        }
+    }
+
+    /// The same with the declared input delay D (s; see [`ControllerConfig::delay`]). Clears
+    /// [`ControllerConfig::name`].
+    #[must_use]
+    pub fn with_delay(self, delay: f64) -> Self {
+        Self {
+            delay,
+            name: None,
+            ..self
         }
     }
 

@@ -61,12 +61,13 @@ fn the_predictor_is_exact_on_a_double_integrator() {
     let h = 0.1;
     for lead in [0.03, 0.1, 0.137, 0.25, 0.5] {
         // Slow gains, no adaptation: a loop that can fly every lead tried here.
-        let config = ControllerConfig {
-            delay: lead,
-            k_p: Gain::Scalar(0.5),
-            k_v: Gain::Scalar(0.5),
-            gamma: sg_adaptive::GammaSpec::off(),
-            ..ControllerConfig::paper()
+        let config = {
+            let mut config = ControllerConfig::paper();
+            config.delay = lead;
+            config.k_p = Gain::Scalar(0.5);
+            config.k_v = Gain::Scalar(0.5);
+            config.gamma = sg_adaptive::GammaSpec::off();
+            config
         };
         let c = Controller::new(&config, &m).expect("valid");
         assert_eq!(c.lead(), lead);
@@ -120,10 +121,11 @@ fn the_predictor_is_exact_on_a_double_integrator() {
 
 #[test]
 fn a_declared_delay_reads_the_reference_ahead_and_is_stated() {
-    let config = ControllerConfig {
-        delay: 0.05,
-        measurement_age: 0.02,
-        ..ControllerConfig::robust()
+    let config = {
+        let mut config = ControllerConfig::robust();
+        config.delay = 0.05;
+        config.measurement_age = 0.02;
+        config
     };
     let c = Controller::new(&config, &mass()).expect("valid");
     assert!((c.lead() - 0.07).abs() < 1e-15);
@@ -161,16 +163,7 @@ proptest! {
     #[test]
     fn neutral_values_are_the_paper_law_bit_for_bit(ms in prop::collection::vec(random_measurement(), 12)) {
         let paper = ControllerConfig::paper();
-        let neutral = ControllerConfig {
-            delay: 0.0,
-            measurement_age: 0.0,
-            adaptation_time: Some(paper.period / paper.step_bound),
-            transient_guard: None,
-            tau2_scale: 1.0,
-            regressors: RegressorPoint::Measured,
-            name: Some("neutral".into()),
-            ..paper.clone()
-        };
+        let neutral = { let mut config = paper.clone(); config.delay = 0.0; config.measurement_age = 0.0; config.adaptation_time = Some(paper.period / paper.step_bound); config.transient_guard = None; config.tau2_scale = 1.0; config.regressors = RegressorPoint::Measured; config.name = Some("neutral".into()); config };
         let mut a = Controller::new(&paper, &mass()).expect("valid");
         let mut b = Controller::new(&neutral, &mass()).expect("valid");
         for (i, m) in ms.iter().enumerate() {
@@ -194,13 +187,8 @@ proptest! {
         let u0: Vec<_> = (0..15)
             .map(|k| vehicle_kinematics::Matrix6Spec::Full(core::array::from_fn(|i| core::array::from_fn(|j| 0.01 * ((i * 6 + j + k) % 7) as f64 - 0.03))))
             .collect();
-        let with_u = ControllerConfig {
-            regressors: RegressorPoint::Reference,
-            initial_estimates: Some(u0),
-            tau2: Tau2Rule::Off,
-            ..ControllerConfig::paper()
-        };
-        let without_u = ControllerConfig { initial_estimates: None, ..with_u.clone() };
+        let with_u = { let mut config = ControllerConfig::paper(); config.regressors = RegressorPoint::Reference; config.initial_estimates = Some(u0); config.tau2 = Tau2Rule::Off; config };
+        let without_u = { let mut config = with_u.clone(); config.initial_estimates = None; config };
         let step = |c: &ControllerConfig, m: &Measurement| {
             Controller::new(c, &mass()).expect("valid").step(m, &hold(0.0), &hold(0.0)).expect("step").tau
         };
@@ -208,7 +196,7 @@ proptest! {
         let d_without = step(&without_u, &m1).as_vector() - step(&without_u, &m2).as_vector();
         prop_assert!((d_with - d_without).amax() <= 1e-9 * (1.0 + d_without.amax()), "{d_with} vs {d_without}");
         // The paper's regressors do depend on it.
-        let measured = ControllerConfig { regressors: RegressorPoint::Measured, ..with_u.clone() };
+        let measured = { let mut config = with_u.clone(); config.regressors = RegressorPoint::Measured; config };
         let d_measured = step(&measured, &m1).as_vector() - step(&measured, &m2).as_vector();
         prop_assert!((d_measured - d_without).amax() > 1e-9 || (m1.nu.as_vector() - m2.nu.as_vector()).amax() < 1e-3);
     }
@@ -221,9 +209,10 @@ fn tau2_scale_scales_tau2_and_the_guard_holds_the_adaptation_back() {
         nu: Nu::new(0.05, 0.0, 0.0, 0.0, 0.0, 0.0),
     };
     let tau2 = |scale: f64| {
-        let c = ControllerConfig {
-            tau2_scale: scale,
-            ..ControllerConfig::paper()
+        let c = {
+            let mut config = ControllerConfig::paper();
+            config.tau2_scale = scale;
+            config
         };
         let mut c = Controller::new(&c, &mass()).expect("valid");
         c.step(&meas, &hold(0.0), &hold(0.0))
@@ -237,9 +226,10 @@ fn tau2_scale_scales_tau2_and_the_guard_holds_the_adaptation_back() {
     assert_eq!(tau2(0.0), Vector6::zeros());
     // The guard: the second step's update is scaled by 1 / (1 + (‖η̃‖/e_g)²).
     let scale = |guard: Option<f64>| {
-        let c = ControllerConfig {
-            transient_guard: guard,
-            ..ControllerConfig::paper()
+        let c = {
+            let mut config = ControllerConfig::paper();
+            config.transient_guard = guard;
+            config
         };
         let mut c = Controller::new(&c, &mass()).expect("valid");
         c.step(&meas, &hold(0.0), &hold(0.0)).expect("step");
@@ -257,9 +247,10 @@ fn tau2_scale_scales_tau2_and_the_guard_holds_the_adaptation_back() {
 
 #[test]
 fn the_adaptation_time_caps_kappa_at_h_over_t_a() {
-    let c = ControllerConfig {
-        adaptation_time: Some(2.0),
-        ..ControllerConfig::paper()
+    let c = {
+        let mut config = ControllerConfig::paper();
+        config.adaptation_time = Some(2.0);
+        config
     };
     assert_eq!(c.effective_step_bound(), 0.05);
     let mut ctl = Controller::new(&c, &mass()).expect("valid");
@@ -295,99 +286,127 @@ fn invalid_timing_fields_are_refused_with_the_field_and_value() {
     let p = ControllerConfig::paper;
     for (c, field, value) in [
         (
-            ControllerConfig {
-                delay: f64::NAN,
-                ..p()
+            {
+                let mut config = p();
+                config.delay = f64::NAN;
+                config
             },
             "delay",
             "NaN",
         ),
-        (ControllerConfig { delay: -0.1, ..p() }, "delay", "-0.1"),
-        (ControllerConfig { delay: 0.9, ..p() }, "delay", "0.9"),
         (
-            ControllerConfig {
-                measurement_age: f64::INFINITY,
-                ..p()
+            {
+                let mut config = p();
+                config.delay = -0.1;
+                config
+            },
+            "delay",
+            "-0.1",
+        ),
+        (
+            {
+                let mut config = p();
+                config.delay = 0.9;
+                config
+            },
+            "delay",
+            "0.9",
+        ),
+        (
+            {
+                let mut config = p();
+                config.measurement_age = f64::INFINITY;
+                config
             },
             "measurement_age",
             "inf",
         ),
         (
-            ControllerConfig {
-                measurement_age: -1.0,
-                ..p()
+            {
+                let mut config = p();
+                config.measurement_age = -1.0;
+                config
             },
             "measurement_age",
             "-1",
         ),
         (
-            ControllerConfig {
-                adaptation_time: Some(0.0),
-                ..p()
+            {
+                let mut config = p();
+                config.adaptation_time = Some(0.0);
+                config
             },
             "adaptation_time",
             "0",
         ),
         (
-            ControllerConfig {
-                adaptation_time: Some(-1.0),
-                ..p()
+            {
+                let mut config = p();
+                config.adaptation_time = Some(-1.0);
+                config
             },
             "adaptation_time",
             "-1",
         ),
         (
-            ControllerConfig {
-                adaptation_time: Some(f64::NAN),
-                ..p()
+            {
+                let mut config = p();
+                config.adaptation_time = Some(f64::NAN);
+                config
             },
             "adaptation_time",
             "NaN",
         ),
         (
-            ControllerConfig {
-                adaptation_time: Some(0.04),
-                ..p()
+            {
+                let mut config = p();
+                config.adaptation_time = Some(0.04);
+                config
             },
             "adaptation_time",
             "0.04",
         ),
         (
-            ControllerConfig {
-                transient_guard: Some(0.0),
-                ..p()
+            {
+                let mut config = p();
+                config.transient_guard = Some(0.0);
+                config
             },
             "transient_guard",
             "0",
         ),
         (
-            ControllerConfig {
-                transient_guard: Some(f64::NAN),
-                ..p()
+            {
+                let mut config = p();
+                config.transient_guard = Some(f64::NAN);
+                config
             },
             "transient_guard",
             "NaN",
         ),
         (
-            ControllerConfig {
-                tau2_scale: 1.5,
-                ..p()
+            {
+                let mut config = p();
+                config.tau2_scale = 1.5;
+                config
             },
             "tau2_scale",
             "1.5",
         ),
         (
-            ControllerConfig {
-                tau2_scale: -0.1,
-                ..p()
+            {
+                let mut config = p();
+                config.tau2_scale = -0.1;
+                config
             },
             "tau2_scale",
             "-0.1",
         ),
         (
-            ControllerConfig {
-                tau2_scale: f64::NAN,
-                ..p()
+            {
+                let mut config = p();
+                config.tau2_scale = f64::NAN;
+                config
             },
             "tau2_scale",
             "NaN",
@@ -397,7 +416,11 @@ fn invalid_timing_fields_are_refused_with_the_field_and_value() {
         assert!(msg.contains(field) && msg.contains(value), "{field}: {msg}");
     }
     // A huge delay is refused by its bound (8 periods), with the numbers.
-    let msg = refused(ControllerConfig { delay: 1e9, ..p() });
+    let msg = refused({
+        let mut config = p();
+        config.delay = 1e9;
+        config
+    });
     assert!(
         msg.contains("8 periods") && msg.contains("1000000000"),
         "{msg}"
@@ -407,9 +430,10 @@ fn invalid_timing_fields_are_refused_with_the_field_and_value() {
 #[test]
 fn a_declared_delay_the_loop_cannot_fly_is_refused_with_the_numbers() {
     // The paper's gains cannot fly a 0.1 s loop: the linearised loop is unstable there.
-    let c = ControllerConfig {
-        delay: 0.1,
-        ..ControllerConfig::paper()
+    let c = {
+        let mut config = ControllerConfig::paper();
+        config.delay = 0.1;
+        config
     };
     match Controller::new(&c, &mass()) {
         Err(e @ ConfigError::UnstableAtDelay { radius, .. }) => {
@@ -435,10 +459,11 @@ fn a_declared_delay_the_loop_cannot_fly_is_refused_with_the_numbers() {
     assert!(m.gain_margin_up.is_none_or(|g| g > 1.2), "{m:?}");
     // Higher orders are not rated (the linear model is the s = 1 law's).
     let s2 = Controller::new(
-        &ControllerConfig {
-            order: 2,
-            k_p: Gain::Scalar(2.0),
-            ..ControllerConfig::paper()
+        &{
+            let mut config = ControllerConfig::paper();
+            config.order = 2;
+            config.k_p = Gain::Scalar(2.0);
+            config
         },
         &mass(),
     )
@@ -472,9 +497,10 @@ fn the_startup_join_begins_at_the_measured_pose_and_reaches_the_path() {
         eta: Eta::new(1.4, 1.4, 5.0, 0.0, 0.0, 0.35),
         nu: Nu::zeros(),
     };
-    let with = |startup| ControllerConfig {
-        startup,
-        ..ControllerConfig::paper()
+    let with = |startup| {
+        let mut config = ControllerConfig::paper();
+        config.startup = startup;
+        config
     };
     let mut joined = Controller::new(&with(Some(5.0)), &mass()).expect("valid");
     let mut plain = Controller::new(&with(None), &mass()).expect("valid");

@@ -377,9 +377,10 @@ pub fn build_law(
             LawGains::SpeedGradient(g),
         ) => {
             let mut c = if kind == ControllerKind::SgField {
-                sg_adaptive::ControllerConfig {
-                    period: sg.period,
-                    ..sg_adaptive::ControllerConfig::robust()
+                {
+                    let mut config = sg_adaptive::ControllerConfig::robust();
+                    config.period = sg.period;
+                    config
                 }
             } else {
                 sg.clone()
