@@ -180,6 +180,46 @@ fn rmse_cell(row: &Row) -> String {
     }
 }
 
+/// The M factors a controller tolerates on every trajectory (the intersection of its ranges),
+/// or "none".
+fn mass_range_cell(r: &BenchmarkResult, kind: super::ControllerKind) -> String {
+    let ranges: Vec<_> = r
+        .mass_ranges
+        .iter()
+        .filter(|m| m.controller == kind)
+        .collect();
+    let both = ranges
+        .iter()
+        .try_fold((0.0f64, f64::INFINITY), |(lo, hi), m| {
+            m.range.map(|(a, b)| (lo.max(a), hi.min(b)))
+        });
+    let tried = ranges.first().map_or(&[][..], |m| &m.tried[..]);
+    both.map_or("none".into(), |(lo, hi)| range_cell(lo, hi, tried))
+}
+
+/// A controller's simulated delay margin on a trajectory (the linear one beside it, labelled
+/// `linear`, for the speed-gradient laws) and its largest initial offset.
+fn robustness_cell(
+    r: &BenchmarkResult,
+    kind: super::ControllerKind,
+    trajectory: &str,
+    linear: &str,
+) -> String {
+    r.robustness
+        .iter()
+        .find(|x| x.controller == kind && x.trajectory == trajectory)
+        .map_or("—".into(), |x| {
+            let model = x
+                .linear_margin
+                .map_or(String::new(), |l| format!(" ({linear} {l:.3})"));
+            format!(
+                "{}{model} / {}",
+                margin_cell(x.delay_margin, super::MARGIN_LIMIT, 3),
+                margin_cell(x.offset, super::OFFSET_LIMIT, 2)
+            )
+        })
+}
+
 /// The field preset against the paper's law on the first trajectory, condition by condition,
 /// with the robustness figures: what the field configuration tolerates (the how-to's table).
 pub fn preset_table(p: &Prepared, r: &BenchmarkResult) -> String {
@@ -216,44 +256,14 @@ pub fn preset_table(p: &Prepared, r: &BenchmarkResult) -> String {
     }
     let margins: Vec<String> = kinds
         .iter()
-        .map(|k| {
-            r.robustness
-                .iter()
-                .find(|x| x.controller == *k && x.trajectory == first)
-                .map_or("—".into(), |x| {
-                    let linear = x
-                        .linear_margin
-                        .map_or(String::new(), |l| format!(" (linear model {l:.3})"));
-                    format!(
-                        "{}{linear} / {}",
-                        margin_cell(x.delay_margin, super::MARGIN_LIMIT, 3),
-                        margin_cell(x.offset, super::OFFSET_LIMIT, 2)
-                    )
-                })
-        })
+        .map(|k| robustness_cell(r, *k, first, "linear model"))
         .collect();
     let _ = writeln!(
         s,
         "| simulated delay margin (s) / largest initial offset (m) | {} |",
         margins.join(" | ")
     );
-    let ranges: Vec<String> = kinds
-        .iter()
-        .map(|k| {
-            let ranges: Vec<_> = r
-                .mass_ranges
-                .iter()
-                .filter(|m| m.controller == *k)
-                .collect();
-            let both = ranges
-                .iter()
-                .try_fold((0.0f64, f64::INFINITY), |(lo, hi), m| {
-                    m.range.map(|(a, b)| (lo.max(a), hi.min(b)))
-                });
-            let tried = ranges.first().map_or(&[][..], |m| &m.tried[..]);
-            both.map_or("none".into(), |(lo, hi)| range_cell(lo, hi, tried))
-        })
-        .collect();
+    let ranges: Vec<String> = kinds.iter().map(|k| mass_range_cell(r, *k)).collect();
     let _ = writeln!(
         s,
         "| the M it is given off by a factor (tolerated on all trajectories) | {} |",
@@ -321,22 +331,7 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
         "\n### Tolerated error of the given M\n\n| controller | tolerated M factor (all trajectories) |\n|---|---|"
     );
     for kind in &p.spec.controllers {
-        let ranges: Vec<_> = r
-            .mass_ranges
-            .iter()
-            .filter(|m| m.controller == *kind)
-            .collect();
-        let both = ranges
-            .iter()
-            .try_fold((0.0f64, f64::INFINITY), |(lo, hi), m| {
-                m.range.map(|(a, b)| (lo.max(a), hi.min(b)))
-            });
-        let tried = ranges.first().map_or(&[][..], |m| &m.tried[..]);
-        let cell = match both {
-            Some((lo, hi)) => range_cell(lo, hi, tried),
-            None => "none".into(),
-        };
-        let _ = writeln!(s, "| {} | {cell} |", kind.label());
+        let _ = writeln!(s, "| {} | {} |", kind.label(), mass_range_cell(r, *kind));
     }
     let _ = writeln!(s, "\n### Delay margin and largest initial offset\n");
     s.push_str(&robustness_table(p, r));
@@ -381,21 +376,7 @@ pub fn robustness_table(p: &Prepared, r: &BenchmarkResult) -> String {
     for kind in &p.spec.controllers {
         let cells: Vec<String> = names
             .iter()
-            .map(|n| {
-                r.robustness
-                    .iter()
-                    .find(|x| x.controller == *kind && x.trajectory == *n)
-                    .map_or("—".into(), |x| {
-                        let linear = x
-                            .linear_margin
-                            .map_or(String::new(), |l| format!(" (linear {l:.3})"));
-                        format!(
-                            "{}{linear} / {}",
-                            margin_cell(x.delay_margin, super::MARGIN_LIMIT, 3),
-                            margin_cell(x.offset, super::OFFSET_LIMIT, 2)
-                        )
-                    })
-            })
+            .map(|n| robustness_cell(r, *kind, n, "linear"))
             .collect();
         let _ = writeln!(s, "| {} | {} |", kind.label(), cells.join(" | "));
     }
