@@ -14,7 +14,7 @@ use std::path::Path;
 use std::process::Command;
 
 /// The crates published, in dependency order.
-pub const PUBLISHED: [&str; 8] = [
+pub const PUBLISHED: [&str; 11] = [
     "vehicle-kinematics",
     "state-estimation",
     "rk-integrators",
@@ -23,6 +23,9 @@ pub const PUBLISHED: [&str; 8] = [
     "ab-model",
     "ab-sampled",
     "sg-adaptive",
+    "figures",
+    "closed-loop",
+    "monte-carlo",
 ];
 
 fn version() -> Result<String, String> {

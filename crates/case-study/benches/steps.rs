@@ -6,7 +6,7 @@
 //! `cargo xtask bench` (or `cargo bench -p case-study --bench steps`). Not part of CI.
 
 use ab_sampled::{AbModel, ExactSampler, InputModel, Method, sample_plant};
-use case_study::{RunOptions, Scenario, run_scenario};
+use closed_loop::{RunOptions, Scenario, run_scenario};
 use divan::{Bencher, black_box};
 use sg_adaptive::{Controller, ControllerConfig, Gain, Measurement, ReferencePoint};
 use vehicle_dynamics::{Eta, Nu, Plant, State, Tau, VehicleModel};

@@ -1,4 +1,4 @@
-//! Audits every figure of a folder: each PNG against its SVG (`case_study::plots::audit`): the
+//! Audits every figure of a folder: each PNG against its SVG (`figures::audit`): the
 //! share of the SVG's data lines missing from the PNG and of line-coloured pixels off every line.
 //!
 //! ```text
@@ -44,7 +44,7 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            let (missing, stray) = case_study::plots::audit(&text, &png);
+            let (missing, stray) = figures::audit(&text, &png);
             let ok = missing < 1e-3 && stray < 1e-3;
             bad += usize::from(!ok);
             println!(

@@ -15,7 +15,7 @@
 //! delay-aware law with its Smith predictor, desired compensation and start-up join), given the
 //! reference at t + L.
 
-use case_study::{RunOptions, Scenario, run_scenario};
+use closed_loop::{RunOptions, Scenario, run_scenario};
 use sg_adaptive::{Controller, Measurement, ReferencePoint};
 use std::process::ExitCode;
 use std::time::Instant;

@@ -10,10 +10,10 @@
 //! Environment: FIELD_MASS_FACTOR (the controller's M × this), FIELD_D (the delay of the second
 //! run, default 0.05 s), FIELD_PROFILE (print the RMSE per 10 s).
 use case_study::benchmark::{self, BenchmarkSpec, Gains, Prepared};
-use case_study::robustness::{self, LawFactory};
-use case_study::scenario::{Scenario, TimingSpec};
-use case_study::sensors::SensorSpec;
-use case_study::simulate::{ControlLaw, SgLaw};
+use closed_loop::robustness::{self, LawFactory};
+use closed_loop::scenario::{Scenario, TimingSpec};
+use closed_loop::sensors::SensorSpec;
+use closed_loop::{ControlLaw, SgLaw};
 use sg_adaptive::{Controller, ControllerConfig, Gain};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -5,7 +5,7 @@
 //! `cargo run --release -p case-study --example plant_accuracy`
 
 use ab_sampled::{ExactSampler, Method};
-use case_study::{RunOptions, Scenario, run_scenario};
+use closed_loop::{RunOptions, Scenario, run_scenario};
 use vehicle_dynamics::{Eta, Nu, Plant, State, Tau};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -14,7 +14,7 @@
 //! closed-loop period; `cargo xtask bench --instructions` does exactly that).
 
 use ab_sampled::{ExactSampler, Method, SamplerWarm};
-use case_study::Scenario;
+use closed_loop::Scenario;
 use sg_adaptive::{Controller, Measurement};
 use std::cell::Cell;
 use std::time::Instant;

@@ -2,7 +2,7 @@
 //! report when tuning an estimator): `cargo run --release -p case-study --example sensor_study`.
 
 fn main() {
-    let scenario = match case_study::Scenario::paper() {
+    let scenario = match closed_loop::Scenario::paper() {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");

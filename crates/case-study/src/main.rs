@@ -1,7 +1,9 @@
 //! `cargo run --release -p case-study [-- --scenario FILE --out DIR]`
+use case_study::plots;
 use case_study::report::{grid_figure, markdown, run_studies};
-use case_study::{Outcome, RunOptions, Scenario, output, plots, run_scenario, summarise};
 use clap::Parser;
+use closed_loop::{Outcome, RunOptions, Scenario, output, run_scenario, summarise};
+use figures::write_atomic;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -18,7 +20,7 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(version, about, long_about)]
 struct Args {
-    /// A scenario file (RON). Default: the embedded paper scenario (crates/case-study/scenarios/paper.ron).
+    /// A scenario file (RON). Default: the embedded paper scenario (crates/closed-loop/scenarios/paper.ron).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
     /// The output folder (created if missing).
@@ -73,18 +75,18 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     let started = std::time::Instant::now();
     let result = run_scenario(scenario, RunOptions::default()).map_err(|e| e.to_string())?;
     let summary = summarise(&result, scenario.spec.residual_band);
-    output::write_atomic(
+    write_atomic(
         &args.out.join("samples.csv"),
         output::records_csv(&result.records).as_bytes(),
     )?;
     if !result.actuation.is_empty() {
-        output::write_atomic(
+        write_atomic(
             &args.out.join("thrusters.csv"),
             output::actuation_csv(&result.actuation, result.thrusters).as_bytes(),
         )?;
     }
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    output::write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
+    write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
     say!(
         "{}: {} samples in {:.2} s",
         scenario.spec.name,
@@ -94,6 +96,7 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     match &summary.outcome {
         Outcome::Completed => say!("  completed"),
         Outcome::Diverged { t, cause } => say!("  DIVERGED at t = {t:.2} s: {cause}"),
+        Outcome::Interrupted { t } => say!("  interrupted at t = {t:.2} s"),
     }
     if let Some(t) = &summary.thrust {
         say!(
@@ -142,12 +145,12 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     }
     if !args.no_studies {
         let studies = run_studies(scenario)?;
-        output::write_atomic(
+        write_atomic(
             &args.out.join("report.md"),
             markdown(scenario, &summary, &studies).as_bytes(),
         )?;
         let json = serde_json::to_string_pretty(&studies).map_err(|e| e.to_string())?;
-        output::write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
+        write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
         if !args.no_figures {
             grid_figure(&args.out, &studies)?;
             case_study::report::sensors::sensor_figures(&args.out, &studies.sensors)?;

@@ -2,16 +2,16 @@
 //! models, every cell of a (small) benchmark filled, determinism across thread counts, the
 //! shipped gains reproduced by the written tuning procedure, and bad specs refused.
 
-use case_study::baselines::{
-    AdaptiveSmc, CascadeGains, CascadePid, ComputedTorque, NominalSource, PidGains, PidLaw,
-    SmcGains, nominal_model,
-};
 use case_study::benchmark::{
     self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective,
     Prepared,
 };
-use case_study::scenario::{PathSpec, Scenario, Segment, VehicleSource};
-use case_study::simulate::{ControlLaw, Outcome, RunOptions, run_law};
+use closed_loop::baselines::{
+    AdaptiveSmc, CascadeGains, CascadePid, ComputedTorque, NominalSource, PidGains, PidLaw,
+    SmcGains, nominal_model,
+};
+use closed_loop::scenario::{PathSpec, Scenario, Segment, VehicleSource};
+use closed_loop::{ControlLaw, Outcome, RunOptions, run_law};
 use vehicle_dynamics::VehicleModel;
 
 fn paper() -> Scenario {
@@ -30,7 +30,7 @@ fn hold_scenario(vehicle: &str, h: f64, duration: f64) -> Scenario {
     Scenario::from_spec(spec, "test", None).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn steady_rmse(run: &case_study::RunResult, after: f64) -> f64 {
+fn steady_rmse(run: &closed_loop::RunResult, after: f64) -> f64 {
     let v: Vec<f64> = run
         .records
         .iter()

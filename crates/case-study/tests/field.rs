@@ -4,10 +4,10 @@
 //! Benzon plant, the controller given the Wu 2018 M (its nominal model).
 
 use case_study::benchmark::{self, BenchmarkSpec, Gains, Prepared};
-use case_study::robustness::{self, LawFactory};
-use case_study::scenario::{Scenario, TimingSpec};
-use case_study::sensors::SensorSpec;
-use case_study::simulate::{ControlLaw, SgLaw};
+use closed_loop::robustness::{self, LawFactory};
+use closed_loop::scenario::{Scenario, TimingSpec};
+use closed_loop::sensors::SensorSpec;
+use closed_loop::{ControlLaw, SgLaw};
 use sg_adaptive::{Controller, ControllerConfig};
 use std::sync::OnceLock;
 use vehicle_dynamics::{Matrix6, VehicleModel};
@@ -105,9 +105,9 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
         let mut dvl = p.scenarios[traj][2].clone();
         let mut sensors = SensorSpec::typical(1.0, 7);
         sensors.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
-        sensors.nu_phase = [case_study::sensors::DVL_PHASE; 6];
+        sensors.nu_phase = [closed_loop::sensors::DVL_PHASE; 6];
         sensors.nu_phase[3..].fill(0.0);
-        sensors.nu_latency[..3].fill(case_study::sensors::DVL_LATENCY);
+        sensors.nu_latency[..3].fill(closed_loop::sensors::DVL_LATENCY);
         dvl.spec.sensors = Some(sensors);
         let run = robustness::run_fresh(&dvl, &make).expect("law");
         let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
@@ -151,7 +151,7 @@ fn robust_recovers_from_two_metres_and_twenty_degrees_on_both_vehicles() {
     assert!(k >= 2.0, "{k}");
     // The RexROV (1.9 t): the same preset, gains per unit mass; the controller knows its M.
     let mut spec = p.spec.clone();
-    spec.vehicle = case_study::scenario::VehicleSource::Builtin("rexrov_berg2012".into());
+    spec.vehicle = closed_loop::scenario::VehicleSource::Builtin("rexrov_berg2012".into());
     let traj = &spec.trajectories[STATION];
     let rex = benchmark::trajectory_scenario(&spec, traj, false, false, None).expect("valid");
     let rex_mass = *rex.vehicle.mass_matrix();
@@ -179,15 +179,15 @@ fn the_field_scenario_file_flies() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field.ron");
     let s = Scenario::from_file(std::path::Path::new(path)).expect("valid");
     assert_eq!(s.spec.controller.name.as_deref(), Some("robust"));
-    let run = case_study::simulate::run_scenario(
+    let run = closed_loop::run_scenario(
         &s,
-        case_study::simulate::RunOptions {
+        closed_loop::RunOptions {
             duration: None,
             lean: true,
         },
     )
     .expect("runs");
-    assert_eq!(run.outcome, case_study::Outcome::Completed);
+    assert_eq!(run.outcome, closed_loop::Outcome::Completed);
     assert!(run.records[0].eta_err > 1.2, "the start is off the path");
     let after = |t0: f64| {
         run.records

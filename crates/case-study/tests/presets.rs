@@ -1,11 +1,11 @@
 //! The controller presets are the one source of truth: the paper's scenario file writes out
 //! exactly `ControllerConfig::paper()`, and a scenario can name a preset instead of writing it.
 
-use case_study::Scenario;
-use case_study::SetupError;
+use closed_loop::Scenario;
+use closed_loop::SetupError;
 use sg_adaptive::ControllerConfig;
 
-const PAPER: &str = include_str!("../scenarios/paper.ron");
+const PAPER: &str = closed_loop::scenario::DEFAULT_SCENARIO;
 
 /// paper.ron with its controller block replaced by `with`.
 fn with_controller(with: &str) -> String {
@@ -41,13 +41,13 @@ fn a_scenario_can_name_a_preset() {
     let named =
         Scenario::from_ron_str(&with_controller("\"paper\""), "named.ron", None).expect("valid");
     let written = Scenario::paper().expect("valid");
-    let opts = case_study::simulate::RunOptions {
+    let opts = closed_loop::RunOptions {
         duration: Some(10.0),
         lean: true,
     };
     let (a, b) = (
-        case_study::simulate::run_scenario(&named, opts).expect("runs"),
-        case_study::simulate::run_scenario(&written, opts).expect("runs"),
+        closed_loop::run_scenario(&named, opts).expect("runs"),
+        closed_loop::run_scenario(&written, opts).expect("runs"),
     );
     assert_eq!(a.records.len(), b.records.len());
     for (x, y) in a.records.iter().zip(&b.records) {

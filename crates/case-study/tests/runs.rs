@@ -1,8 +1,8 @@
 //! The case study's runs: the paper's claims as closed-loop bounds, divergence reporting, and the
 //! command line.
 
-use case_study::simulate::run_config;
-use case_study::{Outcome, RunOptions, Scenario, run_scenario, summarise};
+use closed_loop::run_config;
+use closed_loop::{Outcome, RunOptions, Scenario, StopReason, run_scenario, summarise};
 use std::process::Command;
 
 #[test]
@@ -33,11 +33,14 @@ fn a_diverging_run_ends_with_the_time_and_the_cause() {
         Outcome::Diverged { t, cause } => {
             assert!(*t > 0.0 && *t < 10.0, "{t}");
             assert!(
-                cause.contains("exceeds the limit") || cause.contains("non-finite"),
+                matches!(
+                    cause,
+                    StopReason::PathError { .. } | StopReason::Speed { .. } | StopReason::NonFinite
+                ),
                 "{cause}"
             );
         }
-        Outcome::Completed => panic!("expected a divergence"),
+        other => panic!("expected a divergence, got {other:?}"),
     }
     let sum = summarise(&run, 1e-2);
     assert!(sum.transient.is_none());
@@ -163,7 +166,7 @@ fn the_command_line_writes_every_output_and_refuses_bad_scenarios() {
     let diverging = dir.join("diverging.ron");
     std::fs::write(
         &diverging,
-        case_study::scenario::DEFAULT_SCENARIO.replacen(
+        closed_loop::scenario::DEFAULT_SCENARIO.replacen(
             "period: 0.1,",
             "period: 0.1,\n        normalised: false,",
             1,
@@ -204,10 +207,10 @@ fn atomic_writes_leave_nothing_on_failure() {
     let dir = std::env::temp_dir().join(format!("cs-atomic-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp");
     let target = dir.join("missing-folder").join("x.csv");
-    assert!(case_study::output::write_atomic(&target, b"data").is_err());
+    assert!(figures::write_atomic(&target, b"data").is_err());
     assert!(!target.exists());
     let ok = dir.join("y.csv");
-    case_study::output::write_atomic(&ok, b"data").expect("writes");
+    figures::write_atomic(&ok, b"data").expect("writes");
     assert_eq!(std::fs::read(&ok).expect("read"), b"data");
     assert_eq!(
         std::fs::read_dir(&dir).expect("dir").count(),
@@ -238,7 +241,7 @@ fn the_adaptive_parameters_are_not_all_identifiable_from_the_path() {
 fn records_use_the_gains_the_controller_used_not_the_scenarios() {
     // The (h, s) grid clips K_p per cell; the records' ṽ and Q must be the controller's own
     // (14)–(15). Oracle: the controller's diagnostics on the noise-free loop (measurement = truth).
-    use case_study::simulate::{ControlLaw, SgLaw, run_law};
+    use closed_loop::{ControlLaw, SgLaw, run_law};
     use sg_adaptive::{Controller, Gain};
     struct Recording(SgLaw, Vec<(f64, f64)>);
     impl ControlLaw for Recording {
@@ -254,14 +257,8 @@ fn records_use_the_gains_the_controller_used_not_the_scenarios() {
             m: &sg_adaptive::Measurement,
             now: &sg_adaptive::ReferencePoint,
             next: &sg_adaptive::ReferencePoint,
-        ) -> Result<case_study::simulate::LawOutput, String> {
-            let d = self
-                .0
-                .controller
-                .clone()
-                .step(m, now, next)
-                .map_err(|e| e.to_string())?
-                .diagnostics;
+        ) -> Result<closed_loop::LawOutput, closed_loop::LawError> {
+            let d = self.0.controller.clone().step(m, now, next)?.diagnostics;
             self.1.push((d.v_tilde.norm(), d.q));
             self.0.step(t, m, now, next)
         }
@@ -316,7 +313,7 @@ fn studies_stay_valid_and_relative_paths_follow_the_scenario_file() {
         dir.join("vehicles/rov.ron"),
     )
     .expect("copy");
-    let text = case_study::scenario::DEFAULT_SCENARIO
+    let text = closed_loop::scenario::DEFAULT_SCENARIO
         .replacen(
             "vehicle: Builtin(\"bluerov2_heavy_vonbenzon2022\")",
             "vehicle: File(\"vehicles/rov.ron\")",

@@ -7,7 +7,7 @@
 //! does not change the text and a change of the numerics does. Regenerate deliberately with
 //! `cargo xtask regen-snapshots`.
 
-use case_study::{RunOptions, Scenario, run_scenario, summarise};
+use closed_loop::{RunOptions, Scenario, run_scenario, summarise};
 use std::fmt::Write as _;
 
 /// `x` with `decimals` decimals, with a rounded zero printed as 0.

@@ -2,8 +2,8 @@
 //! the exact lag against an independent integration of the thruster ODE, the adaptation told the
 //! applied wrench against not told, and bad `actuators` refused.
 
-use case_study::scenario::{ActuatorSpec, Feedback, Scenario, VehicleSource};
-use case_study::{RunOptions, run_scenario};
+use closed_loop::scenario::{ActuatorSpec, Feedback, Scenario, VehicleSource};
+use closed_loop::{RunOptions, run_scenario};
 use vehicle_dynamics::thrusters::{AllocatorKind, ThrustModel, ThrusterBank, Thrusts};
 use vehicle_dynamics::{Eta, Nu, Plant, State, Tau};
 
@@ -168,7 +168,7 @@ fn the_adaptation_told_the_applied_wrench_tracks_and_the_one_not_told_winds_up()
         RunOptions::default(),
     )
     .expect("valid");
-    let late = |r: &case_study::RunResult| {
+    let late = |r: &closed_loop::RunResult| {
         let mut v: Vec<f64> = r
             .records
             .iter()
@@ -179,11 +179,11 @@ fn the_adaptation_told_the_applied_wrench_tracks_and_the_one_not_told_winds_up()
         v[v.len() / 2]
     };
     let (a, b) = (late(&told), late(&not_told));
-    assert!(matches!(told.outcome, case_study::Outcome::Completed));
+    assert!(matches!(told.outcome, closed_loop::Outcome::Completed));
     assert!(a < 5e-4, "told: median ‖η̃‖ after 10 s = {a:e}");
     assert!(b > 100.0 * a, "not told: {b:e} against told {a:e}");
     // Told, the thrusters are rarely at a limit after the first second; not told, nearly always.
-    let limited = |r: &case_study::RunResult| {
+    let limited = |r: &closed_loop::RunResult| {
         r.actuation
             .iter()
             .filter(|x| x.t >= 10.0 && x.at_limit != 0)
@@ -233,7 +233,7 @@ fn actuators_on_a_vehicle_without_thrusters_or_with_bad_replacements_are_refused
         );
     }
     // In a scenario file, an unknown allocator names its line.
-    let text = case_study::scenario::DEFAULT_SCENARIO.replacen(
+    let text = closed_loop::scenario::DEFAULT_SCENARIO.replacen(
         "    initial_offset:",
         "    actuators: Some((allocator: Magic)),\n    initial_offset:",
         1,
@@ -254,9 +254,9 @@ fn the_shipped_thruster_scenario_is_the_paper_through_t200_thrusters_and_meets_i
     let a = s.actuation.as_ref().expect("actuators");
     assert_eq!((a.layout.upper()[0], a.layout.lower()[0]), (51.5, -39.9));
     let run = run_scenario(&s, RunOptions::default()).expect("valid");
-    let summary = case_study::summarise(&run, s.spec.residual_band);
+    let summary = closed_loop::summarise(&run, s.spec.residual_band);
     // The target: completes, steady median ‖η̃‖ ≤ 5e-4 (ideal actuation: 2.4e-4).
-    assert!(matches!(summary.outcome, case_study::Outcome::Completed));
+    assert!(matches!(summary.outcome, closed_loop::Outcome::Completed));
     let median = summary.steady.expect("steady window").eta_err.median;
     assert!(median <= 5e-4, "{median:e}");
 }

@@ -582,7 +582,7 @@ impl Controller {
 #[pyclass(module = "digital_sg_adaptive", frozen)]
 #[derive(Debug)]
 struct Scenario {
-    inner: case_study::Scenario,
+    inner: closed_loop::Scenario,
 }
 
 fn setup_error(e: impl std::fmt::Display) -> PyErr {
@@ -591,10 +591,13 @@ fn setup_error(e: impl std::fmt::Display) -> PyErr {
 
 /// The records of a run as a dict of 1-D arrays (pandas-ready): the columns of the case study's
 /// samples.csv.
-fn records_dict<'py>(py: Python<'py>, run: &case_study::RunResult) -> PyResult<Bound<'py, PyDict>> {
+fn records_dict<'py>(
+    py: Python<'py>,
+    run: &closed_loop::RunResult,
+) -> PyResult<Bound<'py, PyDict>> {
     let r = &run.records;
     let out = PyDict::new(py);
-    let column = |f: &dyn Fn(&case_study::Record) -> f64| -> Bound<'py, PyArray1<f64>> {
+    let column = |f: &dyn Fn(&closed_loop::Record) -> f64| -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, r.iter().map(f).collect())
     };
     out.set_item("t", column(&|x| x.t))?;
@@ -602,7 +605,7 @@ fn records_dict<'py>(py: Python<'py>, run: &case_study::RunResult) -> PyResult<B
     let nu = ["u", "v", "w", "p", "q", "r"];
     let tau = ["X", "Y", "Z", "K", "M", "N"];
     // The columns of samples.csv, in its order.
-    type Field = fn(&case_study::Record) -> [f64; 6];
+    type Field = fn(&closed_loop::Record) -> [f64; 6];
     let groups: [(&str, &[&str; 6], Field); 5] = [
         ("", &eta, |x| x.eta),
         ("ref_", &eta, |x| x.eta_r),
@@ -625,10 +628,12 @@ fn records_dict<'py>(py: Python<'py>, run: &case_study::RunResult) -> PyResult<B
         "branch",
         numpy.call_method1("array", (PyList::new(py, branches)?,))?,
     )?;
-    let (outcome, t, cause) = match &run.outcome {
-        case_study::Outcome::Completed => ("completed", None, None),
-        case_study::Outcome::Diverged { t, cause } => ("diverged", Some(*t), Some(cause.clone())),
+    let outcome = match &run.outcome {
+        closed_loop::Outcome::Completed => "completed",
+        closed_loop::Outcome::Interrupted { .. } => "interrupted",
+        _ => "diverged",
     };
+    let (t, cause) = run.outcome.stop().unzip();
     out.set_item("outcome", outcome)?;
     out.set_item("diverged_at", t)?;
     out.set_item("cause", cause)?;
@@ -640,7 +645,7 @@ impl Scenario {
     /// The paper's §7 case study, embedded (the BlueROV2 Heavy on the sea-bottom manoeuvre).
     #[staticmethod]
     fn paper() -> PyResult<Self> {
-        case_study::Scenario::paper()
+        closed_loop::Scenario::paper()
             .map(|inner| Self { inner })
             .map_err(setup_error)
     }
@@ -648,7 +653,7 @@ impl Scenario {
     /// A scenario file (RON); relative vehicle paths are taken from its folder.
     #[staticmethod]
     fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
-        case_study::Scenario::from_file(&path)
+        closed_loop::Scenario::from_file(&path)
             .map(|inner| Self { inner })
             .map_err(setup_error)
     }
@@ -726,7 +731,7 @@ impl Scenario {
     fn run<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let scenario = &self.inner;
         let run = py
-            .detach(|| case_study::run_scenario(scenario, case_study::RunOptions::default()))
+            .detach(|| closed_loop::run_scenario(scenario, closed_loop::RunOptions::default()))
             .map_err(|e| ConfigError::new_err(e.to_string()))?;
         records_dict(py, &run)
     }
@@ -865,9 +870,8 @@ fn montecarlo<'py>(
     threads: usize,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use case_study::montecarlo::{SweepOptions, SweepSpec};
-    let mc_error =
-        |e: case_study::montecarlo::MonteCarloError| MonteCarloError::new_err(e.to_string());
+    use monte_carlo::{SweepOptions, SweepSpec};
+    let mc_error = |e: monte_carlo::MonteCarloError| MonteCarloError::new_err(e.to_string());
     let (sweep_spec, dir) = match &spec {
         None => (SweepSpec::paper(), None),
         Some(p) => {
@@ -884,33 +888,36 @@ fn montecarlo<'py>(
     let seed = seed.unwrap_or(sweep_spec.seed);
     let options = SweepOptions {
         threads,
-        shard: (0, 1),
-        out: out.clone(),
-        progress: false,
-        stop_after_chunks: Some(1),
-        panic_in_run: None,
+        ..SweepOptions::new(out.clone())
     };
     let started = std::time::Instant::now();
-    loop {
-        let report = py
-            .detach(|| {
-                case_study::montecarlo::sweep(&sweep_spec, seed, runs, dir.as_deref(), &options)
-            })
-            .map_err(mc_error)?;
-        let done = report.runs_done + report.runs_resumed;
-        if let Some(cb) = &progress {
-            cb.call1((done, runs))?;
-        }
-        if done >= runs {
-            break;
-        }
-        if report.runs_done == 0 {
-            // Not expected (each call runs a chunk); never loop without progress.
-            return Err(MonteCarloError::new_err(format!(
-                "the sweep in {} made no progress at {done} of {runs} runs",
-                out.display()
-            )));
-        }
+    // The progress callback is told after each chunk, from the sweep's own observer (the GIL
+    // taken for the call only); an exception in it stops the sweep and is raised here.
+    let mut observer = Progress {
+        callback: progress.map(Bound::unbind),
+        error: None,
+    };
+    let report = py
+        .detach(|| {
+            monte_carlo::sweep_observed(
+                &sweep_spec,
+                seed,
+                runs,
+                dir.as_deref(),
+                &options,
+                &mut observer,
+            )
+        })
+        .map_err(mc_error)?;
+    if let Some(e) = observer.error {
+        return Err(e);
+    }
+    if !report.complete {
+        return Err(MonteCarloError::new_err(format!(
+            "the sweep in {} stopped at {} of {runs} runs",
+            out.display(),
+            report.runs_done + report.runs_resumed
+        )));
     }
     let result = PyDict::new(py);
     let summary = std::fs::read_to_string(out.join("summary.json")).map_err(|e| {
@@ -921,6 +928,27 @@ fn montecarlo<'py>(
     result.set_item("runs", csv_columns(py, &out.join("runs.csv"))?)?;
     result.set_item("seconds", started.elapsed().as_secs_f64())?;
     Ok(result)
+}
+
+/// The Python progress callback as a sweep observer.
+struct Progress {
+    callback: Option<Py<PyAny>>,
+    error: Option<PyErr>,
+}
+
+impl monte_carlo::SweepObserver for Progress {
+    fn chunk_done(&mut self, done: usize, total: usize) -> std::ops::ControlFlow<()> {
+        let Some(cb) = &self.callback else {
+            return std::ops::ControlFlow::Continue(());
+        };
+        match Python::attach(|py| cb.call1(py, (done, total)).map(drop)) {
+            Ok(()) => std::ops::ControlFlow::Continue(()),
+            Err(e) => {
+                self.error = Some(e);
+                std::ops::ControlFlow::Break(())
+            }
+        }
+    }
 }
 
 /// digital_sg_adaptive — the digital speed-gradient adaptive controller (Jordán & Bustamante) for

@@ -1,9 +1,9 @@
 //! The back-to-back benchmark: the speed-gradient controller against the controllers the field
-//! ships ([`crate::baselines`]) on the same vehicle, trajectories and conditions, every
+//! ships ([`closed_loop::baselines`]) on the same vehicle, trajectories and conditions, every
 //! controller tuned by one written procedure ([`tune`]), one table out ([`output`]).
 //!
 //! Every controller is given the same information, the vehicle's **nominal** model
-//! ([`crate::baselines::nominal_model`]: the other published parameter set, or the plant
+//! ([`closed_loop::baselines::nominal_model`]: the other published parameter set, or the plant
 //! perturbed), and uses what its design needs of it: the speed-gradient laws its M only, the
 //! cascade PID the diagonal of M for its gain scaling, the PID and the sliding mode M and g(η),
 //! computed torque all of it. Conditions ([`Condition`]): the nominal plant; Monte Carlo
@@ -22,14 +22,14 @@ pub use spec::{
     FIELD_TUNING_DELAY, Gains, LawGains, Objective, SgGains, Trajectory, TunedLaw, TuningCost,
 };
 
-use crate::baselines::{
+use closed_loop::baselines::{
     AdaptiveSmc, CascadePid, ComputedTorque, NominalModel, PidLaw, nominal_model,
 };
-use crate::montecarlo::SweepSpec;
-use crate::robustness;
-use crate::scenario::{Scenario, ScenarioSpec, TimingSpec};
-use crate::sensors::SensorSpec;
-use crate::simulate::{ControlLaw, Outcome, RunOptions, RunResult, SgLaw, run_law};
+use closed_loop::robustness;
+use closed_loop::scenario::{Scenario, ScenarioSpec, TimingSpec};
+use closed_loop::sensors::SensorSpec;
+use closed_loop::{ControlLaw, RunOptions, RunResult, SgLaw, run_law};
+use monte_carlo::SweepSpec;
 use rayon::prelude::*;
 use serde::Serialize;
 use sg_adaptive::{Controller, CoriolisModel, Gain};
@@ -224,10 +224,7 @@ pub fn metrics(run: &RunResult, warmup: f64, layout: &ThrusterLayout) -> Metrics
         ((sq / (periods * k as f64)).sqrt(), limited as f64 / periods)
     };
     Metrics {
-        diverged: match &run.outcome {
-            Outcome::Completed => None,
-            Outcome::Diverged { t, cause } => Some((*t, cause.clone())),
-        },
+        diverged: run.outcome.stop(),
         rmse_position,
         rmse_attitude,
         max_error,
@@ -312,7 +309,7 @@ impl Prepared {
             ]);
         }
         let plant = &scenarios[0][0].vehicle;
-        let nominal = nominal_model(plant)?;
+        let nominal = nominal_model(plant).map_err(|e| e.to_string())?;
         let layout = scenarios[0][1]
             .actuation
             .as_ref()
@@ -401,16 +398,16 @@ pub fn build_law(
             Box::new(SgLaw::lean(controller))
         }
         (ControllerKind::CascadePid, LawGains::Cascade(g)) => {
-            Box::new(CascadePid::new(mass, h, g)?)
+            Box::new(CascadePid::new(mass, h, g).map_err(|e| e.to_string())?)
         }
         (ControllerKind::PidRestoring, LawGains::Pid(g)) => {
-            Box::new(PidLaw::new(nominal, *mass, h, g)?)
+            Box::new(PidLaw::new(nominal, *mass, h, g).map_err(|e| e.to_string())?)
         }
         (ControllerKind::ComputedTorque, LawGains::Pid(g)) => {
-            Box::new(ComputedTorque::new(nominal, *mass, h, g)?)
+            Box::new(ComputedTorque::new(nominal, *mass, h, g).map_err(|e| e.to_string())?)
         }
         (ControllerKind::AdaptiveSmc, LawGains::SlidingMode(g)) => {
-            Box::new(AdaptiveSmc::new(nominal, *mass, h, g)?)
+            Box::new(AdaptiveSmc::new(nominal, *mass, h, g).map_err(|e| e.to_string())?)
         }
         _ => return Err(wrong()),
     })
@@ -467,8 +464,8 @@ fn condition_scenario(p: &Prepared, traj: usize, condition: Condition, seed: u64
             let mut sensors = p.spec.sensors.clone();
             sensors.nu_rate[..3].fill(DVL_RATE);
             // On its own clock, as in `SensorSpec::realistic_stamped`.
-            sensors.nu_phase[..3].fill(crate::sensors::DVL_PHASE);
-            sensors.nu_latency[..3].fill(crate::sensors::DVL_LATENCY);
+            sensors.nu_phase[..3].fill(closed_loop::sensors::DVL_PHASE);
+            sensors.nu_latency[..3].fill(closed_loop::sensors::DVL_LATENCY);
             s.spec.sensors = Some(sensors);
             s
         }
@@ -489,7 +486,7 @@ fn condition_scenario(p: &Prepared, traj: usize, condition: Condition, seed: u64
 }
 
 /// A controller's robustness on one trajectory, measured in simulation
-/// ([`crate::robustness`]).
+/// ([`closed_loop::robustness`]).
 #[derive(Clone, Debug, Serialize)]
 pub struct RobustnessRow {
     /// The controller.
@@ -792,13 +789,9 @@ fn run_job(
             Job::Seed { seed } => (condition_scenario(p, traj, Condition::Realistic, seed), 1.0),
             Job::Draw { index } => {
                 let factors = p.sweep.sample(p.sweep.seed, index);
-                let s = crate::montecarlo::run::perturbed(
-                    &p.scenarios[traj][0],
-                    &p.sweep,
-                    &factors,
-                    index,
-                )
-                .map_err(|e| e.to_string())?;
+                let s =
+                    monte_carlo::run::perturbed(&p.scenarios[traj][0], &p.sweep, &factors, index)
+                        .map_err(|e| e.to_string())?;
                 (s, 1.0)
             }
         };
@@ -815,7 +808,7 @@ fn run_job(
         Ok::<_, String>(run)
     }));
     let failed = |cause: String| Metrics {
-        diverged: Some((crate::simulate::last_time(), cause)),
+        diverged: Some((closed_loop::last_time(), cause)),
         rmse_position: f64::NAN,
         rmse_attitude: f64::NAN,
         max_error: f64::NAN,

@@ -2,8 +2,8 @@
 //! trajectory.
 
 use super::{BenchmarkResult, Condition, Prepared, Row};
-use crate::output::write_atomic;
-use crate::plots::{COLORS, Figure, Panel, Series, save};
+use figures::write_atomic;
+use figures::{COLORS, Figure, Panel, Series, save};
 use plotters::style::RGBColor;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -383,7 +383,7 @@ pub fn robustness_table(p: &Prepared, r: &BenchmarkResult) -> String {
     let _ = writeln!(
         s,
         "\nDelay margin: the largest input delay up to which every delay on a 10 ms grid flies (refined to 2.5 ms; flies: completes the path with max ‖η̃‖ ≤ {} over its second half). Largest offset: the extra initial offset along (1 m at 45°, 10° of heading) per unit it recovers from. Linear: `sg_adaptive::margins` (the s = 1 law on a double integrator, κ at its cap).",
-        crate::robustness::SETTLED_ERROR
+        closed_loop::robustness::SETTLED_ERROR
     );
     s.push_str(&field_front_table(r));
     s

@@ -4,9 +4,9 @@ use super::{
     BenchmarkSpec, ControllerKind, FIELD_TUNING_DELAY, Gains, Objective, TunedLaw, TuningCost,
     build_law, metrics, trajectory_scenario,
 };
-use crate::baselines::nominal_model;
-use crate::scenario::TimingSpec;
-use crate::simulate::{RunOptions, run_law};
+use closed_loop::baselines::nominal_model;
+use closed_loop::scenario::TimingSpec;
+use closed_loop::{RunOptions, run_law};
 use rayon::prelude::*;
 use std::path::Path;
 use vehicle_dynamics::VehicleModel;
@@ -42,7 +42,7 @@ pub fn tune(
             base,
         )?);
     }
-    let nominal = nominal_model(&training.vehicle)?;
+    let nominal = nominal_model(&training.vehicle).map_err(|e| e.to_string())?;
     let layout = training
         .actuation
         .as_ref()

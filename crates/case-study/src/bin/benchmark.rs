@@ -109,7 +109,7 @@ fn go(args: &Args) -> Result<(), String> {
             let gains = tune::tune(&spec, base.as_deref(), args.threads, objective)?;
             let text = ron::ser::to_string_pretty(&gains, ron::ser::PrettyConfig::default())
                 .map_err(|e| e.to_string())?;
-            case_study::output::write_atomic(
+            figures::write_atomic(
                 &out,
                 format!(
                     "// Written by `benchmark --tune`: the tuning procedure's result.\n{text}\n"

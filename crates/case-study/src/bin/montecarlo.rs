@@ -1,7 +1,8 @@
 //! The Monte Carlo sweep engine behind `cargo xtask montecarlo` (a release binary; the xtask
 //! only builds and runs it).
-use case_study::montecarlo::{SweepOptions, SweepSpec, merge, sweep};
 use clap::{Parser, Subcommand};
+use monte_carlo::{SweepObserver, SweepOptions, SweepSpec, merge, sweep_observed};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -50,6 +51,37 @@ struct RunArgs {
     /// Stop after this many chunks (a test of resumption).
     #[arg(long, hide = true)]
     stop_after_chunks: Option<usize>,
+}
+
+/// The sweep's progress bar (on a terminal only), and the hidden `--stop-after-chunks`.
+struct Bar {
+    bar: Option<indicatif::ProgressBar>,
+    chunks_left: Option<usize>,
+}
+
+impl SweepObserver for Bar {
+    fn chunk_done(&mut self, done: usize, total: usize) -> ControlFlow<()> {
+        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            let bar = self.bar.get_or_insert_with(|| {
+                let b = indicatif::ProgressBar::new(total as u64);
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}",
+                ) {
+                    b.set_style(style);
+                }
+                b
+            });
+            bar.set_position(done as u64);
+        }
+        match &mut self.chunks_left {
+            Some(0 | 1) => ControlFlow::Break(()),
+            Some(n) => {
+                *n -= 1;
+                ControlFlow::Continue(())
+            }
+            None => ControlFlow::Continue(()),
+        }
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -137,11 +169,16 @@ fn run(a: RunArgs) -> Result<(), String> {
         threads: a.threads,
         shard,
         out: a.out.clone(),
-        progress: true,
-        stop_after_chunks: a.stop_after_chunks,
-        panic_in_run: None,
     };
-    let r = sweep(&spec, seed, runs, dir.as_deref(), &options).map_err(|e| e.to_string())?;
+    let mut bar = Bar {
+        bar: None,
+        chunks_left: a.stop_after_chunks,
+    };
+    let r = sweep_observed(&spec, seed, runs, dir.as_deref(), &options, &mut bar)
+        .map_err(|e| e.to_string())?;
+    if let Some(b) = &bar.bar {
+        b.finish_and_clear();
+    }
     let threads = if a.threads == 0 {
         rayon::current_num_threads()
     } else {

@@ -26,7 +26,7 @@ pub struct Identifiability {
 /// # Errors
 /// If the SVD fails.
 pub fn identifiability(
-    records: &[crate::simulate::Record],
+    records: &[closed_loop::Record],
     mass: &vehicle_dynamics::Matrix6,
     stride: usize,
 ) -> Result<Identifiability, String> {

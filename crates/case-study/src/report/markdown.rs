@@ -1,10 +1,11 @@
 //! Rendering: the report's Markdown and the (h, s) grid figure.
 
-use super::studies::{Row, Studies};
-use crate::plots::{COLORS, Figure, Panel, Series, save};
-use crate::scenario::Scenario;
-use crate::simulate::Outcome;
-use crate::summary::Summary;
+use super::row::Row;
+use super::studies::Studies;
+use closed_loop::Outcome;
+use closed_loop::scenario::Scenario;
+use closed_loop::summary::Summary;
+use figures::{COLORS, Figure, Panel, Series, save};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -24,6 +25,7 @@ fn outcome(s: &Summary) -> String {
     match &s.outcome {
         Outcome::Completed => "completed".into(),
         Outcome::Diverged { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
+        Outcome::Interrupted { t } => format!("**interrupted** at {t:.1} s"),
     }
 }
 
@@ -172,7 +174,8 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     // 2. A residual set of order 1e-4.
     match main.steady {
         Some(x) => {
-            let part = |v: Option<crate::summary::Stat>| v.map_or("—".into(), |v| e1(v.median));
+            let part =
+                |v: Option<closed_loop::summary::Stat>| v.map_or("—".into(), |v| e1(v.median));
             let order = x.eta_err.median.log10().round();
             let verdict = if order <= -3.0 {
                 "reproduces"
@@ -547,5 +550,6 @@ pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), String> {
             }],
             size: (1100, 700),
         },
-    )
+    )?;
+    Ok(())
 }

@@ -6,11 +6,13 @@
 
 pub mod identifiability;
 pub mod markdown;
+pub mod row;
 pub mod sensors;
 pub mod studies;
 pub mod thrusters;
 
 pub use identifiability::{Identifiability, identifiability};
 pub use markdown::{grid_figure, markdown};
-pub use studies::{GridCell, Row, Studies, run_studies};
+pub use row::Row;
+pub use studies::{GridCell, Studies, run_studies};
 pub use thrusters::{ThrusterRow, ThrusterStudy, thruster_study};

@@ -3,10 +3,10 @@
 //! sensor rates, a computation delay — and one hour of noisy station keeping in a current, where
 //! parameter drift would show.
 
-use crate::plots::{COLORS, Figure, Panel, Series, save};
-use crate::scenario::{EstimatorSpec, PathSpec, Scenario, Segment};
-use crate::sensors::SensorSpec;
-use crate::simulate::{Outcome, RunOptions, RunResult, run_scenario};
+use closed_loop::scenario::{EstimatorSpec, PathSpec, Scenario, Segment};
+use closed_loop::sensors::SensorSpec;
+use closed_loop::{Outcome, RunOptions, RunResult, run_scenario};
+use figures::{COLORS, Figure, Panel, Series, save};
 use serde::Serialize;
 use sg_adaptive::Robust;
 use sg_adaptive::estimation::EstimatorKind;
@@ -213,7 +213,7 @@ fn figures(run: &RunResult, envelope: Option<&ThrusterLayout>) -> Figures {
         outside,
         diverged: match run.outcome {
             Outcome::Completed => None,
-            Outcome::Diverged { t, .. } => Some(t),
+            Outcome::Diverged { t, .. } | Outcome::Interrupted { t } => Some(t),
         },
     }
 }
@@ -456,7 +456,7 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
         }
     }
     let typical = |seed| Some(SensorSpec::typical(1.0, seed));
-    let (e, n) = crate::sensors::typical_sigmas();
+    let (e, n) = closed_loop::sensors::typical_sigmas();
     let d_noise = 2.0 * (n.iter().map(|x| x * x).sum::<f64>()).sqrt();
     let robusts = [
         ("none", none),
@@ -708,7 +708,8 @@ pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), String> {
             }],
             size: (1300, 600),
         },
-    )
+    )?;
+    Ok(())
 }
 
 fn row_line(r: &NoiseRow) -> String {
@@ -785,6 +786,7 @@ pub fn sensor_markdown(st: &SensorStudy) -> String {
         let outcome = match &h.outcome {
             Outcome::Completed => "completed".to_owned(),
             Outcome::Diverged { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
+            Outcome::Interrupted { t } => format!("**interrupted** at {t:.1} s"),
         };
         let _ = writeln!(
             s,
@@ -843,7 +845,10 @@ mod tests {
             name: "raw".into(),
             outcome: Outcome::Diverged {
                 t: 2205.4,
-                cause: "‖η̃‖ exceeds the limit".into(),
+                cause: closed_loop::StopReason::PathError {
+                    value: 21.0,
+                    limit: 20.0,
+                },
             },
             u_max_first_10min: 1.0,
             u_max_last_10min: 2.0,

@@ -2,24 +2,16 @@
 //! (h, s) grid, noise, a second vehicle, branch statistics, identifiability.
 
 use super::identifiability::{Identifiability, identifiability};
-use crate::baselines::{NominalSource, PidGains, PidLaw, ideal_estimates, nominal_model};
-use crate::scenario::{NoiseSpec, Scenario, VehicleSource};
-use crate::simulate::{RunOptions, RunResult, run_config, run_law};
-use crate::summary::{Summary, summarise};
+use super::row::{Row, row};
 use ab_sampled::AbCoefficients;
+use closed_loop::baselines::{NominalSource, PidGains, PidLaw, ideal_estimates, nominal_model};
+use closed_loop::scenario::{NoiseSpec, Scenario, VehicleSource};
+use closed_loop::summary::{Summary, summarise};
+use closed_loop::{RunOptions, RunResult, run_config, run_law};
 use serde::Serialize;
 use sg_adaptive::{ControllerConfig, Gain, GammaSpec, Tau2Rule};
 use vehicle_dynamics::VehicleModel;
 use vehicle_dynamics::params::Matrix6Spec;
-
-/// One row of a comparison table.
-#[derive(Clone, Debug, Serialize)]
-pub struct Row {
-    /// What was run.
-    pub name: String,
-    /// Its summary.
-    pub summary: Summary,
-}
 
 /// One cell of the (h, s) grid.
 #[derive(Clone, Debug, Serialize)]
@@ -65,13 +57,6 @@ pub struct Studies {
     pub skipped: Vec<String>,
 }
 
-pub(crate) fn row(name: &str, run: &RunResult, band: f64) -> Row {
-    Row {
-        name: name.to_owned(),
-        summary: summarise(run, band),
-    }
-}
-
 /// The rows of one study, and the cells skipped because their configuration is invalid for this
 /// scenario (a study never runs a controller outside (38)–(39); it says so instead).
 struct Collect<'a> {
@@ -111,7 +96,7 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
 
     // Baselines.
     // The scenario's vehicle's nominal model: the other published set, or the plant perturbed.
-    let nominal_model = nominal_model(&scenario.vehicle)?;
+    let nominal_model = nominal_model(&scenario.vehicle).map_err(|e| e.to_string())?;
     let nominal = nominal_model.vehicle.clone();
     let nominal_name = match &nominal_model.source {
         NominalSource::Published(_) => nominal.name().to_owned(),
@@ -134,7 +119,8 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             zeta: 1.0,
             integral: 0.3,
         },
-    )?;
+    )
+    .map_err(|e| e.to_string())?;
     let mut small_h = cfg.clone();
     small_h.period = 0.01;
     small_h.gamma = cfg.gamma.scaled((cfg.period / 0.01).powi(2));

@@ -2,10 +2,10 @@
 //! allocator, the T200 at 16 V and 12 V and the ±30.6 N von Benzon curve, the controller told the
 //! applied wrench or not, and the thrusters' lag and deadband.
 
-use super::studies::{Row, row};
-use crate::scenario::{ActuatorSpec, Feedback, Scenario, Segment};
-use crate::simulate::{RunOptions, RunResult, run_scenario};
-use crate::summary::Stat;
+use super::row::{Row, row};
+use closed_loop::scenario::{ActuatorSpec, Feedback, Scenario, Segment};
+use closed_loop::summary::Stat;
+use closed_loop::{RunOptions, RunResult, run_scenario};
 use serde::Serialize;
 use vehicle_dynamics::thrusters::{AllocatorKind, ThrustModel};
 

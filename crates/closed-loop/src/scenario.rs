@@ -1,0 +1,898 @@
+//! Scenarios in RON: the plant, the controller configuration and the reference path, built from
+//! segments a user can write.
+//!
+//! The reference η_r(t) is a chain of segments from a start pose. Each `Move` blends from the pose
+//! where the previous segment ended to its target with the minimum-jerk profile
+//! σ(u) = 10u³ − 15u⁴ + 6u⁵, u = (t − t₀)/T: η_r, η̇_r and η̈_r are continuous (C², zero velocity and
+//! acceleration at both ends) and η̇_r is analytic. `Hold` keeps the pose. `Sway` adds a smooth
+//! oscillation (e.g. of roll and pitch) on top of a held pose, tapered in and out so the chain stays
+//! C².
+
+use crate::law::{ControlLaw, SgLaw};
+use crate::records::{Outcome, RunResult};
+use crate::simulation::{ClosedLoop, LoopSettings};
+use serde::{Deserialize, Serialize};
+use sg_adaptive::{Controller, ControllerConfig};
+use std::path::{Path, PathBuf};
+use vehicle_dynamics::{Matrix6, Vector3, Vector6, Vehicle, VehicleModel, VehicleParams};
+
+/// Why a scenario could not be set up. Nothing has run when one of these is returned.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SetupError {
+    /// The scenario file could not be read.
+    #[error("cannot read scenario {path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The reason.
+        message: String,
+    },
+    /// Malformed RON, an unknown or a missing field.
+    #[error("{origin}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser said.
+        message: String,
+    },
+    /// A value that parses but cannot be used.
+    #[error("{origin}: field `{field}`: {problem}")]
+    Invalid {
+        /// The file.
+        origin: String,
+        /// The field.
+        field: String,
+        /// What is wrong, with the value.
+        problem: String,
+    },
+    /// The vehicle file is invalid.
+    #[error(transparent)]
+    Vehicle(#[from] vehicle_dynamics::VehicleError),
+    /// An unknown builtin vehicle.
+    #[error("unknown builtin vehicle `{name}` (known: {known})")]
+    UnknownVehicle {
+        /// The name given.
+        name: String,
+        /// The shipped names.
+        known: String,
+    },
+}
+
+pub use crate::BUILTIN_VEHICLES;
+/// The types a scenario file is made of, defined with the loop's stages.
+pub use crate::{
+    Actuation, ActuatorSpec, CircleHeading, Feedback, Limits, MAX_INPUT_DELAY_PERIODS, NoiseSpec,
+    PathSpec, Reference, Segment, SensorSpec, TimingSpec,
+};
+
+/// The paper's case study, embedded.
+pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/paper.ron");
+
+/// The most sampling periods a scenario may have: its records are kept in memory (≈ 300 bytes a
+/// period), so this bounds a run at ≈ 300 MB. One hour at h = 0.01 s is 360 000 periods.
+pub const MAX_PERIODS: usize = 1_000_000;
+
+/// The most RK4 substeps per sampling period (`PlantIntegrator::Rk4`).
+pub const MAX_SUBSTEPS: usize = 100_000;
+
+/// The tightest tolerance of the adaptive plant integrators: below it the local error test asks
+/// for less than the round-off of a step and the step size collapses.
+pub const MIN_TOLERANCE: f64 = 1e-15;
+
+/// Pitch beyond which a pose is refused (rad): the Euler kinematics are singular at ±90°.
+pub const MAX_PITCH: f64 = 1.4;
+
+/// A 64-bit FNV-1a hash of bytes, as 16 hex digits: the content hash recorded for input files.
+pub fn content_hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// An input that a scenario was built from, with the hash of its content.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputFile {
+    /// The file (or the name of an embedded text).
+    pub name: String,
+    /// [`content_hash`] of its bytes.
+    pub hash: String,
+}
+
+/// Where a vehicle comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum VehicleSource {
+    /// A shipped vehicle by name (see [`BUILTIN_VEHICLES`]).
+    Builtin(String),
+    /// A vehicle file; a relative path is taken from the scenario file's folder.
+    File(PathBuf),
+}
+
+/// The estimator in front of the controller (`sg_adaptive::estimation`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// Constant-velocity (`Kinematic`) or the controller's own prediction (`Model`).
+    pub kind: sg_adaptive::estimation::EstimatorKind,
+    /// The sensors' σ per channel, η then ν (default: the scenario's `sensors` or `noise`
+    /// levels — what the filter is told to expect).
+    #[serde(default)]
+    pub measurement_sigma: Option<[f64; 12]>,
+    /// σ of the unmodelled acceleration per DOF (default: [`default_acceleration_sigma`]).
+    #[serde(default)]
+    pub acceleration_sigma: Option<[f64; 6]>,
+    /// `ForceInput` only: the random walk of the unknown acceleration per DOF (σ per √s;
+    /// default [`DEFAULT_BIAS_WALK`]).
+    #[serde(default)]
+    pub bias_walk: Option<[f64; 6]>,
+}
+
+/// The default unmodelled-acceleration σ of an estimator of `kind` (m/s², rad/s² per DOF): for
+/// the kinematic filter, the accelerations of the case study's manoeuvres; for the model-based
+/// filter, the controller's prediction errors, smaller once adapted.
+pub fn default_acceleration_sigma(kind: sg_adaptive::estimation::EstimatorKind) -> [f64; 6] {
+    match kind {
+        sg_adaptive::estimation::EstimatorKind::Kinematic => [0.25; 6],
+        sg_adaptive::estimation::EstimatorKind::Model => [0.1; 6],
+        sg_adaptive::estimation::EstimatorKind::ForceInput => [0.1; 6],
+    }
+}
+
+fn is_default_timing(t: &TimingSpec) -> bool {
+    *t == TimingSpec::default()
+}
+
+fn default_band() -> f64 {
+    1e-2
+}
+
+/// How the plant is integrated over each period (the exact sampled-data model).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PlantIntegrator {
+    /// Adaptive Dormand–Prince 5(4) with this tolerance (3e-12 holds ≤ 1e-9 per period).
+    DormandPrince {
+        /// atol = rtol.
+        tolerance: f64,
+    },
+    /// Adaptive DOP853 (8th order) with this tolerance.
+    Dop853 {
+        /// atol = rtol.
+        tolerance: f64,
+    },
+    /// Fixed-step RK4 with substeps of at most `max_substep` seconds (cheaper, less accurate
+    /// where a velocity crosses zero).
+    Rk4 {
+        /// Seconds.
+        max_substep: f64,
+    },
+}
+
+impl Default for PlantIntegrator {
+    /// DOP853 at 3e-13 (≤ 1e-9 per period along the case study), as `ab_sampled::ExactSampler`.
+    fn default() -> Self {
+        Self::Dop853 { tolerance: 3e-13 }
+    }
+}
+
+impl PlantIntegrator {
+    /// The sampler.
+    pub fn sampler(&self) -> ab_sampled::ExactSampler {
+        ab_sampled::ExactSampler {
+            method: match *self {
+                Self::DormandPrince { tolerance } => {
+                    ab_sampled::Method::DormandPrince { tolerance }
+                }
+                Self::Dop853 { tolerance } => ab_sampled::Method::Dop853 { tolerance },
+                Self::Rk4 { max_substep } => ab_sampled::Method::Rk4 { max_substep },
+            },
+        }
+    }
+    /// What is wrong with the integrator's setting for a sampling period `h`, if anything: an
+    /// adaptive tolerance must lie in [[`MIN_TOLERANCE`], 1e-2]; an RK4 substep must be finite,
+    /// > 0 and give at most [`MAX_SUBSTEPS`] substeps per period.
+    ///
+    /// # Errors
+    /// The problem, with the value.
+    pub fn validate(&self, h: f64) -> Result<(), String> {
+        match *self {
+            Self::DormandPrince { tolerance } | Self::Dop853 { tolerance } => {
+                if !(MIN_TOLERANCE..=1e-2).contains(&tolerance) {
+                    return Err(format!(
+                        "tolerance must lie in [{MIN_TOLERANCE:e}, 1e-2], got {tolerance:e}"
+                    ));
+                }
+            }
+            Self::Rk4 { max_substep } => {
+                if !(max_substep.is_finite() && max_substep > 0.0) {
+                    return Err(format!(
+                        "max_substep must be finite and > 0, got {max_substep}"
+                    ));
+                }
+                let n = (h / max_substep).ceil();
+                if n > MAX_SUBSTEPS as f64 {
+                    return Err(format!(
+                        "max_substep = {max_substep:e} s gives {n:e} substeps per period of {h} s; at most {MAX_SUBSTEPS} are allowed"
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A scenario's `controller`: a `ControllerConfig` written out, or a preset's name.
+fn controller_or_preset<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<ControllerConfig, D::Error> {
+    struct Either;
+    impl<'de> serde::de::Visitor<'de> for Either {
+        type Value = ControllerConfig;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(
+                f,
+                "a controller configuration (k_p: …, …) or a preset's name, one of {:?}",
+                ControllerConfig::PRESETS
+            )
+        }
+        fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<ControllerConfig, E> {
+            ControllerConfig::preset(name).ok_or_else(|| {
+                E::custom(format!(
+                    "unknown controller preset {name:?}; the presets are {:?}",
+                    ControllerConfig::PRESETS
+                ))
+            })
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            map: A,
+        ) -> Result<ControllerConfig, A::Error> {
+            ControllerConfig::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    d.deserialize_any(Either)
+}
+
+/// A scenario file.
+///
+/// `#[non_exhaustive]` (fields are added, as `timing` was): start from a file or
+/// [`Scenario::paper`]'s spec and change fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct ScenarioSpec {
+    /// A title.
+    pub name: String,
+    /// The plant.
+    pub vehicle: VehicleSource,
+    /// What the controller is told M is (default: the plant's own M). The controller never sees
+    /// anything else of the vehicle.
+    #[serde(default)]
+    pub controller_mass_from: Option<VehicleSource>,
+    /// The controller's configuration (see `sg_adaptive::ControllerConfig`): its fields, or the
+    /// name of a preset (`"robust"`, `"paper"`, `"case_study"`: `ControllerConfig::preset`).
+    #[serde(deserialize_with = "controller_or_preset")]
+    pub controller: ControllerConfig,
+    /// The reference path.
+    pub path: PathSpec,
+    /// The vehicle's initial pose minus the reference's at t = 0.
+    #[serde(default)]
+    pub initial_offset: [f64; 6],
+    /// The vehicle's initial velocity ν(0).
+    #[serde(default)]
+    pub initial_velocity: [f64; 6],
+    /// Measurement noise (default: none): white, at the control rate. For rates, biases,
+    /// dropouts and delay use `sensors` instead (not both).
+    #[serde(default)]
+    pub noise: Option<NoiseSpec>,
+    /// Sensor models (default: none — the controller measures the true state, or `noise`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorSpec>,
+    /// An estimator between the sensors and the controller (default: none — raw measurements).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorSpec>,
+    /// A constant water current ν_c in the body frame (m/s, rad/s), as in (2) (default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current: Option<[f64; 6]>,
+    /// A constant water current fixed in the earth frame, V_c (NED, m/s): Fossen's irrotational
+    /// current, the body-frame ν_c = R(η)ᵀV_c turning with the vehicle (default: none; see
+    /// `vehicle_dynamics::Plant::earth_current`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub earth_current: Option<[f64; 3]>,
+    /// Divergence limits.
+    #[serde(default)]
+    pub limits: Limits,
+    /// The loop's timing: input delay and jitter (default: none).
+    #[serde(default, skip_serializing_if = "is_default_timing")]
+    pub timing: TimingSpec,
+    /// The residual band of ‖η̃‖ whose entry ends the transient.
+    #[serde(default = "default_band")]
+    pub residual_band: f64,
+    /// How the plant is integrated over each period.
+    #[serde(default)]
+    pub plant: PlantIntegrator,
+    /// Thruster-limited actuation (default: none — τ is applied as commanded, ideal 6-DOF).
+    #[serde(default)]
+    pub actuators: Option<ActuatorSpec>,
+}
+
+/// The default random walk of the force-input filter's unknown acceleration (σ per √s, per DOF).
+pub use sg_adaptive::estimation::DEFAULT_BIAS_WALK;
+
+/// The estimator configuration of a scenario: its `estimator` with the defaults filled in from
+/// its `sensors` or `noise` levels and [`default_acceleration_sigma`].
+pub fn estimator_config(
+    spec: &ScenarioSpec,
+    e: &EstimatorSpec,
+) -> sg_adaptive::estimation::EstimatorConfig {
+    let measured = spec
+        .sensors
+        .as_ref()
+        .map(SensorSpec::sigmas)
+        .or_else(|| {
+            spec.noise.as_ref().map(|n| {
+                core::array::from_fn(|i| {
+                    if i < 6 {
+                        n.eta_sigma[i]
+                    } else {
+                        n.nu_sigma[i - 6]
+                    }
+                })
+            })
+        })
+        .unwrap_or([0.0; 12]);
+    sg_adaptive::estimation::EstimatorConfig {
+        kind: e.kind,
+        measurement_sigma: e.measurement_sigma.unwrap_or(measured),
+        acceleration_sigma: e
+            .acceleration_sigma
+            .unwrap_or_else(|| default_acceleration_sigma(e.kind)),
+        // A computation delay of the sensors is compensated by the estimator.
+        delayed: spec.sensors.as_ref().is_some_and(|s| s.delay),
+        bias_walk: e.bias_walk,
+    }
+}
+
+/// A validated scenario, ready to run.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// The specification it came from.
+    pub spec: ScenarioSpec,
+    /// The plant.
+    pub vehicle: Vehicle,
+    /// The M the controller is given.
+    pub controller_mass: vehicle_dynamics::Matrix6,
+    /// The reference.
+    pub reference: Reference,
+    /// The folder relative paths of the scenario are resolved against (the scenario file's).
+    pub base_dir: Option<PathBuf>,
+    /// The files (and embedded texts) the scenario was built from, with content hashes.
+    pub inputs: Vec<InputFile>,
+    /// The thrusters and allocator, when the scenario has `actuators`.
+    pub actuation: Option<Actuation>,
+}
+
+fn load_vehicle(
+    source: &VehicleSource,
+    base: Option<&Path>,
+    inputs: &mut Vec<InputFile>,
+) -> Result<Vehicle, SetupError> {
+    match source {
+        VehicleSource::Builtin(name) => {
+            let (_, text) = BUILTIN_VEHICLES
+                .iter()
+                .find(|(n, _)| n == name)
+                .ok_or_else(|| SetupError::UnknownVehicle {
+                    name: name.clone(),
+                    known: BUILTIN_VEHICLES
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            inputs.push(InputFile {
+                name: format!("builtin vehicle {name}"),
+                hash: content_hash(text.as_bytes()),
+            });
+            Ok(Vehicle::from_ron_str(
+                text,
+                &format!("builtin vehicle {name}"),
+            )?)
+        }
+        VehicleSource::File(p) => {
+            let path = match base {
+                Some(b) if p.is_relative() => b.join(p),
+                _ => p.clone(),
+            };
+            let vehicle = Vehicle::from_file(&path)?;
+            // Read again for the hash (the file was just read and validated; a failure here is
+            // a file changing under us, reported as such).
+            let bytes = std::fs::read(&path).map_err(|e| SetupError::Io {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+            inputs.push(InputFile {
+                name: path.display().to_string(),
+                hash: content_hash(&bytes),
+            });
+            Ok(vehicle)
+        }
+    }
+}
+
+impl Scenario {
+    /// The embedded paper case study.
+    ///
+    /// # Errors
+    /// Never for the shipped text (a test says so).
+    pub fn paper() -> Result<Self, SetupError> {
+        Self::from_ron_str(DEFAULT_SCENARIO, "<embedded paper scenario>", None)
+    }
+
+    /// Parses and validates a scenario; relative vehicle paths are taken from `base`.
+    ///
+    /// # Errors
+    /// [`SetupError`] naming the file, line:column or field, and the value.
+    pub fn from_ron_str(text: &str, origin: &str, base: Option<&Path>) -> Result<Self, SetupError> {
+        let spec: ScenarioSpec = ron::from_str(text).map_err(|e| SetupError::Parse {
+            origin: origin.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        let mut s = Self::from_spec(spec, origin, base)?;
+        s.inputs.insert(
+            0,
+            InputFile {
+                name: origin.to_owned(),
+                hash: content_hash(text.as_bytes()),
+            },
+        );
+        Ok(s)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    ///
+    /// # Errors
+    /// As [`Scenario::from_ron_str`], or the file cannot be read.
+    pub fn from_file(path: &Path) -> Result<Self, SetupError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SetupError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_ron_str(&text, &path.display().to_string(), path.parent())
+    }
+
+    /// Validates a specification built in code (`origin` names it in errors).
+    ///
+    /// # Errors
+    /// As [`Scenario::from_ron_str`].
+    pub fn from_spec(
+        spec: ScenarioSpec,
+        origin: &str,
+        base: Option<&Path>,
+    ) -> Result<Self, SetupError> {
+        let mut inputs = Vec::new();
+        let vehicle = load_vehicle(&spec.vehicle, base, &mut inputs)?;
+        let controller_mass = match &spec.controller_mass_from {
+            None => *vehicle_dynamics::VehicleModel::mass_matrix(&vehicle),
+            Some(src) => {
+                *vehicle_dynamics::VehicleModel::mass_matrix(&load_vehicle(src, base, &mut inputs)?)
+            }
+        };
+        let invalid = |field: &str, problem: String| SetupError::Invalid {
+            origin: origin.to_owned(),
+            field: field.to_owned(),
+            problem,
+        };
+        // The controller configuration is validated by building a controller once.
+        sg_adaptive::Controller::new(&spec.controller, &controller_mass)
+            .map_err(|e| invalid("controller", e.to_string()))?;
+        let h = spec.controller.period;
+        spec.timing
+            .validate(h)
+            .map_err(|(field, problem)| invalid(&field, problem))?;
+        if spec.path.segments.is_empty() {
+            return Err(invalid(
+                "path.segments",
+                "at least one segment is needed".into(),
+            ));
+        }
+        if spec.path.start.iter().any(|x| !x.is_finite()) {
+            return Err(invalid(
+                "path.start",
+                format!("non-finite entry in {:?}", spec.path.start),
+            ));
+        }
+        for (i, seg) in spec.path.segments.iter().enumerate() {
+            let d = seg.duration();
+            if !(d.is_finite() && d > 0.0) {
+                return Err(invalid(
+                    &format!("path.segments[{i}].duration"),
+                    format!("must be finite and > 0, got {d}"),
+                ));
+            }
+            match seg {
+                Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
+                    return Err(invalid(
+                        &format!("path.segments[{i}].to"),
+                        format!("non-finite entry in {to:?}"),
+                    ));
+                }
+                Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
+                    return Err(invalid(
+                        &format!("path.segments[{i}].to"),
+                        format!(
+                            "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
+                            to[4]
+                        ),
+                    ));
+                }
+                Segment::Sway {
+                    period, amplitude, ..
+                } => {
+                    if !(period.is_finite() && *period >= 4.0 * h) {
+                        return Err(invalid(
+                            &format!("path.segments[{i}].period"),
+                            format!(
+                                "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
+                                4.0 * h
+                            ),
+                        ));
+                    }
+                    if amplitude.iter().any(|x| !x.is_finite()) {
+                        return Err(invalid(
+                            &format!("path.segments[{i}].amplitude"),
+                            "non-finite entry".into(),
+                        ));
+                    }
+                }
+                Segment::Circle {
+                    radius,
+                    turns,
+                    rise,
+                    ..
+                } => {
+                    for (name, v, ok) in [
+                        ("radius", *radius, radius.is_finite() && *radius > 0.0),
+                        ("turns", *turns, turns.is_finite() && *turns != 0.0),
+                        ("rise", *rise, rise.is_finite()),
+                    ] {
+                        if !ok {
+                            return Err(invalid(
+                                &format!("path.segments[{i}].{name}"),
+                                format!(
+                                    "must be finite{}, got {v}",
+                                    match name {
+                                        "radius" => " and > 0",
+                                        "turns" => " and non-zero",
+                                        _ => "",
+                                    }
+                                ),
+                            ));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        for (field, v) in [
+            ("initial_offset", &spec.initial_offset),
+            ("initial_velocity", &spec.initial_velocity),
+        ] {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(field, format!("non-finite entry in {v:?}")));
+            }
+        }
+        if let Some(n) = &spec.noise
+            && n.eta_sigma
+                .iter()
+                .chain(&n.nu_sigma)
+                .any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(invalid(
+                "noise",
+                "standard deviations must be finite and ≥ 0".into(),
+            ));
+        }
+        if spec.noise.is_some() && spec.sensors.is_some() {
+            return Err(invalid(
+                "sensors",
+                "give either `noise` (white, at the control rate) or `sensors`, not both".into(),
+            ));
+        }
+        if let Some(sensors) = &spec.sensors {
+            sensors
+                .validate(h)
+                .map_err(|(field, problem)| invalid(&field, problem))?;
+        }
+        if let Some(c) = &spec.current
+            && c.iter().any(|x| !x.is_finite())
+        {
+            return Err(invalid("current", format!("non-finite entry in {c:?}")));
+        }
+        if let Some(c) = &spec.earth_current
+            && c.iter().any(|x| !x.is_finite())
+        {
+            return Err(invalid(
+                "earth_current",
+                format!("non-finite entry in {c:?}"),
+            ));
+        }
+        if let Some(e) = &spec.estimator {
+            state_estimation::Filter::new(&estimator_config(&spec, e), h)
+                .map_err(|err| invalid("estimator", err.to_string()))?;
+        }
+        if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
+            return Err(invalid(
+                "residual_band",
+                format!("must be > 0, got {}", spec.residual_band),
+            ));
+        }
+        spec.plant
+            .validate(h)
+            .map_err(|problem| invalid("plant", problem))?;
+        for (field, v) in [
+            ("limits.max_path_error", spec.limits.max_path_error),
+            ("limits.max_speed", spec.limits.max_speed),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(field, format!("must be finite and > 0, got {v}")));
+            }
+        }
+        // Every pose the reference or the vehicle starts at must stay clear of θ = ±90°: the
+        // start, the start plus the initial offset, and each Sway's held pitch plus its amplitude
+        // (Move targets are checked above).
+        let pitch_check = |field: &str, theta: f64| {
+            if theta.abs() >= MAX_PITCH {
+                Err(invalid(
+                    field,
+                    format!(
+                        "reaches pitch θ = {theta} rad, too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}"
+                    ),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        pitch_check("path.start", spec.path.start[4])?;
+        pitch_check(
+            "initial_offset",
+            spec.path.start[4] + spec.initial_offset[4],
+        )?;
+        let mut held_pitch = spec.path.start[4];
+        for (i, seg) in spec.path.segments.iter().enumerate() {
+            match seg {
+                Segment::Move { to, .. } => held_pitch = to[4],
+                Segment::Sway { amplitude, .. } => pitch_check(
+                    &format!("path.segments[{i}].amplitude"),
+                    held_pitch.abs() + amplitude[4].abs(),
+                )?,
+                Segment::Hold { .. } | Segment::Circle { .. } => {}
+            }
+        }
+        // Bound what the run will allocate before anything runs.
+        let total: f64 = spec.path.segments.iter().map(Segment::duration).sum();
+        let periods = total / h;
+        if !(periods.is_finite() && periods <= MAX_PERIODS as f64) {
+            return Err(invalid(
+                "path.segments",
+                format!(
+                    "the path lasts {total:e} s, which is {periods:e} periods of h = {h} s; at most {MAX_PERIODS} periods are allowed"
+                ),
+            ));
+        }
+        if periods < 2.0 {
+            return Err(invalid(
+                "path.segments",
+                format!(
+                    "the path lasts {total} s, less than two periods of h = {h} s: nothing to track"
+                ),
+            ));
+        }
+        let actuation = spec
+            .actuators
+            .as_ref()
+            .map(|a| Actuation::new(a, &vehicle))
+            .transpose()
+            .map_err(|problem| invalid("actuators", problem.to_string()))?;
+        let reference = Reference::new(&spec.path);
+        Ok(Self {
+            actuation,
+            spec,
+            vehicle,
+            controller_mass,
+            reference,
+            base_dir: base.map(Path::to_path_buf),
+            inputs,
+        })
+    }
+
+    /// The number of sampling periods of a run.
+    pub fn steps(&self) -> usize {
+        (self.reference.duration() / self.spec.controller.period).floor() as usize
+    }
+
+    /// The vehicle's parameters (for studies that perturb them).
+    pub fn vehicle_params(&self) -> &VehicleParams {
+        self.vehicle.params()
+    }
+
+    /// The loop's settings for this scenario: its initial state, integrator, limits, timing,
+    /// noise or sensors, estimator, currents and thrusters, and its K_p for the records of a
+    /// law without (14). What was validated is what runs.
+    pub fn loop_settings(&self, options: RunOptions) -> LoopSettings {
+        let spec = &self.spec;
+        let mut s = LoopSettings::new()
+            .with_initial(
+                Vector6::from(spec.initial_offset),
+                Vector6::from(spec.initial_velocity),
+            )
+            .with_sampler(spec.plant.sampler())
+            .with_limits(spec.limits.clone())
+            .with_timing(spec.timing.clone())
+            .with_current(
+                spec.current.map_or_else(Vector6::zeros, Vector6::from),
+                spec.earth_current
+                    .map_or_else(Vector3::zeros, Vector3::from),
+            )
+            .with_velocity_error_gain(spec.controller.k_p.to_matrix(&Matrix6::identity()));
+        s.duration = options.duration;
+        s.noise.clone_from(&spec.noise);
+        s.sensors.clone_from(&spec.sensors);
+        s.estimator = spec.estimator.as_ref().map(|e| estimator_config(spec, e));
+        s.actuation.clone_from(&self.actuation);
+        s
+    }
+}
+
+/// Options of a run that are not part of the scenario.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunOptions {
+    /// Stop after this time instead of the path's end.
+    pub duration: Option<f64>,
+    /// Run the speed-gradient controller without its diagnostics ([`SgLaw::lean`]): the same
+    /// trajectory, ‖U‖ not recorded. For sweeps.
+    pub lean: bool,
+}
+
+/// Runs `law` on the scenario's plant ([`ClosedLoop`] with [`Scenario::loop_settings`]). Never
+/// panics on a diverging run: the result says when and why it stopped.
+pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOptions) -> RunResult {
+    let h = law.period();
+    match ClosedLoop::new(
+        &scenario.vehicle,
+        law,
+        &scenario.reference,
+        scenario.loop_settings(options),
+    ) {
+        Ok(l) => l.run_to_end(),
+        Err(e) => RunResult {
+            records: Vec::new(),
+            outcome: Outcome::Diverged {
+                t: 0.0,
+                cause: e.into(),
+            },
+            h,
+            actuation: Vec::new(),
+            thrusters: 0,
+        },
+    }
+}
+
+/// Runs the scenario's own speed-gradient controller (knowing only the scenario's controller M).
+///
+/// # Errors
+/// Only if the configuration is invalid, which [`Scenario`] validation already excludes.
+pub fn run_scenario(
+    scenario: &Scenario,
+    options: RunOptions,
+) -> Result<RunResult, sg_adaptive::ConfigError> {
+    run_config(
+        scenario,
+        &scenario.spec.controller,
+        &scenario.controller_mass,
+        options,
+    )
+}
+
+/// Runs the speed-gradient controller with another configuration or M on the scenario's plant.
+///
+/// # Errors
+/// An invalid configuration.
+pub fn run_config(
+    scenario: &Scenario,
+    config: &ControllerConfig,
+    mass: &Matrix6,
+    options: RunOptions,
+) -> Result<RunResult, sg_adaptive::ConfigError> {
+    let controller = Controller::new(config, mass)?;
+    let mut law = if options.lean {
+        SgLaw::lean(controller)
+    } else {
+        SgLaw::new(controller)
+    };
+    Ok(run_law(scenario, &mut law, options))
+}
+
+/// The plant's M (for the records of a study).
+pub fn plant_mass(scenario: &Scenario) -> Matrix6 {
+    *scenario.vehicle.mass_matrix()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_scenario_is_valid() {
+        let s = Scenario::paper().unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            (150.0..=260.0).contains(&s.reference.duration()),
+            "{}",
+            s.reference.duration()
+        );
+    }
+
+    #[test]
+    fn a_bad_circle_is_refused_with_its_field() {
+        let mut spec = Scenario::paper().unwrap_or_else(|e| panic!("{e}")).spec;
+        spec.path.segments.push(Segment::Circle {
+            radius: -1.0,
+            turns: 1.0,
+            rise: 0.0,
+            heading: CircleHeading::Along,
+            duration: 10.0,
+        });
+        let e = Scenario::from_spec(spec.clone(), "test", None).expect_err("refused");
+        let text = e.to_string();
+        assert!(
+            text.contains("segments[10].radius") && text.contains("-1"),
+            "{text}"
+        );
+        for (turns, rise, field) in [
+            (0.0, 0.0, "turns"),
+            (f64::NAN, 0.0, "turns"),
+            (1.0, f64::INFINITY, "rise"),
+        ] {
+            let mut s = spec.clone();
+            s.path.segments[10] = Segment::Circle {
+                radius: 2.0,
+                turns,
+                rise,
+                heading: CircleHeading::Inward,
+                duration: 10.0,
+            };
+            let text = Scenario::from_spec(s, "test", None)
+                .expect_err("refused")
+                .to_string();
+            assert!(text.contains(&format!("segments[10].{field}")), "{text}");
+        }
+        // A huge radius is a valid (if slow-looking) circle; NaN in the earth current is not.
+        let mut s = spec.clone();
+        s.path.segments[10] = Segment::Circle {
+            radius: 1e6,
+            turns: 1.0,
+            rise: 0.0,
+            heading: CircleHeading::Along,
+            duration: 10.0,
+        };
+        assert!(Scenario::from_spec(s, "test", None).is_ok());
+        let mut s = spec;
+        s.path.segments.pop();
+        s.earth_current = Some([0.1, f64::NAN, 0.0]);
+        let text = Scenario::from_spec(s, "test", None)
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            text.contains("earth_current") && text.contains("NaN"),
+            "{text}"
+        );
+    }
+}

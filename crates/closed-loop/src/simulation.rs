@@ -1,0 +1,945 @@
+//! The closed loop as a type: [`ClosedLoop`], one sampling period per [`ClosedLoop::step`], its
+//! stages in the order a real vehicle runs them:
+//!
+//! 1. **sensors** ([`SensorSuite`], or white [`NoiseSpec`] noise, or the true state) read the
+//!    plant at t_n;
+//! 2. the **estimator** ([`state_estimation::Filter`], any kind) turns the reading into the
+//!    measurement the law is given, told what the law knows (its prediction, its input);
+//! 3. the **control law** ([`ControlLaw`]) computes τ_n from the measurement and the reference;
+//! 4. the command travels with the loop's **timing** ([`TimingSpec`]: input delay, jitter) and
+//!    acts from t_n + δ_n;
+//! 5. the **allocator** and the **thrusters** ([`Actuation`]: limits, deadband, lag) turn it into
+//!    the applied wrench (and the law is told it, [`ControlLaw::report_applied`]);
+//! 6. the **sampled plant** — any [`VehicleModel`], integrated exactly over each piece of constant
+//!    input ([`ExactSampler`], the exact sampled model (6)) — moves to t_{n+1}.
+//!
+//! Settings ([`LoopSettings`]) are apart from the loop's state; an [`Observer`] sees every period
+//! (records, progress) and may end the run early. Nothing is allocated per period: the buffers
+//! are sized once in [`ClosedLoop::new`].
+
+use crate::actuation::{Actuation, Feedback};
+use crate::law::{ControlLaw, SgLaw};
+use crate::path::Reference;
+use crate::records::{ActuationRecord, Outcome, Record, RunResult, StopReason};
+use crate::sensors::{NoiseSpec, SensorSpec, SensorSuite};
+use crate::timing::{InFlight, MAX_LOOP_DELAY_PERIODS, TimingSpec};
+use ab_sampled::{ExactSampler, SamplerWarm};
+use core::ops::ControlFlow;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use sg_adaptive::{Controller, ControllerConfig, Measurement, ReferencePoint};
+use state_estimation::{EstimatorConfig, EstimatorError, Filter, Knowledge, Reading};
+use vehicle_dynamics::thrusters::{Allocator, MAX_THRUSTERS, ThrusterBank};
+use vehicle_dynamics::{Constant, Zero};
+use vehicle_dynamics::{
+    Eta, Matrix6, Nu, Plant, State, Tau, Vector3, Vector6, VehicleModel, j_inverse,
+};
+
+/// When a run is declared diverged.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// ‖η̃‖ beyond this (m and rad together) ends the run.
+    pub max_path_error: f64,
+    /// ‖ν‖ beyond this ends the run.
+    pub max_speed: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_path_error: 20.0,
+            max_speed: 10.0,
+        }
+    }
+}
+
+/// The reference a loop tracks: η_r(t) and η̇_r(t), and how long it lasts.
+pub trait ReferencePath {
+    /// η_r and η̇_r at t (s).
+    fn at(&self, t: f64) -> ReferencePoint;
+    /// The path's length in time (s): a run ends there unless told otherwise.
+    fn duration(&self) -> f64;
+}
+
+impl ReferencePath for Reference {
+    fn at(&self, t: f64) -> ReferencePoint {
+        Reference::at(self, t)
+    }
+    fn duration(&self) -> f64 {
+        Reference::duration(self)
+    }
+}
+
+/// How a loop is set up, apart from the plant, the law and the reference: the initial state,
+/// the sensors and estimator, the timing, the thrusters, the environment and the stop limits.
+/// `#[non_exhaustive]`: built by [`LoopSettings::new`] and the `with_*` methods.
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+pub struct LoopSettings {
+    /// Stop after this time (s) instead of the reference's end.
+    pub duration: Option<f64>,
+    /// The initial pose minus the reference's at t = 0.
+    pub initial_offset: Vector6,
+    /// ν(0).
+    pub initial_velocity: Vector6,
+    /// How the plant is integrated over each piece of constant input.
+    pub sampler: ExactSampler,
+    /// When the run is declared diverged.
+    pub limits: Limits,
+    /// Input delay and jitter.
+    pub timing: TimingSpec,
+    /// White measurement noise at the control rate (ignored when `sensors` is set).
+    pub noise: Option<NoiseSpec>,
+    /// Sensor models (rates, noise, bias, dropouts, delays).
+    pub sensors: Option<SensorSpec>,
+    /// An estimator between the sensors and the law.
+    pub estimator: Option<EstimatorConfig>,
+    /// A constant water current ν_c in the body frame, as in (2).
+    pub current: Vector6,
+    /// A constant current fixed in the earth frame V_c (NED), `Plant::with_earth_current`.
+    pub earth_current: Vector3,
+    /// Thrusters and allocator (default: none — τ applied as commanded).
+    pub actuation: Option<Actuation>,
+    /// The K_p of (14) for the records' ṽ and Q when the law has none
+    /// ([`ControlLaw::velocity_error_gain`]).
+    pub velocity_error_gain: Matrix6,
+}
+
+impl Default for LoopSettings {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LoopSettings {
+    /// The ideal loop: starts on the reference at rest, true state measured, no delay, no
+    /// current, τ applied as commanded, [`ExactSampler::default`], [`Limits::default`].
+    pub fn new() -> Self {
+        Self {
+            duration: None,
+            initial_offset: Vector6::zeros(),
+            initial_velocity: Vector6::zeros(),
+            sampler: ExactSampler::default(),
+            limits: Limits::default(),
+            timing: TimingSpec::default(),
+            noise: None,
+            sensors: None,
+            estimator: None,
+            current: Vector6::zeros(),
+            earth_current: Vector3::zeros(),
+            actuation: None,
+            velocity_error_gain: Matrix6::identity(),
+        }
+    }
+    /// Stops after `duration` seconds.
+    #[must_use]
+    pub fn with_duration(mut self, duration: f64) -> Self {
+        self.duration = Some(duration);
+        self
+    }
+    /// Starts `offset` (m, rad) from the reference's first pose, at velocity `velocity`.
+    #[must_use]
+    pub fn with_initial(mut self, offset: Vector6, velocity: Vector6) -> Self {
+        self.initial_offset = offset;
+        self.initial_velocity = velocity;
+        self
+    }
+    /// Integrates the plant with `sampler`.
+    #[must_use]
+    pub fn with_sampler(mut self, sampler: ExactSampler) -> Self {
+        self.sampler = sampler;
+        self
+    }
+    /// Declares divergence at these limits.
+    #[must_use]
+    pub fn with_limits(mut self, limits: Limits) -> Self {
+        self.limits = limits;
+        self
+    }
+    /// Delays the commands (and jitters them).
+    #[must_use]
+    pub fn with_timing(mut self, timing: TimingSpec) -> Self {
+        self.timing = timing;
+        self
+    }
+    /// Adds white measurement noise.
+    #[must_use]
+    pub fn with_noise(mut self, noise: NoiseSpec) -> Self {
+        self.noise = Some(noise);
+        self
+    }
+    /// Measures through sensor models.
+    #[must_use]
+    pub fn with_sensors(mut self, sensors: SensorSpec) -> Self {
+        self.sensors = Some(sensors);
+        self
+    }
+    /// Puts an estimator between the sensors and the law.
+    #[must_use]
+    pub fn with_estimator(mut self, estimator: EstimatorConfig) -> Self {
+        self.estimator = Some(estimator);
+        self
+    }
+    /// A constant current: `body` in the body frame, `earth` fixed in NED.
+    #[must_use]
+    pub fn with_current(mut self, body: Vector6, earth: Vector3) -> Self {
+        self.current = body;
+        self.earth_current = earth;
+        self
+    }
+    /// Flies through thrusters.
+    #[must_use]
+    pub fn with_actuation(mut self, actuation: Actuation) -> Self {
+        self.actuation = Some(actuation);
+        self
+    }
+    /// The K_p of the records' ṽ for a law without (14).
+    #[must_use]
+    pub fn with_velocity_error_gain(mut self, k_p: Matrix6) -> Self {
+        self.velocity_error_gain = k_p;
+        self
+    }
+}
+
+/// Why a loop could not be built. Nothing has run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LoopError {
+    /// A setting out of range: which, and the value.
+    #[error("{field}: {problem}")]
+    Invalid {
+        /// The setting (`timing.input_delay`, `sensors.dvl_rate`, …).
+        field: String,
+        /// What is wrong, with the value.
+        problem: String,
+    },
+    /// The estimator's configuration.
+    #[error(transparent)]
+    Estimator(#[from] EstimatorError),
+}
+
+impl From<LoopError> for StopReason {
+    fn from(e: LoopError) -> Self {
+        match e {
+            LoopError::Estimator(e) => Self::Estimator(e),
+            LoopError::Invalid { field, problem } => Self::Setup { field, problem },
+        }
+    }
+}
+
+fn invalid(field: impl Into<String>, problem: impl Into<String>) -> LoopError {
+    LoopError::Invalid {
+        field: field.into(),
+        problem: problem.into(),
+    }
+}
+
+/// Sees every period of a run; may end it early ([`ControlFlow::Break`] → [`Outcome::Interrupted`]).
+pub trait Observer {
+    /// Period `n` of `steps` has been flown: its record (and its thrusters' when the loop has
+    /// them).
+    fn period(
+        &mut self,
+        n: usize,
+        steps: usize,
+        record: &Record,
+        actuation: Option<&ActuationRecord>,
+    ) -> ControlFlow<()>;
+}
+
+/// Keeps every record: the observer behind [`ClosedLoop::run_to_end`].
+#[derive(Debug, Default)]
+pub struct Collect {
+    /// The records so far.
+    pub records: Vec<Record>,
+    /// The thrusters' records so far.
+    pub actuation: Vec<ActuationRecord>,
+}
+
+impl Observer for Collect {
+    fn period(
+        &mut self,
+        _n: usize,
+        _steps: usize,
+        record: &Record,
+        actuation: Option<&ActuationRecord>,
+    ) -> ControlFlow<()> {
+        self.records.push(*record);
+        if let Some(a) = actuation {
+            self.actuation.push(*a);
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// What one [`ClosedLoop::step`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "returned by value once a period: boxing the record would allocate every period"
+)]
+pub enum Step {
+    /// Period n was flown: its record, and its thrusters' when the loop has them.
+    Flown(Record, Option<ActuationRecord>),
+    /// The run has ended (every later call says the same).
+    Finished(End),
+}
+
+/// The end of a run as [`Step::Finished`] carries it (`Copy`; [`ClosedLoop::run`] returns the
+/// [`Outcome`] with the cause).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum End {
+    /// The path's end was reached.
+    Completed,
+    /// The run stopped at `t` ([`ClosedLoop::stop_reason`] says why).
+    Stopped {
+        /// When (s).
+        t: f64,
+    },
+}
+
+thread_local! {
+    static LAST_TIME: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
+}
+
+/// The last sampling instant a loop reached on this thread: the time of a run that panicked
+/// (the Monte Carlo sweep records it).
+pub fn last_time() -> f64 {
+    LAST_TIME.with(std::cell::Cell::get)
+}
+
+/// Resets [`last_time`].
+pub fn set_last_time(t: f64) {
+    LAST_TIME.with(|c| c.set(t));
+}
+
+/// What the law knows, for the estimator: its prediction and the acceleration of its input.
+fn knowledge<L: ControlLaw + ?Sized>(law: &L) -> Knowledge {
+    Knowledge {
+        prediction: law.predicted_state(),
+        input_acceleration: law.last_input_acceleration(),
+    }
+}
+
+/// A closed loop ready to fly: plant `V`, law `L`, reference `R`. Built once by
+/// [`ClosedLoop::new`]; [`ClosedLoop::step`] flies one period, [`ClosedLoop::run`] to the end.
+pub struct ClosedLoop<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> {
+    plant: Plant<&'a V, Zero, Constant>,
+    law: &'a mut L,
+    reference: &'a R,
+    settings: LoopSettings,
+    h: f64,
+    steps: usize,
+    n: usize,
+    x: State,
+    lead: f64,
+    k_p: Matrix6,
+    earth_current: Vector6,
+    sensors: Option<SensorSuite>,
+    filter: Option<Filter>,
+    noise_rng: Option<ChaCha8Rng>,
+    bank: Option<ThrusterBank>,
+    lagged: bool,
+    warm: SamplerWarm,
+    in_flight: InFlight,
+    pieces: Vec<(f64, f64, Vector6)>,
+    jitter_rng: ChaCha8Rng,
+    pending: Option<(f64, StopReason)>,
+    end: Option<(End, Option<StopReason>)>,
+}
+
+impl<V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> core::fmt::Debug
+    for ClosedLoop<'_, V, L, R>
+{
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ClosedLoop")
+            .field("h", &self.h)
+            .field("n", &self.n)
+            .field("steps", &self.steps)
+            .field("state", &self.x)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
+    ClosedLoop<'a, V, L, R>
+{
+    /// The loop of `law` flying `vehicle` along `reference`, set up by `settings`, at the law's
+    /// period h.
+    ///
+    /// # Errors
+    /// A setting out of range (named, with its value): h, the duration, the initial state,
+    /// the limits, the timing, the sensors or the estimator.
+    pub fn new(
+        vehicle: &'a V,
+        law: &'a mut L,
+        reference: &'a R,
+        settings: LoopSettings,
+    ) -> Result<Self, LoopError> {
+        let h = law.period();
+        if !(h.is_finite() && h > 0.0) {
+            return Err(invalid(
+                "period",
+                format!("must be finite and > 0, got {h}"),
+            ));
+        }
+        let duration = settings.duration.unwrap_or(reference.duration());
+        if !(duration.is_finite() && duration >= 0.0) {
+            return Err(invalid(
+                "duration",
+                format!("must be finite and ≥ 0, got {duration}"),
+            ));
+        }
+        for (field, v) in [
+            ("initial_offset", &settings.initial_offset),
+            ("initial_velocity", &settings.initial_velocity),
+            ("current", &settings.current),
+        ] {
+            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(invalid(format!("{field}[{i}]"), format!("not finite: {x}")));
+            }
+        }
+        if let Some((i, x)) = settings
+            .earth_current
+            .iter()
+            .enumerate()
+            .find(|(_, x)| !x.is_finite())
+        {
+            return Err(invalid(
+                format!("earth_current[{i}]"),
+                format!("not finite: {x}"),
+            ));
+        }
+        for (field, v) in [
+            ("limits.max_path_error", settings.limits.max_path_error),
+            ("limits.max_speed", settings.limits.max_speed),
+        ] {
+            if v.is_nan() || v <= 0.0 {
+                return Err(invalid(field, format!("must be > 0, got {v}")));
+            }
+        }
+        let timing = &settings.timing;
+        timing
+            .check_values()
+            .map_err(|(field, problem)| invalid(field, problem))?;
+        let periods = (timing.input_delay + timing.jitter) / h;
+        if periods > MAX_LOOP_DELAY_PERIODS {
+            return Err(invalid(
+                "timing.input_delay",
+                format!(
+                    "input_delay + jitter = {} s is {periods:.0} periods of the law's h = {h} s; at most {MAX_LOOP_DELAY_PERIODS} are allowed",
+                    timing.input_delay + timing.jitter
+                ),
+            ));
+        }
+        let in_flight = timing.in_flight_capacity(h);
+        if let Some(s) = &settings.sensors {
+            s.validate(h)
+                .map_err(|(field, problem)| invalid(field, problem))?;
+        }
+        let filter = settings
+            .estimator
+            .as_ref()
+            .map(|e| Filter::new(e, h))
+            .transpose()?;
+        let plant = Plant::with_disturbances(vehicle, Zero, Constant(settings.current))
+            .with_earth_current(settings.earth_current);
+        let e = settings.earth_current;
+        let earth_current = Vector6::new(e[0], e[1], e[2], 0.0, 0.0, 0.0);
+        let r0 = reference.at(0.0);
+        let x = State::new(
+            Eta::from_vector(r0.eta.as_vector() + settings.initial_offset),
+            Nu::from_vector(settings.initial_velocity),
+        );
+        let k_p = law
+            .velocity_error_gain()
+            .unwrap_or(settings.velocity_error_gain);
+        let lead = law.reference_lead();
+        let bank = settings
+            .actuation
+            .as_ref()
+            .map(|a| ThrusterBank::new(a.layout.clone()));
+        let lagged = settings
+            .actuation
+            .as_ref()
+            .is_some_and(|a| a.layout.lag().iter().any(|l| *l > 0.0));
+        Ok(Self {
+            plant,
+            reference,
+            h,
+            steps: (duration / h + 1e-9).floor() as usize,
+            n: 0,
+            x,
+            lead,
+            k_p,
+            earth_current,
+            sensors: settings.sensors.as_ref().map(|s| SensorSuite::new(s, h)),
+            filter,
+            noise_rng: settings
+                .noise
+                .as_ref()
+                .map(|n| ChaCha8Rng::seed_from_u64(n.seed)),
+            bank,
+            lagged,
+            // Period after period: the last step size and f at the end point carried over,
+            // steps cut at the zero crossings of ν (`ExactSampler::advance_warm`).
+            warm: SamplerWarm::with_damping_kinks(),
+            in_flight: InFlight::new(in_flight),
+            pieces: Vec::with_capacity(in_flight + 1),
+            jitter_rng: ChaCha8Rng::seed_from_u64(settings.timing.seed),
+            pending: None,
+            end: None,
+            law,
+            settings,
+        })
+    }
+
+    /// The sampling period h (the law's).
+    pub fn period(&self) -> f64 {
+        self.h
+    }
+    /// How many periods a complete run flies.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+    /// Periods flown so far.
+    pub fn periods_flown(&self) -> usize {
+        self.n
+    }
+    /// The plant's true state now (at t_n).
+    pub fn state(&self) -> &State {
+        &self.x
+    }
+    /// The law (e.g. to read its adaptive state between periods).
+    pub fn law(&self) -> &L {
+        self.law
+    }
+    /// The settings the loop was built with.
+    pub fn settings(&self) -> &LoopSettings {
+        &self.settings
+    }
+    /// Why the run stopped, once [`Step::Finished`] said [`End::Stopped`].
+    pub fn stop_reason(&self) -> Option<&StopReason> {
+        self.end.as_ref().and_then(|(_, r)| r.as_ref())
+    }
+
+    fn finish(&mut self, end: End, reason: Option<StopReason>) -> Step {
+        self.end = Some((end, reason));
+        Step::Finished(end)
+    }
+
+    /// Flies one sampling period [t_n, t_{n+1}): sensors → estimator → law → timing → allocator
+    /// and thrusters → plant. Never panics on a diverging run: [`Step::Finished`] with
+    /// [`End::Stopped`], the reason in [`ClosedLoop::stop_reason`].
+    pub fn step(&mut self) -> Step {
+        if let Some((end, _)) = &self.end {
+            return Step::Finished(*end);
+        }
+        if let Some((t, reason)) = self.pending.take() {
+            return self.finish(End::Stopped { t }, Some(reason));
+        }
+        if self.n >= self.steps {
+            return self.finish(End::Completed, None);
+        }
+        let h = self.h;
+        let t = self.n as f64 * h;
+        set_last_time(t);
+        match self.period_at(t) {
+            Ok((record, actuation, pending)) => {
+                self.n += 1;
+                self.pending = pending.map(|r| (t, r));
+                Step::Flown(record, actuation)
+            }
+            Err(reason) => self.finish(End::Stopped { t }, Some(reason)),
+        }
+    }
+
+    /// Checks, measures and commands at t; then advances the plant. A failure after the record
+    /// exists is returned beside it (the run then stops at the next [`ClosedLoop::step`]).
+    #[allow(clippy::type_complexity)]
+    fn period_at(
+        &mut self,
+        t: f64,
+    ) -> Result<(Record, Option<ActuationRecord>, Option<StopReason>), StopReason> {
+        let h = self.h;
+        let x = self.x;
+        let now = self.reference.at(t);
+        let next = self.reference.at(t + h);
+        if !x.is_finite() {
+            return Err(StopReason::NonFinite);
+        }
+        let eta_tilde = x.eta.as_vector() - now.eta.as_vector();
+        let limits = &self.settings.limits;
+        if eta_tilde.norm() > limits.max_path_error {
+            return Err(StopReason::PathError {
+                value: eta_tilde.norm(),
+                limit: limits.max_path_error,
+            });
+        }
+        let speed = x.nu.as_vector().norm();
+        if speed > limits.max_speed {
+            return Err(StopReason::Speed {
+                value: speed,
+                limit: limits.max_speed,
+            });
+        }
+        let j_inv = j_inverse(&x.eta)?;
+        let measurement = self.measure(t, &x, &j_inv)?;
+        let (law_now, law_next) = if self.lead == 0.0 {
+            (now, next)
+        } else {
+            (
+                self.reference.at(t + self.lead),
+                self.reference.at(t + self.lead + h),
+            )
+        };
+        let out = self.law.step(t, &measurement, &law_now, &law_next)?;
+        let v_tilde = x.nu.as_vector() - j_inv * (now.eta_dot - self.k_p * eta_tilde);
+        let record = Record {
+            t,
+            eta: (*x.eta.as_vector()).into(),
+            eta_r: (*now.eta.as_vector()).into(),
+            nu: (*x.nu.as_vector()).into(),
+            nu_r: (j_inv * now.eta_dot).into(),
+            tau: (*out.tau.as_vector()).into(),
+            eta_err: eta_tilde.norm(),
+            v_err: v_tilde.norm(),
+            q: eta_tilde.norm_squared() + v_tilde.norm_squared(),
+            branch: out.branch,
+            discriminant_is_noise: out.discriminant_is_noise,
+            saturated: out.saturated,
+            u_norm: out.u_norm,
+            ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
+        };
+        // The pieces of constant command over the period: one, [0, h) with τ_n, without delay.
+        let timing = &self.settings.timing;
+        let arrival = if timing.is_none() {
+            0.0
+        } else {
+            let u: f64 = self.jitter_rng.random();
+            timing.input_delay + timing.jitter * u
+        };
+        self.in_flight
+            .pieces(*out.tau.as_vector(), arrival, h, &mut self.pieces);
+        let (advanced, actuation) = if self.settings.actuation.is_some() {
+            match self.advance_through_thrusters(t, &x, out.tau.as_vector()) {
+                Ok(a) => a,
+                Err(reason) => return Ok((record, None, Some(reason))),
+            }
+        } else {
+            match self.advance_ideal(t, &x) {
+                Ok(a) => (a, None),
+                Err(reason) => return Ok((record, None, Some(reason))),
+            }
+        };
+        match advanced {
+            Ok(x) => {
+                self.x = x;
+                Ok((record, actuation, None))
+            }
+            Err(e) => Ok((record, actuation, Some(StopReason::Plant(e)))),
+        }
+    }
+
+    /// Stages 1–2: what the law is given at t.
+    fn measure(&mut self, t: f64, x: &State, j_inv: &Matrix6) -> Result<Measurement, StopReason> {
+        // What the sensors see: with an earth-fixed current the velocity sensors (a DVL in
+        // bottom lock) measure the velocity over ground, ν + R(η)ᵀV_c = ν + [J⁻¹(η)[V_c; 0]]₁…₃.
+        let seen = seen_by_sensors(x, j_inv, &self.earth_current);
+        let mut measurement = Measurement {
+            eta: seen.eta,
+            nu: seen.nu,
+        };
+        if let (Some(noise), Some(rng)) = (&self.settings.noise, self.noise_rng.as_mut()) {
+            let mut e = *seen.eta.as_vector();
+            let mut v = *seen.nu.as_vector();
+            for i in 0..6 {
+                let a: f64 = rng.sample(StandardNormal);
+                let b: f64 = rng.sample(StandardNormal);
+                e[i] += noise.eta_sigma[i] * a;
+                v[i] += noise.nu_sigma[i] * b;
+            }
+            measurement = Measurement {
+                eta: Eta::from_vector(e),
+                nu: Nu::from_vector(v),
+            };
+        }
+        let mut reading = None;
+        if let Some(s) = self.sensors.as_mut() {
+            let r = s.read(t, &seen);
+            measurement = Measurement {
+                eta: r.eta,
+                nu: r.nu,
+            };
+            reading = Some(r);
+        }
+        if let Some(f) = self.filter.as_mut() {
+            let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
+            measurement = f.estimate(&r, &knowledge(&*self.law))?;
+        }
+        Ok(measurement)
+    }
+
+    /// Stage 6 with ideal actuation: each piece of constant command integrated in turn (the
+    /// sensors sampled at their own instants inside it).
+    fn advance_ideal(
+        &mut self,
+        t: f64,
+        x: &State,
+    ) -> Result<Result<State, ab_sampled::SampledError>, StopReason> {
+        let sampler = &self.settings.sampler;
+        let plant = &self.plant;
+        let mut y = Ok(*x);
+        for &(a, b, tau) in &self.pieces {
+            let Ok(xs) = y else { break };
+            if let Some(suite) = self.sensors.as_mut() {
+                let probe =
+                    |dt: f64| sampler.advance(plant, t + a, &xs, &Tau::from_vector(tau), dt);
+                capture_inside(suite, (t, a, b, self.h), &xs, probe, &self.earth_current)?;
+            }
+            y = sampler.advance_warm(
+                plant,
+                t + a,
+                &xs,
+                &Tau::from_vector(tau),
+                b - a,
+                &mut self.warm,
+            );
+        }
+        Ok(y)
+    }
+
+    /// Stages 5–6: controller → (delay) → allocator → thrusters (deadband, limits, lag) → plant;
+    /// the law told what was applied.
+    #[allow(clippy::type_complexity)]
+    fn advance_through_thrusters(
+        &mut self,
+        t: f64,
+        x: &State,
+        commanded: &Vector6,
+    ) -> Result<
+        (
+            Result<State, ab_sampled::SampledError>,
+            Option<ActuationRecord>,
+        ),
+        StopReason,
+    > {
+        let (Some(act), Some(bank)) = (self.settings.actuation.as_ref(), self.bank.as_mut()) else {
+            return Ok((Ok(*x), None));
+        };
+        let h = self.h;
+        let sampler = &self.settings.sampler;
+        let plant = &self.plant;
+        let lagged = self.lagged;
+        let mut y = Ok(*x);
+        let (mut mean_applied, mut mean_thrust) = (Vector6::zeros(), [0.0; MAX_THRUSTERS]);
+        let (mut achieved, mut at_limit) = (Vector6::zeros(), 0u32);
+        for &(a, b, tau) in &self.pieces {
+            let Ok(xs) = y else { break };
+            let dt = b - a;
+            let alloc = act.allocator.allocate(&act.layout, &tau);
+            let command = if act.lag_compensation {
+                bank.lag_compensated(&alloc.thrust, dt)
+            } else {
+                alloc.thrust
+            };
+            let period = bank.period(&command, dt);
+            let applied = act.layout.wrench(&period.mean);
+            let w = dt / h;
+            mean_applied += w * applied;
+            for (m, f) in mean_thrust.iter_mut().zip(period.mean.iter()) {
+                *m += w * f;
+            }
+            achieved += w * alloc.achieved;
+            at_limit |= alloc.at_limit;
+            let ts = t + a;
+            let layout = &act.layout;
+            if let Some(suite) = self.sensors.as_mut() {
+                let probe = |dt: f64| {
+                    if lagged {
+                        sampler.advance_with_input(
+                            plant,
+                            ts,
+                            &xs,
+                            |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
+                            dt,
+                        )
+                    } else {
+                        sampler.advance(plant, ts, &xs, &Tau::from_vector(applied), dt)
+                    }
+                };
+                capture_inside(suite, (t, a, b, h), &xs, probe, &self.earth_current)?;
+            }
+            y = if lagged {
+                sampler.advance_with_input(
+                    plant,
+                    ts,
+                    &xs,
+                    |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
+                    dt,
+                )
+            } else {
+                sampler.advance_warm(
+                    plant,
+                    ts,
+                    &xs,
+                    &Tau::from_vector(applied),
+                    dt,
+                    &mut self.warm,
+                )
+            };
+        }
+        let told = match act.feedback {
+            Feedback::Measured => Some(mean_applied),
+            Feedback::Allocated => Some(achieved),
+            Feedback::NotTold => None,
+        };
+        if let Some(w) = told {
+            self.law.report_applied(&Tau::from_vector(w))?;
+        }
+        let record = ActuationRecord {
+            t,
+            commanded: (*commanded).into(),
+            allocated: achieved.into(),
+            applied: mean_applied.into(),
+            thrust: mean_thrust,
+            at_limit,
+        };
+        Ok((y, Some(record)))
+    }
+
+    /// Flies to the end (or until the observer breaks), telling `observer` every period.
+    pub fn run(&mut self, observer: &mut dyn Observer) -> Outcome {
+        loop {
+            match self.step() {
+                Step::Flown(record, actuation) => {
+                    if observer
+                        .period(self.n - 1, self.steps, &record, actuation.as_ref())
+                        .is_break()
+                    {
+                        let t = record.t + self.h;
+                        self.end = Some((End::Stopped { t }, None));
+                        return Outcome::Interrupted { t };
+                    }
+                }
+                Step::Finished(End::Completed) => return Outcome::Completed,
+                Step::Finished(End::Stopped { t }) => {
+                    return match self.stop_reason() {
+                        Some(cause) => Outcome::Diverged {
+                            t,
+                            cause: cause.clone(),
+                        },
+                        None => Outcome::Interrupted { t },
+                    };
+                }
+            }
+        }
+    }
+
+    /// Flies to the end and keeps every record.
+    pub fn run_to_end(mut self) -> RunResult {
+        let mut collect = Collect {
+            records: Vec::with_capacity(self.steps),
+            actuation: Vec::with_capacity(if self.settings.actuation.is_some() {
+                self.steps
+            } else {
+                0
+            }),
+        };
+        let outcome = self.run(&mut collect);
+        RunResult {
+            records: collect.records,
+            outcome,
+            h: self.h,
+            actuation: collect.actuation,
+            thrusters: self
+                .settings
+                .actuation
+                .as_ref()
+                .map_or(0, |a| a.layout.len()),
+        }
+    }
+}
+
+/// What the sensors see of the state x: with an earth-fixed current the velocity sensors (a DVL in
+/// bottom lock) measure the velocity over ground, ν + R(η)ᵀV_c = ν + [J⁻¹(η)[V_c; 0]]₁…₃.
+fn seen_by_sensors(x: &State, j_inv: &Matrix6, earth_current: &Vector6) -> State {
+    if *earth_current == Vector6::zeros() {
+        *x
+    } else {
+        State::new(
+            x.eta,
+            Nu::from_vector(x.nu.as_vector() + j_inv * earth_current),
+        )
+    }
+}
+
+/// The sensors' samples at their own instants inside the piece [t + a, t + b) of the period
+/// [t, t + h) (the control instants are [`SensorSuite::read`]'s): the state at each, from the
+/// piece's start `xs` by `probe(dt)` — the plant integrated dt further with the piece's input.
+fn capture_inside(
+    suite: &mut SensorSuite,
+    (t, a, b, h): (f64, f64, f64, f64),
+    xs: &State,
+    probe: impl Fn(f64) -> Result<State, ab_sampled::SampledError>,
+    earth_current: &Vector6,
+) -> Result<(), StopReason> {
+    // The grid instants t and t + h belong to the readings.
+    let from = if a == 0.0 { t + 1e-9 } else { t + a };
+    let to = if b >= h { t + h - 1e-9 } else { t + b };
+    while let Some(s) = suite.pending_sample(from, to) {
+        let dt = s - (t + a);
+        let x = if dt > 0.0 {
+            probe(dt).map_err(StopReason::Plant)?
+        } else {
+            *xs
+        };
+        let j_inv = j_inverse(&x.eta).map_err(StopReason::SensorInstant)?;
+        suite.capture(s, &seen_by_sensors(&x, &j_inv, earth_current));
+    }
+    Ok(())
+}
+
+/// Flies `law` on `vehicle` along `reference` to the end: [`ClosedLoop::new`] then
+/// [`ClosedLoop::run_to_end`].
+///
+/// # Errors
+/// As [`ClosedLoop::new`].
+pub fn fly<V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>(
+    vehicle: &V,
+    law: &mut L,
+    reference: &R,
+    settings: LoopSettings,
+) -> Result<RunResult, LoopError> {
+    Ok(ClosedLoop::new(vehicle, law, reference, settings)?.run_to_end())
+}
+
+/// Flies the speed-gradient controller of `config`, knowing only `mass`, on `vehicle`.
+///
+/// # Errors
+/// The configuration (as `Controller::new`) or the settings (as [`ClosedLoop::new`]).
+pub fn fly_controller<V: VehicleModel, R: ReferencePath + ?Sized>(
+    vehicle: &V,
+    config: &ControllerConfig,
+    mass: &Matrix6,
+    reference: &R,
+    settings: LoopSettings,
+) -> Result<RunResult, FlyError> {
+    let mut law = SgLaw::new(Controller::new(config, mass)?);
+    Ok(fly(vehicle, &mut law, reference, settings)?)
+}
+
+/// Why [`fly_controller`] could not start.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FlyError {
+    /// The controller's configuration.
+    #[error(transparent)]
+    Config(#[from] sg_adaptive::ConfigError),
+    /// The loop's settings.
+    #[error(transparent)]
+    Loop(#[from] LoopError),
+}

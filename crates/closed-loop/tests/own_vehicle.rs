@@ -1,0 +1,307 @@
+//! A vehicle model of one's own (a struct implementing `VehicleModel`, not a vehicle file) in the
+//! closed loop, through the public API only: against a closed-form response, with thrusters,
+//! sensors and an estimator under the robust controller, step by step and with an observer, and
+//! in a small Monte Carlo sweep.
+
+#[path = "../examples/own_vehicle.rs"]
+#[allow(dead_code)]
+mod own_vehicle;
+
+use closed_loop::ensemble::RunOutcome;
+use closed_loop::ensemble::{ModelSweep, sweep_model};
+use closed_loop::{
+    ClosedLoop, ControlLaw, End, LawError, LawOutput, LoopSettings, Observer, Outcome, PathSpec,
+    Record, Reference, Segment, SgLaw, Step, TimingSpec, fly, plain_output,
+};
+use core::ops::ControlFlow;
+use own_vehicle::BoxRov;
+use rand::RngExt;
+use sg_adaptive::{Controller, ControllerConfig, Measurement, ReferencePoint};
+use vehicle_dynamics::{Eta, Matrix6, Nu, Vector6, VehicleModel};
+
+/// Surge only, M = m, D = d constant, no restoring: under a constant τ from rest,
+/// u(t) = (τ/d)(1 − e^{−dt/m}), x(t) = (τ/d)(t − (m/d)(1 − e^{−dt/m})).
+struct LinearSurge {
+    m: Matrix6,
+    m_inv: Matrix6,
+    d: f64,
+}
+
+impl VehicleModel for LinearSurge {
+    fn mass_matrix(&self) -> &Matrix6 {
+        &self.m
+    }
+    fn inverse_mass_matrix(&self) -> &Matrix6 {
+        &self.m_inv
+    }
+    fn coriolis(&self, _nu: &Nu) -> Matrix6 {
+        Matrix6::zeros()
+    }
+    fn damping(&self, _nu: &Nu) -> Matrix6 {
+        Matrix6::identity() * self.d
+    }
+    fn restoring(&self, _eta: &Eta) -> Vector6 {
+        Vector6::zeros()
+    }
+}
+
+/// A law that holds τ = (τ₀, 0, …) from the start (and 0 before its first command arrives).
+struct Constant(f64);
+
+impl ControlLaw for Constant {
+    fn period(&self) -> f64 {
+        0.1
+    }
+    fn step(
+        &mut self,
+        _t: f64,
+        _m: &Measurement,
+        _now: &ReferencePoint,
+        _next: &ReferencePoint,
+    ) -> Result<LawOutput, LawError> {
+        Ok(plain_output(Vector6::new(self.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
+    }
+}
+
+fn hold(seconds: f64) -> Reference {
+    Reference::new(&PathSpec {
+        start: [0.0; 6],
+        segments: vec![Segment::Hold { duration: seconds }],
+    })
+}
+
+#[test]
+fn the_loop_integrates_a_users_model_as_its_closed_form_with_and_without_input_delay() {
+    let (m, d, tau) = (20.0, 8.0, 10.0);
+    let vehicle = LinearSurge {
+        m: Matrix6::identity() * m,
+        m_inv: Matrix6::identity() / m,
+        d,
+    };
+    let x = |t: f64| {
+        if t <= 0.0 {
+            0.0
+        } else {
+            (tau / d) * (t - (m / d) * (1.0 - (-d * t / m).exp()))
+        }
+    };
+    for delay in [0.0, 0.05, 0.23] {
+        let settings = LoopSettings::new().with_timing(TimingSpec::delay(delay));
+        let run = fly(&vehicle, &mut Constant(tau), &hold(10.0), settings).expect("flies");
+        assert_eq!(run.outcome, Outcome::Completed);
+        assert_eq!(run.records.len(), 100);
+        for r in &run.records {
+            let want = x(r.t - delay);
+            assert!(
+                (r.eta[0] - want).abs() < 1e-9 * (1.0 + want),
+                "δ = {delay}, t = {}: x = {} vs {want}",
+                r.t,
+                r.eta[0]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_users_model_flies_through_thrusters_sensors_and_an_estimator_under_the_robust_law() {
+    let vehicle = BoxRov::new(1.0, 1.0);
+    let path = own_vehicle::path();
+    let controller =
+        Controller::new(&ControllerConfig::robust(), vehicle.mass_matrix()).expect("valid");
+    let run = fly(
+        &vehicle,
+        &mut SgLaw::new(controller),
+        &path,
+        own_vehicle::settings(1).expect("settings"),
+    )
+    .expect("flies");
+    assert_eq!(run.outcome, Outcome::Completed);
+    assert_eq!((run.thrusters, run.actuation.len()), (8, run.records.len()));
+    // Converges from the 0.4 m / 0.1 rad initial error and holds the end pose within the
+    // sensors' noise (1–2 cm position σ).
+    let last = run.records.last().expect("records");
+    assert!(run.records[0].eta_err > 0.35, "{}", run.records[0].eta_err);
+    assert!(last.eta_err < 0.05, "final ‖η̃‖ = {}", last.eta_err);
+    // The thrusters did the work: the applied wrench follows the command in the hold.
+    let a = &run.actuation[run.actuation.len() - 1];
+    let gap: f64 = (0..6)
+        .map(|i| (a.applied[i] - a.commanded[i]).powi(2))
+        .sum::<f64>();
+    assert!(gap.sqrt() < 5.0, "{a:?}");
+}
+
+/// Breaks after `n` periods.
+struct StopAt(usize);
+
+impl Observer for StopAt {
+    fn period(
+        &mut self,
+        n: usize,
+        _steps: usize,
+        _record: &Record,
+        _actuation: Option<&closed_loop::ActuationRecord>,
+    ) -> ControlFlow<()> {
+        if n + 1 >= self.0 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+#[test]
+fn stepping_by_hand_is_the_run_and_an_observer_can_end_it() {
+    let vehicle = BoxRov::new(1.0, 1.0);
+    let path = own_vehicle::path();
+    let make = || {
+        SgLaw::new(
+            Controller::new(&ControllerConfig::robust(), vehicle.mass_matrix()).expect("valid"),
+        )
+    };
+    let mut law = make();
+    let whole = fly(
+        &vehicle,
+        &mut law,
+        &path,
+        own_vehicle::settings(4).expect("settings"),
+    )
+    .expect("flies");
+    let mut law = make();
+    let mut lp = ClosedLoop::new(
+        &vehicle,
+        &mut law,
+        &path,
+        own_vehicle::settings(4).expect("settings"),
+    )
+    .expect("builds");
+    assert_eq!(lp.steps(), 300);
+    let mut records = Vec::new();
+    loop {
+        match lp.step() {
+            Step::Flown(r, a) => {
+                assert!(a.is_some());
+                records.push(r);
+            }
+            Step::Finished(end) => {
+                assert_eq!(end, End::Completed);
+                break;
+            }
+        }
+    }
+    assert_eq!(
+        lp.step(),
+        Step::Finished(End::Completed),
+        "finished stays finished"
+    );
+    assert_eq!(records, whole.records, "bit for bit");
+    let mut law = make();
+    let mut lp = ClosedLoop::new(
+        &vehicle,
+        &mut law,
+        &path,
+        own_vehicle::settings(4).expect("settings"),
+    )
+    .expect("builds");
+    let outcome = lp.run(&mut StopAt(25));
+    assert_eq!(lp.periods_flown(), 25);
+    assert!(
+        matches!(outcome, Outcome::Interrupted { t } if (t - 2.5).abs() < 1e-12),
+        "{outcome:?}"
+    );
+}
+
+#[test]
+fn bad_settings_are_refused_with_the_field_and_the_value() {
+    let vehicle = BoxRov::new(1.0, 1.0);
+    let path = own_vehicle::path();
+    let mut law = Constant(0.0);
+    let e = ClosedLoop::new(
+        &vehicle,
+        &mut law,
+        &path,
+        LoopSettings::new().with_timing(TimingSpec::delay(f64::NAN)),
+    )
+    .expect_err("refused");
+    assert!(
+        e.to_string().contains("timing.input_delay") && e.to_string().contains("NaN"),
+        "{e}"
+    );
+    let e = ClosedLoop::new(
+        &vehicle,
+        &mut law,
+        &path,
+        LoopSettings::new().with_initial(
+            Vector6::new(0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0),
+            Vector6::zeros(),
+        ),
+    )
+    .expect_err("refused");
+    assert!(e.to_string().contains("initial_offset[1]"), "{e}");
+}
+
+#[test]
+fn a_sweep_over_a_users_model_is_deterministic_and_survives_a_panicking_run() {
+    let path = own_vehicle::path();
+    let nominal = *BoxRov::new(1.0, 1.0).mass_matrix();
+    let run = |i: u64, rng: &mut rand::rngs::ChaCha8Rng| -> Result<_, Box<dyn std::error::Error>> {
+        if i == 2 {
+            panic!("injected fault");
+        }
+        let plant = BoxRov::new(rng.random_range(0.7..1.3), rng.random_range(0.7..1.3));
+        let controller = Controller::new(&ControllerConfig::robust(), &nominal)?;
+        Ok(fly(
+            &plant,
+            &mut SgLaw::lean(controller),
+            &path,
+            own_vehicle::settings(10 + i)?,
+        )?)
+    };
+    let spec = |threads| ModelSweep {
+        runs: 6,
+        seed: 11,
+        threads,
+        residual_band: 0.1,
+    };
+    let one = sweep_model(&spec(1), run).expect("sweeps");
+    let two = sweep_model(&spec(2), run).expect("sweeps");
+    assert_eq!(one.runs.len(), 6);
+    for (a, b) in one.runs.iter().zip(&two.runs) {
+        assert_eq!(a.index, b.index);
+        assert_eq!(a.outcome, b.outcome);
+        assert_eq!(
+            a.summary
+                .as_ref()
+                .map(|s| (s.transient, s.steady.map(|st| st.eta_err.median))),
+            b.summary
+                .as_ref()
+                .map(|s| (s.transient, s.steady.map(|st| st.eta_err.median))),
+            "run {} differs between 1 and 2 threads",
+            a.index
+        );
+    }
+    assert!(
+        matches!(&one.runs[2].outcome, RunOutcome::Failed { cause, .. } if cause.contains("panic: injected fault")),
+        "{:?}",
+        one.runs[2].outcome
+    );
+    assert_eq!(
+        one.runs
+            .iter()
+            .filter(|r| r.outcome == RunOutcome::Converged)
+            .count(),
+        5
+    );
+    assert!((one.success_rate - 5.0 / 6.0).abs() < 1e-12);
+    let q = one.residual_median.expect("converged runs");
+    assert!(q.max < 0.05, "{q:?}");
+    // The draws differ per run (each its own stream).
+    let transients: Vec<_> = one
+        .runs
+        .iter()
+        .filter_map(|r| r.summary.as_ref()?.transient)
+        .collect();
+    assert!(
+        transients.windows(2).any(|w| w[0] != w[1]),
+        "{transients:?}"
+    );
+}
