@@ -47,7 +47,7 @@ const FORMATS: &[(&str, &[(&str, &str)])] = &[
             ("crates/closed-loop/src/scenario.rs", "EstimatorSpec"),
             ("crates/closed-loop/src/simulation.rs", "Limits"),
             ("crates/closed-loop/src/timing.rs", "TimingSpec"),
-            ("crates/closed-loop/src/scenario.rs", "PlantIntegrator"),
+            ("crates/ab-sampled/src/exact.rs", "Method"),
             ("crates/closed-loop/src/actuation.rs", "ActuatorSpec"),
             ("crates/closed-loop/src/actuation.rs", "Feedback"),
             (

@@ -41,17 +41,27 @@ use vehicle_dynamics::{Plant, State, Tau, TimeFunction, Vector6, VehicleModel};
 
 /// The most RK4 substeps one period may take: a finer substep is refused
 /// ([`SampledError::TooManySubsteps`]) rather than run for hours.
-pub const MAX_RK4_SUBSTEPS: usize = 10_000_000;
+pub const MAX_RK4_SUBSTEPS: usize = 100_000;
 
-/// The integration method of an [`ExactSampler`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The tightest tolerance of the adaptive methods [`Method::validate`] accepts: below it the local
+/// error test asks for less than the round-off of a step and the step size collapses.
+pub const MIN_TOLERANCE: f64 = 1e-15;
+
+/// The loosest tolerance of the adaptive methods [`Method::validate`] accepts.
+pub const MAX_TOLERANCE: f64 = 1e-2;
+
+/// The integration method of an [`ExactSampler`] (as scenario and sweep files write it:
+/// `Dop853(tolerance: 3e-13)`, `DormandPrince(tolerance: …)`, `Rk4(max_substep: …)`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Method {
-    /// Classical RK4 with ⌈h / max_substep⌉ equal substeps per period.
+    /// Classical RK4 with ⌈h / max_substep⌉ equal substeps per period (cheaper, less accurate
+    /// where a velocity crosses zero: the damping's kink is not located).
     Rk4 {
         /// The longest substep (s).
         max_substep: f64,
     },
-    /// Adaptive Dormand–Prince 5(4), absolute and relative tolerance `tolerance` per step.
+    /// Adaptive Dormand–Prince 5(4), absolute and relative tolerance `tolerance` per step (3e-12
+    /// holds ≤ 1e-9 per 0.1 s period on the case study).
     DormandPrince {
         /// atol = rtol of the local error test.
         tolerance: f64,
@@ -79,12 +89,47 @@ pub struct ExactSampler {
     pub method: Method,
 }
 
-impl Default for ExactSampler {
+impl Default for Method {
     /// DOP853 with tolerance 3e-13: ≤ 1e-9 per 0.1 s period on the case-study vehicle (measured by
     /// the tests and by `case-study`'s `plant_accuracy` example), at ~3.5 µs per period.
     fn default() -> Self {
+        Self::Dop853 { tolerance: 3e-13 }
+    }
+}
+
+impl Method {
+    /// What is wrong with the method for a sampling period `h`, if anything: an adaptive
+    /// tolerance must lie in [[`MIN_TOLERANCE`], [`MAX_TOLERANCE`]]; an RK4 substep must be finite,
+    /// > 0 and give at most [`MAX_RK4_SUBSTEPS`] substeps per period.
+    ///
+    /// # Errors
+    /// [`SampledError::InvalidTolerance`], [`SampledError::InvalidSubstep`] or
+    /// [`SampledError::TooManySubsteps`], with the value.
+    pub fn validate(&self, h: f64) -> Result<(), SampledError> {
+        match *self {
+            Self::DormandPrince { tolerance } | Self::Dop853 { tolerance } => {
+                if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&tolerance) {
+                    return Err(SampledError::InvalidTolerance { tolerance });
+                }
+            }
+            Self::Rk4 { max_substep } => {
+                if !(max_substep.is_finite() && max_substep > 0.0) {
+                    return Err(SampledError::InvalidSubstep { max_substep });
+                }
+                if (h / max_substep).ceil() > MAX_RK4_SUBSTEPS as f64 {
+                    return Err(SampledError::TooManySubsteps { h, max_substep });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Default for ExactSampler {
+    /// [`Method::default`]: DOP853 at 3e-13.
+    fn default() -> Self {
         Self {
-            method: Method::Dop853 { tolerance: 3e-13 },
+            method: Method::default(),
         }
     }
 }

@@ -126,7 +126,8 @@ pub enum SampledError {
     },
     /// RK4 would need more than [`exact::MAX_RK4_SUBSTEPS`] substeps for one period.
     #[error(
-        "a period of {h} s with RK4 substeps of at most {max_substep:e} s needs more than {} substeps",
+        "max_substep = {max_substep:e} s gives {:e} substeps per period of {h} s; at most {} are allowed",
+        (h / max_substep).ceil(),
         exact::MAX_RK4_SUBSTEPS
     )]
     TooManySubsteps {
@@ -134,6 +135,22 @@ pub enum SampledError {
         h: f64,
         /// The substep asked for (s).
         max_substep: f64,
+    },
+    /// An RK4 substep that is not a finite positive number.
+    #[error("max_substep must be finite and > 0, got {max_substep}")]
+    InvalidSubstep {
+        /// The value given.
+        max_substep: f64,
+    },
+    /// An adaptive method's tolerance outside [`exact::MIN_TOLERANCE`], [`exact::MAX_TOLERANCE`].
+    #[error(
+        "tolerance must lie in [{:e}, {:e}], got {tolerance:e}",
+        exact::MIN_TOLERANCE,
+        exact::MAX_TOLERANCE
+    )]
+    InvalidTolerance {
+        /// The value given.
+        tolerance: f64,
     },
     /// The state became NaN or infinite.
     #[error("the state became non-finite at t = {t} s")]

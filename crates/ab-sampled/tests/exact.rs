@@ -233,3 +233,38 @@ fn the_warm_sampler_holds_1e_9_per_period_and_follows_the_cold_one() {
     );
     println!("warm sampler: worst error per period {worst:.2e}; {apart:.1e} from the cold chain");
 }
+
+#[test]
+fn a_method_is_validated_against_its_period_with_the_value() {
+    assert_eq!(Method::default(), Method::Dop853 { tolerance: 3e-13 });
+    assert!(Method::default().validate(0.1).is_ok());
+    assert!(Method::Rk4 { max_substep: 0.01 }.validate(0.1).is_ok());
+    for bad in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+        let e = Method::Rk4 { max_substep: bad }.validate(0.1);
+        assert!(
+            matches!(e, Err(SampledError::InvalidSubstep { .. })),
+            "{bad}: {e:?}"
+        );
+    }
+    // 1e6 substeps of a 0.1 s period: more than the 1e5 allowed, with both numbers in the text.
+    let e = Method::Rk4 { max_substep: 1e-7 }
+        .validate(0.1)
+        .expect_err("too fine");
+    assert!(matches!(e, SampledError::TooManySubsteps { .. }));
+    assert!(
+        e.to_string().contains("1e6") && e.to_string().contains("100000"),
+        "{e}"
+    );
+    for bad in [0.0, 1e-16, 0.1, f64::NAN, f64::INFINITY] {
+        for m in [
+            Method::Dop853 { tolerance: bad },
+            Method::DormandPrince { tolerance: bad },
+        ] {
+            let e = m.validate(0.1);
+            assert!(
+                matches!(e, Err(SampledError::InvalidTolerance { .. })),
+                "{m:?}: {e:?}"
+            );
+        }
+    }
+}

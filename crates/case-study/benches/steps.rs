@@ -33,7 +33,7 @@ fn state() -> State {
 /// adapted, the vehicle in a transect), and the time.
 fn warm_loop(order: usize) -> (Controller, State, Scenario, f64) {
     let s = scenario();
-    let mut cfg: ControllerConfig = s.spec.controller.clone();
+    let mut cfg: ControllerConfig = s.spec().controller.clone();
     cfg.order = order;
     if order > 1 {
         cfg.period = 0.05;
@@ -42,10 +42,12 @@ fn warm_loop(order: usize) -> (Controller, State, Scenario, f64) {
         cfg.k_v = Gain::Scalar(5.0);
     }
     let h = cfg.period;
-    let mut c = Controller::new(&cfg, &s.controller_mass).expect("valid");
-    let plant = Plant::new(&s.vehicle);
-    let sampler = s.spec.plant.sampler();
-    let r0 = s.reference.at(0.0);
+    let mut c = Controller::new(&cfg, s.controller_mass()).expect("valid");
+    let plant = Plant::new(s.vehicle());
+    let sampler = ab_sampled::ExactSampler {
+        method: s.spec().plant,
+    };
+    let r0 = s.reference().at(0.0);
     let mut x = State::new(r0.eta, Nu::zeros());
     let steps = (25.0 / h) as usize;
     for k in 0..steps {
@@ -55,7 +57,7 @@ fn warm_loop(order: usize) -> (Controller, State, Scenario, f64) {
             nu: x.nu,
         };
         let tau = c
-            .step(&m, &s.reference.at(t), &s.reference.at(t + h))
+            .step(&m, &s.reference().at(t), &s.reference().at(t + h))
             .expect("step")
             .tau;
         x = sampler.advance(&plant, t, &x, &tau, h).expect("plant");
@@ -71,7 +73,7 @@ fn warm_step(order: usize) -> (Controller, Measurement, ReferencePoint, Referenc
         eta: x.eta,
         nu: x.nu,
     };
-    (c, m, s.reference.at(t), s.reference.at(t + h))
+    (c, m, s.reference().at(t), s.reference().at(t + h))
 }
 
 #[divan::bench(args = [1, 4])]
@@ -118,7 +120,7 @@ fn samplers() -> [(&'static str, ExactSampler); 4] {
 #[divan::bench(args = ["dop853_3e-13", "dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
 fn plant_period(bencher: Bencher, which: &str) {
     let s = scenario();
-    let plant = Plant::new(&s.vehicle);
+    let plant = Plant::new(s.vehicle());
     let sampler = samplers()
         .into_iter()
         .find(|(n, _)| *n == which)
@@ -134,11 +136,12 @@ fn plant_period(bencher: Bencher, which: &str) {
 #[divan::bench(args = [1, 4])]
 fn ab_prediction(bencher: Bencher, order: usize) {
     let s = scenario();
-    let plant = Plant::new(&s.vehicle);
+    let plant = Plant::new(s.vehicle());
     let mut model = AbModel::<6>::new(order, 0.1, InputModel::ZeroOrderHold).expect("valid");
     let x = state();
     let sample = sample_plant(&plant, 0.0, &x).expect("regular");
-    let u = s.vehicle.inverse_mass_matrix() * Tau::new(30.0, 2.0, 40.0, 0.1, -0.5, 0.2).as_vector();
+    let u =
+        s.vehicle().inverse_mass_matrix() * Tau::new(30.0, 2.0, 40.0, 0.1, -0.5, 0.2).as_vector();
     for _ in 0..order {
         model.commit(&sample, &u);
     }
@@ -154,13 +157,13 @@ fn ab_prediction(bencher: Bencher, order: usize) {
 #[divan::bench(args = ["dop853_3e-13", "dormand_prince_1e-12", "dormand_prince_1e-10", "rk4_0.02"])]
 fn closed_loop_step(bencher: Bencher, which: &str) {
     let (c, x, s, t) = warm_loop(1);
-    let plant = Plant::new(&s.vehicle);
+    let plant = Plant::new(s.vehicle());
     let sampler = samplers()
         .into_iter()
         .find(|(n, _)| *n == which)
         .map(|(_, x)| x)
         .expect("known");
-    let (r0, r1) = (s.reference.at(t), s.reference.at(t + 0.1));
+    let (r0, r1) = (s.reference().at(t), s.reference().at(t + 0.1));
     bencher.with_inputs(|| c.clone()).bench_local_refs(|c| {
         let m = Measurement {
             eta: x.eta,

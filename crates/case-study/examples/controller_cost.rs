@@ -67,7 +67,7 @@ fn main() -> ExitCode {
 fn run() -> Result<(), String> {
     let s = Scenario::paper().map_err(|e| e.to_string())?;
     let run = run_scenario(&s, RunOptions::default()).map_err(|e| e.to_string())?;
-    let h = s.spec.controller.period;
+    let h = s.spec().controller.period;
     let inputs: Vec<_> = run
         .records
         .iter()
@@ -77,17 +77,20 @@ fn run() -> Result<(), String> {
                     eta: r.eta.into(),
                     nu: r.nu.into(),
                 },
-                s.reference.at(r.t),
-                s.reference.at(r.t + h),
+                s.reference().at(r.t),
+                s.reference().at(r.t + h),
             )
         })
         .collect();
     let controller =
-        Controller::new(&s.spec.controller, &s.controller_mass).map_err(|e| e.to_string())?;
+        Controller::new(&s.spec().controller, s.controller_mass()).map_err(|e| e.to_string())?;
     // The field preset, built in every mode (so that `none` subtracts its construction too), and
     // its inputs with the reference at t + L.
-    let field = Controller::new(&sg_adaptive::ControllerConfig::robust(), &s.controller_mass)
-        .map_err(|e| e.to_string())?;
+    let field = Controller::new(
+        &sg_adaptive::ControllerConfig::robust(),
+        s.controller_mass(),
+    )
+    .map_err(|e| e.to_string())?;
     let lead = field.lead();
     let field_inputs: Vec<_> = inputs
         .iter()
@@ -95,8 +98,8 @@ fn run() -> Result<(), String> {
         .map(|((m, _, _), r)| {
             (
                 *m,
-                s.reference.at(r.t + lead),
-                s.reference.at(r.t + lead + h),
+                s.reference().at(r.t + lead),
+                s.reference().at(r.t + lead + h),
             )
         })
         .collect();

@@ -109,13 +109,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 println!();
             }
             let margin = robustness::simulated_delay_margin(s, factory, 0.4);
-            let mut d = s.clone();
-            d.spec.timing = TimingSpec::delay(
-                std::env::var("FIELD_D")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(0.05),
-            );
+            let delay = std::env::var("FIELD_D")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0.05);
+            let d = s
+                .with_spec(|sp| sp.timing = TimingSpec::delay(delay))
+                .map_err(|e| e.to_string())?;
             let r05 = robustness::run_fresh(&d, factory)?;
             if std::env::var("FIELD_PROFILE").is_ok() {
                 for w in r05.records.chunks(50) {
@@ -139,8 +139,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let noisy = &p.scenarios[traj][2];
             let mut real = Vec::new();
             for seed in 1..=3 {
-                let mut n = noisy.clone();
-                n.spec.sensors = Some(SensorSpec::realistic(seed));
+                let n = noisy
+                    .with_spec(|sp| sp.sensors = Some(SensorSpec::realistic(seed)))
+                    .map_err(|e| e.to_string())?;
                 let r = robustness::run_fresh(&n, factory)?;
                 let mm = benchmark::metrics(&r, p.spec.warmup, &p.layout);
                 real.push(if robustness::completed(&r) {
@@ -149,10 +150,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     "X".into()
                 });
             }
-            let mut dvl = noisy.clone();
-            let mut sp = SensorSpec::typical(1.0, 7);
-            sp.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
-            dvl.spec.sensors = Some(sp);
+            let mut sensors = SensorSpec::typical(1.0, 7);
+            sensors.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
+            let dvl = noisy
+                .with_spec(|sp| sp.sensors = Some(sensors))
+                .map_err(|e| e.to_string())?;
             let rd = robustness::run_fresh(&dvl, factory)?;
             let offset = robustness::largest_initial_offset(
                 s,

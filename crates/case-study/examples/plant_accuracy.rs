@@ -11,8 +11,8 @@ use vehicle_dynamics::{Eta, Nu, Plant, State, Tau};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let s = Scenario::paper()?;
     let run = run_scenario(&s, RunOptions::default())?;
-    let plant = Plant::new(&s.vehicle);
-    let h = s.spec.controller.period;
+    let plant = Plant::new(s.vehicle());
+    let h = s.spec().controller.period;
     let reference = ExactSampler {
         method: Method::DormandPrince { tolerance: 1e-15 },
     };

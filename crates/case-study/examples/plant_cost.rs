@@ -83,19 +83,21 @@ fn closed_loop(
 ) -> Result<Run, Box<dyn std::error::Error>> {
     let count = Cell::new(0);
     let vehicle = Counting {
-        inner: &s.vehicle,
+        inner: s.vehicle(),
         count: &count,
     };
     let plant = Plant::new(&vehicle);
-    let sampler = s.spec.plant.sampler();
-    let mut controller = Controller::new(&s.spec.controller, &s.controller_mass)?;
-    let h = s.spec.controller.period;
-    let r0 = s.reference.at(0.0);
+    let sampler = ab_sampled::ExactSampler {
+        method: s.spec().plant,
+    };
+    let mut controller = Controller::new(&s.spec().controller, s.controller_mass())?;
+    let h = s.spec().controller.period;
+    let r0 = s.reference().at(0.0);
     let mut x = State::new(
-        Eta::from_vector(r0.eta.as_vector() + Vector6::from(s.spec.initial_offset)),
+        Eta::from_vector(r0.eta.as_vector() + Vector6::from(s.spec().initial_offset)),
         Nu::zeros(),
     );
-    let steps = periods.unwrap_or((s.reference.duration() / h + 1e-9).floor() as usize);
+    let steps = periods.unwrap_or((s.reference().duration() / h + 1e-9).floor() as usize);
     let mut state = if std::env::var_os("NO_KINKS").is_some() {
         SamplerWarm::default()
     } else {
@@ -114,7 +116,7 @@ fn closed_loop(
             nu: x.nu,
         };
         let tau = controller
-            .step_lean(&m, &s.reference.at(t), &s.reference.at(t + h))?
+            .step_lean(&m, &s.reference().at(t), &s.reference().at(t + h))?
             .tau;
         run.periods.push((x, tau));
         let before = count.get();
@@ -150,8 +152,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let reference = ExactSampler {
         method: Method::DormandPrince { tolerance: 1e-15 },
     };
-    let exact = Plant::new(&s.vehicle);
-    let h = s.spec.controller.period;
+    let exact = Plant::new(s.vehicle());
+    let h = s.spec().controller.period;
     println!(
         "{:<6} {:>10} {:>6} {:>6} {:>11} {:>11} {:>13} {:>12}",
         "plant", "evals/per", "p99", "max", "µs/period", "p99 µs", "max error", "|Δη| at end"

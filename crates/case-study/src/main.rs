@@ -74,7 +74,7 @@ fn main() -> ExitCode {
 fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     let started = std::time::Instant::now();
     let result = run_scenario(scenario, RunOptions::default()).map_err(|e| e.to_string())?;
-    let summary = summarise(&result, scenario.spec.residual_band);
+    let summary = summarise(&result, scenario.spec().residual_band);
     write_atomic(
         &args.out.join("samples.csv"),
         output::records_csv(&result.records).as_bytes(),
@@ -89,7 +89,7 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
     say!(
         "{}: {} samples in {:.2} s",
-        scenario.spec.name,
+        scenario.spec().name,
         result.records.len(),
         started.elapsed().as_secs_f64()
     );
@@ -139,7 +139,7 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
     }
     if !args.no_figures {
         plots::run_figures(&args.out, &result.records, "case study")?;
-        if let Some(a) = &scenario.actuation {
+        if let Some(a) = scenario.actuation() {
             plots::thruster_figures(&args.out, &result, &a.layout, "case study", 20.0)?;
         }
     }
@@ -154,7 +154,7 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
         if !args.no_figures {
             grid_figure(&args.out, &studies)?;
             case_study::report::sensors::sensor_figures(&args.out, &studies.sensors)?;
-            if scenario.actuation.is_none()
+            if scenario.actuation().is_none()
                 && let Some((run, layout)) = &studies.thruster_figure_run
             {
                 plots::thruster_figures(

@@ -19,7 +19,7 @@ fn paper() -> Scenario {
 }
 
 fn hold_scenario(vehicle: &str, h: f64, duration: f64) -> Scenario {
-    let mut spec = paper().spec;
+    let mut spec = paper().spec().clone();
     spec.vehicle = VehicleSource::Builtin(vehicle.into());
     spec.controller.period = h;
     spec.path = PathSpec {
@@ -45,7 +45,7 @@ fn steady_rmse(run: &closed_loop::RunResult, after: f64) -> f64 {
 #[test]
 fn every_baseline_flies_the_paper_manoeuvre_on_the_nominal_model_of_another_published_set() {
     let s = paper();
-    let nominal = nominal_model(&s.vehicle).expect("nominal");
+    let nominal = nominal_model(s.vehicle()).expect("nominal");
     assert_eq!(
         nominal.source,
         NominalSource::Published("bluerov2_heavy_wu2018".into())
@@ -92,7 +92,7 @@ fn computed_torque_with_the_exact_model_gives_the_linear_error_dynamics() {
     let s = hold_scenario("bluerov2_heavy_vonbenzon2022", 0.002, 6.0);
     let g = PidGains::from_bandwidth(2.0);
     let mut law =
-        ComputedTorque::new(&s.vehicle, *s.vehicle.mass_matrix(), 0.002, &g).expect("valid");
+        ComputedTorque::new(s.vehicle(), *s.vehicle().mass_matrix(), 0.002, &g).expect("valid");
     let run = run_law(&s, &mut law, RunOptions::default());
     assert_eq!(run.outcome, Outcome::Completed);
     let (kp, kd, ki) = g.kp_kd_ki();
@@ -129,7 +129,7 @@ fn computed_torque_with_the_exact_model_gives_the_linear_error_dynamics() {
 #[test]
 fn the_adaptive_smc_gain_is_bounded_and_the_state_reaches_the_boundary_layer() {
     let s = hold_scenario("bluerov2_heavy_vonbenzon2022", 0.1, 30.0);
-    let nominal = nominal_model(&s.vehicle).expect("nominal");
+    let nominal = nominal_model(s.vehicle()).expect("nominal");
     let g = SmcGains::from_bandwidth(3.0);
     let mut law =
         AdaptiveSmc::new(&nominal.vehicle, *nominal.vehicle.mass_matrix(), 0.1, &g).expect("valid");
@@ -151,10 +151,10 @@ fn the_adaptive_smc_gain_is_bounded_and_the_state_reaches_the_boundary_layer() {
 #[test]
 fn on_another_vehicle_the_baselines_get_that_vehicles_nominal_model_and_settle() {
     let s = hold_scenario("rexrov_berg2012", 0.1, 60.0);
-    let nominal = nominal_model(&s.vehicle).expect("nominal");
+    let nominal = nominal_model(s.vehicle()).expect("nominal");
     assert_eq!(nominal.source, NominalSource::Perturbed);
     assert!(nominal.vehicle.name().contains("RexROV"));
-    assert_ne!(nominal.vehicle.params(), s.vehicle.params());
+    assert_ne!(nominal.vehicle.params(), s.vehicle().params());
     let mut pid = PidLaw::new(
         &nominal.vehicle,
         *nominal.vehicle.mass_matrix(),
@@ -359,7 +359,7 @@ fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
 fn the_mass_factor_scales_the_m_a_law_is_given() {
     let p = Prepared::new(small_spec(), gains(), None).expect("valid");
     let s = &p.scenarios[0][0];
-    let r = s.reference.at(0.0);
+    let r = s.reference().at(0.0);
     let m = sg_adaptive::Measurement {
         eta: vehicle_dynamics::Eta::from_vector(
             r.eta.as_vector() + vehicle_dynamics::Vector6::repeat(0.05),
@@ -379,7 +379,7 @@ fn the_mass_factor_scales_the_m_a_law_is_given() {
 #[test]
 fn the_continuous_analogue_is_the_paper_law_at_a_tenth_of_the_period() {
     let spec = BenchmarkSpec::from_ron_str(DEFAULT_SPEC, "builtin").expect("parses");
-    let nominal = nominal_model(&paper().vehicle).expect("nominal");
+    let nominal = nominal_model(paper().vehicle()).expect("nominal");
     let m = *nominal.vehicle.mass_matrix();
     let gains = ControllerKind::SgPaper.gains_for_bandwidth(3.0);
     let build = |kind| {

@@ -70,8 +70,9 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
         println!("traj {traj}: nominal RMSE {e:.3e}");
         assert!(ok && e <= max_rmse, "traj {traj}: RMSE {e}");
         for delay in [0.05, 0.15] {
-            let mut d = s.clone();
-            d.spec.timing = TimingSpec::delay(delay);
+            let d = s
+                .with_spec(|sp| sp.timing = TimingSpec::delay(delay))
+                .expect("valid delay");
             let (ok, e) = rmse(&d, &make);
             println!("traj {traj}: δ = {delay}: RMSE {e:.3e}");
             assert!(ok, "traj {traj}: does not fly a {delay} s delay");
@@ -89,8 +90,9 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
             );
         }
         for seed in 1..=3 {
-            let mut n = p.scenarios[traj][2].clone();
-            n.spec.sensors = Some(SensorSpec::realistic_stamped(seed));
+            let n = p.scenarios[traj][2]
+                .with_spec(|sp| sp.sensors = Some(SensorSpec::realistic_stamped(seed)))
+                .expect("valid sensors");
             let run = robustness::run_fresh(&n, &make).expect("law");
             let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
             println!(
@@ -102,13 +104,14 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
                 "seed {seed}: {m:?}"
             );
         }
-        let mut dvl = p.scenarios[traj][2].clone();
         let mut sensors = SensorSpec::typical(1.0, 7);
         sensors.nu_rate = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0];
         sensors.nu_phase = [closed_loop::sensors::DVL_PHASE; 6];
         sensors.nu_phase[3..].fill(0.0);
         sensors.nu_latency[..3].fill(closed_loop::sensors::DVL_LATENCY);
-        dvl.spec.sensors = Some(sensors);
+        let dvl = p.scenarios[traj][2]
+            .with_spec(|sp| sp.sensors = Some(sensors))
+            .expect("valid sensors");
         let run = robustness::run_fresh(&dvl, &make).expect("law");
         let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
         println!("traj {traj}: 5 Hz DVL: RMSE {:.4}", m.rmse_position);
@@ -134,8 +137,9 @@ fn a_declared_delay_equal_to_the_true_one_keeps_the_accuracy() {
         config
     };
     let (ok0, e0) = rmse(s, &factory(none, nominal_mass()));
-    let mut d = s.clone();
-    d.spec.timing = TimingSpec::delay(0.05);
+    let d = s
+        .with_spec(|sp| sp.timing = TimingSpec::delay(0.05))
+        .expect("valid delay");
     let (ok1, e1) = rmse(&d, &factory(declared, nominal_mass()));
     println!("no delay: {e0:.3e}; 0.05 s declared and true: {e1:.3e}");
     assert!(ok0 && ok1 && e1 <= 1.5 * e0, "{e1} vs {e0}");
@@ -154,7 +158,7 @@ fn robust_recovers_from_two_metres_and_twenty_degrees_on_both_vehicles() {
     spec.vehicle = closed_loop::scenario::VehicleSource::Builtin("rexrov_berg2012".into());
     let traj = &spec.trajectories[STATION];
     let rex = benchmark::trajectory_scenario(&spec, traj, false, false, None).expect("valid");
-    let rex_mass = *rex.vehicle.mass_matrix();
+    let rex_mass = *rex.vehicle().mass_matrix();
     let make = factory(ControllerConfig::robust(), rex_mass);
     let k = robustness::largest_initial_offset(&rex, &make, OFFSET, 2.0).expect("flies");
     println!("RexROV: recovers from ×{k} of (2 m, 20°)");
@@ -178,7 +182,7 @@ fn the_paper_preset_is_brittle_as_stated() {
 fn the_field_scenario_file_flies() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field.ron");
     let s = Scenario::from_file(std::path::Path::new(path)).expect("valid");
-    assert_eq!(s.spec.controller.name.as_deref(), Some("robust"));
+    assert_eq!(s.spec().controller.name.as_deref(), Some("robust"));
     let run = closed_loop::run_scenario(
         &s,
         closed_loop::RunOptions {

@@ -23,7 +23,7 @@ fn the_paper_scenario_writes_out_the_paper_preset() {
     let s = Scenario::paper().expect("valid");
     let mut preset = ControllerConfig::paper();
     preset.name = None;
-    assert_eq!(s.spec.controller, preset);
+    assert_eq!(s.spec().controller, preset);
 }
 
 #[test]
@@ -32,10 +32,10 @@ fn a_scenario_can_name_a_preset() {
         let text = with_controller(&format!("\"{name}\""));
         let s = Scenario::from_ron_str(&text, "named.ron", None).expect("valid");
         assert_eq!(
-            Some(s.spec.controller.clone()),
+            Some(s.spec().controller.clone()),
             ControllerConfig::preset(name)
         );
-        assert_eq!(s.spec.controller.name.as_deref(), Some(name));
+        assert_eq!(s.spec().controller.name.as_deref(), Some(name));
     }
     // The paper's preset by name runs exactly as the written-out one.
     let named =

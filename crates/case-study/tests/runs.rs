@@ -19,16 +19,16 @@ fn the_paper_case_study_settles_fast_into_a_residual_of_order_1e_4() {
     let med = sum.steady.expect("steady window").eta_err.median;
     assert!((1e-5..1e-3).contains(&med), "median {med:e}");
     // It flies the whole path.
-    assert!(run.records.last().expect("records").t > s.reference.duration() - 0.2);
+    assert!(run.records.last().expect("records").t > s.reference().duration() - 0.2);
 }
 
 #[test]
 fn a_diverging_run_ends_with_the_time_and_the_cause() {
     let s = Scenario::paper().expect("valid");
-    let mut cfg = s.spec.controller.clone();
+    let mut cfg = s.spec().controller.clone();
     cfg.normalised = false; // the plain law (28) with these gains blows up within a second
     let run =
-        run_config(&s, &cfg, &s.controller_mass, RunOptions::default()).expect("valid config");
+        run_config(&s, &cfg, s.controller_mass(), RunOptions::default()).expect("valid config");
     match &run.outcome {
         Outcome::Diverged { t, cause } => {
             assert!(*t > 0.0 && *t < 10.0, "{t}");
@@ -227,7 +227,8 @@ fn the_adaptive_parameters_are_not_all_identifiable_from_the_path() {
     // the rank of the stacked regressor is at most 540 − 36 − 90 = 414.
     let s = Scenario::paper().expect("valid");
     let run = run_scenario(&s, RunOptions::default()).expect("valid");
-    let id = case_study::report::identifiability(&run.records, &s.controller_mass, 4).expect("svd");
+    let id =
+        case_study::report::identifiability(&run.records, s.controller_mass(), 4).expect("svd");
     assert_eq!(id.parameters, 540);
     assert_eq!(id.zero_columns, 36);
     assert!(id.rank <= 414 && id.rank > 300, "rank {}", id.rank);
@@ -264,10 +265,10 @@ fn records_use_the_gains_the_controller_used_not_the_scenarios() {
         }
     }
     let s = Scenario::paper().expect("valid");
-    let mut cfg = s.spec.controller.clone();
+    let mut cfg = s.spec().controller.clone();
     assert_eq!(cfg.k_p, Gain::Scalar(5.0));
     cfg.k_p = Gain::Scalar(2.0); // as a grid cell would clip it
-    let controller = Controller::new(&cfg, &s.controller_mass).expect("valid");
+    let controller = Controller::new(&cfg, s.controller_mass()).expect("valid");
     let mut law = Recording(SgLaw::new(controller), Vec::new());
     let run = run_law(
         &s,

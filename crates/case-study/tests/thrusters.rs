@@ -9,7 +9,7 @@ use vehicle_dynamics::{Eta, Nu, Plant, State, Tau};
 
 fn paper_with(actuators: Option<ActuatorSpec>) -> Scenario {
     let base = Scenario::paper().expect("the embedded scenario is valid");
-    let mut spec = base.spec.clone();
+    let mut spec = base.spec().clone();
     spec.actuators = actuators;
     Scenario::from_spec(spec, "test", None).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -73,9 +73,9 @@ fn the_lag_inside_the_period_matches_the_augmented_ode() {
         0.07,
         Feedback::Measured,
     )));
-    let act = s.actuation.as_ref().expect("actuators");
+    let act = s.actuation().expect("actuators");
     let layout = &act.layout;
-    let plant = Plant::new(&s.vehicle);
+    let plant = Plant::new(s.vehicle());
     let (t0, h) = (3.0, 0.1);
     let x0 = State::new(
         Eta::new(0.2, -0.1, 4.0, 0.05, -0.03, 0.4),
@@ -95,7 +95,9 @@ fn the_lag_inside_the_period_matches_the_augmented_ode() {
     }
     command[0] = 80.0; // beyond the forward limit
     let period = bank.period(&command, h);
-    let sampler = s.spec.plant.sampler();
+    let sampler = ab_sampled::ExactSampler {
+        method: s.spec().plant,
+    };
     let closed = sampler
         .advance_with_input(
             &plant,
@@ -196,7 +198,7 @@ fn the_adaptation_told_the_applied_wrench_tracks_and_the_one_not_told_winds_up()
 #[test]
 fn actuators_on_a_vehicle_without_thrusters_or_with_bad_replacements_are_refused() {
     let base = Scenario::paper().expect("valid");
-    let mut spec = base.spec.clone();
+    let mut spec = base.spec().clone();
     spec.vehicle = VehicleSource::Builtin("rexrov_berg2012".into());
     spec.actuators = Some(actuators(ThrustModel::VonBenzon, 0.05, Feedback::Measured));
     let e = Scenario::from_spec(spec, "bad.ron", None)
@@ -222,7 +224,7 @@ fn actuators_on_a_vehicle_without_thrusters_or_with_bad_replacements_are_refused
         ),
         (ThrustModel::VonBenzon, -1.0, "thrusters[0].lag"),
     ] {
-        let mut spec = base.spec.clone();
+        let mut spec = base.spec().clone();
         spec.actuators = Some(actuators(model, lag, Feedback::Measured));
         let e = Scenario::from_spec(spec, "bad.ron", None)
             .expect_err("refused")
@@ -249,12 +251,12 @@ fn the_shipped_thruster_scenario_is_the_paper_through_t200_thrusters_and_meets_i
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper_thrusters.ron");
     let s = Scenario::from_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
     let paper = Scenario::paper().expect("valid");
-    assert_eq!(s.spec.path, paper.spec.path);
-    assert_eq!(s.spec.controller, paper.spec.controller);
-    let a = s.actuation.as_ref().expect("actuators");
+    assert_eq!(s.spec().path, paper.spec().path);
+    assert_eq!(s.spec().controller, paper.spec().controller);
+    let a = s.actuation().expect("actuators");
     assert_eq!((a.layout.upper()[0], a.layout.lower()[0]), (51.5, -39.9));
     let run = run_scenario(&s, RunOptions::default()).expect("valid");
-    let summary = closed_loop::summarise(&run, s.spec.residual_band);
+    let summary = closed_loop::summarise(&run, s.spec().residual_band);
     // The target: completes, steady median ‖η̃‖ ≤ 5e-4 (ideal actuation: 2.4e-4).
     assert!(matches!(summary.outcome, closed_loop::Outcome::Completed));
     let median = summary.steady.expect("steady window").eta_err.median;

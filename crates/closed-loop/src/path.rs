@@ -291,7 +291,7 @@ mod tests {
     #[cfg(feature = "scenario")]
     fn the_reference_velocity_is_the_derivative_of_the_position_and_is_continuous() {
         let s = crate::Scenario::paper().unwrap_or_else(|e| panic!("{e}"));
-        let r = &s.reference;
+        let r = s.reference();
         let dt = 1e-5;
         let mut t = 0.013;
         let mut prev = r.at(0.0).eta_dot;

@@ -8,7 +8,7 @@
 
 use crate::law::ControlLaw;
 use crate::records::{Outcome, RunResult};
-use crate::scenario::{RunOptions, Scenario, run_law};
+use crate::scenario::{RunOptions, Scenario, ScenarioSpec, run_law};
 use crate::timing::TimingSpec;
 
 /// The settled-error bound of [`flies`] (m and rad together).
@@ -49,9 +49,15 @@ pub fn run_fresh(scenario: &Scenario, make: &LawFactory<'_>) -> Result<RunResult
     ))
 }
 
-fn flies_with(scenario: &Scenario, make: &LawFactory<'_>, edit: impl Fn(&mut Scenario)) -> bool {
-    let mut s = scenario.clone();
-    edit(&mut s);
+/// Whether the law flies the scenario edited by `edit` (an edit the scenario refuses does not fly).
+fn flies_with(
+    scenario: &Scenario,
+    make: &LawFactory<'_>,
+    edit: impl FnOnce(&mut ScenarioSpec),
+) -> bool {
+    let Ok(s) = scenario.with_spec(edit) else {
+        return false;
+    };
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         run_fresh(&s, make).is_ok_and(|r| flies(&r))
     }))
@@ -103,7 +109,7 @@ pub fn simulated_delay_margin(
     limit: f64,
 ) -> Option<f64> {
     largest_passing(
-        |d| flies_with(scenario, make, |s| s.spec.timing = TimingSpec::delay(d)),
+        |d| flies_with(scenario, make, |s| s.timing = TimingSpec::delay(d)),
         0.01,
         limit,
         2.5e-3,
@@ -121,7 +127,7 @@ pub fn largest_initial_offset(
     largest_passing(
         |k| {
             flies_with(scenario, make, |s| {
-                for (o, d) in s.spec.initial_offset.iter_mut().zip(direction) {
+                for (o, d) in s.initial_offset.iter_mut().zip(direction) {
                     *o += k * d;
                 }
             })

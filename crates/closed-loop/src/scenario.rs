@@ -11,6 +11,7 @@
 use crate::law::{ControlLaw, SgLaw};
 use crate::records::{Outcome, RunResult};
 use crate::simulation::{ClosedLoop, LoopSettings};
+use ab_sampled::ExactSampler;
 use serde::{Deserialize, Serialize};
 use sg_adaptive::{Controller, ControllerConfig};
 use std::path::{Path, PathBuf};
@@ -77,12 +78,10 @@ pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/paper.ron");
 /// period), so this bounds a run at ≈ 300 MB. One hour at h = 0.01 s is 360 000 periods.
 pub const MAX_PERIODS: usize = 1_000_000;
 
-/// The most RK4 substeps per sampling period (`PlantIntegrator::Rk4`).
-pub const MAX_SUBSTEPS: usize = 100_000;
-
-/// The tightest tolerance of the adaptive plant integrators: below it the local error test asks
-/// for less than the round-off of a step and the step size collapses.
-pub const MIN_TOLERANCE: f64 = 1e-15;
+/// How the plant is integrated over each period (the exact sampled-data model): the sampler's own
+/// method, with its bounds (at most 10⁵ RK4 substeps a period, tolerances in [1e-15, 1e-2]).
+pub use ab_sampled::Method;
+pub use ab_sampled::exact::{MAX_RK4_SUBSTEPS, MIN_TOLERANCE};
 
 /// Pitch beyond which a pose is refused (rad): the Euler kinematics are singular at ±90°.
 pub const MAX_PITCH: f64 = 1.4;
@@ -151,80 +150,6 @@ fn is_default_timing(t: &TimingSpec) -> bool {
 
 fn default_band() -> f64 {
     1e-2
-}
-
-/// How the plant is integrated over each period (the exact sampled-data model).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum PlantIntegrator {
-    /// Adaptive Dormand–Prince 5(4) with this tolerance (3e-12 holds ≤ 1e-9 per period).
-    DormandPrince {
-        /// atol = rtol.
-        tolerance: f64,
-    },
-    /// Adaptive DOP853 (8th order) with this tolerance.
-    Dop853 {
-        /// atol = rtol.
-        tolerance: f64,
-    },
-    /// Fixed-step RK4 with substeps of at most `max_substep` seconds (cheaper, less accurate
-    /// where a velocity crosses zero).
-    Rk4 {
-        /// Seconds.
-        max_substep: f64,
-    },
-}
-
-impl Default for PlantIntegrator {
-    /// DOP853 at 3e-13 (≤ 1e-9 per period along the case study), as `ab_sampled::ExactSampler`.
-    fn default() -> Self {
-        Self::Dop853 { tolerance: 3e-13 }
-    }
-}
-
-impl PlantIntegrator {
-    /// The sampler.
-    pub fn sampler(&self) -> ab_sampled::ExactSampler {
-        ab_sampled::ExactSampler {
-            method: match *self {
-                Self::DormandPrince { tolerance } => {
-                    ab_sampled::Method::DormandPrince { tolerance }
-                }
-                Self::Dop853 { tolerance } => ab_sampled::Method::Dop853 { tolerance },
-                Self::Rk4 { max_substep } => ab_sampled::Method::Rk4 { max_substep },
-            },
-        }
-    }
-    /// What is wrong with the integrator's setting for a sampling period `h`, if anything: an
-    /// adaptive tolerance must lie in [[`MIN_TOLERANCE`], 1e-2]; an RK4 substep must be finite,
-    /// > 0 and give at most [`MAX_SUBSTEPS`] substeps per period.
-    ///
-    /// # Errors
-    /// The problem, with the value.
-    pub fn validate(&self, h: f64) -> Result<(), String> {
-        match *self {
-            Self::DormandPrince { tolerance } | Self::Dop853 { tolerance } => {
-                if !(MIN_TOLERANCE..=1e-2).contains(&tolerance) {
-                    return Err(format!(
-                        "tolerance must lie in [{MIN_TOLERANCE:e}, 1e-2], got {tolerance:e}"
-                    ));
-                }
-            }
-            Self::Rk4 { max_substep } => {
-                if !(max_substep.is_finite() && max_substep > 0.0) {
-                    return Err(format!(
-                        "max_substep must be finite and > 0, got {max_substep}"
-                    ));
-                }
-                let n = (h / max_substep).ceil();
-                if n > MAX_SUBSTEPS as f64 {
-                    return Err(format!(
-                        "max_substep = {max_substep:e} s gives {n:e} substeps per period of {h} s; at most {MAX_SUBSTEPS} are allowed"
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
 }
 
 /// A scenario's `controller`: a `ControllerConfig` written out, or a preset's name.
@@ -314,9 +239,9 @@ pub struct ScenarioSpec {
     /// The residual band of ‖η̃‖ whose entry ends the transient.
     #[serde(default = "default_band")]
     pub residual_band: f64,
-    /// How the plant is integrated over each period.
+    /// How the plant is integrated over each period (`ab_sampled::Method`).
     #[serde(default)]
-    pub plant: PlantIntegrator,
+    pub plant: Method,
     /// Thruster-limited actuation (default: none — τ is applied as commanded, ideal 6-DOF).
     #[serde(default)]
     pub actuators: Option<ActuatorSpec>,
@@ -362,20 +287,14 @@ pub fn estimator_config(
 /// A validated scenario, ready to run.
 #[derive(Clone, Debug)]
 pub struct Scenario {
-    /// The specification it came from.
-    pub spec: ScenarioSpec,
-    /// The plant.
-    pub vehicle: Vehicle,
-    /// The M the controller is given.
-    pub controller_mass: vehicle_dynamics::Matrix6,
-    /// The reference.
-    pub reference: Reference,
-    /// The folder relative paths of the scenario are resolved against (the scenario file's).
-    pub base_dir: Option<PathBuf>,
-    /// The files (and embedded texts) the scenario was built from, with content hashes.
-    pub inputs: Vec<InputFile>,
-    /// The thrusters and allocator, when the scenario has `actuators`.
-    pub actuation: Option<Actuation>,
+    spec: ScenarioSpec,
+    vehicle: Vehicle,
+    controller_mass: Matrix6,
+    reference: Reference,
+    origin: String,
+    base_dir: Option<PathBuf>,
+    inputs: Vec<InputFile>,
+    actuation: Option<Actuation>,
 }
 
 fn load_vehicle(
@@ -486,6 +405,19 @@ impl Scenario {
                 *vehicle_dynamics::VehicleModel::mass_matrix(&load_vehicle(src, base, &mut inputs)?)
             }
         };
+        Self::build(spec, vehicle, controller_mass, origin, base, inputs)
+    }
+
+    /// Validates `spec` with this plant and controller M (already loaded) and builds what the run
+    /// uses from it: the reference and the actuation.
+    fn build(
+        spec: ScenarioSpec,
+        vehicle: Vehicle,
+        controller_mass: Matrix6,
+        origin: &str,
+        base: Option<&Path>,
+        inputs: Vec<InputFile>,
+    ) -> Result<Self, SetupError> {
         let invalid = |field: &str, problem: String| SetupError::Invalid {
             origin: origin.to_owned(),
             field: field.to_owned(),
@@ -498,203 +430,8 @@ impl Scenario {
         spec.timing
             .validate(h)
             .map_err(|(field, problem)| invalid(&field, problem))?;
-        if spec.path.segments.is_empty() {
-            return Err(invalid(
-                "path.segments",
-                "at least one segment is needed".into(),
-            ));
-        }
-        if spec.path.start.iter().any(|x| !x.is_finite()) {
-            return Err(invalid(
-                "path.start",
-                format!("non-finite entry in {:?}", spec.path.start),
-            ));
-        }
-        for (i, seg) in spec.path.segments.iter().enumerate() {
-            let d = seg.duration();
-            if !(d.is_finite() && d > 0.0) {
-                return Err(invalid(
-                    &format!("path.segments[{i}].duration"),
-                    format!("must be finite and > 0, got {d}"),
-                ));
-            }
-            match seg {
-                Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
-                    return Err(invalid(
-                        &format!("path.segments[{i}].to"),
-                        format!("non-finite entry in {to:?}"),
-                    ));
-                }
-                Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
-                    return Err(invalid(
-                        &format!("path.segments[{i}].to"),
-                        format!(
-                            "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
-                            to[4]
-                        ),
-                    ));
-                }
-                Segment::Sway {
-                    period, amplitude, ..
-                } => {
-                    if !(period.is_finite() && *period >= 4.0 * h) {
-                        return Err(invalid(
-                            &format!("path.segments[{i}].period"),
-                            format!(
-                                "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
-                                4.0 * h
-                            ),
-                        ));
-                    }
-                    if amplitude.iter().any(|x| !x.is_finite()) {
-                        return Err(invalid(
-                            &format!("path.segments[{i}].amplitude"),
-                            "non-finite entry".into(),
-                        ));
-                    }
-                }
-                Segment::Circle {
-                    radius,
-                    turns,
-                    rise,
-                    ..
-                } => {
-                    for (name, v, ok) in [
-                        ("radius", *radius, radius.is_finite() && *radius > 0.0),
-                        ("turns", *turns, turns.is_finite() && *turns != 0.0),
-                        ("rise", *rise, rise.is_finite()),
-                    ] {
-                        if !ok {
-                            return Err(invalid(
-                                &format!("path.segments[{i}].{name}"),
-                                format!(
-                                    "must be finite{}, got {v}",
-                                    match name {
-                                        "radius" => " and > 0",
-                                        "turns" => " and non-zero",
-                                        _ => "",
-                                    }
-                                ),
-                            ));
-                        }
-                    }
-                }
-                _ => {}
-            }
-        }
-        for (field, v) in [
-            ("initial_offset", &spec.initial_offset),
-            ("initial_velocity", &spec.initial_velocity),
-        ] {
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(invalid(field, format!("non-finite entry in {v:?}")));
-            }
-        }
-        if let Some(n) = &spec.noise
-            && n.eta_sigma
-                .iter()
-                .chain(&n.nu_sigma)
-                .any(|s| !(s.is_finite() && *s >= 0.0))
-        {
-            return Err(invalid(
-                "noise",
-                "standard deviations must be finite and ≥ 0".into(),
-            ));
-        }
-        if spec.noise.is_some() && spec.sensors.is_some() {
-            return Err(invalid(
-                "sensors",
-                "give either `noise` (white, at the control rate) or `sensors`, not both".into(),
-            ));
-        }
-        if let Some(sensors) = &spec.sensors {
-            sensors
-                .validate(h)
-                .map_err(|(field, problem)| invalid(&field, problem))?;
-        }
-        if let Some(c) = &spec.current
-            && c.iter().any(|x| !x.is_finite())
-        {
-            return Err(invalid("current", format!("non-finite entry in {c:?}")));
-        }
-        if let Some(c) = &spec.earth_current
-            && c.iter().any(|x| !x.is_finite())
-        {
-            return Err(invalid(
-                "earth_current",
-                format!("non-finite entry in {c:?}"),
-            ));
-        }
-        if let Some(e) = &spec.estimator {
-            state_estimation::Filter::new(&estimator_config(&spec, e), h)
-                .map_err(|err| invalid("estimator", err.to_string()))?;
-        }
-        if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
-            return Err(invalid(
-                "residual_band",
-                format!("must be > 0, got {}", spec.residual_band),
-            ));
-        }
-        spec.plant
-            .validate(h)
-            .map_err(|problem| invalid("plant", problem))?;
-        for (field, v) in [
-            ("limits.max_path_error", spec.limits.max_path_error),
-            ("limits.max_speed", spec.limits.max_speed),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(field, format!("must be finite and > 0, got {v}")));
-            }
-        }
-        // Every pose the reference or the vehicle starts at must stay clear of θ = ±90°: the
-        // start, the start plus the initial offset, and each Sway's held pitch plus its amplitude
-        // (Move targets are checked above).
-        let pitch_check = |field: &str, theta: f64| {
-            if theta.abs() >= MAX_PITCH {
-                Err(invalid(
-                    field,
-                    format!(
-                        "reaches pitch θ = {theta} rad, too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}"
-                    ),
-                ))
-            } else {
-                Ok(())
-            }
-        };
-        pitch_check("path.start", spec.path.start[4])?;
-        pitch_check(
-            "initial_offset",
-            spec.path.start[4] + spec.initial_offset[4],
-        )?;
-        let mut held_pitch = spec.path.start[4];
-        for (i, seg) in spec.path.segments.iter().enumerate() {
-            match seg {
-                Segment::Move { to, .. } => held_pitch = to[4],
-                Segment::Sway { amplitude, .. } => pitch_check(
-                    &format!("path.segments[{i}].amplitude"),
-                    held_pitch.abs() + amplitude[4].abs(),
-                )?,
-                Segment::Hold { .. } | Segment::Circle { .. } => {}
-            }
-        }
-        // Bound what the run will allocate before anything runs.
-        let total: f64 = spec.path.segments.iter().map(Segment::duration).sum();
-        let periods = total / h;
-        if !(periods.is_finite() && periods <= MAX_PERIODS as f64) {
-            return Err(invalid(
-                "path.segments",
-                format!(
-                    "the path lasts {total:e} s, which is {periods:e} periods of h = {h} s; at most {MAX_PERIODS} periods are allowed"
-                ),
-            ));
-        }
-        if periods < 2.0 {
-            return Err(invalid(
-                "path.segments",
-                format!(
-                    "the path lasts {total} s, less than two periods of h = {h} s: nothing to track"
-                ),
-            ));
+        for check in [check_path, check_measurement, check_poses, check_length] {
+            check(&spec, h).map_err(|(field, problem)| invalid(&field, problem))?;
         }
         let actuation = spec
             .actuators
@@ -709,9 +446,102 @@ impl Scenario {
             vehicle,
             controller_mass,
             reference,
+            origin: origin.to_owned(),
             base_dir: base.map(Path::to_path_buf),
             inputs,
         })
+    }
+
+    /// The specification it was validated from.
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+    /// The plant.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+    /// The M the controller is given.
+    pub fn controller_mass(&self) -> &Matrix6 {
+        &self.controller_mass
+    }
+    /// The reference built from the spec's path.
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+    /// The folder relative paths of the scenario are resolved against (the scenario file's).
+    pub fn base_dir(&self) -> Option<&Path> {
+        self.base_dir.as_deref()
+    }
+    /// The files (and embedded texts) the scenario was built from, with content hashes.
+    pub fn inputs(&self) -> &[InputFile] {
+        &self.inputs
+    }
+    /// The thrusters and allocator, when the scenario has `actuators`.
+    pub fn actuation(&self) -> Option<&Actuation> {
+        self.actuation.as_ref()
+    }
+
+    /// The scenario with `edit` applied to its spec, validated again as a whole (a field out of
+    /// range is refused as in a file). The plant and the controller's M are kept unless the edit
+    /// changes where they come from (`vehicle`, `controller_mass_from`): then they are loaded again.
+    ///
+    /// # Errors
+    /// As [`Scenario::from_spec`].
+    pub fn with_spec(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Self, SetupError> {
+        let mut spec = self.spec.clone();
+        edit(&mut spec);
+        if spec.vehicle != self.spec.vehicle
+            || spec.controller_mass_from != self.spec.controller_mass_from
+        {
+            return Self::from_spec(spec, &self.origin, self.base_dir());
+        }
+        Self::build(
+            spec,
+            self.vehicle.clone(),
+            self.controller_mass,
+            &self.origin,
+            self.base_dir(),
+            self.inputs.clone(),
+        )
+    }
+
+    /// The scenario flown by another plant (e.g. a perturbed one) with the controller told
+    /// `controller_mass`, validated again (the controller's gains against the new M, the
+    /// thrusters of the new vehicle).
+    ///
+    /// # Errors
+    /// As [`Scenario::from_spec`].
+    pub fn with_plant(
+        &self,
+        vehicle: Vehicle,
+        controller_mass: Matrix6,
+    ) -> Result<Self, SetupError> {
+        Self::build(
+            self.spec.clone(),
+            vehicle,
+            controller_mass,
+            &self.origin,
+            self.base_dir(),
+            self.inputs.clone(),
+        )
+    }
+
+    /// The scenario flown through `actuation` in place of the one its spec builds (thrusters of
+    /// their own, e.g. with scaled limits or another lag: an `Actuation` is valid by
+    /// construction). Needs `actuators` in the spec.
+    ///
+    /// # Errors
+    /// [`SetupError::Invalid`] (field `actuators`) when the scenario flies without thrusters.
+    pub fn with_actuation(mut self, actuation: Actuation) -> Result<Self, SetupError> {
+        if self.actuation.is_none() {
+            return Err(SetupError::Invalid {
+                origin: self.origin,
+                field: "actuators".into(),
+                problem: "the scenario has no `actuators` whose thrusters could be replaced".into(),
+            });
+        }
+        self.actuation = Some(actuation);
+        Ok(self)
     }
 
     /// The number of sampling periods of a run.
@@ -734,7 +564,7 @@ impl Scenario {
                 Vector6::from(spec.initial_offset),
                 Vector6::from(spec.initial_velocity),
             )
-            .with_sampler(spec.plant.sampler())
+            .with_sampler(ExactSampler { method: spec.plant })
             .with_limits(spec.limits.clone())
             .with_timing(spec.timing.clone())
             .with_current(
@@ -750,6 +580,229 @@ impl Scenario {
         s.actuation.clone_from(&self.actuation);
         s
     }
+}
+
+/// The reference path: segments, durations, targets, circles and sways.
+fn check_path(spec: &ScenarioSpec, h: f64) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    if spec.path.segments.is_empty() {
+        return Err(invalid(
+            "path.segments",
+            "at least one segment is needed".into(),
+        ));
+    }
+    if spec.path.start.iter().any(|x| !x.is_finite()) {
+        return Err(invalid(
+            "path.start",
+            format!("non-finite entry in {:?}", spec.path.start),
+        ));
+    }
+    for (i, seg) in spec.path.segments.iter().enumerate() {
+        let d = seg.duration();
+        if !(d.is_finite() && d > 0.0) {
+            return Err(invalid(
+                &format!("path.segments[{i}].duration"),
+                format!("must be finite and > 0, got {d}"),
+            ));
+        }
+        match seg {
+            Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
+                return Err(invalid(
+                    &format!("path.segments[{i}].to"),
+                    format!("non-finite entry in {to:?}"),
+                ));
+            }
+            Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
+                return Err(invalid(
+                    &format!("path.segments[{i}].to"),
+                    format!(
+                        "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
+                        to[4]
+                    ),
+                ));
+            }
+            Segment::Sway {
+                period, amplitude, ..
+            } => {
+                if !(period.is_finite() && *period >= 4.0 * h) {
+                    return Err(invalid(
+                        &format!("path.segments[{i}].period"),
+                        format!(
+                            "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
+                            4.0 * h
+                        ),
+                    ));
+                }
+                if amplitude.iter().any(|x| !x.is_finite()) {
+                    return Err(invalid(
+                        &format!("path.segments[{i}].amplitude"),
+                        "non-finite entry".into(),
+                    ));
+                }
+            }
+            Segment::Circle {
+                radius,
+                turns,
+                rise,
+                ..
+            } => {
+                for (name, v, ok) in [
+                    ("radius", *radius, radius.is_finite() && *radius > 0.0),
+                    ("turns", *turns, turns.is_finite() && *turns != 0.0),
+                    ("rise", *rise, rise.is_finite()),
+                ] {
+                    if !ok {
+                        return Err(invalid(
+                            &format!("path.segments[{i}].{name}"),
+                            format!(
+                                "must be finite{}, got {v}",
+                                match name {
+                                    "radius" => " and > 0",
+                                    "turns" => " and non-zero",
+                                    _ => "",
+                                }
+                            ),
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// The initial state, the noise or sensors, the currents, the estimator, the band, the
+/// integrator and the limits.
+fn check_measurement(spec: &ScenarioSpec, h: f64) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    for (field, v) in [
+        ("initial_offset", &spec.initial_offset),
+        ("initial_velocity", &spec.initial_velocity),
+    ] {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(invalid(field, format!("non-finite entry in {v:?}")));
+        }
+    }
+    if let Some(n) = &spec.noise
+        && n.eta_sigma
+            .iter()
+            .chain(&n.nu_sigma)
+            .any(|s| !(s.is_finite() && *s >= 0.0))
+    {
+        return Err(invalid(
+            "noise",
+            "standard deviations must be finite and ≥ 0".into(),
+        ));
+    }
+    if spec.noise.is_some() && spec.sensors.is_some() {
+        return Err(invalid(
+            "sensors",
+            "give either `noise` (white, at the control rate) or `sensors`, not both".into(),
+        ));
+    }
+    if let Some(sensors) = &spec.sensors {
+        sensors
+            .validate(h)
+            .map_err(|(field, problem)| invalid(&field, problem))?;
+    }
+    if let Some(c) = &spec.current
+        && c.iter().any(|x| !x.is_finite())
+    {
+        return Err(invalid("current", format!("non-finite entry in {c:?}")));
+    }
+    if let Some(c) = &spec.earth_current
+        && c.iter().any(|x| !x.is_finite())
+    {
+        return Err(invalid(
+            "earth_current",
+            format!("non-finite entry in {c:?}"),
+        ));
+    }
+    if let Some(e) = &spec.estimator {
+        state_estimation::Filter::new(&estimator_config(spec, e), h)
+            .map_err(|err| invalid("estimator", err.to_string()))?;
+    }
+    if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
+        return Err(invalid(
+            "residual_band",
+            format!("must be > 0, got {}", spec.residual_band),
+        ));
+    }
+    spec.plant
+        .validate(h)
+        .map_err(|problem| invalid("plant", problem.to_string()))?;
+    for (field, v) in [
+        ("limits.max_path_error", spec.limits.max_path_error),
+        ("limits.max_speed", spec.limits.max_speed),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(invalid(field, format!("must be finite and > 0, got {v}")));
+        }
+    }
+    Ok(())
+}
+
+/// Every pose the reference or the vehicle starts at, clear of θ = ±90°.
+fn check_poses(spec: &ScenarioSpec, _h: f64) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    // Every pose the reference or the vehicle starts at must stay clear of θ = ±90°: the
+    // start, the start plus the initial offset, and each Sway's held pitch plus its amplitude
+    // (Move targets are checked above).
+    let pitch_check = |field: &str, theta: f64| {
+        if theta.abs() >= MAX_PITCH {
+            Err(invalid(
+                field,
+                format!(
+                    "reaches pitch θ = {theta} rad, too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}"
+                ),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    pitch_check("path.start", spec.path.start[4])?;
+    pitch_check(
+        "initial_offset",
+        spec.path.start[4] + spec.initial_offset[4],
+    )?;
+    let mut held_pitch = spec.path.start[4];
+    for (i, seg) in spec.path.segments.iter().enumerate() {
+        match seg {
+            Segment::Move { to, .. } => held_pitch = to[4],
+            Segment::Sway { amplitude, .. } => pitch_check(
+                &format!("path.segments[{i}].amplitude"),
+                held_pitch.abs() + amplitude[4].abs(),
+            )?,
+            Segment::Hold { .. } | Segment::Circle { .. } => {}
+        }
+    }
+    Ok(())
+}
+
+/// The number of periods: at least two, at most [`MAX_PERIODS`].
+fn check_length(spec: &ScenarioSpec, h: f64) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    // Bound what the run will allocate before anything runs.
+    let total: f64 = spec.path.segments.iter().map(Segment::duration).sum();
+    let periods = total / h;
+    if !(periods.is_finite() && periods <= MAX_PERIODS as f64) {
+        return Err(invalid(
+            "path.segments",
+            format!(
+                "the path lasts {total:e} s, which is {periods:e} periods of h = {h} s; at most {MAX_PERIODS} periods are allowed"
+            ),
+        ));
+    }
+    if periods < 2.0 {
+        return Err(invalid(
+            "path.segments",
+            format!(
+                "the path lasts {total} s, less than two periods of h = {h} s: nothing to track"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Options of a run that are not part of the scenario.

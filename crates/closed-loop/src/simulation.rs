@@ -387,59 +387,8 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             ));
         }
         let duration = settings.duration.unwrap_or(reference.duration());
-        if !(duration.is_finite() && duration >= 0.0) {
-            return Err(invalid(
-                "duration",
-                format!("must be finite and ≥ 0, got {duration}"),
-            ));
-        }
-        for (field, v) in [
-            ("initial_offset", &settings.initial_offset),
-            ("initial_velocity", &settings.initial_velocity),
-            ("current", &settings.current),
-        ] {
-            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(invalid(format!("{field}[{i}]"), format!("not finite: {x}")));
-            }
-        }
-        if let Some((i, x)) = settings
-            .earth_current
-            .iter()
-            .enumerate()
-            .find(|(_, x)| !x.is_finite())
-        {
-            return Err(invalid(
-                format!("earth_current[{i}]"),
-                format!("not finite: {x}"),
-            ));
-        }
-        for (field, v) in [
-            ("limits.max_path_error", settings.limits.max_path_error),
-            ("limits.max_speed", settings.limits.max_speed),
-        ] {
-            if v.is_nan() || v <= 0.0 {
-                return Err(invalid(field, format!("must be > 0, got {v}")));
-            }
-        }
-        let timing = &settings.timing;
-        timing
-            .check_values()
-            .map_err(|(field, problem)| invalid(field, problem))?;
-        let periods = (timing.input_delay + timing.jitter) / h;
-        if periods > MAX_LOOP_DELAY_PERIODS {
-            return Err(invalid(
-                "timing.input_delay",
-                format!(
-                    "input_delay + jitter = {} s is {periods:.0} periods of the law's h = {h} s; at most {MAX_LOOP_DELAY_PERIODS} are allowed",
-                    timing.input_delay + timing.jitter
-                ),
-            ));
-        }
-        let in_flight = timing.in_flight_capacity(h);
-        if let Some(s) = &settings.sensors {
-            s.validate(h)
-                .map_err(|(field, problem)| invalid(field, problem))?;
-        }
+        check_settings(&settings, h, duration)?;
+        let in_flight = settings.timing.in_flight_capacity(h);
         let filter = settings
             .estimator
             .as_ref()
@@ -862,6 +811,64 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
                 .map_or(0, |a| a.layout.len()),
         }
     }
+}
+
+/// Every setting of a loop at the law's period `h` and the run's `duration`: finite, in range,
+/// the delay within [`MAX_LOOP_DELAY_PERIODS`], the sensors valid.
+fn check_settings(settings: &LoopSettings, h: f64, duration: f64) -> Result<(), LoopError> {
+    if !(duration.is_finite() && duration >= 0.0) {
+        return Err(invalid(
+            "duration",
+            format!("must be finite and ≥ 0, got {duration}"),
+        ));
+    }
+    for (field, v) in [
+        ("initial_offset", &settings.initial_offset),
+        ("initial_velocity", &settings.initial_velocity),
+        ("current", &settings.current),
+    ] {
+        if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(invalid(format!("{field}[{i}]"), format!("not finite: {x}")));
+        }
+    }
+    if let Some((i, x)) = settings
+        .earth_current
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite())
+    {
+        return Err(invalid(
+            format!("earth_current[{i}]"),
+            format!("not finite: {x}"),
+        ));
+    }
+    for (field, v) in [
+        ("limits.max_path_error", settings.limits.max_path_error),
+        ("limits.max_speed", settings.limits.max_speed),
+    ] {
+        if v.is_nan() || v <= 0.0 {
+            return Err(invalid(field, format!("must be > 0, got {v}")));
+        }
+    }
+    let timing = &settings.timing;
+    timing
+        .check_values()
+        .map_err(|(field, problem)| invalid(field, problem))?;
+    let periods = (timing.input_delay + timing.jitter) / h;
+    if periods > MAX_LOOP_DELAY_PERIODS {
+        return Err(invalid(
+            "timing.input_delay",
+            format!(
+                "input_delay + jitter = {} s is {periods:.0} periods of the law's h = {h} s; at most {MAX_LOOP_DELAY_PERIODS} are allowed",
+                timing.input_delay + timing.jitter
+            ),
+        ));
+    }
+    if let Some(s) = &settings.sensors {
+        s.validate(h)
+            .map_err(|(field, problem)| invalid(field, problem))?;
+    }
+    Ok(())
 }
 
 /// What the sensors see of the state x: with an earth-fixed current the velocity sensors (a DVL in

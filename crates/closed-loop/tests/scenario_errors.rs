@@ -335,3 +335,64 @@ fn the_builtin_vehicles_are_vehicle_dynamics_presets_under_their_file_names() {
         assert_eq!(*text, preset.ron_text(), "{name}");
     }
 }
+
+#[test]
+fn an_edit_of_a_validated_scenario_is_validated_again_and_is_what_runs() {
+    use closed_loop::scenario::{TimingSpec, VehicleSource};
+    use closed_loop::{Actuation, Feedback, RunOptions};
+    let s = Scenario::paper().expect("valid");
+    for (bad, needle) in [(f64::NAN, "NaN"), (-0.1, "-0.1"), (5.0, "10 periods")] {
+        let e = s
+            .with_spec(|sp| sp.timing = TimingSpec::delay(bad))
+            .expect_err("refused");
+        let text = e.to_string();
+        assert!(
+            text.contains("timing.input_delay") && text.contains(needle),
+            "{text}"
+        );
+    }
+    let d = s
+        .with_spec(|sp| sp.timing = TimingSpec::delay(0.05))
+        .expect("valid");
+    assert_eq!(d.spec().timing.input_delay, 0.05);
+    assert_eq!(
+        d.loop_settings(RunOptions::default()).timing.input_delay,
+        0.05,
+        "the run uses the edited, validated spec"
+    );
+    assert_eq!(
+        d.vehicle().params(),
+        s.vehicle().params(),
+        "the plant is kept"
+    );
+    // A new vehicle source is loaded; the controller is told its M.
+    let r = s
+        .with_spec(|sp| sp.vehicle = VehicleSource::Builtin("rexrov_berg2012".into()))
+        .expect("loads");
+    assert_ne!(r.vehicle().name(), s.vehicle().name());
+    assert_eq!(
+        r.controller_mass(),
+        vehicle_dynamics::VehicleModel::mass_matrix(r.vehicle())
+    );
+    // Another plant with an M the controller cannot be built with is refused, naming it.
+    let e = s
+        .with_plant(s.vehicle().clone(), vehicle_dynamics::Matrix6::zeros())
+        .expect_err("refused");
+    assert!(e.to_string().contains("controller"), "{e}");
+    // Thrusters replace thrusters, never ideal actuation.
+    let layout = vehicle_dynamics::thrusters::ThrusterLayout::new(
+        &vehicle_dynamics::thrusters::bluerov2_heavy(
+            vehicle_dynamics::thrusters::ThrustModel::T200 { volts: 16.0 },
+        ),
+    )
+    .expect("layout");
+    let e = s
+        .clone()
+        .with_actuation(Actuation::from_layout(
+            layout,
+            vehicle_dynamics::thrusters::AllocatorKind::BoxLeastSquares,
+            Feedback::Measured,
+        ))
+        .expect_err("no actuators");
+    assert!(e.to_string().contains("actuators"), "{e}");
+}

@@ -60,9 +60,9 @@ impl ControlLaw for Sequence {
 }
 
 fn scenario(timing: TimingSpec) -> Scenario {
-    let mut s = Scenario::paper().expect("valid");
-    s.spec.timing = timing;
-    s
+    Scenario::paper()
+        .and_then(|s| s.with_spec(|sp| sp.timing = timing))
+        .expect("valid")
 }
 
 fn run(s: &Scenario, held_back: bool, duration: f64) -> closed_loop::RunResult {
@@ -91,7 +91,7 @@ fn the_piecewise_hold_matches_a_fine_rk4_with_the_switch_at_t_plus_delta() {
         let periods = 30;
         let r = run(&s, false, periods as f64 * h);
         // The oracle: RK4 with 2000 steps per piece, the input switching at t_k + δ exactly.
-        let plant = Plant::with_disturbances(&s.vehicle, Zero, Constant(Vector6::zeros()));
+        let plant = Plant::with_disturbances(s.vehicle(), Zero, Constant(Vector6::zeros()));
         let mut x = State::new(
             vehicle_dynamics::Eta::from_vector(Vector6::from(r.records[0].eta)),
             vehicle_dynamics::Nu::from_vector(Vector6::from(r.records[0].nu)),
@@ -223,10 +223,10 @@ fn bad_timing_values_are_refused_with_file_field_and_value() {
     );
     // Absent: no delay; zero: the same.
     let ok = Scenario::from_ron_str(&with("input_delay: 0.0"), "timing.ron", None).expect("zero");
-    assert!(ok.spec.timing.is_none());
+    assert!(ok.spec().timing.is_none());
     let ok = Scenario::from_ron_str(&with("input_delay: 0.15, jitter: 0.02, seed: 3"), "t", None)
         .expect("valid");
-    assert_eq!(ok.spec.timing.input_delay, 0.15);
+    assert_eq!(ok.spec().timing.input_delay, 0.15);
 }
 
 /// A law that commands the fixed sequence and keeps every measurement it is given.
@@ -257,7 +257,7 @@ fn sensors_sample_at_their_own_instants_and_deliver_after_their_latency() {
     // (phase 0.03 s) with 0.02 s; commands 0.037 s late (the samples fall inside pieces).
     let h = 0.1;
     let delta = 0.037;
-    let mut s = scenario(TimingSpec::delay(delta));
+    let s = scenario(TimingSpec::delay(delta));
     let mut sensors = closed_loop::sensors::SensorSpec::typical(0.0, 1);
     sensors.eta_rate[0] = 4.0;
     sensors.eta_latency[0] = 0.1;
@@ -266,8 +266,12 @@ fn sensors_sample_at_their_own_instants_and_deliver_after_their_latency() {
     sensors.nu_phase[0] = 0.03;
     sensors.nu_latency[0] = 0.02;
     sensors.validate(h).expect("valid sensors");
-    s.spec.noise = None;
-    s.spec.sensors = Some(sensors);
+    let s = s
+        .with_spec(|sp| {
+            sp.noise = None;
+            sp.sensors = Some(sensors);
+        })
+        .expect("valid");
     let periods = 25;
     let mut law = Recorder {
         inner: Sequence {
@@ -309,7 +313,7 @@ fn sensors_sample_at_their_own_instants_and_deliver_after_their_latency() {
             .find(|&k| k as f64 * h + delta <= t + 1e-12)
             .map_or_else(Vector6::zeros, tau_of)
     };
-    let plant = Plant::with_disturbances(&s.vehicle, Zero, Constant(Vector6::zeros()));
+    let plant = Plant::with_disturbances(s.vehicle(), Zero, Constant(Vector6::zeros()));
     let mut x = State::new(
         vehicle_dynamics::Eta::from_vector(Vector6::from(r.records[0].eta)),
         vehicle_dynamics::Nu::from_vector(Vector6::from(r.records[0].nu)),

@@ -142,7 +142,7 @@ pub fn perturbed(
     index: u64,
 ) -> Result<Scenario, MonteCarloError> {
     let u = &spec.uncertainty;
-    let mut p = base.vehicle.params().clone();
+    let mut p = base.vehicle().params().clone();
     let mut it = factors.iter().copied();
     let mut next = || it.next().unwrap_or(1.0);
     if u.added_mass.is_some() {
@@ -169,8 +169,8 @@ pub fn perturbed(
         .is_some()
         .then(|| p.rigid_body_mass_matrix() + p.added_mass.to_matrix());
     let controller_mass = match (plant_mass, u.controller_mass_error) {
-        (None, _) => base.controller_mass,
-        (Some(_), super::spec::MassError::ScalarOfNominal) => base.controller_mass * next(),
+        (None, _) => *base.controller_mass(),
+        (Some(_), super::spec::MassError::ScalarOfNominal) => base.controller_mass() * next(),
         (Some(m), super::spec::MassError::PerEntryOfPlant) => {
             let m = 0.5 * (m + m.transpose());
             let mut c = m;
@@ -186,38 +186,50 @@ pub fn perturbed(
     let lag = u.thruster_lag.as_ref().map(|_| next());
     let input_delay = u.input_delay.as_ref().map(|_| next());
     let vehicle = Vehicle::from_params(p).map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
-    let mut s = base.clone();
-    // Each run its own noise (the seed mixed with the run index).
-    if let Some(n) = s.spec.noise.as_mut() {
-        n.seed = super::spec::run_noise_seed(n.seed, index);
+    let s = base
+        .with_plant(vehicle, controller_mass)
+        .and_then(|s| {
+            s.with_spec(|sp| {
+                // Each run its own noise (the seed mixed with the run index).
+                if let Some(n) = sp.noise.as_mut() {
+                    n.seed = super::spec::run_noise_seed(n.seed, index);
+                }
+                if let Some(sensors) = sp.sensors.as_mut() {
+                    sensors.seed = super::spec::run_noise_seed(sensors.seed, index);
+                }
+                if let Some(d) = input_delay {
+                    sp.timing.input_delay = d;
+                }
+                if !sp.timing.is_none() {
+                    sp.timing.seed = super::spec::run_noise_seed(sp.timing.seed, index);
+                }
+                sp.plant = spec.plant;
+            })
+        })
+        .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
+    let Some(a) = s.actuation() else {
+        return Ok(s);
+    };
+    let mut layout = a.layout.clone();
+    if let Some(f) = limit_factor {
+        layout = layout
+            .scaled_limits(f)
+            .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
     }
-    if let Some(sensors) = s.spec.sensors.as_mut() {
-        sensors.seed = super::spec::run_noise_seed(sensors.seed, index);
+    if lag.is_some() {
+        layout = layout
+            .with_dynamics(lag, None)
+            .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
     }
-    if let Some(d) = input_delay {
-        s.spec.timing.input_delay = d;
+    if limit_factor.is_none() && lag.is_none() {
+        return Ok(s);
     }
-    if !s.spec.timing.is_none() {
-        s.spec.timing.seed = super::spec::run_noise_seed(s.spec.timing.seed, index);
-    }
-    if let Some(a) = s.actuation.as_mut() {
-        if let Some(f) = limit_factor {
-            a.layout = a
-                .layout
-                .scaled_limits(f)
-                .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
-        }
-        if lag.is_some() {
-            a.layout = a
-                .layout
-                .with_dynamics(lag, None)
-                .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
-        }
-    }
-    s.controller_mass = controller_mass;
-    s.vehicle = vehicle;
-    s.spec.plant = spec.plant;
-    Ok(s)
+    let actuation = closed_loop::Actuation {
+        layout,
+        ..a.clone()
+    };
+    s.with_actuation(actuation)
+        .map_err(|e| MonteCarloError::Scenario(e.to_string()))
 }
 
 pub(crate) fn run_one(
@@ -247,8 +259,8 @@ pub(crate) fn run_one(
         let s = perturbed(base, spec, &factors, index)?;
         run_config(
             &s,
-            &s.spec.controller,
-            &s.controller_mass,
+            &s.spec().controller,
+            s.controller_mass(),
             RunOptions {
                 lean: true,
                 ..RunOptions::default()
@@ -274,7 +286,7 @@ pub(crate) fn run_one(
         }
         Ok(Ok(run)) => run,
     };
-    let sum = summarise(&run, base.spec.residual_band);
+    let sum = summarise(&run, base.spec().residual_band);
     row.transient = sum.transient;
     row.residual_median = sum.steady.map(|s| s.eta_err.median);
     row.residual_max = sum.steady.map(|s| s.eta_err.max);
@@ -308,7 +320,7 @@ mod tests {
             .iter()
             .position(|n| n == "controller_mass")
             .expect("a column");
-        assert_eq!(s.controller_mass, base.controller_mass * factors[k]);
+        assert_eq!(*s.controller_mass(), base.controller_mass() * factors[k]);
 
         spec.uncertainty.controller_mass_error = MassError::PerEntryOfPlant;
         let factors = spec.sample(spec.seed, 3);
@@ -328,9 +340,9 @@ mod tests {
         assert_eq!(names[first + 1], "controller_mass_12");
         assert_eq!(names[first + 20], "controller_mass_66");
         let s = perturbed(&base, &spec, &factors, 3).expect("physical");
-        let plant = *vehicle_dynamics::VehicleModel::mass_matrix(&s.vehicle);
+        let plant = *vehicle_dynamics::VehicleModel::mass_matrix(s.vehicle());
         // The plant's M here is the perturbed one: its added mass differs from the base's.
-        assert!((plant - base.controller_mass).amax() > 1e-3);
+        assert!((plant - base.controller_mass()).amax() > 1e-3);
         for (n, (i, j)) in upper_entries().enumerate() {
             let f = factors[first + n];
             assert!(
@@ -340,14 +352,14 @@ mod tests {
             for (a, b) in [(i, j), (j, i)] {
                 let want = plant[(a, b)] * f;
                 assert!(
-                    (s.controller_mass[(a, b)] - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    (s.controller_mass()[(a, b)] - want).abs() <= 1e-12 * (1.0 + want.abs()),
                     "M_c[{a}][{b}] = {} vs {want}",
-                    s.controller_mass[(a, b)]
+                    s.controller_mass()[(a, b)]
                 );
             }
         }
         // Not one common factor: the diagonal entries' ratios differ.
-        let r = |i: usize| s.controller_mass[(i, i)] / plant[(i, i)];
+        let r = |i: usize| s.controller_mass()[(i, i)] / plant[(i, i)];
         assert!((r(0) - r(1)).abs() > 1e-6);
     }
 

@@ -2,7 +2,7 @@
 //! distributions, and the perturbed scenario of one run.
 
 use crate::MonteCarloError;
-use closed_loop::scenario::PlantIntegrator;
+use closed_loop::scenario::Method;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
@@ -284,7 +284,7 @@ pub struct SweepSpec {
     /// 0.02 s substeps is ~2× cheaper per run and its error, ≲ 2e-5 per period, is still below the
     /// residual being measured).
     #[serde(default = "default_sweep_plant")]
-    pub plant: PlantIntegrator,
+    pub plant: Method,
     /// The uncertain groups.
     pub uncertainty: Uncertainty,
     /// Runs per checkpoint.
@@ -319,8 +319,8 @@ pub fn run_noise_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn default_sweep_plant() -> PlantIntegrator {
-    PlantIntegrator::default()
+fn default_sweep_plant() -> Method {
+    Method::default()
 }
 
 impl SweepSpec {
@@ -443,7 +443,9 @@ impl SweepSpec {
         check_runs(self.runs).map_err(|m| invalid("runs", m))?;
         // The substep bound of RK4 depends on h, which the base scenario gives: checked again
         // with it by `sweep`; here everything that does not depend on h.
-        self.plant.validate(1e-3).map_err(|m| invalid("plant", m))?;
+        self.plant
+            .validate(1e-3)
+            .map_err(|m| invalid("plant", m.to_string()))?;
         Ok(())
     }
 

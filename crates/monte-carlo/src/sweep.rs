@@ -156,36 +156,30 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
         || spec.robust.is_some()
         || spec.timing.is_some();
     let base = if overridden {
-        let mut s = base.spec.clone();
-        if let Some(a) = &spec.actuators {
-            s.actuators = Some(a.clone());
-        }
-        if let Some(sensors) = &spec.sensors {
-            s.noise = None;
-            s.sensors = Some(sensors.clone());
-        }
-        if let Some(e) = &spec.estimator {
-            s.estimator = Some(e.clone());
-        }
-        if let Some(r) = spec.robust {
-            s.controller.robust = r;
-        }
-        if let Some(t) = &spec.timing {
-            s.timing = t.clone();
-        }
-        let mut with = Scenario::from_spec(
-            s,
-            "the sweep's base scenario with the spec's actuators, sensors, estimator, robust settings or timing",
-            base.base_dir.as_deref(),
-        )
-        .map_err(scenario)?;
-        with.inputs = base.inputs;
-        with
+        base.with_spec(|s| {
+            if let Some(a) = &spec.actuators {
+                s.actuators = Some(a.clone());
+            }
+            if let Some(sensors) = &spec.sensors {
+                s.noise = None;
+                s.sensors = Some(sensors.clone());
+            }
+            if let Some(e) = &spec.estimator {
+                s.estimator = Some(e.clone());
+            }
+            if let Some(r) = spec.robust {
+                s.controller.robust = r;
+            }
+            if let Some(t) = &spec.timing {
+                s.timing = t.clone();
+            }
+        })
+        .map_err(scenario)?
     } else {
         base
     };
     let u = &spec.uncertainty;
-    if base.actuation.is_none() && (u.thrust_limits.is_some() || u.thruster_lag.is_some()) {
+    if base.actuation().is_none() && (u.thrust_limits.is_some() || u.thruster_lag.is_some()) {
         return Err(MonteCarloError::InvalidSpec {
             origin: "the sweep spec".into(),
             field: "uncertainty".into(),
@@ -194,21 +188,104 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
     }
     if let Some(d) = &u.input_delay {
         let (_, hi) = d.bounds();
-        let h = base.spec.controller.period;
-        let most = closed_loop::MAX_INPUT_DELAY_PERIODS * h - base.spec.timing.jitter;
+        let h = base.spec().controller.period;
+        let most = closed_loop::MAX_INPUT_DELAY_PERIODS * h - base.spec().timing.jitter;
         if hi > most + 1e-12 {
             return Err(MonteCarloError::InvalidSpec {
                 origin: "the sweep spec".into(),
                 field: "uncertainty.input_delay".into(),
                 message: format!(
                     "the bound hi = {hi} s with the jitter {} s exceeds {} periods of h = {h} s",
-                    base.spec.timing.jitter,
+                    base.spec().timing.jitter,
                     closed_loop::MAX_INPUT_DELAY_PERIODS
                 ),
             });
         }
     }
     Ok(base)
+}
+
+/// The folder's checkpoint: a fresh one (the manifest written) for a new sweep, the saved one for
+/// the same sweep resumed; a folder of another sweep is refused, saying what differs.
+fn open_checkpoint(
+    out: &Path,
+    manifest: &Manifest,
+    steps: usize,
+    period: f64,
+) -> Result<Checkpoint, MonteCarloError> {
+    let manifest_path = out.join("manifest.json");
+    let ckpt_path = out.join("checkpoint.json");
+    let mut checkpoint = Checkpoint {
+        rows: 0,
+        envelope: Envelope::new(steps, period),
+    };
+    if manifest_path.exists() {
+        let old: Manifest = read_json(&manifest_path)?;
+        if old != *manifest {
+            return Err(MonteCarloError::ForeignSweep {
+                path: out.to_path_buf(),
+                what: format!(
+                    "{}; use another output folder or delete it",
+                    old.differences(manifest)
+                ),
+            });
+        }
+        if ckpt_path.exists() {
+            let old = Checkpoint::read(&ckpt_path)?;
+            if (old.envelope.steps, old.envelope.period) != (steps, period) {
+                return Err(MonteCarloError::Malformed {
+                    path: ckpt_path,
+                    message: format!(
+                        "its envelope has {} samples of {} s, the sweep {steps} of {} s",
+                        old.envelope.steps, old.envelope.period, period
+                    ),
+                });
+            }
+            checkpoint = old;
+        }
+    } else {
+        write_file(
+            &manifest_path,
+            to_json("the manifest", manifest, true)?.as_bytes(),
+        )?;
+    }
+    Ok(checkpoint)
+}
+
+/// `runs.csv` rewritten with its header and exactly the `rows_done` complete rows the checkpoint
+/// counts (a torn tail dropped), each checked to be the run it should be.
+fn keep_complete_rows(
+    csv_path: &Path,
+    spec: &SweepSpec,
+    rows_done: usize,
+    indices: &[u64],
+) -> Result<(), MonteCarloError> {
+    // runs.csv: the header and exactly `checkpoint.rows` complete rows (drop a torn tail), each
+    // the run the checkpoint says it is.
+    let header = csv_header(spec);
+    let mut kept = vec![header.clone()];
+    if rows_done > 0 {
+        let (old_header, rows) = read_rows(csv_path, rows_done)?;
+        let malformed = |message: String| MonteCarloError::Malformed {
+            path: csv_path.to_path_buf(),
+            message,
+        };
+        if old_header != header {
+            return Err(malformed(format!(
+                "its header {old_header:?} is not this sweep's {header:?}"
+            )));
+        }
+        for (row, expected) in rows.iter().zip(indices) {
+            if row.first().map(String::as_str) != Some(expected.to_string().as_str()) {
+                return Err(malformed(format!(
+                    "expected the row of run {expected}, found {:?}: the file was edited",
+                    row.first()
+                )));
+            }
+        }
+        kept.extend(rows);
+    }
+    write_file(csv_path, &csv_text(&kept)?)
 }
 
 /// The most worker threads a sweep starts.
@@ -254,11 +331,11 @@ pub fn sweep_observed(
     }
     let base = load_base(spec, spec_dir)?;
     spec.plant
-        .validate(base.spec.controller.period)
+        .validate(base.spec().controller.period)
         .map_err(|message| MonteCarloError::InvalidSpec {
             origin: "the sweep spec".into(),
             field: "plant".into(),
-            message,
+            message: message.to_string(),
         })?;
     let steps = base.steps();
     if steps > MAX_ENVELOPE_STEPS {
@@ -286,72 +363,14 @@ pub fn sweep_observed(
         seed,
         shard: k,
         shards: n,
-        inputs: base.inputs.clone(),
+        inputs: base.inputs().to_vec(),
     };
-    let manifest_path = out.join("manifest.json");
     let csv_path = out.join("runs.csv");
     let ckpt_path = out.join("checkpoint.json");
-    let mut checkpoint = Checkpoint {
-        rows: 0,
-        envelope: Envelope::new(steps, base.spec.controller.period),
-    };
-    if manifest_path.exists() {
-        let old: Manifest = read_json(&manifest_path)?;
-        if old != manifest {
-            return Err(MonteCarloError::ForeignSweep {
-                path: out.clone(),
-                what: format!(
-                    "{}; use another output folder or delete it",
-                    old.differences(&manifest)
-                ),
-            });
-        }
-        if ckpt_path.exists() {
-            let old = Checkpoint::read(&ckpt_path)?;
-            if (old.envelope.steps, old.envelope.period) != (steps, base.spec.controller.period) {
-                return Err(MonteCarloError::Malformed {
-                    path: ckpt_path,
-                    message: format!(
-                        "its envelope has {} samples of {} s, the sweep {steps} of {} s",
-                        old.envelope.steps, old.envelope.period, base.spec.controller.period
-                    ),
-                });
-            }
-            checkpoint = old;
-        }
-    } else {
-        write_file(
-            &manifest_path,
-            to_json("the manifest", &manifest, true)?.as_bytes(),
-        )?;
-    }
-    // runs.csv: the header and exactly `checkpoint.rows` complete rows (drop a torn tail), each
-    // the run the checkpoint says it is.
-    let header = csv_header(spec);
+    let period = base.spec().controller.period;
+    let mut checkpoint = open_checkpoint(out, &manifest, steps, period)?;
     let indices: Vec<u64> = (k..runs).step_by(n).map(|i| i as u64).collect();
-    let mut kept = vec![header.clone()];
-    if checkpoint.rows > 0 {
-        let (old_header, rows) = read_rows(&csv_path, checkpoint.rows)?;
-        let malformed = |message: String| MonteCarloError::Malformed {
-            path: csv_path.clone(),
-            message,
-        };
-        if old_header != header {
-            return Err(malformed(format!(
-                "its header {old_header:?} is not this sweep's {header:?}"
-            )));
-        }
-        for (row, expected) in rows.iter().zip(&indices) {
-            if row.first().map(String::as_str) != Some(expected.to_string().as_str()) {
-                return Err(malformed(format!(
-                    "expected the row of run {expected}, found {:?}: the file was edited",
-                    row.first()
-                )));
-            }
-        }
-        kept.extend(rows);
-    }
-    write_file(&csv_path, &csv_text(&kept)?)?;
+    keep_complete_rows(&csv_path, spec, checkpoint.rows, &indices)?;
     let resumed = checkpoint.rows.min(indices.len());
     let todo = &indices[resumed..];
     let mut done = 0;

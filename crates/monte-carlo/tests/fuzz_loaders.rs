@@ -187,7 +187,7 @@ fn thruster_spec_text() -> &'static str {
 fn thruster_scenario_text() -> &'static str {
     static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     TEXT.get_or_init(|| {
-        let mut spec = Scenario::paper().expect("valid").spec;
+        let mut spec = Scenario::paper().expect("valid").spec().clone();
         spec.actuators =
             Some(ron::from_str("(model: Some(T200(volts: 16.0)))").expect("actuators"));
         ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).expect("serialises")

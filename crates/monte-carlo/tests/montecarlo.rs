@@ -330,7 +330,7 @@ fn zero_runs_and_unvalidated_fields_are_refused_before_anything_is_written() {
     }
     // The RK4 bound depends on the base scenario's h: checked by the sweep, before writing.
     let mut fine = small_spec();
-    fine.plant = closed_loop::scenario::PlantIntegrator::Rk4 { max_substep: 1e-7 };
+    fine.plant = closed_loop::scenario::Method::Rk4 { max_substep: 1e-7 };
     let e = sweep(&fine, 1, 3, None, &options(&d, 1, (0, 1))).expect_err("1e6 substeps");
     assert!(e.to_string().contains("substeps per period"), "{e}");
     assert!(!d.exists());

@@ -661,32 +661,34 @@ impl Scenario {
     /// The sampling period h (s).
     #[getter]
     fn period(&self) -> f64 {
-        self.inner.spec.controller.period
+        self.inner.spec().controller.period
     }
 
     /// The path's duration (s).
     #[getter]
     fn duration(&self) -> f64 {
-        self.inner.reference.duration()
+        self.inner.reference().duration()
     }
 
     /// The plant's vehicle (which the controller is not given).
     fn vehicle(&self) -> Vehicle {
         Vehicle {
-            inner: self.inner.vehicle.clone(),
+            inner: self.inner.vehicle().clone(),
         }
     }
 
     /// The M the scenario gives the controller (6×6).
     fn controller_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        array66(py, &self.inner.controller_mass)
+        array66(py, self.inner.controller_mass())
     }
 
     /// A fresh controller with the scenario's configuration and M.
     fn controller(&self) -> PyResult<Controller> {
-        let inner =
-            sg_adaptive::Controller::new(&self.inner.spec.controller, &self.inner.controller_mass)
-                .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let inner = sg_adaptive::Controller::new(
+            &self.inner.spec().controller,
+            self.inner.controller_mass(),
+        )
+        .map_err(|e| ConfigError::new_err(e.to_string()))?;
         Ok(Controller { inner, last: None })
     }
 
@@ -696,32 +698,34 @@ impl Scenario {
         if !t.is_finite() {
             return Err(PyValueError::new_err(format!("t must be finite, got {t}")));
         }
-        let r = self.inner.reference.at(t);
+        let r = self.inner.reference().at(t);
         PyTuple::new(py, [array6(py, r.eta.as_vector()), array6(py, &r.eta_dot)])
     }
 
     /// The initial state (eta, nu): the path's start plus the scenario's offset.
     fn initial_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let r0 = self.inner.reference.at(0.0);
-        let eta = r0.eta.as_vector() + Vector6::from(self.inner.spec.initial_offset);
-        let nu = Vector6::from(self.inner.spec.initial_velocity);
+        let r0 = self.inner.reference().at(0.0);
+        let eta = r0.eta.as_vector() + Vector6::from(self.inner.spec().initial_offset);
+        let nu = Vector6::from(self.inner.spec().initial_velocity);
         PyTuple::new(py, [array6(py, &eta), array6(py, &nu)])
     }
 
     /// The scenario's plant, stepped period by period with the case study's exact sampler.
     fn plant(&self) -> Plant {
         Plant {
-            vehicle: self.inner.vehicle.clone(),
+            vehicle: self.inner.vehicle().clone(),
             current: self
                 .inner
-                .spec
+                .spec()
                 .current
                 .map_or_else(Vector6::zeros, Vector6::from),
-            earth_current: self.inner.spec.earth_current.map_or_else(
+            earth_current: self.inner.spec().earth_current.map_or_else(
                 vehicle_dynamics::Vector3::zeros,
                 vehicle_dynamics::Vector3::from,
             ),
-            sampler: self.inner.spec.plant.sampler(),
+            sampler: ab_sampled::ExactSampler {
+                method: self.inner.spec().plant,
+            },
             warm: ab_sampled::SamplerWarm::with_damping_kinks(),
         }
     }
@@ -739,9 +743,9 @@ impl Scenario {
     fn __repr__(&self) -> String {
         format!(
             "Scenario(vehicle={:?}, h={}, duration={})",
-            self.inner.vehicle.name(),
-            self.inner.spec.controller.period,
-            self.inner.reference.duration()
+            self.inner.vehicle().name(),
+            self.inner.spec().controller.period,
+            self.inner.reference().duration()
         )
     }
 }

@@ -263,7 +263,7 @@ pub fn trajectory_scenario(
     noisy: bool,
     base: Option<&Path>,
 ) -> Result<Scenario, String> {
-    let mut s: ScenarioSpec = Scenario::paper().map_err(|e| e.to_string())?.spec;
+    let mut s: ScenarioSpec = Scenario::paper().map_err(|e| e.to_string())?.spec().clone();
     s.name = format!("{}: {}", spec.name, trajectory.name);
     s.vehicle = spec.vehicle.clone();
     s.controller = spec.sg.clone();
@@ -308,10 +308,10 @@ impl Prepared {
                 trajectory_scenario(&spec, t, true, true, base)?,
             ]);
         }
-        let plant = &scenarios[0][0].vehicle;
+        let plant = scenarios[0][0].vehicle();
         let nominal = nominal_model(plant).map_err(|e| e.to_string())?;
         let layout = scenarios[0][1]
-            .actuation
+            .actuation()
             .as_ref()
             .map(|a| a.layout.clone())
             .ok_or("the benchmark's vehicle has no thrusters: `thrusters` needs them")?;
@@ -443,46 +443,45 @@ enum Job {
 }
 
 /// The scenario of a single-run condition (or of a realistic-sensors seed).
-fn condition_scenario(p: &Prepared, traj: usize, condition: Condition, seed: u64) -> Scenario {
+///
+/// # Errors
+/// The condition's scenario is refused (a sensor setting of the benchmark spec out of range).
+fn condition_scenario(
+    p: &Prepared,
+    traj: usize,
+    condition: Condition,
+    seed: u64,
+) -> Result<Scenario, String> {
     let [nominal, thrusters, noisy, field] = &p.scenarios[traj];
-    match condition {
-        Condition::Thrusters => thrusters.clone(),
-        Condition::Noisy => noisy.clone(),
+    let edited = match condition {
+        Condition::Thrusters => return Ok(thrusters.clone()),
+        Condition::Noisy => return Ok(noisy.clone()),
+        Condition::Nominal | Condition::Uncertain | Condition::MassError => {
+            return Ok(nominal.clone());
+        }
         Condition::Delay50 | Condition::Delay150 => {
-            let mut s = nominal.clone();
             let d = FIELD_DELAYS[usize::from(condition == Condition::Delay150)];
-            s.spec.timing = TimingSpec::delay(d);
-            s
+            nominal.with_spec(|s| s.timing = TimingSpec::delay(d))
         }
         Condition::Realistic => {
-            let mut s = noisy.clone();
-            s.spec.sensors = Some(SensorSpec::realistic_stamped(seed));
-            s
+            noisy.with_spec(|s| s.sensors = Some(SensorSpec::realistic_stamped(seed)))
         }
         Condition::Dvl5 => {
-            let mut s = noisy.clone();
             let mut sensors = p.spec.sensors.clone();
             sensors.nu_rate[..3].fill(DVL_RATE);
             // On its own clock, as in `SensorSpec::realistic_stamped`.
             sensors.nu_phase[..3].fill(closed_loop::sensors::DVL_PHASE);
             sensors.nu_latency[..3].fill(closed_loop::sensors::DVL_LATENCY);
-            s.spec.sensors = Some(sensors);
-            s
+            noisy.with_spec(|s| s.sensors = Some(sensors))
         }
-        Condition::Offset => {
-            let mut s = nominal.clone();
-            for (o, d) in s.spec.initial_offset.iter_mut().zip(FIELD_OFFSET) {
+        Condition::Offset => nominal.with_spec(|s| {
+            for (o, d) in s.initial_offset.iter_mut().zip(FIELD_OFFSET) {
                 *o += d;
             }
-            s
-        }
-        Condition::Field => {
-            let mut s = field.clone();
-            s.spec.timing = TimingSpec::delay(FIELD_TUNING_DELAY);
-            s
-        }
-        Condition::Nominal | Condition::Uncertain | Condition::MassError => nominal.clone(),
-    }
+        }),
+        Condition::Field => field.with_spec(|s| s.timing = TimingSpec::delay(FIELD_TUNING_DELAY)),
+    };
+    edited.map_err(|e| e.to_string())
 }
 
 /// A controller's robustness on one trajectory, measured in simulation
@@ -559,17 +558,21 @@ pub fn field_front(points: &[ParetoPoint]) -> Vec<&ParetoPoint> {
 }
 
 /// The scenario a controller flies for `traj` (its own plant integrator for the fast analogue).
-fn for_kind(p: &Prepared, kind: ControllerKind, mut s: Scenario) -> Scenario {
-    if kind == ControllerKind::SgFast
-        && let Some(plant) = p.spec.fast_plant
-    {
-        s.spec.plant = plant;
+///
+/// # Errors
+/// The fast plant integrator is refused for the scenario.
+fn for_kind(p: &Prepared, kind: ControllerKind, s: Scenario) -> Result<Scenario, String> {
+    match p.spec.fast_plant {
+        Some(plant) if kind == ControllerKind::SgFast => s
+            .with_spec(|sp| sp.plant = plant)
+            .map_err(|e| e.to_string()),
+        _ => Ok(s),
     }
-    s
 }
 
 fn robustness_row(p: &Prepared, kind: ControllerKind, traj: usize) -> RobustnessRow {
-    let s = for_kind(p, kind, p.scenarios[traj][0].clone());
+    // A scenario that cannot be built does not fly: no margin, no offset.
+    let s = for_kind(p, kind, p.scenarios[traj][0].clone()).ok();
     let make = || p.law(kind, 1.0);
     let linear = if kind == ControllerKind::SgFast {
         None
@@ -579,8 +582,12 @@ fn robustness_row(p: &Prepared, kind: ControllerKind, traj: usize) -> Robustness
     RobustnessRow {
         controller: kind,
         trajectory: p.spec.trajectories[traj].name.clone(),
-        delay_margin: robustness::simulated_delay_margin(&s, &make, MARGIN_LIMIT),
-        offset: robustness::largest_initial_offset(&s, &make, OFFSET_DIRECTION, OFFSET_LIMIT),
+        delay_margin: s
+            .as_ref()
+            .and_then(|s| robustness::simulated_delay_margin(s, &make, MARGIN_LIMIT)),
+        offset: s.as_ref().and_then(|s| {
+            robustness::largest_initial_offset(s, &make, OFFSET_DIRECTION, OFFSET_LIMIT)
+        }),
         linear_margin: linear,
     }
 }
@@ -636,7 +643,9 @@ fn pareto_point(p: &Prepared, kind: ControllerKind, omega: f64) -> ParetoPoint {
     // The other field targets, only where the margin is met (they cost a run each).
     let checked = delay_margin.is_some_and(|m| m >= FIELD_MARGIN_TARGET);
     let rmse_below = |c: Condition, seed: u64, limit: f64| {
-        let sc = for_kind(p, kind, condition_scenario(p, 0, c, seed));
+        let Ok(sc) = condition_scenario(p, 0, c, seed).and_then(|s| for_kind(p, kind, s)) else {
+            return false;
+        };
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             robustness::run_fresh(&sc, &make)
                 .ok()
@@ -650,15 +659,17 @@ fn pareto_point(p: &Prepared, kind: ControllerKind, omega: f64) -> ParetoPoint {
             .iter()
             .all(|seed| rmse_below(Condition::Realistic, *seed, FIELD_REALISTIC_RMSE));
     let dvl = checked && rmse_below(Condition::Dvl5, 0, FIELD_DVL_RMSE);
-    let offset = checked && {
-        let sc = for_kind(p, kind, condition_scenario(p, 0, Condition::Offset, 0));
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            robustness::run_fresh(&sc, &make)
-                .ok()
-                .is_some_and(|run| robustness::flies(&run))
-        }))
-        .unwrap_or(false)
-    };
+    let offset = checked
+        && condition_scenario(p, 0, Condition::Offset, 0)
+            .and_then(|s| for_kind(p, kind, s))
+            .is_ok_and(|sc| {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    robustness::run_fresh(&sc, &make)
+                        .ok()
+                        .is_some_and(|run| robustness::flies(&run))
+                }))
+                .unwrap_or(false)
+            });
     ParetoPoint {
         controller: kind,
         bandwidth: omega,
@@ -777,7 +788,7 @@ fn run_job(
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let (scenario, factor) = match job {
             Job::Single(condition) => {
-                let s = condition_scenario(p, traj, condition, 0);
+                let s = condition_scenario(p, traj, condition, 0)?;
                 let f = if condition == Condition::MassError {
                     spec.mass_error_row
                 } else {
@@ -786,7 +797,10 @@ fn run_job(
                 (s, f)
             }
             Job::Mass { factor } => (p.scenarios[traj][0].clone(), spec.mass_errors[factor]),
-            Job::Seed { seed } => (condition_scenario(p, traj, Condition::Realistic, seed), 1.0),
+            Job::Seed { seed } => (
+                condition_scenario(p, traj, Condition::Realistic, seed)?,
+                1.0,
+            ),
             Job::Draw { index } => {
                 let factors = p.sweep.sample(p.sweep.seed, index);
                 let s =
@@ -795,7 +809,7 @@ fn run_job(
                 (s, 1.0)
             }
         };
-        let scenario = for_kind(p, kind, scenario);
+        let scenario = for_kind(p, kind, scenario)?;
         let mut law = p.law(kind, factor)?;
         let run = run_law(
             &scenario,

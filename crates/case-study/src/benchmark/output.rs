@@ -69,7 +69,7 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
     let _ = writeln!(
         s,
         "Plant: {}. Every controller is given the nominal model — {} — and uses only what it names. Controller period h = {} s. Metrics over t ≥ {} s (energy: the whole run). Monte Carlo rows: medians over the runs that flew (max ‖η̃‖: 95th percentile), the same {} draws for every controller. Thrust: the eight T200s' RMS thrust; without thrusters, the thrust the commanded τ would need (pseudo-inverse) and the fraction of periods it would exceed the T200 16 V limits. {} runs in {:.1} s.\n",
-        p.scenarios[0][0].vehicle.name(),
+        p.scenarios[0][0].vehicle().name(),
         p.nominal.describe(),
         p.spec.sg.period,
         p.spec.warmup,

@@ -299,12 +299,12 @@ pub struct BenchmarkSpec {
     pub warmup: f64,
     /// The plant integrator of every run (default: the scenarios' own, DOP853 at 3e-13).
     #[serde(default)]
-    pub plant: Option<closed_loop::scenario::PlantIntegrator>,
+    pub plant: Option<closed_loop::scenario::Method>,
     /// The plant integrator of the continuous analogue's runs (h = 0.01 s), default: the
     /// scenarios' own (DOP853 at 3e-13). Over a 0.01 s period one RK4 step
     /// (`Rk4(max_substep: 0.01)`) is within 1e-10 of it and several times cheaper.
     #[serde(default)]
-    pub fast_plant: Option<closed_loop::scenario::PlantIntegrator>,
+    pub fast_plant: Option<closed_loop::scenario::Method>,
 }
 
 impl BenchmarkSpec {

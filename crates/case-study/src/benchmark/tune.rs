@@ -29,8 +29,9 @@ pub fn tune(
     // The loops each ω flies; its cost is the worst of them.
     let mut loops = vec![training.clone()];
     if objective == Objective::Field {
-        let mut delayed = training.clone();
-        delayed.spec.timing = TimingSpec::delay(FIELD_TUNING_DELAY);
+        let delayed = training
+            .with_spec(|s| s.timing = TimingSpec::delay(FIELD_TUNING_DELAY))
+            .map_err(|e| e.to_string())?;
         loops.push(delayed);
         // Exact actuation and sensors, no delay: a delay-aware law declares a delay, and a true
         // one shorter than declared must not break it.
@@ -42,9 +43,9 @@ pub fn tune(
             base,
         )?);
     }
-    let nominal = nominal_model(&training.vehicle).map_err(|e| e.to_string())?;
+    let nominal = nominal_model(training.vehicle()).map_err(|e| e.to_string())?;
     let layout = training
-        .actuation
+        .actuation()
         .as_ref()
         .map(|a| a.layout.clone())
         .ok_or("the benchmark's vehicle has no thrusters")?;

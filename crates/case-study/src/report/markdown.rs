@@ -151,7 +151,7 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
         "| paper's claim (§7) | measured here | verdict |\n|---|---|---|"
     );
     // 1. A transient of about 5 s.
-    let off = scenario.spec.initial_offset;
+    let off = scenario.spec().initial_offset;
     let pos = (off[0] * off[0] + off[1] * off[1] + off[2] * off[2]).sqrt();
     let ang = (off[3] * off[3] + off[4] * off[4] + off[5] * off[5]).sqrt();
     let transient = main
@@ -167,7 +167,7 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     let _ = writeln!(
         s,
         "| transient of about 5 s | ‖η̃‖ enters and stays below {:e} {transient}; first below 1e-3 at {} s, below 1e-4 at {} s (initial offset {pos:.2} m / {ang:.2} rad, ν = 0) | {verdict} |",
-        scenario.spec.residual_band,
+        scenario.spec().residual_band,
         fmt_opt(main.first_below[1]),
         fmt_opt(main.first_below[2]),
     );
@@ -335,16 +335,16 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
 /// The report as Markdown.
 pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "# {}\n", scenario.spec.name);
+    let _ = writeln!(s, "# {}\n", scenario.spec().name);
     let _ = writeln!(
         s,
         "Plant: {}. Controller: s = {}, h = {} s, knows M only, U = 0 at start. Residual band for the \
          transient: ‖η̃‖ < {:e}. Steady state: from the end of the transient. Figures: see the SVG/PNG \
          files beside this report.\n",
-        scenario.vehicle.name(),
-        scenario.spec.controller.order,
-        scenario.spec.controller.period,
-        scenario.spec.residual_band
+        scenario.vehicle().name(),
+        scenario.spec().controller.order,
+        scenario.spec().controller.period,
+        scenario.spec().residual_band
     );
     let _ = writeln!(
         s,

@@ -154,12 +154,12 @@ fn variant(
     estimator: Option<EstimatorSpec>,
     robust: Robust,
 ) -> Result<Scenario, String> {
-    let mut spec = base.spec.clone();
+    let mut spec = base.spec().clone();
     spec.noise = None;
     spec.sensors = sensors;
     spec.estimator = estimator;
     spec.controller.robust = robust;
-    Scenario::from_spec(spec, "sensor study", base.base_dir.as_deref()).map_err(|e| e.to_string())
+    Scenario::from_spec(spec, "sensor study", base.base_dir()).map_err(|e| e.to_string())
 }
 
 struct Figures {
@@ -367,7 +367,7 @@ fn station_keeping(
     estimator: Option<EstimatorSpec>,
     robust: Robust,
 ) -> Result<Scenario, String> {
-    let mut spec = base.spec.clone();
+    let mut spec = base.spec().clone();
     spec.path = PathSpec {
         start: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
         segments: vec![Segment::Hold { duration: seconds }],
@@ -378,8 +378,7 @@ fn station_keeping(
     spec.estimator = estimator;
     spec.current = Some(current);
     spec.controller.robust = robust;
-    Scenario::from_spec(spec, "station keeping", base.base_dir.as_deref())
-        .map_err(|e| e.to_string())
+    Scenario::from_spec(spec, "station keeping", base.base_dir()).map_err(|e| e.to_string())
 }
 
 /// The slow current of the station-keeping run (body frame, m/s).
@@ -431,7 +430,7 @@ type ExtraCell<'a> = (
 pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
     let mut st = SensorStudy::default();
     let envelope = scenario
-        .vehicle
+        .vehicle()
         .thrusters()
         .and_then(|l| l.with_model(ThrustModel::T200 { volts: 16.0 }).ok());
     let env = envelope.as_ref();

@@ -78,9 +78,9 @@ impl Collect<'_> {
 /// # Errors
 /// A configuration error of a study (not a diverging run: those are recorded).
 pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
-    let band = scenario.spec.residual_band;
-    let cfg = &scenario.spec.controller;
-    let mass = &scenario.controller_mass;
+    let band = scenario.spec().residual_band;
+    let cfg = &scenario.spec().controller;
+    let mass = scenario.controller_mass();
     let go = |c: &ControllerConfig, m| {
         run_config(scenario, c, m, RunOptions::default()).map_err(|e| e.to_string())
     };
@@ -91,12 +91,12 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     };
     // A variant of the scenario (its relative paths resolved against the scenario's own folder).
     let variant = |spec, what: &str| {
-        Scenario::from_spec(spec, what, scenario.base_dir.as_deref()).map_err(|e| e.to_string())
+        Scenario::from_spec(spec, what, scenario.base_dir()).map_err(|e| e.to_string())
     };
 
     // Baselines.
     // The scenario's vehicle's nominal model: the other published set, or the plant perturbed.
-    let nominal_model = nominal_model(&scenario.vehicle).map_err(|e| e.to_string())?;
+    let nominal_model = nominal_model(scenario.vehicle()).map_err(|e| e.to_string())?;
     let nominal = nominal_model.vehicle.clone();
     let nominal_name = match &nominal_model.source {
         NominalSource::Published(_) => nominal.name().to_owned(),
@@ -229,7 +229,7 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             0.5f64.to_radians(),
         ),
     ] {
-        let mut spec = scenario.spec.clone();
+        let mut spec = scenario.spec().clone();
         spec.noise = Some(NoiseSpec {
             eta_sigma: [pos, pos, pos, ang, ang, ang],
             nu_sigma: [lin, lin, lin, rate, rate, rate],
@@ -242,11 +242,11 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     }
 
     // A second vehicle, knowing only its M.
-    let mut spec = scenario.spec.clone();
+    let mut spec = scenario.spec().clone();
     spec.vehicle = VehicleSource::Builtin("rexrov_berg2012".into());
     spec.controller_mass_from = None;
     let run = variant(spec, "RexROV study").and_then(|rex| {
-        run_config(&rex, cfg, &rex.controller_mass, RunOptions::default())
+        run_config(&rex, cfg, rex.controller_mass(), RunOptions::default())
             .map_err(|e| e.to_string())
     });
     let mut second_vehicle = Vec::new();
@@ -278,7 +278,7 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     skipped.extend(thruster.skipped);
     let thruster_figure_run = thruster
         .figure_run
-        .and_then(|(s, run)| s.actuation.map(|a| (run, a.layout)));
+        .and_then(|(s, run)| s.actuation().map(|a| (run, a.layout.clone())));
     let sensors = super::sensors::sensor_study(scenario);
     skipped.extend(sensors.skipped.iter().cloned());
     Ok(Studies {

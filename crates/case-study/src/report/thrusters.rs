@@ -87,7 +87,7 @@ pub fn variant(
     actuators: Option<ActuatorSpec>,
     speed: f64,
 ) -> Result<Scenario, String> {
-    let mut spec = scenario.spec.clone();
+    let mut spec = scenario.spec().clone();
     spec.actuators = actuators;
     if speed != 1.0 {
         for seg in &mut spec.path.segments {
@@ -104,23 +104,22 @@ pub fn variant(
             }
         }
     }
-    Scenario::from_spec(spec, "thruster study", scenario.base_dir.as_deref())
-        .map_err(|e| e.to_string())
+    Scenario::from_spec(spec, "thruster study", scenario.base_dir()).map_err(|e| e.to_string())
 }
 
 /// Runs the thruster study on `scenario`'s plant and path (skipped, with a note, when its
 /// vehicle has no thrusters).
 pub fn thruster_study(scenario: &Scenario) -> ThrusterStudy {
-    let band = scenario.spec.residual_band;
+    let band = scenario.spec().residual_band;
     let mut study = ThrusterStudy {
         rows: Vec::new(),
         figure_run: None,
         skipped: Vec::new(),
     };
-    if scenario.vehicle.thrusters().is_none() {
+    if scenario.vehicle().thrusters().is_none() {
         study.skipped.push(format!(
             "thruster study: skipped, the vehicle `{}` has no `thrusters`",
-            scenario.vehicle.name()
+            scenario.vehicle().name()
         ));
         return study;
     }
