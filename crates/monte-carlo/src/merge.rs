@@ -16,7 +16,53 @@ use std::path::{Path, PathBuf};
 /// # Errors
 /// Missing, incomplete, duplicate or mismatched shards.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
-    // --out must not be one of the inputs (or inside one): that would overwrite a shard.
+    check_output_folder(dirs, out)?;
+    let (first, manifests) = complete_shard_set(dirs)?;
+    let spec = SweepSpec::from_ron_str(&first.spec, "the manifest's spec")?;
+    let (mut rows, envelope) = shard_rows(dirs, &manifests, &spec, first.runs)?;
+    rows.sort_by_key(|r| r.0);
+    let manifest = Manifest {
+        shard: 0,
+        shards: 1,
+        ..first
+    };
+    // A complete result already in --out must be this sweep's (re-merging is harmless).
+    let out_manifest = out.join("manifest.json");
+    if out_manifest.exists() {
+        let existing: Manifest = read_json(&out_manifest)?;
+        if existing != manifest {
+            return Err(MonteCarloError::ForeignSweep {
+                path: out.to_owned(),
+                what: format!(
+                    "{}; merge into another folder or delete it",
+                    existing.differences(&manifest)
+                ),
+            });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
+    let _lock = lock_folder(out)?;
+    let text = csv_text(std::iter::once(&csv_header(&spec)).chain(rows.iter().map(|(_, r)| r)))?;
+    write_file(&out.join("runs.csv"), &text)?;
+    write_file(
+        &out.join("manifest.json"),
+        to_json("the manifest", &manifest, true)?.as_bytes(),
+    )?;
+    let ck = Checkpoint {
+        rows: rows.len(),
+        envelope: envelope.ok_or_else(|| MonteCarloError::Shards("no shards".into()))?,
+    };
+    write_file(
+        &out.join("checkpoint.json"),
+        to_json("the checkpoint", &ck, false)?.as_bytes(),
+    )?;
+    finalize(out, &spec)?;
+    Ok(rows.len())
+}
+
+/// The output folder is not one of the shard folders (or inside one): that would overwrite an
+/// input.
+fn check_output_folder(dirs: &[PathBuf], out: &Path) -> Result<(), MonteCarloError> {
     let canonical = |p: &Path| std::fs::canonicalize(p).ok();
     let out_abs = canonical(out).or_else(|| {
         let parent = out.parent().filter(|p| !p.as_os_str().is_empty())?;
@@ -33,6 +79,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
             )));
         }
     }
+    Ok(())
+}
+
+/// The shards' manifests: one sweep (same spec, runs, seed, shard count and inputs), every shard
+/// once. Returns the first manifest and all of them, in the order of `dirs`.
+fn complete_shard_set(dirs: &[PathBuf]) -> Result<(Manifest, Vec<Manifest>), MonteCarloError> {
     let mut manifests = Vec::new();
     for d in dirs {
         let m: Manifest = read_json(&d.join("manifest.json"))?;
@@ -97,10 +149,20 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
             first.shards
         )));
     }
-    let spec = SweepSpec::from_ron_str(&first.spec, "the manifest's spec")?;
-    let mut rows: Vec<(u64, Vec<String>)> = Vec::with_capacity(first.runs.min(1 << 20));
+    Ok((first, manifests))
+}
+
+/// Every complete shard's rows of `runs.csv` (each with its run index) and their envelopes added.
+#[allow(clippy::type_complexity)]
+fn shard_rows(
+    dirs: &[PathBuf],
+    manifests: &[Manifest],
+    spec: &SweepSpec,
+    runs: usize,
+) -> Result<(Vec<(u64, Vec<String>)>, Option<Envelope>), MonteCarloError> {
+    let mut rows: Vec<(u64, Vec<String>)> = Vec::with_capacity(runs.min(1 << 20));
     let mut envelope: Option<Envelope> = None;
-    for (d, m) in dirs.iter().zip(&manifests) {
+    for (d, m) in dirs.iter().zip(manifests) {
         let ck = Checkpoint::read(&d.join("checkpoint.json"))?;
         let expected = (m.shard..m.runs).step_by(m.shards).count();
         if ck.rows != expected {
@@ -114,7 +176,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
         }
         let csv = d.join("runs.csv");
         let (header, records) = read_rows(&csv, ck.rows)?;
-        if header != csv_header(&spec) {
+        if header != csv_header(spec) {
             return Err(MonteCarloError::Malformed {
                 path: csv,
                 message: format!("its header {header:?} is not the sweep's"),
@@ -134,42 +196,5 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
             Some(e) => e.merge(&ck.envelope)?,
         }
     }
-    rows.sort_by_key(|r| r.0);
-    let manifest = Manifest {
-        shard: 0,
-        shards: 1,
-        ..first
-    };
-    // A complete result already in --out must be this sweep's (re-merging is harmless).
-    let out_manifest = out.join("manifest.json");
-    if out_manifest.exists() {
-        let existing: Manifest = read_json(&out_manifest)?;
-        if existing != manifest {
-            return Err(MonteCarloError::ForeignSweep {
-                path: out.to_owned(),
-                what: format!(
-                    "{}; merge into another folder or delete it",
-                    existing.differences(&manifest)
-                ),
-            });
-        }
-    }
-    std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
-    let _lock = lock_folder(out)?;
-    let text = csv_text(std::iter::once(&csv_header(&spec)).chain(rows.iter().map(|(_, r)| r)))?;
-    write_file(&out.join("runs.csv"), &text)?;
-    write_file(
-        &out.join("manifest.json"),
-        to_json("the manifest", &manifest, true)?.as_bytes(),
-    )?;
-    let ck = Checkpoint {
-        rows: rows.len(),
-        envelope: envelope.ok_or_else(|| MonteCarloError::Shards("no shards".into()))?,
-    };
-    write_file(
-        &out.join("checkpoint.json"),
-        to_json("the checkpoint", &ck, false)?.as_bytes(),
-    )?;
-    finalize(out, &spec)?;
-    Ok(rows.len())
+    Ok((rows, envelope))
 }
