@@ -237,6 +237,100 @@ fn bad_settings_are_refused_with_the_field_and_the_value() {
     )
     .expect_err("refused");
     assert!(e.to_string().contains("initial_offset[1]"), "{e}");
+    // Every other setting: NaN, negative, zero and huge values, each named with its value.
+    let nan = f64::NAN;
+    let cases: Vec<(LoopSettings, &str)> = vec![
+        (LoopSettings::new().with_duration(nan), "duration"),
+        (LoopSettings::new().with_duration(-1.0), "duration"),
+        (
+            LoopSettings::new().with_limits(closed_loop::Limits {
+                max_path_error: 0.0,
+                max_speed: 10.0,
+            }),
+            "limits.max_path_error",
+        ),
+        (
+            LoopSettings::new().with_limits(closed_loop::Limits {
+                max_path_error: 20.0,
+                max_speed: nan,
+            }),
+            "limits.max_speed",
+        ),
+        (
+            LoopSettings::new().with_current(
+                Vector6::new(0.0, 0.0, nan, 0.0, 0.0, 0.0),
+                vehicle_dynamics::Vector3::zeros(),
+            ),
+            "current[2]",
+        ),
+        (
+            LoopSettings::new().with_current(
+                Vector6::zeros(),
+                vehicle_dynamics::Vector3::new(f64::INFINITY, 0.0, 0.0),
+            ),
+            "earth_current[0]",
+        ),
+        (
+            LoopSettings::new().with_timing(TimingSpec::delay(-0.01)),
+            "timing.input_delay",
+        ),
+        // 1e6 periods of delay would size a buffer of 56 MB: refused.
+        (
+            LoopSettings::new().with_timing(TimingSpec::delay(1e5)),
+            "periods of the law",
+        ),
+    ];
+    for (settings, needle) in cases {
+        let e = ClosedLoop::new(&vehicle, &mut law, &path, settings).expect_err("refused");
+        assert!(e.to_string().contains(needle), "{needle}: {e}");
+    }
+}
+
+#[test]
+fn a_model_sweep_refuses_bad_options_with_the_value() {
+    let fail = |_: u64, _: &mut rand::rngs::ChaCha8Rng| -> Result<closed_loop::RunResult, String> {
+        Err("never called".into())
+    };
+    let spec = ModelSweep {
+        runs: 2,
+        seed: 1,
+        threads: 1,
+        residual_band: 0.1,
+    };
+    for (bad, field) in [
+        (ModelSweep { runs: 0, ..spec }, "runs"),
+        (
+            ModelSweep {
+                residual_band: f64::NAN,
+                ..spec
+            },
+            "residual_band",
+        ),
+        (
+            ModelSweep {
+                residual_band: -1.0,
+                ..spec
+            },
+            "residual_band",
+        ),
+        (
+            ModelSweep {
+                threads: 5000,
+                ..spec
+            },
+            "threads",
+        ),
+    ] {
+        let e = sweep_model(&bad, fail).expect_err("refused");
+        assert!(e.to_string().starts_with(field), "{field}: {e}");
+    }
+    // A closure that fails is recorded, not fatal: both runs failed with the reason, none converged.
+    let r = sweep_model(&spec, fail).expect("runs");
+    assert!(r.runs.iter().all(|run| matches!(
+        &run.outcome,
+        RunOutcome::Failed { cause, .. } if cause == "never called"
+    )));
+    assert_eq!((r.success_rate, r.residual_median), (0.0, None));
 }
 
 #[test]
