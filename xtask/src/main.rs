@@ -4,6 +4,8 @@ mod docs;
 mod package;
 mod reference;
 mod results;
+#[cfg(test)]
+mod tidy;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -29,7 +31,7 @@ Commands:
                       the field step costs more than 1.3× the lean one; --update rewrites the
                       file)
   package             the library crates as a registry sees them: `cargo publish --dry-run` of
-                      the eight library crates, their .crate files unpacked into
+                      the eleven library crates, their .crate files unpacked into
                       target/unpacked/ and tested there (release), the no_std build of
                       sg-adaptive (no `std` feature anywhere in its tree) and vehicle-dynamics
                       without serde and ron

@@ -33,15 +33,15 @@ fn replay(
     controller: &Controller,
     inputs: &[(Measurement, ReferencePoint, ReferencePoint)],
     mode: Mode,
-) -> Result<(Vec<u64>, f64), String> {
+) -> Result<(Vec<u64>, f64), sg_adaptive::ControlError> {
     let mut c = controller.clone();
     let mut times = Vec::with_capacity(inputs.len());
     let mut sum = 0.0;
     for (m, now, next) in inputs {
         let start = Instant::now();
         let tau = match mode {
-            Mode::Full => c.step(m, now, next).map_err(|e| e.to_string())?.tau,
-            Mode::Lean | Mode::Field => c.step_lean(m, now, next).map_err(|e| e.to_string())?.tau,
+            Mode::Full => c.step(m, now, next)?.tau,
+            Mode::Lean | Mode::Field => c.step_lean(m, now, next)?.tau,
             Mode::None => return Ok((times, sum)),
         };
         times.push(start.elapsed().as_nanos() as u64);
@@ -64,9 +64,9 @@ fn main() -> ExitCode {
     }
 }
 
-fn run() -> Result<(), String> {
-    let s = Scenario::paper().map_err(|e| e.to_string())?;
-    let run = run_scenario(&s, RunOptions::default()).map_err(|e| e.to_string())?;
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let s = Scenario::paper()?;
+    let run = run_scenario(&s, RunOptions::default())?;
     let h = s.spec().controller.period;
     let inputs: Vec<_> = run
         .records
@@ -82,15 +82,13 @@ fn run() -> Result<(), String> {
             )
         })
         .collect();
-    let controller =
-        Controller::new(&s.spec().controller, s.controller_mass()).map_err(|e| e.to_string())?;
+    let controller = Controller::new(&s.spec().controller, s.controller_mass())?;
     // The field preset, built in every mode (so that `none` subtracts its construction too), and
     // its inputs with the reference at t + L.
     let field = Controller::new(
         &sg_adaptive::ControllerConfig::robust(),
         s.controller_mass(),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let lead = field.lead();
     let field_inputs: Vec<_> = inputs
         .iter()
@@ -110,9 +108,7 @@ fn run() -> Result<(), String> {
         Some("field") => Some(Mode::Field),
         Some("none") => Some(Mode::None),
         Some(other) => {
-            return Err(format!(
-                "unknown mode `{other}` (full, lean, field or none)"
-            ));
+            return Err(format!("unknown mode `{other}` (full, lean, field or none)").into());
         }
     };
     if let Some(mode) = mode {
@@ -133,9 +129,7 @@ fn run() -> Result<(), String> {
         let (t, _) = replay(&field, &field_inputs, Mode::Field)?;
         delay.extend(t);
         if a != b {
-            return Err(format!(
-                "the lean step gave another τ (checksum {a:e} vs {b:e})"
-            ));
+            return Err(format!("the lean step gave another τ (checksum {a:e} vs {b:e})").into());
         }
     }
     full.sort_unstable();

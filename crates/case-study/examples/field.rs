@@ -16,7 +16,7 @@ use closed_loop::sensors::SensorSpec;
 use closed_loop::{ControlLaw, SgLaw};
 use sg_adaptive::{Controller, ControllerConfig, Gain};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> Result<(), robustness::FactoryError> {
     let spec = BenchmarkSpec::from_ron_str(benchmark::DEFAULT_SPEC, "spec")?;
     let gains = Gains::from_ron_str(benchmark::DEFAULT_GAINS, "gains")?;
     let p = Prepared::new(spec, gains, None)?;
@@ -70,10 +70,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     for cfg in configs {
         let make = |c: ControllerConfig| {
-            move || -> Result<Box<dyn ControlLaw>, String> {
-                Ok(Box::new(SgLaw::lean(
-                    Controller::new(&c, &mass).map_err(|e| e.to_string())?,
-                )))
+            move || -> Result<Box<dyn ControlLaw>, robustness::FactoryError> {
+                Ok(Box::new(SgLaw::lean(Controller::new(&c, &mass)?)))
             }
         };
         let f = make(cfg.clone());

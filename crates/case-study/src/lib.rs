@@ -18,8 +18,11 @@
 #![deny(missing_docs)]
 
 pub mod benchmark;
+pub mod error;
 pub mod plots;
 pub mod report;
+
+pub use error::Error;
 
 /// The how-to guides' Rust, compiled and run as doctests (so the pages cannot rot).
 #[cfg(doctest)]

@@ -1,4 +1,5 @@
 //! `cargo run --release -p case-study [-- --scenario FILE --out DIR]`
+use case_study::Error;
 use case_study::plots;
 use case_study::report::{grid_figure, markdown, run_studies};
 use clap::Parser;
@@ -71,9 +72,9 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
+fn run(scenario: &Scenario, args: &Args) -> Result<bool, Error> {
     let started = std::time::Instant::now();
-    let result = run_scenario(scenario, RunOptions::default()).map_err(|e| e.to_string())?;
+    let result = run_scenario(scenario, RunOptions::default())?;
     let summary = summarise(&result, scenario.spec().residual_band);
     write_atomic(
         &args.out.join("samples.csv"),
@@ -85,8 +86,33 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
             output::actuation_csv(&result.actuation, result.thrusters).as_bytes(),
         )?;
     }
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&summary)?;
     write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
+    tell(scenario, &result, &summary, started);
+    if !args.no_figures {
+        plots::run_figures(&args.out, &result.records, "case study")?;
+        if let Some(a) = scenario.actuation() {
+            plots::thruster_figures(&args.out, &result, &a.layout, "case study", 20.0)?;
+        }
+    }
+    if !args.no_studies {
+        studies(scenario, &summary, args)?;
+    }
+    say!(
+        "  wrote {} in {:.2} s",
+        args.out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(matches!(summary.outcome, Outcome::Completed))
+}
+
+/// What the run did, on standard output: its outcome, transient, steady state, τ₂ branches.
+fn tell(
+    scenario: &Scenario,
+    result: &closed_loop::RunResult,
+    summary: &closed_loop::summary::Summary,
+    started: std::time::Instant,
+) {
     say!(
         "{}: {} samples in {:.2} s",
         scenario.spec().name,
@@ -137,40 +163,35 @@ fn run(scenario: &Scenario, args: &Args) -> Result<bool, String> {
             summary.peak_tau
         );
     }
+}
+
+/// The report's studies: `report.md`, `studies.json` and (unless `--no-figures`) their figures.
+fn studies(
+    scenario: &Scenario,
+    summary: &closed_loop::summary::Summary,
+    args: &Args,
+) -> Result<(), Error> {
+    let studies = run_studies(scenario)?;
+    write_atomic(
+        &args.out.join("report.md"),
+        markdown(scenario, summary, &studies).as_bytes(),
+    )?;
+    let json = serde_json::to_string_pretty(&studies)?;
+    write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
     if !args.no_figures {
-        plots::run_figures(&args.out, &result.records, "case study")?;
-        if let Some(a) = scenario.actuation() {
-            plots::thruster_figures(&args.out, &result, &a.layout, "case study", 20.0)?;
+        grid_figure(&args.out, &studies)?;
+        case_study::report::sensors::sensor_figures(&args.out, &studies.sensors)?;
+        if scenario.actuation().is_none()
+            && let Some((run, layout)) = &studies.thruster_figure_run
+        {
+            plots::thruster_figures(
+                &args.out,
+                run,
+                layout,
+                "thruster study (T200 16 V, exact allocator, told)",
+                20.0,
+            )?;
         }
     }
-    if !args.no_studies {
-        let studies = run_studies(scenario)?;
-        write_atomic(
-            &args.out.join("report.md"),
-            markdown(scenario, &summary, &studies).as_bytes(),
-        )?;
-        let json = serde_json::to_string_pretty(&studies).map_err(|e| e.to_string())?;
-        write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
-        if !args.no_figures {
-            grid_figure(&args.out, &studies)?;
-            case_study::report::sensors::sensor_figures(&args.out, &studies.sensors)?;
-            if scenario.actuation().is_none()
-                && let Some((run, layout)) = &studies.thruster_figure_run
-            {
-                plots::thruster_figures(
-                    &args.out,
-                    run,
-                    layout,
-                    "thruster study (T200 16 V, exact allocator, told)",
-                    20.0,
-                )?;
-            }
-        }
-    }
-    say!(
-        "  wrote {} in {:.2} s",
-        args.out.display(),
-        started.elapsed().as_secs_f64()
-    );
-    Ok(matches!(summary.outcome, Outcome::Completed))
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! The case study's figures of a run (pose, errors, τ, branches, thrusters), drawn with the
 //! `figures` crate.
 
+use crate::Error;
 use closed_loop::Record;
 use figures::{COLORS, Figure, Panel, REFERENCE, Series, save};
 use plotters::style::RGBColor;
@@ -52,7 +53,44 @@ fn panel(title: &str, y: &str, series: Vec<Series>, log_y: bool) -> Panel {
 ///
 /// # Errors
 /// A drawing or I/O error.
-pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), String> {
+pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), Error> {
+    save(dir, "fig2_path", &path_figure(records, title))?;
+    let eta_names = ["x (m)", "y (m)", "z (m)", "φ (rad)", "θ (rad)", "ψ (rad)"];
+    let nu_names = [
+        "u (m/s)",
+        "v (m/s)",
+        "w (m/s)",
+        "p (rad/s)",
+        "q (rad/s)",
+        "r (rad/s)",
+    ];
+    save(
+        dir,
+        "fig3_eta",
+        &Figure {
+            title: format!("{title}: η and η_r (Fig. 3)"),
+            grid: (3, 2),
+            panels: six_against_reference(records, eta_names, "η", |r, i| (r.eta[i], r.eta_r[i])),
+            size: (1300, 1000),
+        },
+    )?;
+    save(
+        dir,
+        "fig4_nu",
+        &Figure {
+            title: format!("{title}: ν and ν_r = J⁻¹η̇_r (Fig. 4)"),
+            grid: (3, 2),
+            panels: six_against_reference(records, nu_names, "ν", |r, i| (r.nu[i], r.nu_r[i])),
+            size: (1300, 1000),
+        },
+    )?;
+    save(dir, "errors", &errors_figure(records, title))?;
+    save(dir, "tau", &tau_figure(records, title))?;
+    branches_figure(dir, records, title)
+}
+
+/// Fig. 2: the path's top, side and front views, the vehicle under the reference.
+fn path_figure(records: &[Record], title: &str) -> Figure {
     let map = |name: &str, (i, j): (usize, usize), xl: &str, yl: &str, sign: f64| Panel {
         title: name.to_owned(),
         x_label: xl.to_owned(),
@@ -82,136 +120,107 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
         log_y: false,
         equal_axes: true,
     };
-    save(
-        dir,
-        "fig2_path",
-        &Figure {
-            title: format!("{title}: path (Fig. 2)"),
-            grid: (1, 3),
-            panels: vec![
-                map("top view", (1, 0), "y east (m)", "x north (m)", 1.0),
-                map("side view", (0, 2), "x north (m)", "−z (m, up)", -1.0),
-                map("front view", (1, 2), "y east (m)", "−z (m, up)", -1.0),
-            ],
-            size: (1500, 520),
-        },
-    )?;
-    let eta_names = ["x (m)", "y (m)", "z (m)", "φ (rad)", "θ (rad)", "ψ (rad)"];
-    let nu_names = [
-        "u (m/s)",
-        "v (m/s)",
-        "w (m/s)",
-        "p (rad/s)",
-        "q (rad/s)",
-        "r (rad/s)",
-    ];
-    let six =
-        |names: [&str; 6], f: &dyn Fn(&Record, usize) -> (f64, f64), what: &str| -> Vec<Panel> {
-            (0..6)
-                .map(|i| {
-                    panel(
-                        names[i],
-                        names[i],
-                        // The reference (1 px, black) over the 2 px response.
-                        vec![
-                            series(what, records, COLORS[i], |r| f(r, i).0),
-                            series(&format!("{what}_r"), records, REFERENCE, |r| f(r, i).1),
-                        ],
-                        false,
-                    )
-                })
-                .collect()
-        };
-    save(
-        dir,
-        "fig3_eta",
-        &Figure {
-            title: format!("{title}: η and η_r (Fig. 3)"),
-            grid: (3, 2),
-            panels: six(eta_names, &|r, i| (r.eta[i], r.eta_r[i]), "η"),
-            size: (1300, 1000),
-        },
-    )?;
-    save(
-        dir,
-        "fig4_nu",
-        &Figure {
-            title: format!("{title}: ν and ν_r = J⁻¹η̇_r (Fig. 4)"),
-            grid: (3, 2),
-            panels: six(nu_names, &|r, i| (r.nu[i], r.nu_r[i]), "ν"),
-            size: (1300, 1000),
-        },
-    )?;
-    save(
-        dir,
-        "errors",
-        &Figure {
-            title: format!("{title}: path errors"),
-            grid: (3, 1),
-            // Position and attitude apart (metres and radians do not add); ṽ is the paper's
-            // 6-vector of (14), whose norm mixes m/s and rad/s, and is labelled so.
-            panels: vec![
+    Figure {
+        title: format!("{title}: path (Fig. 2)"),
+        grid: (1, 3),
+        panels: vec![
+            map("top view", (1, 0), "y east (m)", "x north (m)", 1.0),
+            map("side view", (0, 2), "x north (m)", "−z (m, up)", -1.0),
+            map("front view", (1, 2), "y east (m)", "−z (m, up)", -1.0),
+        ],
+        size: (1500, 520),
+    }
+}
+
+/// Six panels, one per DOF: the response `f(r, i).0` and, over it, its reference `f(r, i).1`.
+fn six_against_reference(
+    records: &[Record],
+    names: [&str; 6],
+    what: &str,
+    f: impl Fn(&Record, usize) -> (f64, f64),
+) -> Vec<Panel> {
+    (0..6)
+        .map(|i| {
+            panel(
+                names[i],
+                names[i],
+                // The reference (1 px, black) over the 2 px response.
+                vec![
+                    series(what, records, COLORS[i], |r| f(r, i).0),
+                    series(&format!("{what}_r"), records, REFERENCE, |r| f(r, i).1),
+                ],
+                false,
+            )
+        })
+        .collect()
+}
+
+/// The position and attitude errors and ‖ṽ‖, on log scales.
+fn errors_figure(records: &[Record], title: &str) -> Figure {
+    Figure {
+        title: format!("{title}: path errors"),
+        grid: (3, 1),
+        // Position and attitude apart (metres and radians do not add); ṽ is the paper's
+        // 6-vector of (14), whose norm mixes m/s and rad/s, and is labelled so.
+        panels: vec![
+            panel(
+                "position error ‖(η − η_r)₁…₃‖",
+                "position error (m)",
+                vec![series("position", records, COLORS[0], |r| {
+                    pose_error(r, 0..3)
+                })],
+                true,
+            ),
+            panel(
+                "attitude error ‖(η − η_r)₄…₆‖",
+                "attitude error (rad)",
+                vec![series("attitude", records, COLORS[3], |r| {
+                    pose_error(r, 3..6)
+                })],
+                true,
+            ),
+            panel(
+                "‖ṽ‖ of (14)",
+                "‖ṽ‖ (m/s and rad/s together)",
+                vec![series("‖ṽ‖", records, COLORS[1], |r| r.v_err)],
+                true,
+            ),
+        ],
+        size: (1300, 1100),
+    }
+}
+
+/// The wrench's names and units, in the order of τ.
+const TAU_NAMES: [&str; 6] = ["X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)"];
+
+/// τ as applied: held over each period (zero-order hold), so stairs.
+fn tau_figure(records: &[Record], title: &str) -> Figure {
+    Figure {
+        title: format!("{title}: control action τ"),
+        grid: (3, 2),
+        panels: (0..6)
+            .map(|i| {
                 panel(
-                    "position error ‖(η − η_r)₁…₃‖",
-                    "position error (m)",
-                    vec![series("position", records, COLORS[0], |r| {
-                        pose_error(r, 0..3)
-                    })],
-                    true,
-                ),
-                panel(
-                    "attitude error ‖(η − η_r)₄…₆‖",
-                    "attitude error (rad)",
-                    vec![series("attitude", records, COLORS[3], |r| {
-                        pose_error(r, 3..6)
-                    })],
-                    true,
-                ),
-                panel(
-                    "‖ṽ‖ of (14)",
-                    "‖ṽ‖ (m/s and rad/s together)",
-                    vec![series("‖ṽ‖", records, COLORS[1], |r| r.v_err)],
-                    true,
-                ),
-            ],
-            size: (1300, 1100),
-        },
-    )?;
-    let tau_names = ["X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)"];
-    save(
-        dir,
-        "tau",
-        &Figure {
-            title: format!("{title}: control action τ"),
-            grid: (3, 2),
-            panels: (0..6)
-                .map(|i| {
-                    // τ as applied: held over each period (zero-order hold), so stairs.
-                    panel(
-                        tau_names[i],
-                        tau_names[i],
-                        vec![Series {
-                            name: "τ".into(),
-                            points: stairs(records, |r| r.tau[i]),
-                            color: COLORS[i],
-                            markers: false,
-                        }],
-                        false,
-                    )
-                })
-                .collect(),
-            size: (1300, 1000),
-        },
-    )?;
-    let pick = |b: Branch| {
-        records
-            .iter()
-            .filter(|r| r.branch == Some(b))
-            .map(|r| (r.t, r.eta_err))
-            .collect::<Vec<_>>()
-    };
-    // τ₂ off (the robust preset): no branch to draw, so no (empty) figure — and none left over
-    // from an earlier run in the same folder.
+                    TAU_NAMES[i],
+                    TAU_NAMES[i],
+                    vec![Series {
+                        name: "τ".into(),
+                        points: stairs(records, |r| r.tau[i]),
+                        color: COLORS[i],
+                        markers: false,
+                    }],
+                    false,
+                )
+            })
+            .collect(),
+        size: (1300, 1000),
+    }
+}
+
+/// ‖η̃‖ at each sample, coloured by the branch of τ₂. With τ₂ off (the robust preset) there is
+/// no branch to draw, so no (empty) figure — and none left over from an earlier run in the same
+/// folder.
+fn branches_figure(dir: &Path, records: &[Record], title: &str) -> Result<(), Error> {
     if records
         .iter()
         .all(|r| matches!(r.branch, None | Some(Branch::Off)))
@@ -219,12 +228,18 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
         for ext in ["svg", "png"] {
             let stale = dir.join(format!("branches.{ext}"));
             if stale.exists() {
-                std::fs::remove_file(&stale)
-                    .map_err(|e| format!("cannot remove {}: {e}", stale.display()))?;
+                std::fs::remove_file(&stale).map_err(Error::io("remove", &stale))?;
             }
         }
         return Ok(());
     }
+    let pick = |b: Branch| {
+        records
+            .iter()
+            .filter(|r| r.branch == Some(b))
+            .map(|r| (r.t, r.eta_err))
+            .collect::<Vec<_>>()
+    };
     save(
         dir,
         "branches",
@@ -258,6 +273,15 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), St
     Ok(())
 }
 
+fn line(name: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Series {
+    Series {
+        name: name.to_owned(),
+        points,
+        color,
+        markers: false,
+    }
+}
+
 /// The thruster figures of a run with `actuators`: each thruster's thrust over time with its
 /// limits (`thrusters`), and the commanded against the applied wrench (`wrench`, the first
 /// `zoom` seconds, where the limits bind).
@@ -270,14 +294,22 @@ pub fn thruster_figures(
     layout: &vehicle_dynamics::thrusters::ThrusterLayout,
     title: &str,
     zoom: f64,
-) -> Result<(), String> {
-    let a = &run.actuation;
-    let line = |name: &str, points: Vec<(f64, f64)>, color: RGBColor| Series {
-        name: name.to_owned(),
-        points,
-        color,
-        markers: false,
-    };
+) -> Result<(), Error> {
+    save(
+        dir,
+        "thrusters",
+        &thrust_figure(&run.actuation, layout, title),
+    )?;
+    save(dir, "wrench", &wrench_figure(&run.actuation, title, zoom))?;
+    Ok(())
+}
+
+/// Each thruster's thrust (period mean) with its forward and reverse limits.
+fn thrust_figure(
+    a: &[closed_loop::ActuationRecord],
+    layout: &vehicle_dynamics::thrusters::ThrusterLayout,
+    title: &str,
+) -> Figure {
     let span = (
         a.first().map_or(0.0, |r| r.t),
         a.last().map_or(1.0, |r| r.t),
@@ -304,25 +336,24 @@ pub fn thruster_figures(
             )
         })
         .collect();
-    save(
-        dir,
-        "thrusters",
-        &Figure {
-            title: format!(
-                "{title}: thrust of each thruster (period mean), grey: its forward and reverse limits"
-            ),
-            grid: (n.div_ceil(2), 2),
-            panels,
-            size: (1300, 260 * n.div_ceil(2) as u32 + 60),
-        },
-    )?;
-    let tau_names = ["X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)"];
+    Figure {
+        title: format!(
+            "{title}: thrust of each thruster (period mean), grey: its forward and reverse limits"
+        ),
+        grid: (n.div_ceil(2), 2),
+        panels,
+        size: (1300, 260 * n.div_ceil(2) as u32 + 60),
+    }
+}
+
+/// The commanded and the applied wrench over the first `zoom` seconds.
+fn wrench_figure(a: &[closed_loop::ActuationRecord], title: &str, zoom: f64) -> Figure {
     let early: Vec<_> = a.iter().filter(|r| r.t <= zoom).collect();
     let panels = (0..6)
         .map(|i| {
             panel(
-                tau_names[i],
-                tau_names[i],
+                TAU_NAMES[i],
+                TAU_NAMES[i],
                 vec![
                     line(
                         "commanded",
@@ -339,15 +370,10 @@ pub fn thruster_figures(
             )
         })
         .collect();
-    save(
-        dir,
-        "wrench",
-        &Figure {
-            title: format!("{title}: commanded and applied wrench, first {zoom} s"),
-            grid: (3, 2),
-            panels,
-            size: (1300, 1000),
-        },
-    )?;
-    Ok(())
+    Figure {
+        title: format!("{title}: commanded and applied wrench, first {zoom} s"),
+        grid: (3, 2),
+        panels,
+        size: (1300, 1000),
+    }
 }

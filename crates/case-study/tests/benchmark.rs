@@ -2,9 +2,10 @@
 //! models, every cell of a (small) benchmark filled, determinism across thread counts, the
 //! shipped gains reproduced by the written tuning procedure, and bad specs refused.
 
+use case_study::Error;
 use case_study::benchmark::{
     self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective,
-    Prepared,
+    Prepared, SpecError,
 };
 use closed_loop::baselines::{
     AdaptiveSmc, CascadeGains, CascadePid, ComputedTorque, NominalSource, PidGains, PidLaw,
@@ -296,12 +297,22 @@ fn the_shipped_gains_are_the_tuning_procedures_result() {
     }
 }
 
+/// The field a refused benchmark spec names (the test fails on any other error).
+fn refused_field(e: &Error) -> &str {
+    match e {
+        Error::Spec(SpecError::Field { field, .. }) => field,
+        other => panic!("not a field of the spec: {other:?}"),
+    }
+}
+
 #[test]
 fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
     let base = small_spec();
     let mut s = base.clone();
     s.mass_errors = vec![0.5, 2.0];
     let e = Prepared::new(s, gains(), None).expect_err("refused");
+    assert_eq!(refused_field(&e), "mass_errors");
+    let e = e.to_string();
     assert!(
         e.contains("mass_errors") && e.contains("must contain 1"),
         "{e}"
@@ -309,21 +320,30 @@ fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
     let mut s = base.clone();
     s.runs = 0;
     let e = Prepared::new(s, gains(), None).expect_err("refused");
-    assert!(e.contains("`runs`") && e.contains("got 0"), "{e}");
+    assert_eq!(refused_field(&e), "runs");
+    assert!(
+        e.to_string().contains("`runs`") && e.to_string().contains("got 0"),
+        "{e}"
+    );
     let mut s = base.clone();
     s.uncertainty.controller_mass = base.uncertainty.added_mass.clone();
     let e = Prepared::new(s, gains(), None).expect_err("refused");
-    assert!(e.contains("controller_mass"), "{e}");
+    assert_eq!(refused_field(&e), "uncertainty.controller_mass");
     let mut s = base;
     s.mass_error_row = 0.7;
     let e = Prepared::new(s, gains(), None).expect_err("refused");
-    assert!(e.contains("mass_error_row") && e.contains("0.7"), "{e}");
+    assert_eq!(refused_field(&e), "mass_error_row");
+    assert!(e.to_string().contains("0.7"), "{e}");
     let e = Gains::from_ron_str(
         "(procedure: \"x\",\n laws: [ (controller: Nope) ])",
         "g.ron",
     )
     .expect_err("refused");
-    assert!(e.starts_with("g.ron:2:"), "{e}");
+    assert!(
+        matches!(&e, SpecError::Parse { origin, line: 2, .. } if origin == "g.ron"),
+        "{e:?}"
+    );
+    assert!(e.to_string().starts_with("g.ron:2:"), "{e}");
     let wrong = Gains::from_ron_str(
         "(procedure: \"x\", laws: [(controller: SgPaper, bandwidth: 1.0, gains: Pid((omega: 1.0, zeta: 1.0, integral: 0.3)))])",
         "g.ron",
@@ -331,11 +351,19 @@ fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
     .expect("parses");
     let e = Prepared::new(small_spec(), wrong, None).expect_err("refused");
     assert!(
-        e.contains("SgPaper") && e.contains("another controller"),
-        "{e}"
+        matches!(
+            &e,
+            Error::Spec(SpecError::WrongGains {
+                controller: ControllerKind::SgPaper,
+                ..
+            })
+        ),
+        "{e:?}"
     );
+    assert!(e.to_string().contains("another controller"), "{e}");
     let e = BenchmarkSpec::from_ron_str("(name: 3)", "b.ron").expect_err("refused");
-    assert!(e.starts_with("b.ron:1:"), "{e}");
+    assert!(matches!(&e, SpecError::Parse { line: 1, .. }), "{e:?}");
+    assert!(e.to_string().starts_with("b.ron:1:"), "{e}");
     type Edit = fn(&mut BenchmarkSpec);
     let edits: [(&str, Edit); 6] = [
         ("bandwidths", |s| s.bandwidths = vec![1.0, f64::NAN]),
@@ -349,7 +377,11 @@ fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
         let mut s = small_spec();
         edit(&mut s);
         let e = Prepared::new(s, gains(), None).expect_err("refused");
-        assert!(e.contains(&format!("`{field}`")), "{field}: {e}");
+        assert_eq!(refused_field(&e), field, "{e}");
+        assert!(
+            e.to_string().contains(&format!("`{field}`")),
+            "{field}: {e}"
+        );
     }
 }
 
@@ -413,7 +445,14 @@ fn the_continuous_analogue_is_the_paper_law_at_a_tenth_of_the_period() {
     .err()
     .expect("refused");
     assert!(
-        e.contains("cascade PID") && e.contains("another controller"),
-        "{e}"
+        matches!(
+            &e,
+            Error::Spec(SpecError::WrongGains {
+                controller: ControllerKind::CascadePid,
+                ..
+            })
+        ),
+        "{e:?}"
     );
+    assert!(e.to_string().contains("another controller"), "{e}");
 }

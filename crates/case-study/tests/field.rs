@@ -27,9 +27,9 @@ fn prepared() -> &'static Prepared {
 fn factory(
     config: ControllerConfig,
     mass: Matrix6,
-) -> impl Fn() -> Result<Box<dyn ControlLaw>, String> + Sync {
+) -> impl Fn() -> Result<Box<dyn ControlLaw>, robustness::FactoryError> + Sync {
     move || {
-        let c = Controller::new(&config, &mass).map_err(|e| e.to_string())?;
+        let c = Controller::new(&config, &mass)?;
         Ok(Box::new(SgLaw::lean(c)) as Box<dyn ControlLaw>)
     }
 }

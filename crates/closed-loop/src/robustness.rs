@@ -14,8 +14,12 @@ use crate::timing::TimingSpec;
 /// The settled-error bound of [`flies`] (m and rad together).
 pub const SETTLED_ERROR: f64 = 0.1;
 
+/// Why a [`LawFactory`] could not build its law: any error of the factory's own (a refused
+/// configuration, gains out of range, …), boxed.
+pub type FactoryError = Box<dyn std::error::Error + Send + Sync>;
+
 /// A law built afresh for each run.
-pub type LawFactory<'a> = dyn Fn() -> Result<Box<dyn ControlLaw>, String> + Sync + 'a;
+pub type LawFactory<'a> = dyn Fn() -> Result<Box<dyn ControlLaw>, FactoryError> + Sync + 'a;
 
 /// Whether a run completed its path (no divergence limit hit).
 pub fn completed(run: &RunResult) -> bool {
@@ -37,7 +41,7 @@ pub fn flies(run: &RunResult) -> bool {
 ///
 /// # Errors
 /// The law cannot be built.
-pub fn run_fresh(scenario: &Scenario, make: &LawFactory<'_>) -> Result<RunResult, String> {
+pub fn run_fresh(scenario: &Scenario, make: &LawFactory<'_>) -> Result<RunResult, FactoryError> {
     let mut law = make()?;
     Ok(run_law(
         scenario,

@@ -605,69 +605,77 @@ fn check_path(spec: &ScenarioSpec, h: f64) -> Result<(), (String, String)> {
                 format!("must be finite and > 0, got {d}"),
             ));
         }
-        match seg {
-            Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
+        check_segment(i, seg, h)?;
+    }
+    Ok(())
+}
+
+/// Segment `i`'s own fields (its duration is checked by [`check_path`]): a finite target away
+/// from the Euler singularity, a sway period of at least 4h, a finite circle.
+fn check_segment(i: usize, seg: &Segment, h: f64) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    match seg {
+        Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
+            return Err(invalid(
+                &format!("path.segments[{i}].to"),
+                format!("non-finite entry in {to:?}"),
+            ));
+        }
+        Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
+            return Err(invalid(
+                &format!("path.segments[{i}].to"),
+                format!(
+                    "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
+                    to[4]
+                ),
+            ));
+        }
+        Segment::Sway {
+            period, amplitude, ..
+        } => {
+            if !(period.is_finite() && *period >= 4.0 * h) {
                 return Err(invalid(
-                    &format!("path.segments[{i}].to"),
-                    format!("non-finite entry in {to:?}"),
-                ));
-            }
-            Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
-                return Err(invalid(
-                    &format!("path.segments[{i}].to"),
+                    &format!("path.segments[{i}].period"),
                     format!(
-                        "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
-                        to[4]
+                        "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
+                        4.0 * h
                     ),
                 ));
             }
-            Segment::Sway {
-                period, amplitude, ..
-            } => {
-                if !(period.is_finite() && *period >= 4.0 * h) {
+            if amplitude.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(
+                    &format!("path.segments[{i}].amplitude"),
+                    "non-finite entry".into(),
+                ));
+            }
+        }
+        Segment::Circle {
+            radius,
+            turns,
+            rise,
+            ..
+        } => {
+            for (name, v, ok) in [
+                ("radius", *radius, radius.is_finite() && *radius > 0.0),
+                ("turns", *turns, turns.is_finite() && *turns != 0.0),
+                ("rise", *rise, rise.is_finite()),
+            ] {
+                if !ok {
                     return Err(invalid(
-                        &format!("path.segments[{i}].period"),
+                        &format!("path.segments[{i}].{name}"),
                         format!(
-                            "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
-                            4.0 * h
+                            "must be finite{}, got {v}",
+                            match name {
+                                "radius" => " and > 0",
+                                "turns" => " and non-zero",
+                                _ => "",
+                            }
                         ),
                     ));
                 }
-                if amplitude.iter().any(|x| !x.is_finite()) {
-                    return Err(invalid(
-                        &format!("path.segments[{i}].amplitude"),
-                        "non-finite entry".into(),
-                    ));
-                }
             }
-            Segment::Circle {
-                radius,
-                turns,
-                rise,
-                ..
-            } => {
-                for (name, v, ok) in [
-                    ("radius", *radius, radius.is_finite() && *radius > 0.0),
-                    ("turns", *turns, turns.is_finite() && *turns != 0.0),
-                    ("rise", *rise, rise.is_finite()),
-                ] {
-                    if !ok {
-                        return Err(invalid(
-                            &format!("path.segments[{i}].{name}"),
-                            format!(
-                                "must be finite{}, got {v}",
-                                match name {
-                                    "radius" => " and > 0",
-                                    "turns" => " and non-zero",
-                                    _ => "",
-                                }
-                            ),
-                        ));
-                    }
-                }
-            }
-            _ => {}
         }
+        _ => {}
     }
     Ok(())
 }

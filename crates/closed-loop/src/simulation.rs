@@ -517,24 +517,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         let x = self.x;
         let now = self.reference.at(t);
         let next = self.reference.at(t + h);
-        if !x.is_finite() {
-            return Err(StopReason::NonFinite);
-        }
-        let eta_tilde = x.eta.as_vector() - now.eta.as_vector();
-        let limits = &self.settings.limits;
-        if eta_tilde.norm() > limits.max_path_error {
-            return Err(StopReason::PathError {
-                value: eta_tilde.norm(),
-                limit: limits.max_path_error,
-            });
-        }
-        let speed = x.nu.as_vector().norm();
-        if speed > limits.max_speed {
-            return Err(StopReason::Speed {
-                value: speed,
-                limit: limits.max_speed,
-            });
-        }
+        let eta_tilde = self.check_limits(&x, &now)?;
         let j_inv = j_inverse(&x.eta)?;
         let measurement = self.measure(t, &x, &j_inv)?;
         let (law_now, law_next) = if self.lead == 0.0 {
@@ -546,31 +529,9 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             )
         };
         let out = self.law.step(t, &measurement, &law_now, &law_next)?;
-        let v_tilde = x.nu.as_vector() - j_inv * (now.eta_dot - self.k_p * eta_tilde);
-        let record = Record {
-            t,
-            eta: (*x.eta.as_vector()).into(),
-            eta_r: (*now.eta.as_vector()).into(),
-            nu: (*x.nu.as_vector()).into(),
-            nu_r: (j_inv * now.eta_dot).into(),
-            tau: (*out.tau.as_vector()).into(),
-            eta_err: eta_tilde.norm(),
-            v_err: v_tilde.norm(),
-            q: eta_tilde.norm_squared() + v_tilde.norm_squared(),
-            branch: out.branch,
-            discriminant_is_noise: out.discriminant_is_noise,
-            saturated: out.saturated,
-            u_norm: out.u_norm,
-            ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
-        };
+        let record = record_of(t, &x, &now, &j_inv, &eta_tilde, &self.k_p, &out);
         // The pieces of constant command over the period: one, [0, h) with τ_n, without delay.
-        let timing = &self.settings.timing;
-        let arrival = if timing.is_none() {
-            0.0
-        } else {
-            let u: f64 = self.jitter_rng.random();
-            timing.input_delay + timing.jitter * u
-        };
+        let arrival = self.arrival();
         self.in_flight
             .pieces(*out.tau.as_vector(), arrival, h, &mut self.pieces);
         let (advanced, actuation) = if self.settings.actuation.is_some() {
@@ -590,6 +551,40 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
                 Ok((record, actuation, None))
             }
             Err(e) => Ok((record, actuation, Some(StopReason::Plant(e)))),
+        }
+    }
+
+    /// The state is finite and within the divergence limits; returns η̃ = η − η_r.
+    fn check_limits(&self, x: &State, now: &ReferencePoint) -> Result<Vector6, StopReason> {
+        if !x.is_finite() {
+            return Err(StopReason::NonFinite);
+        }
+        let eta_tilde = x.eta.as_vector() - now.eta.as_vector();
+        let limits = &self.settings.limits;
+        if eta_tilde.norm() > limits.max_path_error {
+            return Err(StopReason::PathError {
+                value: eta_tilde.norm(),
+                limit: limits.max_path_error,
+            });
+        }
+        let speed = x.nu.as_vector().norm();
+        if speed > limits.max_speed {
+            return Err(StopReason::Speed {
+                value: speed,
+                limit: limits.max_speed,
+            });
+        }
+        Ok(eta_tilde)
+    }
+
+    /// When τ_n starts acting, after t_n: the input delay plus this period's jitter (drawn).
+    fn arrival(&mut self) -> f64 {
+        let timing = &self.settings.timing;
+        if timing.is_none() {
+            0.0
+        } else {
+            let u: f64 = self.jitter_rng.random();
+            timing.input_delay + timing.jitter * u
         }
     }
 
@@ -677,6 +672,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         StopReason,
     > {
         let (Some(act), Some(bank)) = (self.settings.actuation.as_ref(), self.bank.as_mut()) else {
+            // Only called with thrusters (`period_at`): both exist together.
             return Ok((Ok(*x), None));
         };
         let h = self.h;
@@ -684,8 +680,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         let plant = &self.plant;
         let lagged = self.lagged;
         let mut y = Ok(*x);
-        let (mut mean_applied, mut mean_thrust) = (Vector6::zeros(), [0.0; MAX_THRUSTERS]);
-        let (mut achieved, mut at_limit) = (Vector6::zeros(), 0u32);
+        let mut means = PeriodMeans::default();
         for &(a, b, tau) in &self.pieces {
             let Ok(xs) = y else { break };
             let dt = b - a;
@@ -697,53 +692,23 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             };
             let period = bank.period(&command, dt);
             let applied = act.layout.wrench(&period.mean);
-            let w = dt / h;
-            mean_applied += w * applied;
-            for (m, f) in mean_thrust.iter_mut().zip(period.mean.iter()) {
-                *m += w * f;
-            }
-            achieved += w * alloc.achieved;
-            at_limit |= alloc.at_limit;
-            let ts = t + a;
-            let layout = &act.layout;
+            means.add(dt / h, &applied, &period.mean, &alloc);
+            let piece = Piece {
+                t: t + a,
+                layout: &act.layout,
+                period: &period,
+                applied: &applied,
+                lagged,
+            };
             if let Some(suite) = self.sensors.as_mut() {
-                let probe = |dt: f64| {
-                    if lagged {
-                        sampler.advance_with_input(
-                            plant,
-                            ts,
-                            &xs,
-                            |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
-                            dt,
-                        )
-                    } else {
-                        sampler.advance(plant, ts, &xs, &Tau::from_vector(applied), dt)
-                    }
-                };
+                let probe = |dt: f64| piece.advance(sampler, plant, &xs, dt, None);
                 capture_inside(suite, (t, a, b, h), &xs, probe, &self.earth_current)?;
             }
-            y = if lagged {
-                sampler.advance_with_input(
-                    plant,
-                    ts,
-                    &xs,
-                    |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
-                    dt,
-                )
-            } else {
-                sampler.advance_warm(
-                    plant,
-                    ts,
-                    &xs,
-                    &Tau::from_vector(applied),
-                    dt,
-                    &mut self.warm,
-                )
-            };
+            y = piece.advance(sampler, plant, &xs, dt, Some(&mut self.warm));
         }
         let told = match act.feedback {
-            Feedback::Measured => Some(mean_applied),
-            Feedback::Allocated => Some(achieved),
+            Feedback::Measured => Some(means.applied),
+            Feedback::Allocated => Some(means.achieved),
             Feedback::NotTold => None,
         };
         if let Some(w) = told {
@@ -752,10 +717,10 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         let record = ActuationRecord {
             t,
             commanded: (*commanded).into(),
-            allocated: achieved.into(),
-            applied: mean_applied.into(),
-            thrust: mean_thrust,
-            at_limit,
+            allocated: means.achieved.into(),
+            applied: means.applied.into(),
+            thrust: means.thrust,
+            at_limit: means.at_limit,
         };
         Ok((y, Some(record)))
     }
@@ -949,4 +914,99 @@ pub enum FlyError {
     /// The loop's settings.
     #[error(transparent)]
     Loop(#[from] LoopError),
+}
+
+/// The period means of what the thrusters did, over its pieces of constant command.
+#[derive(Default)]
+struct PeriodMeans {
+    applied: Vector6,
+    thrust: [f64; MAX_THRUSTERS],
+    achieved: Vector6,
+    at_limit: u32,
+}
+
+impl PeriodMeans {
+    /// A piece of weight `w` (its share of the period).
+    fn add(
+        &mut self,
+        w: f64,
+        applied: &Vector6,
+        thrust: &vehicle_dynamics::thrusters::Thrusts,
+        alloc: &vehicle_dynamics::thrusters::Allocation,
+    ) {
+        self.applied += w * applied;
+        for (m, f) in self.thrust.iter_mut().zip(thrust.iter()) {
+            *m += w * f;
+        }
+        self.achieved += w * alloc.achieved;
+        self.at_limit |= alloc.at_limit;
+    }
+}
+
+/// One piece of constant command through the thrusters, from `t`: with lag, the wrench of the
+/// thrusts' exponential approach; without, the piece's constant applied wrench.
+struct Piece<'p> {
+    t: f64,
+    layout: &'p vehicle_dynamics::thrusters::ThrusterLayout,
+    period: &'p vehicle_dynamics::thrusters::PeriodThrust,
+    applied: &'p Vector6,
+    lagged: bool,
+}
+
+impl Piece<'_> {
+    /// The plant `dt` into the piece (warm-started when `warm` is given and there is no lag).
+    fn advance<V: VehicleModel>(
+        &self,
+        sampler: &ExactSampler,
+        plant: &Plant<&V, Zero, Constant>,
+        xs: &State,
+        dt: f64,
+        warm: Option<&mut SamplerWarm>,
+    ) -> Result<State, ab_sampled::SampledError> {
+        let ts = self.t;
+        if self.lagged {
+            let (layout, period) = (self.layout, self.period);
+            sampler.advance_with_input(
+                plant,
+                ts,
+                xs,
+                |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
+                dt,
+            )
+        } else if let Some(warm) = warm {
+            sampler.advance_warm(plant, ts, xs, &Tau::from_vector(*self.applied), dt, warm)
+        } else {
+            sampler.advance(plant, ts, xs, &Tau::from_vector(*self.applied), dt)
+        }
+    }
+}
+
+/// The record of period n: the state, the reference, τ and the errors of (13)–(15) with the
+/// loop's K_p (ṽ = ν − J⁻¹(η̇_r − K_p η̃), Q = ‖η̃‖² + ‖ṽ‖²).
+fn record_of(
+    t: f64,
+    x: &State,
+    now: &ReferencePoint,
+    j_inv: &Matrix6,
+    eta_tilde: &Vector6,
+    k_p: &Matrix6,
+    out: &crate::law::LawOutput,
+) -> Record {
+    let v_tilde = x.nu.as_vector() - j_inv * (now.eta_dot - k_p * eta_tilde);
+    Record {
+        t,
+        eta: (*x.eta.as_vector()).into(),
+        eta_r: (*now.eta.as_vector()).into(),
+        nu: (*x.nu.as_vector()).into(),
+        nu_r: (j_inv * now.eta_dot).into(),
+        tau: (*out.tau.as_vector()).into(),
+        eta_err: eta_tilde.norm(),
+        v_err: v_tilde.norm(),
+        q: eta_tilde.norm_squared() + v_tilde.norm_squared(),
+        branch: out.branch,
+        discriminant_is_noise: out.discriminant_is_noise,
+        saturated: out.saturated,
+        u_norm: out.u_norm,
+        ref_speed: now.eta_dot.fixed_rows::<3>(0).norm(),
+    }
 }

@@ -73,13 +73,6 @@ pub enum FigureError {
     },
 }
 
-/// For callers whose errors are messages (the case study's executables).
-impl From<FigureError> for String {
-    fn from(e: FigureError) -> Self {
-        e.to_string()
-    }
-}
-
 /// [`write_atomic`] with the I/O error itself, for callers with typed errors.
 ///
 /// # Errors
@@ -299,8 +292,8 @@ fn draw_below_legend<DB: DrawingBackend>(
     panel: &Panel,
     columns: u32,
     column: u32,
-) -> Result<(), String> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+) -> Result<(), FigureError> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| FigureError::Draw(e.to_string());
     let row = LABEL_PX as i32 + 8;
     for (k, s) in named(panel).enumerate() {
         let (c, r) = (k as u32 % columns, k as u32 / columns);
@@ -325,10 +318,12 @@ fn draw_below_legend<DB: DrawingBackend>(
     Ok(())
 }
 
-fn draw_panel<DB: DrawingBackend>(
+/// The panel's plot area, and the corner of its legend when the legend goes inside: a legend
+/// that would cover data goes below the plot, in an area of its own (drawn here).
+fn place_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
-) -> Result<(), String> {
+) -> Result<(DrawingArea<DB, Shift>, Option<SeriesLabelPosition>), FigureError> {
     let ((x0, x1), (y0, y1)) = range(panel);
     // The plot area in pixels (the panel less its caption, label areas and margins).
     let (pw, ph) = area.dim_in_pixel();
@@ -336,13 +331,12 @@ fn draw_panel<DB: DrawingBackend>(
         f64::from(pw) - 84.0 - 20.0,
         f64::from(ph) - 46.0 - 20.0 - 30.0,
     );
-    let with_legend = named(panel).count() > 1;
-    let placement = if with_legend {
+    let placement = if named(panel).count() > 1 {
         legend_layout(panel, (x0, x1), (y0, y1), plot_px)
     } else {
         LegendPlacement::Inside(SeriesLabelPosition::UpperRight)
     };
-    let (area, corner) = match placement {
+    Ok(match placement {
         LegendPlacement::Inside(corner) => (area.clone(), Some(corner)),
         LegendPlacement::Outside => {
             let (columns, _, column, height) = below_legend_layout(panel, pw);
@@ -350,7 +344,38 @@ fn draw_panel<DB: DrawingBackend>(
             draw_below_legend(&legend, panel, columns, column)?;
             (plot, None)
         }
-    };
+    })
+}
+
+/// A linear axis's tick label: 0, six significant decimals, or scientific outside [1e-3, 1e4).
+fn linear_label(v: &f64) -> String {
+    let a = v.abs();
+    if a < 1e-12 {
+        "0".to_owned()
+    } else if !(1e-3..1e4).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        format!("{}", (v * 1e6).round() / 1e6)
+    }
+}
+
+/// A logarithmic axis's tick label: its power of ten.
+fn log_label(v: &f64) -> String {
+    format!("{v:.0e}")
+}
+
+/// One panel: axes, mesh, series, legend (the body is written once for the linear and the
+/// logarithmic y axis, whose chart types differ).
+// Long by design: the body is a macro written once for the linear and the logarithmic y
+// axis, whose chart types differ; split, it would be written twice.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+) -> Result<(), FigureError> {
+    let ((x0, x1), (y0, y1)) = range(panel);
+    let pw = area.dim_in_pixel().0;
+    let with_legend = named(panel).count() > 1;
+    let (area, corner) = place_legend(area, panel)?;
     let x_labels = ((f64::from(pw) - 104.0) / 110.0).clamp(3.0, 12.0) as usize;
     let mut builder = ChartBuilder::on(&area);
     builder
@@ -358,18 +383,7 @@ fn draw_panel<DB: DrawingBackend>(
         .margin(10)
         .x_label_area_size(46)
         .y_label_area_size(84);
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let log_label = |v: &f64| format!("{v:.0e}");
-    let lin_label = |v: &f64| {
-        let a = v.abs();
-        if a < 1e-12 {
-            "0".to_owned()
-        } else if !(1e-3..1e4).contains(&a) {
-            format!("{v:.1e}")
-        } else {
-            format!("{}", (v * 1e6).round() / 1e6)
-        }
-    };
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| FigureError::Draw(e.to_string());
     macro_rules! body {
         ($chart:expr, $fmt:expr) => {{
             let mut chart = $chart;
@@ -378,7 +392,7 @@ fn draw_panel<DB: DrawingBackend>(
                 .x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
                 .y_label_formatter($fmt)
-                .x_label_formatter(&lin_label)
+                .x_label_formatter(&linear_label)
                 .x_labels(x_labels)
                 .label_style(("sans-serif", LABEL_PX))
                 .axis_desc_style(("sans-serif", AXIS_PX))
@@ -437,7 +451,7 @@ fn draw_panel<DB: DrawingBackend>(
     } else {
         body!(
             builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?,
-            &lin_label
+            &linear_label
         );
     }
     Ok(())
@@ -446,16 +460,17 @@ fn draw_panel<DB: DrawingBackend>(
 fn draw_figure<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     fig: &Figure,
-) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+) -> Result<(), FigureError> {
+    root.fill(&WHITE)
+        .map_err(|e| FigureError::Draw(e.to_string()))?;
     let root = root
         .titled(&fig.title, ("sans-serif", TITLE_PX))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| FigureError::Draw(e.to_string()))?;
     let areas = root.split_evenly(fig.grid);
     for (area, panel) in areas.iter().zip(&fig.panels) {
         draw_panel(area, panel)?;
     }
-    root.present().map_err(|e| e.to_string())
+    root.present().map_err(|e| FigureError::Draw(e.to_string()))
 }
 
 /// The figure as SVG text.
@@ -468,8 +483,7 @@ pub fn svg(fig: &Figure) -> Result<String, FigureError> {
     draw_figure(
         SVGBackend::with_string(&mut svg, fig.size).into_drawing_area(),
         fig,
-    )
-    .map_err(FigureError::Draw)?;
+    )?;
     Ok(svg)
 }
 

@@ -6,6 +6,7 @@ use std::path::Path;
 
 /// The columns of `runs.csv` that the summary and the figures need, read in one streaming pass:
 /// the figures of merit of every run (8 bytes each), the factors of at most `MAX_SCATTER` runs.
+#[derive(Debug)]
 pub(crate) struct Columns {
     pub(crate) outcomes: Vec<(String, usize)>,
     pub(crate) runs: usize,
@@ -46,13 +47,13 @@ pub(crate) fn read_columns(
             .position(|h| h == n)
             .ok_or_else(|| malformed(format!("no column `{n}` in the header")))
     };
-    let (c_out, c_tr, c_med, c_max, c_tau) = (
-        col("outcome")?,
-        col("transient")?,
-        col("residual_median")?,
-        col("residual_max")?,
-        col("peak_tau")?,
-    );
+    let at = At {
+        outcome: col("outcome")?,
+        transient: col("transient")?,
+        median: col("residual_median")?,
+        max: col("residual_max")?,
+        tau: col("peak_tau")?,
+    };
     let stride = expected_rows.div_ceil(MAX_SCATTER).max(1);
     let mut c = Columns {
         outcomes: RunOutcome::NAMES
@@ -70,19 +71,42 @@ pub(crate) fn read_columns(
     };
     for record in reader.records() {
         let record = record.map_err(|e| malformed(format!("row {}: {e}", c.runs + 1)))?;
+        c.add(&record, at, n_factors, stride);
+        c.runs += 1;
+    }
+    Ok(c)
+}
+
+/// The positions of the columns read, in `runs.csv`'s header.
+#[derive(Clone, Copy)]
+struct At {
+    outcome: usize,
+    transient: usize,
+    median: usize,
+    max: usize,
+    tau: usize,
+}
+
+impl Columns {
+    /// One row of `runs.csv` (the run's factors kept when its index is a multiple of `stride`).
+    fn add(&mut self, record: &csv::StringRecord, at: At, n_factors: usize, stride: usize) {
         let num = |k: usize| record.get(k).and_then(|x| x.parse::<f64>().ok());
-        let outcome = record.get(c_out).unwrap_or("");
-        if let Some(slot) = c.outcomes.iter_mut().find(|s| s.0 == outcome) {
+        let outcome = record.get(at.outcome).unwrap_or("");
+        if let Some(slot) = self.outcomes.iter_mut().find(|s| s.0 == outcome) {
             slot.1 += 1;
         }
         let converged = outcome == "converged";
         for (k, all, conv) in [
             (
-                c_med,
-                &mut c.residual_median,
-                &mut c.residual_median_converged,
+                at.median,
+                &mut self.residual_median,
+                &mut self.residual_median_converged,
             ),
-            (c_max, &mut c.residual_max, &mut c.residual_max_converged),
+            (
+                at.max,
+                &mut self.residual_max,
+                &mut self.residual_max_converged,
+            ),
         ] {
             if let Some(x) = num(k) {
                 all.push(x);
@@ -91,23 +115,21 @@ pub(crate) fn read_columns(
                 }
             }
         }
-        if converged && let Some(x) = num(c_tr) {
-            c.transient.push(x);
+        if converged && let Some(x) = num(at.transient) {
+            self.transient.push(x);
         }
-        if let Some(x) = num(c_tau) {
-            c.peak_tau.push(x);
+        if let Some(x) = num(at.tau) {
+            self.peak_tau.push(x);
         }
-        if c.runs.is_multiple_of(stride)
-            && let Some(r) = num(c_med)
+        if self.runs.is_multiple_of(stride)
+            && let Some(r) = num(at.median)
         {
-            c.scatter.push((
+            self.scatter.push((
                 (0..n_factors)
                     .map(|i| num(2 + i).unwrap_or(f64::NAN))
                     .collect(),
                 r,
             ));
         }
-        c.runs += 1;
     }
-    Ok(c)
 }

@@ -18,7 +18,8 @@
 //!
 //! # Layout
 //! [`spec`] (what is uncertain and how), [`run`] (one run and its row), [`sweep`](mod@sweep) (chunks,
-//! manifest, checkpoints, resumption), [`merge`](mod@merge) (shards), [`summary`] (quantiles), [`figures`],
+//! manifest, checkpoints, resumption), [`merge`](mod@merge) (shards), [`summary`] (quantiles), [`observer`] (progress, early stop,
+//! the figures of a complete sweep), [`finish`] (summary, then the observer), [`figures`],
 //! [`envelope`]; every fallible operation returns a [`MonteCarloError`], and every run ends with
 //! a typed [`RunOutcome`].
 
@@ -26,6 +27,7 @@ mod columns;
 pub mod envelope;
 pub mod error;
 pub mod figures;
+pub mod finish;
 pub mod merge;
 pub mod observer;
 /// Sweeps over a model of your own, in memory (`closed_loop::ensemble`).
@@ -37,11 +39,12 @@ pub mod sweep;
 
 pub use envelope::Envelope;
 pub use error::MonteCarloError;
-pub use merge::merge;
-pub use observer::{SweepObserver, Unobserved};
+pub use finish::{finalize, finalize_observed};
+pub use merge::{merge, merge_observed};
+pub use observer::{CompletedSweep, SweepObserver, Unobserved};
 pub use run::{RunOutcome, RunRow};
 pub use spec::{BaseScenario, Distribution, MassError, SweepSpec, Uncertainty};
-pub use summary::{Quantiles, SweepSummary, finalize};
+pub use summary::{Quantiles, SweepSummary};
 pub use sweep::{Manifest, SweepOptions, SweepReport, sweep, sweep_observed};
 
 /// The README's examples, compiled and run as doctests (so the published README cannot rot).

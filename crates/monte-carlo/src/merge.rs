@@ -4,9 +4,10 @@ use crate::MonteCarloError;
 use crate::envelope::Checkpoint;
 use crate::envelope::Envelope;
 use crate::error::{read_json, to_json, write_file};
+use crate::finish::finalize_observed;
+use crate::observer::{SweepObserver, Unobserved};
 use crate::run::{csv_header, csv_text, read_rows};
 use crate::spec::{SweepSpec, check_runs};
-use crate::summary::finalize;
 use crate::sweep::{Manifest, lock_folder};
 use std::path::{Path, PathBuf};
 
@@ -16,6 +17,19 @@ use std::path::{Path, PathBuf};
 /// # Errors
 /// Missing, incomplete, duplicate or mismatched shards.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
+    merge_observed(dirs, out, &mut Unobserved)
+}
+
+/// [`merge`], handing the merged sweep to `observer`'s [`finished`](SweepObserver::finished)
+/// (its figures).
+///
+/// # Errors
+/// As [`merge`], or what the observer returns.
+pub fn merge_observed(
+    dirs: &[PathBuf],
+    out: &Path,
+    observer: &mut dyn SweepObserver,
+) -> Result<usize, MonteCarloError> {
     check_output_folder(dirs, out)?;
     let (first, manifests) = complete_shard_set(dirs)?;
     let spec = SweepSpec::from_ron_str(&first.spec, "the manifest's spec")?;
@@ -56,7 +70,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, MonteCarloError> {
         &out.join("checkpoint.json"),
         to_json("the checkpoint", &ck, false)?.as_bytes(),
     )?;
-    finalize(out, &spec)?;
+    finalize_observed(out, &spec, observer)?;
     Ok(rows.len())
 }
 

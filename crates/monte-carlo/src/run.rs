@@ -1,12 +1,12 @@
 //! One run of a sweep: its factors, its closed loop (panics contained) and its row of `runs.csv`.
 
 use crate::MonteCarloError;
-use crate::spec::SweepSpec;
+use crate::spec::{SweepSpec, Uncertainty};
 use closed_loop::Scenario;
 use closed_loop::summarise;
 use closed_loop::{RunOptions, run_config};
-use vehicle_dynamics::Vehicle;
-use vehicle_dynamics::params::{Matrix6Spec, QuadraticDampingSpec};
+use vehicle_dynamics::params::{Matrix6Spec, QuadraticDampingSpec, VehicleParams};
+use vehicle_dynamics::{Matrix6, Vehicle};
 
 pub use closed_loop::ensemble::RunOutcome;
 
@@ -144,44 +144,10 @@ pub fn perturbed(
     let u = &spec.uncertainty;
     let mut p = base.vehicle().params().clone();
     let mut it = factors.iter().copied();
+    // The factors in the order `SweepSpec::factor_names` gives them.
     let mut next = || it.next().unwrap_or(1.0);
-    if u.added_mass.is_some() {
-        p.added_mass = Matrix6Spec::from_matrix(&(p.added_mass.to_matrix() * next()));
-    }
-    if u.linear_damping.is_some() {
-        p.linear_damping = Matrix6Spec::from_matrix(&(p.linear_damping.to_matrix() * next()));
-    }
-    if u.quadratic_damping.is_some() {
-        let m = p.quadratic_damping.to_matrices();
-        p.quadratic_damping = QuadraticDampingSpec::PerDof(core::array::from_fn(|i| {
-            Matrix6Spec::from_matrix(&(m[i] * next()))
-        }));
-    }
-    if u.net_weight.is_some() {
-        p.buoyancy = p.weight - next() * (p.weight - p.buoyancy);
-    }
-    if u.buoyancy_centre.is_some() {
-        let f = next();
-        p.r_b = p.r_b.map(|x| x * f);
-    }
-    let plant_mass = u
-        .controller_mass
-        .is_some()
-        .then(|| p.rigid_body_mass_matrix() + p.added_mass.to_matrix());
-    let controller_mass = match (plant_mass, u.controller_mass_error) {
-        (None, _) => *base.controller_mass(),
-        (Some(_), super::spec::MassError::ScalarOfNominal) => base.controller_mass() * next(),
-        (Some(m), super::spec::MassError::PerEntryOfPlant) => {
-            let m = 0.5 * (m + m.transpose());
-            let mut c = m;
-            for (i, j) in super::spec::upper_entries() {
-                let f = next();
-                c[(i, j)] = m[(i, j)] * f;
-                c[(j, i)] = m[(j, i)] * f;
-            }
-            c
-        }
-    };
+    perturb_params(&mut p, u, &mut next);
+    let controller_mass = told_mass(base, &p, spec, &mut next);
     let limit_factor = u.thrust_limits.as_ref().map(|_| next());
     let lag = u.thruster_lag.as_ref().map(|_| next());
     let input_delay = u.input_delay.as_ref().map(|_| next());
@@ -207,6 +173,67 @@ pub fn perturbed(
             })
         })
         .map_err(|e| MonteCarloError::Scenario(e.to_string()))?;
+    perturb_actuation(s, limit_factor, lag)
+}
+
+/// The plant's parameters times their factors: added mass, linear and quadratic damping, the
+/// net weight, the centre of buoyancy.
+fn perturb_params(p: &mut VehicleParams, u: &Uncertainty, next: &mut impl FnMut() -> f64) {
+    if u.added_mass.is_some() {
+        p.added_mass = Matrix6Spec::from_matrix(&(p.added_mass.to_matrix() * next()));
+    }
+    if u.linear_damping.is_some() {
+        p.linear_damping = Matrix6Spec::from_matrix(&(p.linear_damping.to_matrix() * next()));
+    }
+    if u.quadratic_damping.is_some() {
+        let m = p.quadratic_damping.to_matrices();
+        p.quadratic_damping = QuadraticDampingSpec::PerDof(core::array::from_fn(|i| {
+            Matrix6Spec::from_matrix(&(m[i] * next()))
+        }));
+    }
+    if u.net_weight.is_some() {
+        p.buoyancy = p.weight - next() * (p.weight - p.buoyancy);
+    }
+    if u.buoyancy_centre.is_some() {
+        let f = next();
+        p.r_b = p.r_b.map(|x| x * f);
+    }
+}
+
+/// The M the controller is told: the base's, or its scalar or per-entry error.
+fn told_mass(
+    base: &Scenario,
+    p: &VehicleParams,
+    spec: &SweepSpec,
+    next: &mut impl FnMut() -> f64,
+) -> Matrix6 {
+    let u = &spec.uncertainty;
+    let plant_mass = u
+        .controller_mass
+        .is_some()
+        .then(|| p.rigid_body_mass_matrix() + p.added_mass.to_matrix());
+    match (plant_mass, u.controller_mass_error) {
+        (None, _) => *base.controller_mass(),
+        (Some(_), super::spec::MassError::ScalarOfNominal) => base.controller_mass() * next(),
+        (Some(m), super::spec::MassError::PerEntryOfPlant) => {
+            let m = 0.5 * (m + m.transpose());
+            let mut c = m;
+            for (i, j) in super::spec::upper_entries() {
+                let f = next();
+                c[(i, j)] = m[(i, j)] * f;
+                c[(j, i)] = m[(j, i)] * f;
+            }
+            c
+        }
+    }
+}
+
+/// The thrusters' limits and lag times their factors (the scenario unchanged without either).
+fn perturb_actuation(
+    s: Scenario,
+    limit_factor: Option<f64>,
+    lag: Option<f64>,
+) -> Result<Scenario, MonteCarloError> {
     let Some(a) = s.actuation() else {
         return Ok(s);
     };
@@ -238,7 +265,7 @@ pub(crate) fn run_one(
     seed: u64,
     index: u64,
     envelope_steps: usize,
-    observer: &dyn crate::observer::SweepObserver,
+    started: &(dyn Fn(u64) + Sync),
 ) -> (RunRow, Vec<f64>) {
     let factors = spec.sample(seed, index);
     let mut row = RunRow {
@@ -255,7 +282,7 @@ pub(crate) fn run_one(
     };
     closed_loop::set_last_time(0.0);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        observer.run_started(index);
+        started(index);
         let s = perturbed(base, spec, &factors, index)?;
         run_config(
             &s,

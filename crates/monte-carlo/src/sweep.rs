@@ -5,11 +5,11 @@ use crate::MonteCarloError;
 use crate::envelope::MAX_ENVELOPE_STEPS;
 use crate::envelope::{Checkpoint, Envelope};
 use crate::error::{read_json, to_json, write_file};
+use crate::finish::finalize_observed;
 use crate::observer::{SweepObserver, Unobserved};
 use crate::run::{RunRow, csv_header, csv_text, read_rows, run_one};
 use crate::spec::check_runs;
 use crate::spec::{BaseScenario, SweepSpec};
-use crate::summary::finalize;
 use closed_loop::Scenario;
 use closed_loop::scenario::InputFile;
 use serde::{Deserialize, Serialize};
@@ -306,7 +306,8 @@ pub fn sweep(
     sweep_observed(spec, seed, runs, spec_dir, options, &mut Unobserved)
 }
 
-/// [`sweep`], telling `observer` of each run and chunk.
+/// [`sweep`], telling `observer` of each run and chunk, and handing it the complete sweep (its
+/// figures, [`SweepObserver::finished`]).
 ///
 /// # Errors
 /// As [`sweep`].
@@ -320,6 +321,83 @@ pub fn sweep_observed(
 ) -> Result<SweepReport, MonteCarloError> {
     let started = std::time::Instant::now();
     // Everything is checked before anything is created.
+    let base = check_sweep(spec, runs, spec_dir, options)?;
+    // The worker pool before the folder: a pool that cannot start leaves nothing behind.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads)
+        .build()
+        .map_err(|e| MonteCarloError::InvalidOptions(format!("thread pool: {e}")))?;
+    let (k, n) = options.shard;
+    let out = &options.out;
+    std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
+    let _lock = lock_folder(out)?;
+    let manifest = Manifest {
+        spec: spec.to_ron()?,
+        runs,
+        seed,
+        shard: k,
+        shards: n,
+        inputs: base.inputs().to_vec(),
+    };
+    let steps = base.steps();
+    let mut checkpoint = open_checkpoint(out, &manifest, steps, base.spec().controller.period)?;
+    let indices: Vec<u64> = (k..runs).step_by(n).map(|i| i as u64).collect();
+    let csv_path = out.join("runs.csv");
+    keep_complete_rows(&csv_path, spec, checkpoint.rows, &indices)?;
+    let resumed = checkpoint.rows.min(indices.len());
+    let mut file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&csv_path)
+        .map_err(MonteCarloError::io(&csv_path))?;
+    let mut done = 0;
+    for chunk in indices[resumed..].chunks(spec.chunk) {
+        let watcher: &dyn SweepObserver = observer;
+        let run_started = |i: u64| watcher.run_started(i);
+        let results: Vec<(RunRow, Vec<f64>)> = pool.install(|| {
+            use rayon::prelude::*;
+            chunk
+                .par_iter()
+                .map(|&i| run_one(&base, spec, seed, i, steps, &run_started))
+                .collect()
+        });
+        append_chunk(out, &mut file, &mut checkpoint, &results)?;
+        done += results.len();
+        if observer
+            .chunk_done(resumed + done, indices.len())
+            .is_break()
+            && resumed + done < indices.len()
+        {
+            let seconds = started.elapsed().as_secs_f64();
+            return Ok(SweepReport {
+                runs_done: done,
+                runs_resumed: resumed,
+                seconds,
+                run_seconds: seconds,
+                complete: false,
+            });
+        }
+    }
+    let run_seconds = started.elapsed().as_secs_f64();
+    if n == 1 {
+        finalize_observed(out, spec, observer)?;
+    }
+    Ok(SweepReport {
+        runs_done: done,
+        runs_resumed: resumed,
+        seconds: started.elapsed().as_secs_f64(),
+        run_seconds,
+        complete: true,
+    })
+}
+
+/// The checks of a sweep before anything is created: the spec, the run count, the shard, the
+/// base scenario (loaded), the plant integrator, the envelope's length, the thread count.
+fn check_sweep(
+    spec: &SweepSpec,
+    runs: usize,
+    spec_dir: Option<&Path>,
+    options: &SweepOptions,
+) -> Result<Scenario, MonteCarloError> {
     spec.validate("the sweep spec")?;
     // Library words, not command-line flags: Python and Rust callers see these too.
     check_runs(runs).map_err(|m| MonteCarloError::InvalidOptions(format!("runs {m}")))?;
@@ -343,90 +421,37 @@ pub fn sweep_observed(
             "the base scenario has {steps} periods; the sweep's ‖η̃‖(t) envelope supports at most {MAX_ENVELOPE_STEPS}"
         )));
     }
-    // The worker pool before the folder: a pool that cannot start leaves nothing behind.
     if options.threads > MAX_THREADS {
         return Err(MonteCarloError::InvalidOptions(format!(
             "threads: {} is more than {MAX_THREADS}",
             options.threads
         )));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.threads)
-        .build()
-        .map_err(|e| MonteCarloError::InvalidOptions(format!("thread pool: {e}")))?;
-    let out = &options.out;
-    std::fs::create_dir_all(out).map_err(MonteCarloError::io(out))?;
-    let _lock = lock_folder(out)?;
-    let manifest = Manifest {
-        spec: spec.to_ron()?,
-        runs,
-        seed,
-        shard: k,
-        shards: n,
-        inputs: base.inputs().to_vec(),
-    };
+    Ok(base)
+}
+
+/// One chunk's results into the folder: its rows appended to `runs.csv` (synced), then the
+/// checkpoint with the envelope updated — written atomically, after the rows it counts.
+fn append_chunk(
+    out: &Path,
+    file: &mut std::fs::File,
+    checkpoint: &mut Checkpoint,
+    results: &[(RunRow, Vec<f64>)],
+) -> Result<(), MonteCarloError> {
+    for (_, errs) in results {
+        for (kk, e) in errs.iter().enumerate() {
+            checkpoint.envelope.add(kk, *e);
+        }
+    }
+    let records: Vec<Vec<String>> = results.iter().map(|(row, _)| row.record()).collect();
+    let text = csv_text(&records)?;
     let csv_path = out.join("runs.csv");
-    let ckpt_path = out.join("checkpoint.json");
-    let period = base.spec().controller.period;
-    let mut checkpoint = open_checkpoint(out, &manifest, steps, period)?;
-    let indices: Vec<u64> = (k..runs).step_by(n).map(|i| i as u64).collect();
-    keep_complete_rows(&csv_path, spec, checkpoint.rows, &indices)?;
-    let resumed = checkpoint.rows.min(indices.len());
-    let todo = &indices[resumed..];
-    let mut done = 0;
-    let mut file = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&csv_path)
+    file.write_all(&text)
+        .and_then(|()| file.sync_data())
         .map_err(MonteCarloError::io(&csv_path))?;
-    for chunk in todo.chunks(spec.chunk) {
-        let watcher: &dyn SweepObserver = observer;
-        let results: Vec<(RunRow, Vec<f64>)> = pool.install(|| {
-            use rayon::prelude::*;
-            chunk
-                .par_iter()
-                .map(|&i| run_one(&base, spec, seed, i, steps, watcher))
-                .collect()
-        });
-        for (_, errs) in &results {
-            for (kk, e) in errs.iter().enumerate() {
-                checkpoint.envelope.add(kk, *e);
-            }
-        }
-        let records: Vec<Vec<String>> = results.iter().map(|(row, _)| row.record()).collect();
-        let text = csv_text(&records)?;
-        file.write_all(&text)
-            .and_then(|()| file.sync_data())
-            .map_err(MonteCarloError::io(&csv_path))?;
-        checkpoint.rows += results.len();
-        write_file(
-            &ckpt_path,
-            to_json("the checkpoint", &checkpoint, false)?.as_bytes(),
-        )?;
-        done += results.len();
-        if observer
-            .chunk_done(resumed + done, indices.len())
-            .is_break()
-            && resumed + done < indices.len()
-        {
-            let seconds = started.elapsed().as_secs_f64();
-            return Ok(SweepReport {
-                runs_done: done,
-                runs_resumed: resumed,
-                seconds,
-                run_seconds: seconds,
-                complete: false,
-            });
-        }
-    }
-    let run_seconds = started.elapsed().as_secs_f64();
-    if n == 1 {
-        finalize(out, spec)?;
-    }
-    Ok(SweepReport {
-        runs_done: done,
-        runs_resumed: resumed,
-        seconds: started.elapsed().as_secs_f64(),
-        run_seconds,
-        complete: true,
-    })
+    checkpoint.rows += results.len();
+    write_file(
+        &out.join("checkpoint.json"),
+        to_json("the checkpoint", &*checkpoint, false)?.as_bytes(),
+    )
 }

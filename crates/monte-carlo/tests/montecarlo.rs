@@ -439,3 +439,98 @@ fn merge_never_overwrites_an_input_or_a_foreign_result() {
         std::fs::remove_dir_all(x).ok();
     }
 }
+
+/// Draws its own figure of a complete sweep (one line per run's residual) instead of the
+/// standard ones, and keeps what it was shown.
+#[derive(Default)]
+struct OwnFigures {
+    seen: Option<(monte_carlo::SweepSummary, usize, PathBuf)>,
+}
+
+impl SweepObserver for OwnFigures {
+    fn finished(&mut self, done: &monte_carlo::CompletedSweep<'_>) -> Result<(), MonteCarloError> {
+        let text: String = done
+            .residual_medians()
+            .iter()
+            .map(|r| format!("{r:e}\n"))
+            .collect();
+        std::fs::write(done.out().join("own.txt"), text).map_err(|e| MonteCarloError::Io {
+            path: done.out().join("own.txt"),
+            source: e,
+        })?;
+        self.seen = Some((
+            done.summary().clone(),
+            done.residual_medians().len(),
+            done.out().to_path_buf(),
+        ));
+        Ok(())
+    }
+}
+
+#[test]
+fn the_observer_draws_the_figures_of_a_complete_sweep_and_a_merge() {
+    let spec = small_spec();
+    // The default observer draws the standard figures.
+    let standard = tmp("fig-standard");
+    sweep(&spec, 3, 4, None, &options(&standard, 2, (0, 1))).expect("sweep");
+    for f in [
+        "residuals.svg",
+        "residuals.png",
+        "envelope.svg",
+        "envelope.png",
+    ] {
+        assert!(standard.join(f).is_file(), "{f} not drawn by default");
+    }
+    // An observer of its own: its figure, none of the standard ones, the same results.
+    let own = tmp("fig-own");
+    let mut observer = OwnFigures::default();
+    sweep_observed(&spec, 3, 4, None, &options(&own, 2, (0, 1)), &mut observer).expect("sweep");
+    let (summary, residuals, out) = observer.seen.expect("finished was called");
+    assert_eq!(out, own);
+    assert_eq!(summary.runs, 4);
+    let json: serde_json::Value =
+        serde_json::from_slice(&read(&own, "summary.json")).expect("summary.json");
+    assert_eq!(json["runs"], 4);
+    assert_eq!(read(&own, "summary.json"), read(&standard, "summary.json"));
+    assert_eq!(read(&own, "runs.csv"), read(&standard, "runs.csv"));
+    // One line per run with a steady window, as runs.csv's residual_median column says.
+    let csv = String::from_utf8(read(&own, "runs.csv")).expect("utf8");
+    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| *h == "residual_median")
+        .expect("residual_median column");
+    let with_window = csv
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            l.split(',')
+                .nth(col)
+                .is_some_and(|v| v.parse::<f64>().is_ok())
+        })
+        .count();
+    assert_eq!(residuals, with_window);
+    assert_eq!(
+        String::from_utf8(read(&own, "own.txt"))
+            .expect("utf8")
+            .lines()
+            .count(),
+        with_window
+    );
+    assert!(!own.join("residuals.svg").exists() && !own.join("envelope.png").exists());
+    // A shard is not complete: its observer is not told; the merge's observer is.
+    let shards: Vec<PathBuf> = (0..2).map(|k| tmp(&format!("fig-shard{k}"))).collect();
+    for (k, d) in shards.iter().enumerate() {
+        let mut o = OwnFigures::default();
+        sweep_observed(&spec, 3, 4, None, &options(d, 1, (k, 2)), &mut o).expect("shard");
+        assert!(o.seen.is_none(), "a shard was handed to finished");
+    }
+    let merged = tmp("fig-merged");
+    let mut o = OwnFigures::default();
+    monte_carlo::merge_observed(&shards, &merged, &mut o).expect("merge");
+    assert_eq!(o.seen.expect("merge finished").1, residuals);
+    assert!(!merged.join("residuals.svg").exists());
+    for d in [standard, own, merged].into_iter().chain(shards) {
+        std::fs::remove_dir_all(d).ok();
+    }
+}

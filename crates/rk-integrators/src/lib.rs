@@ -190,6 +190,8 @@ struct Trial<const N: usize> {
     clippy::too_many_arguments,
     reason = "a private driver with one caller per pair"
 )]
+// Long by design: one step-size loop whose state (t, x, dt, f at the start, the kink cut, the
+// warm start) every branch changes; split, each part would take all of it by reference.
 fn embedded_pair<const N: usize, E, F>(
     mut f: F,
     t0: f64,
@@ -344,6 +346,42 @@ where
     dormand_prince_impl(f, t0, x0, h, settings, Some(warm))
 }
 
+/// The Butcher tableau of DOPRI5 (Dormand & Prince 1980; Hairer, Nørsett & Wanner, *Solving
+/// ODEs I*, Table II.5.2).
+mod dopri5 {
+    pub(super) const C2: f64 = 1.0 / 5.0;
+    pub(super) const C3: f64 = 3.0 / 10.0;
+    pub(super) const C4: f64 = 4.0 / 5.0;
+    pub(super) const C5: f64 = 8.0 / 9.0;
+    pub(super) const A21: f64 = 1.0 / 5.0;
+    pub(super) const A31: f64 = 3.0 / 40.0;
+    pub(super) const A32: f64 = 9.0 / 40.0;
+    pub(super) const A41: f64 = 44.0 / 45.0;
+    pub(super) const A42: f64 = -56.0 / 15.0;
+    pub(super) const A43: f64 = 32.0 / 9.0;
+    pub(super) const A51: f64 = 19372.0 / 6561.0;
+    pub(super) const A52: f64 = -25360.0 / 2187.0;
+    pub(super) const A53: f64 = 64448.0 / 6561.0;
+    pub(super) const A54: f64 = -212.0 / 729.0;
+    pub(super) const A61: f64 = 9017.0 / 3168.0;
+    pub(super) const A62: f64 = -355.0 / 33.0;
+    pub(super) const A63: f64 = 46732.0 / 5247.0;
+    pub(super) const A64: f64 = 49.0 / 176.0;
+    pub(super) const A65: f64 = -5103.0 / 18656.0;
+    pub(super) const B1: f64 = 35.0 / 384.0;
+    pub(super) const B3: f64 = 500.0 / 1113.0;
+    pub(super) const B4: f64 = 125.0 / 192.0;
+    pub(super) const B5: f64 = -2187.0 / 6784.0;
+    pub(super) const B6: f64 = 11.0 / 84.0;
+    // b − b̂ (fifth minus fourth order weights).
+    pub(super) const E1: f64 = 71.0 / 57600.0;
+    pub(super) const E3: f64 = -71.0 / 16695.0;
+    pub(super) const E4: f64 = 71.0 / 1920.0;
+    pub(super) const E5: f64 = -17253.0 / 339200.0;
+    pub(super) const E6: f64 = 22.0 / 525.0;
+    pub(super) const E7: f64 = -1.0 / 40.0;
+}
+
 fn dormand_prince_impl<const N: usize, E, F>(
     f: F,
     t0: f64,
@@ -355,38 +393,7 @@ fn dormand_prince_impl<const N: usize, E, F>(
 where
     F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
 {
-    // Butcher tableau of DOPRI5.
-    const C2: f64 = 1.0 / 5.0;
-    const C3: f64 = 3.0 / 10.0;
-    const C4: f64 = 4.0 / 5.0;
-    const C5: f64 = 8.0 / 9.0;
-    const A21: f64 = 1.0 / 5.0;
-    const A31: f64 = 3.0 / 40.0;
-    const A32: f64 = 9.0 / 40.0;
-    const A41: f64 = 44.0 / 45.0;
-    const A42: f64 = -56.0 / 15.0;
-    const A43: f64 = 32.0 / 9.0;
-    const A51: f64 = 19372.0 / 6561.0;
-    const A52: f64 = -25360.0 / 2187.0;
-    const A53: f64 = 64448.0 / 6561.0;
-    const A54: f64 = -212.0 / 729.0;
-    const A61: f64 = 9017.0 / 3168.0;
-    const A62: f64 = -355.0 / 33.0;
-    const A63: f64 = 46732.0 / 5247.0;
-    const A64: f64 = 49.0 / 176.0;
-    const A65: f64 = -5103.0 / 18656.0;
-    const B1: f64 = 35.0 / 384.0;
-    const B3: f64 = 500.0 / 1113.0;
-    const B4: f64 = 125.0 / 192.0;
-    const B5: f64 = -2187.0 / 6784.0;
-    const B6: f64 = 11.0 / 84.0;
-    // b − b̂ (fifth minus fourth order weights).
-    const E1: f64 = 71.0 / 57600.0;
-    const E3: f64 = -71.0 / 16695.0;
-    const E4: f64 = 71.0 / 1920.0;
-    const E5: f64 = -17253.0 / 339200.0;
-    const E6: f64 = 22.0 / 525.0;
-    const E7: f64 = -1.0 / 40.0;
+    use dopri5::*;
 
     let trial = |f: &mut F, t: f64, x: &SVector<f64, N>, k1: &SVector<f64, N>, dt: f64| {
         let k1 = *k1;

@@ -555,7 +555,8 @@ impl ControllerConfig {
         Self::from_ron_str(&text, &path.display().to_string())
     }
 
-    /// Validates everything and resolves the gains to matrices.
+    /// Validates everything and resolves the gains to matrices: h and s, (38)–(39), Γ, the robust
+    /// modifications, the step bound and saturation, U(0), the Coriolis model, the timing.
     pub(crate) fn resolve(&self, mass: &Matrix6) -> Result<Resolved, ConfigError> {
         let coeffs =
             AbCoefficients::new(self.order).map_err(|e| ConfigError::Sampled(e.to_string()))?;
@@ -568,6 +569,33 @@ impl ControllerConfig {
         let a1 = coeffs.a(1, self.period);
         let k_p = check_stability_gain("K_p", "(38)", &self.k_p, a1)?;
         let k_v = check_stability_gain("K_v", "(39)", &self.k_v, a1)?;
+        let mut gamma = self.resolve_gamma(mass)?;
+        self.check_robust()?;
+        self.check_limits()?;
+        let initial = self.resolve_initial()?;
+        if self.coriolis == CoriolisModel::FromMass {
+            if let Some(k) = (0..6).find(|&k| initial[k] != Matrix6::zeros()) {
+                return Err(ConfigError::CoriolisFromMass {
+                    index: k + 1,
+                    norm: initial[k].norm(),
+                });
+            }
+            // U₁ … U₆ are not adapted: C(ν) is computed from M.
+            for g in gamma.iter_mut().take(6) {
+                *g = Matrix6::zeros();
+            }
+        }
+        self.check_timing()?;
+        Ok(Resolved {
+            k_p,
+            k_v,
+            gamma,
+            initial,
+        })
+    }
+
+    /// Γ₁ … Γ₁₅ as matrices on the given M, each finite, symmetric and positive semi-definite.
+    fn resolve_gamma(&self, mass: &Matrix6) -> Result<[Matrix6; N_ADAPTIVE], ConfigError> {
         let gammas = self.gamma.per_matrix()?;
         let mut gamma = [Matrix6::zeros(); N_ADAPTIVE];
         for (i, g) in gammas.iter().enumerate() {
@@ -584,6 +612,11 @@ impl ControllerConfig {
             }
             gamma[i] = m;
         }
+        Ok(gamma)
+    }
+
+    /// σ-modification and dead zone finite and ≥ 0, σh < 1, a finite positive projection radius.
+    fn check_robust(&self) -> Result<(), ConfigError> {
         let r = &self.robust;
         for (field, v) in [
             ("robust.leakage", r.leakage),
@@ -614,6 +647,11 @@ impl ControllerConfig {
                 message: format!("the radius must be finite and > 0, got {radius}"),
             });
         }
+        Ok(())
+    }
+
+    /// The step bound κ_max in (0, 2); saturation limits finite and > 0.
+    fn check_limits(&self) -> Result<(), ConfigError> {
         if !(self.step_bound > 0.0 && self.step_bound < 2.0) {
             return Err(ConfigError::StepBound {
                 value: self.step_bound,
@@ -627,6 +665,11 @@ impl ControllerConfig {
         {
             return Err(ConfigError::Saturation { dof: i, value: l });
         }
+        Ok(())
+    }
+
+    /// U(0): fifteen finite matrices, or zero.
+    fn resolve_initial(&self) -> Result<[Matrix6; N_ADAPTIVE], ConfigError> {
         let mut initial = [Matrix6::zeros(); N_ADAPTIVE];
         if let Some(list) = &self.initial_estimates {
             if list.len() != N_ADAPTIVE {
@@ -645,18 +688,12 @@ impl ControllerConfig {
                 }
             }
         }
-        if self.coriolis == CoriolisModel::FromMass {
-            if let Some(k) = (0..6).find(|&k| initial[k] != Matrix6::zeros()) {
-                return Err(ConfigError::CoriolisFromMass {
-                    index: k + 1,
-                    norm: initial[k].norm(),
-                });
-            }
-            // U₁ … U₆ are not adapted: C(ν) is computed from M.
-            for g in gamma.iter_mut().take(6) {
-                *g = Matrix6::zeros();
-            }
-        }
+        Ok(initial)
+    }
+
+    /// The declared delay and measurement age (finite, ≥ 0, their sum within the bound), T_a,
+    /// the transient guard, the start-up join, τ₂'s scale, the discriminant's tolerance.
+    fn check_timing(&self) -> Result<(), ConfigError> {
         let h = self.period;
         let max_delay = MAX_DELAY_PERIODS as f64 * h;
         for (field, v) in [
@@ -717,12 +754,7 @@ impl ControllerConfig {
                 name: "discriminant_tolerance".into(),
             });
         }
-        Ok(Resolved {
-            k_p,
-            k_v,
-            gamma,
-            initial,
-        })
+        Ok(())
     }
 }
 

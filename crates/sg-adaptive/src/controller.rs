@@ -41,7 +41,7 @@ use crate::N_ADAPTIVE;
 use crate::config::{
     ConfigError, ControllerConfig, CoriolisModel, MAX_DELAY_PERIODS, RegressorPoint, Robust,
 };
-use crate::margins::{self, Margins};
+use crate::margins::{self, LinearLaw, Margins};
 use crate::quadratic::{Branch, Quadratic, Tau2, Tau2Rule, choose_tau2};
 use crate::regressor::{Psi, pack};
 use ab_model::{AbModel, InputModel, InputTerm, Sample, Staged};
@@ -318,6 +318,26 @@ fn spectral_norm_sym(m: &Matrix6) -> f64 {
 }
 
 impl Settings {
+    /// Each DOF's law as the linearised loop of [`crate::margins`] reads it (κ at its cap, the
+    /// worst case); None for s ≠ 1.
+    pub(crate) fn linear_laws(&self) -> Option<[LinearLaw; 6]> {
+        if self.order() != 1 {
+            return None;
+        }
+        let kappa = if self.adapts() {
+            self.step_bound()
+        } else {
+            0.0
+        };
+        Some(core::array::from_fn(|i| LinearLaw {
+            h: self.period(),
+            k_p: self.k_p()[(i, i)],
+            k_v: self.k_v()[(i, i)],
+            kappa,
+            lead: self.lead(),
+        }))
+    }
+
     /// The sampling period h.
     pub fn period(&self) -> f64 {
         self.h
@@ -718,7 +738,9 @@ impl Controller {
                 drift: Vector6::zeros(),
             },
         };
-        if let Some(e) = margins::check_declared(&controller.settings) {
+        if let Some(laws) = controller.settings.linear_laws()
+            && let Some(e) = margins::check_declared(&laws, controller.settings.lead())
+        {
             return Err(e);
         }
         Ok(controller)
@@ -741,7 +763,8 @@ impl Controller {
     /// within 4 % (below) of the simulated delay margin for the robust preset on the manoeuvres,
     /// and far below it for the paper's law (`docs/derivation.md`, *Margins*).
     pub fn margins(&self) -> Option<Margins> {
-        margins::of_settings(&self.settings)
+        let laws = self.settings.linear_laws()?;
+        Some(margins::of_laws(&laws, self.settings.lead()))
     }
 
     /// The fixed settings.
@@ -914,42 +937,51 @@ impl Controller {
         })
     }
 
-    /// Steps 1–6 of the period (module docs); reads the state, writes nothing. Inlined into both
-    /// entry points, so that the period's intermediate results are not moved between frames.
-    #[inline(always)]
-    fn compute(
+    /// The state the law acts on: with a declared delay, the state predicted for the instant
+    /// τ_n starts acting (the Smith predictor on (7)/(10) with the commands in flight); without
+    /// one, the measurement itself.
+    fn acting_state(&self, measurement: &Measurement) -> Result<Measurement, ControlError> {
+        let s = &self.settings;
+        if s.lead <= 0.0 {
+            return Ok(*measurement);
+        }
+        let predicted = s
+            .predict_ahead(&self.state.drift, measurement, &self.state.in_flight)
+            .map_err(|source| ControlError::Kinematics {
+                which: "predicted pose",
+                source,
+            })?;
+        if !(predicted.eta.is_finite() && predicted.nu.is_finite()) {
+            return Err(ControlError::NonFiniteOutput {
+                u_norm: self.state.u_norm(),
+            });
+        }
+        Ok(predicted)
+    }
+
+    /// The start-up join's offset: the first step's pose offset from the reference, kept.
+    fn start_offset(
         &self,
         measurement: &Measurement,
         reference_now: &ReferencePoint,
-        reference_next: &ReferencePoint,
-    ) -> Result<Period, ControlError> {
-        let kin = |which| move |source| ControlError::Kinematics { which, source };
-        let s = &self.settings;
-        check_inputs(measurement, reference_now, reference_next)?;
-        // With a declared delay, the law acts on the state predicted for the instant τ_n starts
-        // acting (the Smith predictor); without one, on the measurement itself.
-        let predicted;
-        let measurement = if s.lead > 0.0 {
-            predicted = s
-                .predict_ahead(&self.state.drift, measurement, &self.state.in_flight)
-                .map_err(kin("predicted pose"))?;
-            if !(predicted.eta.is_finite() && predicted.nu.is_finite()) {
-                return Err(ControlError::NonFiniteOutput {
-                    u_norm: self.state.u_norm(),
-                });
-            }
-            &predicted
-        } else {
-            measurement
-        };
-        // The start-up join: the reference displaced by the first step's offset, blended out.
-        let start_offset = match (s.startup, self.state.start_offset) {
+    ) -> Option<Vector6> {
+        match (self.settings.startup, self.state.start_offset) {
             (None, _) => None,
             (Some(_), Some(o)) => Some(o),
             (Some(_), None) => Some(pose_offset(&measurement.eta, reference_now)),
-        };
-        let joined;
-        let (reference_now, reference_next) = match (s.startup, start_offset) {
+        }
+    }
+
+    /// The start-up join: the reference displaced by the first step's offset, blended out over
+    /// the join time (min-jerk); the reference itself without a join.
+    fn joined_reference(
+        &self,
+        start_offset: Option<Vector6>,
+        reference_now: &ReferencePoint,
+        reference_next: &ReferencePoint,
+    ) -> (ReferencePoint, ReferencePoint) {
+        let s = &self.settings;
+        match (s.startup, start_offset) {
             (Some(join), Some(offset)) => {
                 let t = self.state.steps as f64 * s.h;
                 let shift = |r: &ReferencePoint, t: f64| {
@@ -959,11 +991,30 @@ impl Controller {
                         eta_dot: r.eta_dot + dw * offset,
                     }
                 };
-                joined = (shift(reference_now, t), shift(reference_next, t + s.h));
-                (&joined.0, &joined.1)
+                (shift(reference_now, t), shift(reference_next, t + s.h))
             }
-            _ => (reference_now, reference_next),
-        };
+            _ => (*reference_now, *reference_next),
+        }
+    }
+
+    /// Steps 1–6 of the period (module docs); reads the state, writes nothing. Inlined into both
+    /// entry points, so that the period's intermediate results are not moved between frames.
+    #[inline(always)]
+    // Long by design: one control period in the paper's order, steps 1–6 ((13)–(15); (28);
+    // (7)/(10) and (19); (18); (24)–(27)/(42); saturation), read top to bottom against it.
+    fn compute(
+        &self,
+        measurement: &Measurement,
+        reference_now: &ReferencePoint,
+        reference_next: &ReferencePoint,
+    ) -> Result<Period, ControlError> {
+        let kin = |which| move |source| ControlError::Kinematics { which, source };
+        let s = &self.settings;
+        check_inputs(measurement, reference_now, reference_next)?;
+        let measurement = &self.acting_state(measurement)?;
+        let start_offset = self.start_offset(measurement, reference_now);
+        let (reference_now, reference_next) =
+            &self.joined_reference(start_offset, reference_now, reference_next);
         let (j, j_inv) = j_matrix_and_inverse(&measurement.eta).map_err(kin("measured pose"))?;
         // 1. (13)–(15).
         let errors = s.path_errors(measurement, reference_now, &j_inv);

@@ -25,7 +25,6 @@
 //! variation of κ with the regressors are what the simulated margin adds.
 
 use crate::ConfigError;
-use crate::controller::Settings;
 use alloc::vec;
 use alloc::vec::Vec;
 #[cfg(not(feature = "std"))]
@@ -264,23 +263,9 @@ pub fn dof_margins(law: &LinearLaw) -> DofMargins {
     }
 }
 
-fn laws(s: &Settings) -> Option<[LinearLaw; 6]> {
-    if s.order() != 1 {
-        return None;
-    }
-    let kappa = if s.adapts() { s.step_bound() } else { 0.0 };
-    Some(core::array::from_fn(|i| LinearLaw {
-        h: s.period(),
-        k_p: s.k_p()[(i, i)],
-        k_v: s.k_v()[(i, i)],
-        kappa,
-        lead: s.lead(),
-    }))
-}
-
-/// The margins of a controller's settings; None for s ≠ 1.
-pub(crate) fn of_settings(s: &Settings) -> Option<Margins> {
-    let laws = laws(s)?;
+/// The margins of the six DOFs' linear laws with a declared lead of `declared` seconds (what
+/// [`crate::Controller::margins`] returns for s = 1).
+pub(crate) fn of_laws(laws: &[LinearLaw; 6], declared: f64) -> Margins {
     let mut per_dof: Vec<DofMargins> = Vec::with_capacity(6);
     for (i, law) in laws.iter().enumerate() {
         // DOFs with the same gains have the same margins.
@@ -297,8 +282,8 @@ pub(crate) fn of_settings(s: &Settings) -> Option<Margins> {
             .filter_map(f)
             .fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.min(x))))
     };
-    Some(Margins {
-        declared: s.lead(),
+    Margins {
+        declared,
         delay_margin: min_opt(|d| d.delay_margin),
         gain_margin_up: min_opt(|d| d.gain_margin_up),
         gain_margin_down: per_dof
@@ -306,7 +291,7 @@ pub(crate) fn of_settings(s: &Settings) -> Option<Margins> {
             .map(|d| d.gain_margin_down)
             .fold(0.0, f64::max),
         per_dof,
-    })
+    }
 }
 
 /// The construction-time check of a configuration that declares a delay (L = delay +
@@ -315,12 +300,10 @@ pub(crate) fn of_settings(s: &Settings) -> Option<Margins> {
 /// judged by (38)–(39) alone, as the paper does; its margins are reported by
 /// [`crate::Controller::margins`] (the linear model takes κ at its cap, the worst case, which is
 /// pessimistic for a law whose κ varies with the regressors).
-pub(crate) fn check_declared(s: &Settings) -> Option<ConfigError> {
-    let lead = s.lead();
+pub(crate) fn check_declared(laws: &[LinearLaw; 6], lead: f64) -> Option<ConfigError> {
     if lead <= 0.0 {
         return None;
     }
-    let laws = laws(s)?;
     for (dof, law) in laws.iter().enumerate() {
         if laws[..dof].contains(law) {
             continue;

@@ -293,6 +293,10 @@ fn aged_update(x: &mut f64, y: &mut f64, cov: &mut (f64, f64, f64), k: f64, r: f
     *cov = (a - k1 * ph1, b - k1 * ph2, c - k2 * ph2);
 }
 
+/// A filter's state after the prediction step: the pose, its rate and, per DOF, the covariance
+/// (P_pp, P_pw, P_ww).
+type Predicted = ([f64; 6], [f64; 6], [(f64, f64, f64); 6]);
+
 impl Estimator {
     /// An estimator for a controller of period `h`.
     ///
@@ -381,16 +385,43 @@ impl Estimator {
         }
         reading.check_ages()?;
         if !self.started {
-            let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
-            for i in 0..6 {
-                self.pos[i] = reading.eta.as_vector()[i];
-                self.rate[i] = w[i];
-                self.cov[i] = (self.r_pos[i], 0.0, self.r_rate[i]);
-            }
-            self.started = true;
-            self.last_output = (self.pos, self.rate);
-            return self.measurement();
+            return self.start(reading);
         }
+        let (mut pos, mut rate, mut cov) = self.predict(prediction)?;
+        self.correct(reading, &mut pos, &mut rate, &mut cov)?;
+        if !(pos.iter().chain(&rate).all(|v| v.is_finite())) {
+            return Err(EstimatorError::NonFinite);
+        }
+        let before = (self.pos, self.rate, self.cov, self.last_output);
+        (self.pos, self.rate, self.cov) = (pos, rate, cov);
+        if self.delayed {
+            let (op, or) = self.at_next_sample(&pos, &rate, prediction)?;
+            self.last_output = (op, or);
+            return Self::to_measurement(&op, &or).inspect_err(|_| {
+                (self.pos, self.rate, self.cov, self.last_output) = before;
+            });
+        }
+        self.measurement().inspect_err(|_| {
+            (self.pos, self.rate, self.cov, self.last_output) = before;
+        })
+    }
+
+    /// The first reading starts the estimate: the pose and its rate J(η)ν as read, each with
+    /// its measurement variance.
+    fn start(&mut self, reading: &Reading) -> Result<Measurement, EstimatorError> {
+        let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
+        for i in 0..6 {
+            self.pos[i] = reading.eta.as_vector()[i];
+            self.rate[i] = w[i];
+            self.cov[i] = (self.r_pos[i], 0.0, self.r_rate[i]);
+        }
+        self.started = true;
+        self.last_output = (self.pos, self.rate);
+        self.measurement()
+    }
+
+    /// The prediction step: the pose, its rate and their covariances one period on.
+    fn predict(&self, prediction: Option<(Eta, Nu)>) -> Result<Predicted, EstimatorError> {
         // Predict (to the reading's time; with a delay the controller's prediction is for t_n,
         // one period later, so the filter itself predicts with constant velocity).
         let (mut pos, mut rate) = (self.pos, self.rate);
@@ -418,6 +449,18 @@ impl Estimator {
             *b = b0 + h * c0 + qb;
             *c = c0 + qc;
         }
+        Ok((pos, rate, cov))
+    }
+
+    /// The correction step with the reading's fresh channels: the pose channels (each at its
+    /// age), then the rates rotated at the corrected pose.
+    fn correct(
+        &self,
+        reading: &Reading,
+        pos: &mut [f64; 6],
+        rate: &mut [f64; 6],
+        cov: &mut [(f64, f64, f64); 6],
+    ) -> Result<(), EstimatorError> {
         // Correct with the pose channels, then the rates rotated at the corrected pose.
         let z = reading.eta.as_vector();
         for i in 0..6 {
@@ -455,7 +498,7 @@ impl Estimator {
         let lin_fresh = reading.fresh[6..9].iter().all(|f| *f);
         let ang_fresh = reading.fresh[9..12].iter().all(|f| *f);
         if lin_fresh || ang_fresh {
-            let eta = Eta::from_vector(Vector6::from_column_slice(&pos));
+            let eta = Eta::from_vector(Vector6::from_column_slice(&pos[..]));
             let w = j_matrix(&eta)? * reading.nu.as_vector();
             for i in 0..6 {
                 if (i < 3 && lin_fresh) || (i >= 3 && ang_fresh) {
@@ -471,39 +514,35 @@ impl Estimator {
                 }
             }
         }
-        if !(pos.iter().chain(&rate).all(|v| v.is_finite())) {
-            return Err(EstimatorError::NonFinite);
-        }
-        let before = (self.pos, self.rate, self.cov, self.last_output);
-        (self.pos, self.rate, self.cov) = (pos, rate, cov);
-        if self.delayed {
-            // Hand the controller the state at t_n: one period beyond the reading's time.
-            let (mut op, mut or) = (pos, rate);
-            match (self.kind, prediction) {
-                (EstimatorKind::Model, Some((eta, nu))) => {
-                    let w = j_matrix(&eta)? * nu.as_vector();
-                    let (lp, lr) = self.last_output;
-                    for i in 0..6 {
-                        // The controller predicted from its last input; shift by the correction.
-                        let (dp, dr) = (pos[i] - lp[i], rate[i] - lr[i]);
-                        op[i] = eta.as_vector()[i] + dp + self.h * dr;
-                        or[i] = w[i] + dr;
-                    }
-                }
-                _ => {
-                    for i in 0..6 {
-                        op[i] += self.h * rate[i];
-                    }
+        Ok(())
+    }
+
+    /// Hand the controller the state at t_n: one period beyond the reading's time.
+    fn at_next_sample(
+        &self,
+        pos: &[f64; 6],
+        rate: &[f64; 6],
+        prediction: Option<(Eta, Nu)>,
+    ) -> Result<([f64; 6], [f64; 6]), EstimatorError> {
+        let (mut op, mut or) = (*pos, *rate);
+        match (self.kind, prediction) {
+            (EstimatorKind::Model, Some((eta, nu))) => {
+                let w = j_matrix(&eta)? * nu.as_vector();
+                let (lp, lr) = self.last_output;
+                for i in 0..6 {
+                    // The controller predicted from its last input; shift by the correction.
+                    let (dp, dr) = (pos[i] - lp[i], rate[i] - lr[i]);
+                    op[i] = eta.as_vector()[i] + dp + self.h * dr;
+                    or[i] = w[i] + dr;
                 }
             }
-            self.last_output = (op, or);
-            return Self::to_measurement(&op, &or).inspect_err(|_| {
-                (self.pos, self.rate, self.cov, self.last_output) = before;
-            });
+            _ => {
+                for i in 0..6 {
+                    op[i] += self.h * rate[i];
+                }
+            }
         }
-        self.measurement().inspect_err(|_| {
-            (self.pos, self.rate, self.cov, self.last_output) = before;
-        })
+        Ok((op, or))
     }
 
     /// η̂ and ν̂ = J(η̂)⁻¹ ŵ.
@@ -696,38 +735,26 @@ impl ForceInputFilter {
         })
     }
 
-    /// One period: predict with the known body acceleration `input` = M⁻¹τ of the last period
-    /// (None: zero), correct with the fresh channels.
-    ///
-    /// # Errors
-    /// As [`Estimator::estimate`].
-    pub fn estimate(
-        &mut self,
-        reading: &Reading,
-        input: Option<Vector6>,
-    ) -> Result<Measurement, EstimatorError> {
-        if !(reading.eta.is_finite() && reading.nu.is_finite()) {
-            return Err(EstimatorError::NonFinite);
+    /// The first reading starts the estimate: the pose and its rate as read, no disturbance,
+    /// each with its measurement variance (the disturbance's: 1).
+    fn start(&mut self, reading: &Reading) -> Result<Measurement, EstimatorError> {
+        let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
+        for i in 0..6 {
+            self.x[i] = [reading.eta.as_vector()[i], w[i], 0.0];
+            self.p[i] = [
+                [self.r_pos[i], 0.0, 0.0],
+                [0.0, self.r_rate[i], 0.0],
+                [0.0, 0.0, 1.0],
+            ];
         }
-        reading.check_ages()?;
+        self.started = true;
+        self.output()
+    }
+
+    /// The prediction step with the known body acceleration `u` (rotated to the earth frame):
+    /// the state and its covariance one period on.
+    fn predict(&self, u: &Vector6) -> ([[f64; 3]; 6], [[[f64; 3]; 3]; 6]) {
         let h = self.h;
-        if !self.started {
-            let w = j_matrix(&reading.eta)? * reading.nu.as_vector();
-            for i in 0..6 {
-                self.x[i] = [reading.eta.as_vector()[i], w[i], 0.0];
-                self.p[i] = [
-                    [self.r_pos[i], 0.0, 0.0],
-                    [0.0, self.r_rate[i], 0.0],
-                    [0.0, 0.0, 1.0],
-                ];
-            }
-            self.started = true;
-            return self.output();
-        }
-        let eta = Eta::from_vector(Vector6::from(core::array::from_fn::<f64, 6, _>(|i| {
-            self.x[i][0]
-        })));
-        let u = input.map_or(Ok(Vector6::zeros()), |a| j_matrix(&eta).map(|j| j * a))?;
         let (mut x, mut p) = (self.x, self.p);
         let g = [h * h / 2.0, h, 0.0];
         for i in 0..6 {
@@ -750,46 +777,31 @@ impl ForceInputFilter {
             }
             p[i][2][2] += self.bias_var[i];
         }
-        let update = |x: &mut [f64; 3], p: &mut [[f64; 3]; 3], k: usize, r: f64, e: f64| {
-            let s = p[k][k] + r;
-            if s <= 1e-300 || r == 0.0 {
-                // An exact sensor: take the measurement, keep the rest of the state.
-                x[k] += e;
-                p[k] = [0.0; 3];
-                for row in p.iter_mut() {
-                    row[k] = 0.0;
-                }
-                return;
-            }
-            let gain: [f64; 3] = core::array::from_fn(|j| p[j][k] / s);
-            for j in 0..3 {
-                x[j] += gain[j] * e;
-            }
-            let row = p[k];
-            for a in 0..3 {
-                for b in 0..3 {
-                    p[a][b] -= gain[a] * row[b];
-                }
-            }
-        };
-        // A value of age a measures the state at t_n − a: with the acceleration u + d held,
-        // η(t_n − a) = η − a w + a²/2 (u + d) and w(t_n − a) = w − a (u + d).
-        let aged = |x: &mut [f64; 3], p: &mut [[f64; 3]; 3], hv: [f64; 3], r: f64, e: f64| {
-            let ph: [f64; 3] = core::array::from_fn(|j| (0..3).map(|k| p[j][k] * hv[k]).sum());
-            let s = (0..3).map(|k| hv[k] * ph[k]).sum::<f64>() + r;
-            if s <= 1e-300 {
-                return;
-            }
-            let gain: [f64; 3] = core::array::from_fn(|j| ph[j] / s);
-            for j in 0..3 {
-                x[j] += gain[j] * e;
-            }
-            for a in 0..3 {
-                for b in 0..3 {
-                    p[a][b] -= gain[a] * ph[b];
-                }
-            }
-        };
+        (x, p)
+    }
+
+    /// One period: predict with the known body acceleration `input` = M⁻¹τ of the last period
+    /// (None: zero), correct with the fresh channels.
+    ///
+    /// # Errors
+    /// As [`Estimator::estimate`].
+    pub fn estimate(
+        &mut self,
+        reading: &Reading,
+        input: Option<Vector6>,
+    ) -> Result<Measurement, EstimatorError> {
+        if !(reading.eta.is_finite() && reading.nu.is_finite()) {
+            return Err(EstimatorError::NonFinite);
+        }
+        reading.check_ages()?;
+        if !self.started {
+            return self.start(reading);
+        }
+        let eta = Eta::from_vector(Vector6::from(core::array::from_fn::<f64, 6, _>(|i| {
+            self.x[i][0]
+        })));
+        let u = input.map_or(Ok(Vector6::zeros()), |a| j_matrix(&eta).map(|j| j * a))?;
+        let (mut x, mut p) = self.predict(&u);
         let z = reading.eta.as_vector();
         for i in 0..6 {
             if reading.fresh[i] {
@@ -806,9 +818,9 @@ impl ForceInputFilter {
                     z[i] - predicted
                 };
                 if age == 0.0 {
-                    update(&mut x[i], &mut p[i], 0, self.r_pos[i], e);
+                    update3(&mut x[i], &mut p[i], 0, self.r_pos[i], e);
                 } else {
-                    aged(
+                    aged_update3(
                         &mut x[i],
                         &mut p[i],
                         [1.0, -age, 0.5 * age * age],
@@ -831,10 +843,10 @@ impl ForceInputFilter {
                     let age = if i < 3 { lin_age } else { ang_age };
                     if age == 0.0 {
                         let e = w[i] - x[i][1];
-                        update(&mut x[i], &mut p[i], 1, self.r_rate[i], e);
+                        update3(&mut x[i], &mut p[i], 1, self.r_rate[i], e);
                     } else {
                         let e = w[i] - (x[i][1] - age * (u[i] + x[i][2]));
-                        aged(&mut x[i], &mut p[i], [0.0, 1.0, -age], self.r_rate[i], e);
+                        aged_update3(&mut x[i], &mut p[i], [0.0, 1.0, -age], self.r_rate[i], e);
                     }
                 }
             }
@@ -851,5 +863,50 @@ impl ForceInputFilter {
         let pos: [f64; 6] = core::array::from_fn(|i| self.x[i][0]);
         let rate: [f64; 6] = core::array::from_fn(|i| self.x[i][1]);
         Estimator::to_measurement(&pos, &rate)
+    }
+}
+
+/// The Kalman update of a three-state DOF with the direct measurement of state `k` (variance
+/// `r`, innovation `e`).
+fn update3(x: &mut [f64; 3], p: &mut [[f64; 3]; 3], k: usize, r: f64, e: f64) {
+    let s = p[k][k] + r;
+    if s <= 1e-300 || r == 0.0 {
+        // An exact sensor: take the measurement, keep the rest of the state.
+        x[k] += e;
+        p[k] = [0.0; 3];
+        for row in p.iter_mut() {
+            row[k] = 0.0;
+        }
+        return;
+    }
+    let gain: [f64; 3] = core::array::from_fn(|j| p[j][k] / s);
+    for j in 0..3 {
+        x[j] += gain[j] * e;
+    }
+    let row = p[k];
+    for a in 0..3 {
+        for b in 0..3 {
+            p[a][b] -= gain[a] * row[b];
+        }
+    }
+}
+
+/// The Kalman update of a three-state DOF with the measurement row `hv`: a value of age a
+/// measures the state at t_n − a; with the acceleration u + d held, η(t_n − a) = η − a w +
+/// a²/2 (u + d) and w(t_n − a) = w − a (u + d).
+fn aged_update3(x: &mut [f64; 3], p: &mut [[f64; 3]; 3], hv: [f64; 3], r: f64, e: f64) {
+    let ph: [f64; 3] = core::array::from_fn(|j| (0..3).map(|k| p[j][k] * hv[k]).sum());
+    let s = (0..3).map(|k| hv[k] * ph[k]).sum::<f64>() + r;
+    if s <= 1e-300 {
+        return;
+    }
+    let gain: [f64; 3] = core::array::from_fn(|j| ph[j] / s);
+    for j in 0..3 {
+        x[j] += gain[j] * e;
+    }
+    for a in 0..3 {
+        for b in 0..3 {
+            p[a][b] -= gain[a] * ph[b];
+        }
     }
 }

@@ -370,22 +370,7 @@ impl BoxLeastSquares {
                 }
             }
             // The longest step towards it that stays in the box.
-            let mut alpha = 1.0;
-            let mut blocking = None;
-            for &i in &idx[..m] {
-                let d = target[i] - f[i];
-                if d > 0.0 && target[i] > up[i] {
-                    let a = (up[i] - f[i]) / d;
-                    if a < alpha {
-                        (alpha, blocking) = (a, Some((i, 1)));
-                    }
-                } else if d < 0.0 && target[i] < lo[i] {
-                    let a = (lo[i] - f[i]) / d;
-                    if a < alpha {
-                        (alpha, blocking) = (a, Some((i, -1)));
-                    }
-                }
-            }
+            let (alpha, blocking) = longest_step(&idx[..m], f, &target, lo, up);
             for &i in &idx[..m] {
                 f[i] += alpha * (target[i] - f[i]);
             }
@@ -396,21 +381,7 @@ impl BoxLeastSquares {
             }
             // At the minimiser of the working set: release the bound whose multiplier has the
             // wrong sign (the objective decreases by moving into the box), if any.
-            let mut worst = (0.0, None);
-            for &i in members {
-                if state[i] == 0 {
-                    continue;
-                }
-                let mut g = -c[i];
-                for &j in members {
-                    g += hess(i, j) * f[j];
-                }
-                // At the lower bound the multiplier is g (needs ≥ 0), at the upper −g.
-                let mu = if state[i] < 0 { g } else { -g };
-                if mu < worst.0 {
-                    worst = (mu, Some(i));
-                }
-            }
+            let worst = most_negative_multiplier(members, &state, c, f, &hess);
             match worst.1 {
                 Some(i) if worst.0 < -1e-12 * (1.0 + c.amax()) => state[i] = 0,
                 _ => break,
@@ -418,6 +389,61 @@ impl BoxLeastSquares {
         }
         iterations
     }
+}
+
+/// The longest step α ≤ 1 from `f` towards `target` over the `free` thrusters that stays in
+/// the box [lo, up], and the bound that blocks it (thruster, −1 lower / +1 upper), if any.
+fn longest_step(
+    free: &[usize],
+    f: &[f64; MAX_THRUSTERS],
+    target: &[f64; MAX_THRUSTERS],
+    lo: &Thrusts,
+    up: &Thrusts,
+) -> (f64, Option<(usize, i8)>) {
+    let mut alpha = 1.0;
+    let mut blocking = None;
+    for &i in free {
+        let d = target[i] - f[i];
+        if d > 0.0 && target[i] > up[i] {
+            let a = (up[i] - f[i]) / d;
+            if a < alpha {
+                (alpha, blocking) = (a, Some((i, 1)));
+            }
+        } else if d < 0.0 && target[i] < lo[i] {
+            let a = (lo[i] - f[i]) / d;
+            if a < alpha {
+                (alpha, blocking) = (a, Some((i, -1)));
+            }
+        }
+    }
+    (alpha, blocking)
+}
+
+/// The most negative Lagrange multiplier among the `members` held at a bound (`state` ≠ 0) of
+/// ½fᵀHf − cᵀf at `f`, and its thruster: moving that one into the box decreases the objective.
+fn most_negative_multiplier(
+    members: &[usize],
+    state: &[i8; MAX_THRUSTERS],
+    c: &Thrusts,
+    f: &[f64; MAX_THRUSTERS],
+    hess: &impl Fn(usize, usize) -> f64,
+) -> (f64, Option<usize>) {
+    let mut worst = (0.0, None);
+    for &i in members {
+        if state[i] == 0 {
+            continue;
+        }
+        let mut g = -c[i];
+        for &j in members {
+            g += hess(i, j) * f[j];
+        }
+        // At the lower bound the multiplier is g (needs ≥ 0), at the upper −g.
+        let mu = if state[i] < 0 { g } else { -g };
+        if mu < worst.0 {
+            worst = (mu, Some(i));
+        }
+    }
+    worst
 }
 
 impl Allocator for BoxLeastSquares {

@@ -159,6 +159,95 @@ fn separable_groups(
 /// The smallest singular value of B relative to its largest below which B counts as rank < 6.
 pub const RANK_TOLERANCE: f64 = 1e-9;
 
+/// Thruster `i`'s column [dᵢ; rᵢ × dᵢ] of B and its (forward, reverse) limits, its entries
+/// checked.
+fn check_thruster(i: usize, s: &ThrusterSpec) -> Result<(Vector6, (f64, f64)), ThrusterError> {
+    let field = |f: &str| format!("thrusters[{i}].{f}");
+    for (name, v) in [("position", &s.position), ("direction", &s.direction)] {
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(err(field(name), format!("non-finite entry {x} in {v:?}")));
+        }
+    }
+    let d = Vector3::from(s.direction);
+    let len = d.norm();
+    if len < 1e-9 {
+        return Err(err(
+            field("direction"),
+            format!("zero length: {:?} (|d| = {len:e})", s.direction),
+        ));
+    }
+    let d = d / len;
+    let moment = Vector3::from(s.position).cross(&d);
+    let (fwd, rev) = s
+        .model
+        .limits()
+        .map_err(|p| err(field("model"), p.to_string()))?;
+    for (name, v) in [("lag", s.lag), ("deadband", s.deadband)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(err(
+                field(name),
+                format!("must be finite and ≥ 0 (0 = none), got {v}"),
+            ));
+        }
+    }
+    if s.deadband >= fwd.min(rev) {
+        return Err(err(
+            field("deadband"),
+            format!(
+                "{} N is not below the thrust limits ({fwd} N forward, {rev} N reverse)",
+                s.deadband
+            ),
+        ));
+    }
+    let column = Vector6::new(d[0], d[1], d[2], moment[0], moment[1], moment[2]);
+    Ok((column, (fwd, rev)))
+}
+
+/// BBᵀ, when B has rank 6 (otherwise the error lists its singular values).
+fn check_rank(b: &AllocationMatrix) -> Result<Matrix6, ThrusterError> {
+    let bbt: Matrix6 = b * b.transpose();
+    let sv = bbt.symmetric_eigenvalues().map(|e| e.max(0.0).sqrt());
+    let (smin, smax) = (sv.min(), sv.max());
+    if smin.is_nan() || smin <= RANK_TOLERANCE * smax {
+        let mut sorted: Vec<f64> = sv.iter().copied().collect();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        return Err(err(
+            "thrusters",
+            format!(
+                "the allocation matrix B = [d; r × d] has rank < 6 (singular values {}): some \
+                     combination of X, Y, Z, K, M, N cannot be produced",
+                sorted
+                    .iter()
+                    .map(|s| format!("{s:.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
+    Ok(bbt)
+}
+
+/// The thrusters that act on the vertical lane (Z, K, M) and the horizontal one (X, Y, N), as
+/// bit masks and as 0/1 weights: a thruster is in a lane when its row of B⁺ has an entry above
+/// rounding there.
+fn lanes(
+    b_pinv: &SMatrix<f64, MAX_THRUSTERS, 6>,
+    n: usize,
+) -> ((u32, u32), ([f64; MAX_THRUSTERS], [f64; MAX_THRUSTERS])) {
+    let mut usage = (0u32, 0u32);
+    for i in 0..n {
+        let row = b_pinv.row(i);
+        let tiny = 1e-12 * b_pinv.amax();
+        usage.0 |= u32::from([2, 3, 4].iter().any(|&k| row[k].abs() > tiny)) << i;
+        usage.1 |= u32::from([0, 1, 5].iter().any(|&k| row[k].abs() > tiny)) << i;
+    }
+    let lanes = (
+        core::array::from_fn(|i| f64::from(u8::from(usage.0 & (1 << i) != 0))),
+        core::array::from_fn(|i| f64::from(u8::from(usage.1 & (1 << i) != 0))),
+    );
+    (usage, lanes)
+}
+
 impl ThrusterLayout {
     /// Validates the specifications (field names are `thrusters[i].…`).
     ///
@@ -181,68 +270,14 @@ impl ThrusterLayout {
         let (mut lower, mut upper) = (Thrusts::zeros(), Thrusts::zeros());
         let (mut lag, mut deadband) = ([0.0; MAX_THRUSTERS], [0.0; MAX_THRUSTERS]);
         for (i, s) in specs.iter().enumerate() {
-            let field = |f: &str| format!("thrusters[{i}].{f}");
-            for (name, v) in [("position", &s.position), ("direction", &s.direction)] {
-                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-                    return Err(err(field(name), format!("non-finite entry {x} in {v:?}")));
-                }
-            }
-            let d = Vector3::from(s.direction);
-            let len = d.norm();
-            if len < 1e-9 {
-                return Err(err(
-                    field("direction"),
-                    format!("zero length: {:?} (|d| = {len:e})", s.direction),
-                ));
-            }
-            let d = d / len;
-            let moment = Vector3::from(s.position).cross(&d);
-            for k in 0..3 {
-                b[(k, i)] = d[k];
-                b[(k + 3, i)] = moment[k];
-            }
-            let (fwd, rev) = s.model.limits().map_err(|p| err(field("model"), p))?;
+            let (column, (fwd, rev)) = check_thruster(i, s)?;
+            b.set_column(i, &column);
             lower[i] = -rev;
             upper[i] = fwd;
-            for (name, v) in [("lag", s.lag), ("deadband", s.deadband)] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(err(
-                        field(name),
-                        format!("must be finite and ≥ 0 (0 = none), got {v}"),
-                    ));
-                }
-            }
-            if s.deadband >= fwd.min(rev) {
-                return Err(err(
-                    field("deadband"),
-                    format!(
-                        "{} N is not below the thrust limits ({fwd} N forward, {rev} N reverse)",
-                        s.deadband
-                    ),
-                ));
-            }
             lag[i] = s.lag;
             deadband[i] = s.deadband;
         }
-        let bbt: Matrix6 = b * b.transpose();
-        let sv = bbt.symmetric_eigenvalues().map(|e| e.max(0.0).sqrt());
-        let (smin, smax) = (sv.min(), sv.max());
-        if smin.is_nan() || smin <= RANK_TOLERANCE * smax {
-            let mut sorted: Vec<f64> = sv.iter().copied().collect();
-            sorted.sort_by(|a, b| b.total_cmp(a));
-            return Err(err(
-                "thrusters",
-                format!(
-                    "the allocation matrix B = [d; r × d] has rank < 6 (singular values {}): some \
-                     combination of X, Y, Z, K, M, N cannot be produced",
-                    sorted
-                        .iter()
-                        .map(|s| format!("{s:.3e}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            ));
-        }
+        let bbt = check_rank(&b)?;
         let bbt_inv = bbt
             .cholesky()
             .map(|c| c.inverse())
@@ -255,17 +290,7 @@ impl ThrusterLayout {
             inv_upper[i] = 1.0 / upper[i];
             inv_reverse[i] = -1.0 / lower[i];
         }
-        let mut usage = (0u32, 0u32);
-        for i in 0..specs.len() {
-            let row = b_pinv.row(i);
-            let tiny = 1e-12 * b_pinv.amax();
-            usage.0 |= u32::from([2, 3, 4].iter().any(|&k| row[k].abs() > tiny)) << i;
-            usage.1 |= u32::from([0, 1, 5].iter().any(|&k| row[k].abs() > tiny)) << i;
-        }
-        let lanes = (
-            core::array::from_fn(|i| f64::from(u8::from(usage.0 & (1 << i) != 0))),
-            core::array::from_fn(|i| f64::from(u8::from(usage.1 & (1 << i) != 0))),
-        );
+        let (usage, lanes) = lanes(&b_pinv, specs.len());
         Ok(Self {
             n: specs.len(),
             usage,

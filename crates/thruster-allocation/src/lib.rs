@@ -49,7 +49,9 @@ pub use layout::{
     AllocationMatrix, MAX_THRUSTERS, RANK_TOLERANCE, ThrusterError, ThrusterLayout, ThrusterSpec,
     Thrusts,
 };
-pub use model::{T200_TABLE, ThrustModel, t200_limits, von_benzon_peak, von_benzon_thrust};
+pub use model::{
+    ModelError, T200_TABLE, ThrustModel, t200_limits, von_benzon_peak, von_benzon_thrust,
+};
 
 /// The BlueROV2 Heavy's eight thrusters (vectored 6-DOF frame), all with the limits `model`, no
 /// lag and no deadband. Positions from the vehicle's own publication: von Benzon et al. (2022),

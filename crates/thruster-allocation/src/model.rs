@@ -3,6 +3,41 @@
 
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a thrust model's limits cannot be given: the value that broke it.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// A stated limit is NaN or infinite.
+    #[error("`{name}` is not finite ({value})")]
+    NotFinite {
+        /// `forward` or `reverse`.
+        name: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A stated limit is zero or negative (the limits are magnitudes).
+    #[error(
+        "`{name}` must be > 0 N (a magnitude; the thrust lies in [−reverse, forward]), got {value}"
+    )]
+    NotPositive {
+        /// `forward` or `reverse`.
+        name: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A T200 supply voltage outside the table (it is not extrapolated) or not finite.
+    #[error("the T200 table covers {low}–{high} V; `volts` = {volts} is outside it")]
+    VoltsOutsideTable {
+        /// The voltage asked for.
+        volts: f64,
+        /// The table's lowest voltage.
+        low: f64,
+        /// The table's highest voltage.
+        high: f64,
+    },
+}
 
 /// The Blue Robotics T200's maximum thrust (N) at 10, 12, …, 20 V: forward, then reverse
 /// (*T200 Public Performance Data 10–20 V*, September 2019; kgf × 9.80665). Forward (cable side)
@@ -75,17 +110,15 @@ impl ThrustModel {
     /// # Errors
     /// The problem with the value: a non-finite or non-positive stated limit, a T200 voltage
     /// outside 10–20 V.
-    pub fn limits(&self) -> Result<(f64, f64), String> {
+    pub fn limits(&self) -> Result<(f64, f64), ModelError> {
         match *self {
             Self::Limits { forward, reverse } => {
-                for (name, v) in [("forward", forward), ("reverse", reverse)] {
-                    if !v.is_finite() {
-                        return Err(format!("`{name}` is not finite ({v})"));
+                for (name, value) in [("forward", forward), ("reverse", reverse)] {
+                    if !value.is_finite() {
+                        return Err(ModelError::NotFinite { name, value });
                     }
-                    if v <= 0.0 {
-                        return Err(format!(
-                            "`{name}` must be > 0 N (a magnitude; the thrust lies in [−reverse, forward]), got {v}"
-                        ));
+                    if value <= 0.0 {
+                        return Err(ModelError::NotPositive { name, value });
                     }
                 }
                 Ok((forward, reverse))
@@ -104,12 +137,10 @@ impl ThrustModel {
 ///
 /// # Errors
 /// A voltage outside [10, 20] V or not finite (the table is not extrapolated).
-pub fn t200_limits(volts: f64) -> Result<(f64, f64), String> {
-    let (lo, hi) = (T200_TABLE[0].0, T200_TABLE[T200_TABLE.len() - 1].0);
-    if !(volts.is_finite() && (lo..=hi).contains(&volts)) {
-        return Err(format!(
-            "the T200 table covers {lo}–{hi} V; `volts` = {volts} is outside it"
-        ));
+pub fn t200_limits(volts: f64) -> Result<(f64, f64), ModelError> {
+    let (low, high) = (T200_TABLE[0].0, T200_TABLE[T200_TABLE.len() - 1].0);
+    if !(volts.is_finite() && (low..=high).contains(&volts)) {
+        return Err(ModelError::VoltsOutsideTable { volts, low, high });
     }
     for w in T200_TABLE.windows(2) {
         let ((v0, f0, r0), (v1, f1, r1)) = (w[0], w[1]);
@@ -136,7 +167,20 @@ mod tests {
             (f - 47.24).abs() < 0.01 && (r - 36.66).abs() < 0.01,
             "{f} {r}"
         );
-        assert!(t200_limits(9.9).is_err() && t200_limits(f64::NAN).is_err());
+        assert_eq!(
+            t200_limits(9.9),
+            Err(ModelError::VoltsOutsideTable {
+                volts: 9.9,
+                low: 10.0,
+                high: 20.0
+            })
+        );
+        let e = t200_limits(f64::NAN).expect_err("NaN refused");
+        assert!(matches!(e, ModelError::VoltsOutsideTable { volts, .. } if volts.is_nan()));
+        assert_eq!(
+            e.to_string(),
+            "the T200 table covers 10–20 V; `volts` = NaN is outside it"
+        );
     }
 
     #[test]
@@ -156,6 +200,14 @@ mod tests {
         }
         .limits()
         .expect_err("refused");
+        assert_eq!(
+            e,
+            ModelError::NotPositive {
+                name: "forward",
+                value: 0.0
+            }
+        );
+        let e = e.to_string();
         assert!(
             e.contains("`forward` must be > 0") && e.contains("got 0"),
             "{e}"
@@ -166,6 +218,7 @@ mod tests {
         }
         .limits()
         .expect_err("refused");
-        assert!(e.contains("`reverse` is not finite"), "{e}");
+        assert!(matches!(e, ModelError::NotFinite { name: "reverse", value } if value.is_nan()));
+        assert!(e.to_string().contains("`reverse` is not finite"), "{e}");
     }
 }

@@ -19,9 +19,11 @@ pub mod tune;
 
 pub use spec::{
     BenchmarkSpec, ControllerKind, DEFAULT_FIELD_GAINS, DEFAULT_GAINS, DEFAULT_SPEC,
-    FIELD_TUNING_DELAY, Gains, LawGains, Objective, SgGains, Trajectory, TunedLaw, TuningCost,
+    FIELD_TUNING_DELAY, Gains, LawGains, Objective, SgGains, SpecError, Trajectory, TunedLaw,
+    TuningCost,
 };
 
+use crate::Error;
 use closed_loop::baselines::{
     AdaptiveSmc, CascadePid, ComputedTorque, NominalModel, PidLaw, nominal_model,
 };
@@ -262,8 +264,8 @@ pub fn trajectory_scenario(
     thrusters: bool,
     noisy: bool,
     base: Option<&Path>,
-) -> Result<Scenario, String> {
-    let mut s: ScenarioSpec = Scenario::paper().map_err(|e| e.to_string())?.spec().clone();
+) -> Result<Scenario, Error> {
+    let mut s: ScenarioSpec = Scenario::paper()?.spec().clone();
     s.name = format!("{}: {}", spec.name, trajectory.name);
     s.vehicle = spec.vehicle.clone();
     s.controller = spec.sg.clone();
@@ -285,7 +287,7 @@ pub fn trajectory_scenario(
         &format!("benchmark trajectory `{}`", trajectory.name),
         base,
     )
-    .map_err(|e| e.to_string())
+    .map_err(Error::from)
 }
 
 impl Prepared {
@@ -293,7 +295,7 @@ impl Prepared {
     ///
     /// # Errors
     /// What is wrong, naming the field.
-    pub fn new(spec: BenchmarkSpec, gains: Gains, base: Option<&Path>) -> Result<Self, String> {
+    pub fn new(spec: BenchmarkSpec, gains: Gains, base: Option<&Path>) -> Result<Self, Error> {
         spec.validate()?;
         gains.validate()?;
         for kind in &spec.controllers {
@@ -309,12 +311,12 @@ impl Prepared {
             ]);
         }
         let plant = scenarios[0][0].vehicle();
-        let nominal = nominal_model(plant).map_err(|e| e.to_string())?;
+        let nominal = nominal_model(plant)?;
         let layout = scenarios[0][1]
             .actuation()
             .as_ref()
             .map(|a| a.layout.clone())
-            .ok_or("the benchmark's vehicle has no thrusters: `thrusters` needs them")?;
+            .ok_or(Error::NoThrusters)?;
         let sweep = SweepSpec {
             uncertainty: spec.uncertainty.clone(),
             runs: spec.runs,
@@ -341,7 +343,7 @@ impl Prepared {
         &self,
         kind: ControllerKind,
         mass_factor: f64,
-    ) -> Result<Box<dyn ControlLaw>, String> {
+    ) -> Result<Box<dyn ControlLaw>, Error> {
         let gains = self.gains.of(kind)?;
         let nominal = &self.nominal.vehicle;
         let mass: Matrix6 = nominal.mass_matrix() * mass_factor;
@@ -362,8 +364,11 @@ pub fn build_law(
     mass: &Matrix6,
     sg: &sg_adaptive::ControllerConfig,
     h: f64,
-) -> Result<Box<dyn ControlLaw>, String> {
-    let wrong = || format!("{}: gains of another controller: {gains:?}", kind.label());
+) -> Result<Box<dyn ControlLaw>, Error> {
+    let wrong = || SpecError::WrongGains {
+        controller: kind,
+        gains: format!("{gains:?}"),
+    };
     Ok(match (kind, gains) {
         (
             ControllerKind::SgPaper
@@ -394,22 +399,22 @@ pub fn build_law(
                 c.period = FAST_PERIOD;
                 c.gamma = sg.gamma.scaled((sg.period / FAST_PERIOD).powi(2));
             }
-            let controller = Controller::new(&c, mass).map_err(|e| e.to_string())?;
+            let controller = Controller::new(&c, mass)?;
             Box::new(SgLaw::lean(controller))
         }
         (ControllerKind::CascadePid, LawGains::Cascade(g)) => {
-            Box::new(CascadePid::new(mass, h, g).map_err(|e| e.to_string())?)
+            Box::new(CascadePid::new(mass, h, g)?)
         }
         (ControllerKind::PidRestoring, LawGains::Pid(g)) => {
-            Box::new(PidLaw::new(nominal, *mass, h, g).map_err(|e| e.to_string())?)
+            Box::new(PidLaw::new(nominal, *mass, h, g)?)
         }
         (ControllerKind::ComputedTorque, LawGains::Pid(g)) => {
-            Box::new(ComputedTorque::new(nominal, *mass, h, g).map_err(|e| e.to_string())?)
+            Box::new(ComputedTorque::new(nominal, *mass, h, g)?)
         }
         (ControllerKind::AdaptiveSmc, LawGains::SlidingMode(g)) => {
-            Box::new(AdaptiveSmc::new(nominal, *mass, h, g).map_err(|e| e.to_string())?)
+            Box::new(AdaptiveSmc::new(nominal, *mass, h, g)?)
         }
-        _ => return Err(wrong()),
+        _ => return Err(wrong().into()),
     })
 }
 
@@ -451,7 +456,7 @@ fn condition_scenario(
     traj: usize,
     condition: Condition,
     seed: u64,
-) -> Result<Scenario, String> {
+) -> Result<Scenario, Error> {
     let [nominal, thrusters, noisy, field] = &p.scenarios[traj];
     let edited = match condition {
         Condition::Thrusters => return Ok(thrusters.clone()),
@@ -481,7 +486,7 @@ fn condition_scenario(
         }),
         Condition::Field => field.with_spec(|s| s.timing = TimingSpec::delay(FIELD_TUNING_DELAY)),
     };
-    edited.map_err(|e| e.to_string())
+    edited.map_err(Error::from)
 }
 
 /// A controller's robustness on one trajectory, measured in simulation
@@ -561,11 +566,11 @@ pub fn field_front(points: &[ParetoPoint]) -> Vec<&ParetoPoint> {
 ///
 /// # Errors
 /// The fast plant integrator is refused for the scenario.
-fn for_kind(p: &Prepared, kind: ControllerKind, s: Scenario) -> Result<Scenario, String> {
+fn for_kind(p: &Prepared, kind: ControllerKind, s: Scenario) -> Result<Scenario, Error> {
     match p.spec.fast_plant {
-        Some(plant) if kind == ControllerKind::SgFast => s
-            .with_spec(|sp| sp.plant = plant)
-            .map_err(|e| e.to_string()),
+        Some(plant) if kind == ControllerKind::SgFast => {
+            s.with_spec(|sp| sp.plant = plant).map_err(Error::from)
+        }
         _ => Ok(s),
     }
 }
@@ -573,7 +578,7 @@ fn for_kind(p: &Prepared, kind: ControllerKind, s: Scenario) -> Result<Scenario,
 fn robustness_row(p: &Prepared, kind: ControllerKind, traj: usize) -> RobustnessRow {
     // A scenario that cannot be built does not fly: no margin, no offset.
     let s = for_kind(p, kind, p.scenarios[traj][0].clone()).ok();
-    let make = || p.law(kind, 1.0);
+    let make = || p.law(kind, 1.0).map_err(Into::into);
     let linear = if kind == ControllerKind::SgFast {
         None
     } else {
@@ -628,6 +633,7 @@ fn pareto_point(p: &Prepared, kind: ControllerKind, omega: f64) -> ParetoPoint {
             &p.spec.sg,
             p.spec.sg.period,
         )
+        .map_err(Into::into)
     };
     let s = &p.scenarios[0][0];
     let rmse_position = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -804,8 +810,7 @@ fn run_job(
             Job::Draw { index } => {
                 let factors = p.sweep.sample(p.sweep.seed, index);
                 let s =
-                    monte_carlo::run::perturbed(&p.scenarios[traj][0], &p.sweep, &factors, index)
-                        .map_err(|e| e.to_string())?;
+                    monte_carlo::run::perturbed(&p.scenarios[traj][0], &p.sweep, &factors, index)?;
                 (s, 1.0)
             }
         };
@@ -819,7 +824,7 @@ fn run_job(
                 ..RunOptions::default()
             },
         );
-        Ok::<_, String>(run)
+        Ok::<_, Error>(run)
     }));
     let failed = |cause: String| Metrics {
         diverged: Some((closed_loop::last_time(), cause)),
@@ -832,7 +837,7 @@ fn run_job(
     };
     match result {
         Ok(Ok(run)) => (metrics(&run, spec.warmup, &p.layout), Some(run)),
-        Ok(Err(cause)) => (failed(cause), None),
+        Ok(Err(cause)) => (failed(cause.to_string()), None),
         Err(_) => (failed("panic".into()), None),
     }
 }
@@ -842,25 +847,14 @@ fn run_job(
 ///
 /// # Errors
 /// The thread pool cannot be built.
-pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult, String> {
+pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult, Error> {
     let start = std::time::Instant::now();
     let spec = &p.spec;
     let kinds = &spec.controllers;
-    let mut jobs = Vec::new();
-    for kind in kinds {
-        for traj in 0..spec.trajectories.len() {
-            jobs.extend(SINGLE.iter().map(|c| (*kind, traj, Job::Single(*c))));
-            jobs.extend(
-                (0..spec.mass_errors.len()).map(|f| (*kind, traj, Job::Mass { factor: f })),
-            );
-            jobs.extend((0..spec.runs as u64).map(|i| (*kind, traj, Job::Draw { index: i })));
-            jobs.extend(REALISTIC_SEEDS.map(|seed| (*kind, traj, Job::Seed { seed })));
-        }
-    }
+    let jobs = jobs(spec);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let results: Vec<(Metrics, Option<Trace>)> = pool.install(|| {
         jobs.par_iter()
             .map(|(kind, traj, job)| {
@@ -895,39 +889,73 @@ pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult
             .map(|(kind, w)| pareto_point(p, *kind, *w))
             .collect()
     });
-    let total_runs = jobs.len();
+    let (rows, mass_ranges, traces) = tabulate(spec, &results)?;
+    Ok(BenchmarkResult {
+        rows,
+        mass_ranges,
+        traces,
+        robustness,
+        pareto,
+        seconds: start.elapsed().as_secs_f64(),
+        total_runs: jobs.len(),
+    })
+}
+
+/// Every run of the benchmark, in the order [`tabulate`] reads them: for each controller and
+/// trajectory, the single-run conditions, the M errors, the Monte Carlo draws, the realistic
+/// seeds.
+fn jobs(spec: &BenchmarkSpec) -> Vec<(ControllerKind, usize, Job)> {
+    let mut jobs = Vec::new();
+    for kind in &spec.controllers {
+        for traj in 0..spec.trajectories.len() {
+            jobs.extend(SINGLE.iter().map(|c| (*kind, traj, Job::Single(*c))));
+            jobs.extend(
+                (0..spec.mass_errors.len()).map(|f| (*kind, traj, Job::Mass { factor: f })),
+            );
+            jobs.extend((0..spec.runs as u64).map(|i| (*kind, traj, Job::Draw { index: i })));
+            jobs.extend(REALISTIC_SEEDS.map(|seed| (*kind, traj, Job::Seed { seed })));
+        }
+    }
+    jobs
+}
+
+/// The traces of one trajectory: (nominal, thrusters) for each controller.
+type TrajectoryTraces = Vec<(Trace, Trace)>;
+
+/// The table's rows, the M-error ranges and the traces of each trajectory.
+type Tabulated = (Vec<Row>, Vec<MassRange>, Vec<TrajectoryTraces>);
+
+/// The results of [`jobs`], in their order, as the table's rows, the M-error ranges and the
+/// traces of the nominal and thruster runs.
+fn tabulate(
+    spec: &BenchmarkSpec,
+    results: &[(Metrics, Option<Trace>)],
+) -> Result<Tabulated, Error> {
+    let kinds = &spec.controllers;
     let mut rows = Vec::new();
     let mut mass_ranges = Vec::new();
     let mut traces = vec![vec![(Vec::new(), Vec::new()); kinds.len()]; spec.trajectories.len()];
     let mut i = 0;
+    let mut take = |n: usize| {
+        let part: Vec<Metrics> = results[i..i + n].iter().map(|r| r.0.clone()).collect();
+        let range = i..i + n;
+        i += n;
+        (part, range)
+    };
     for (k, kind) in kinds.iter().enumerate() {
         for (traj, t) in spec.trajectories.iter().enumerate() {
-            let mut singles = Vec::with_capacity(SINGLE.len());
-            for c in SINGLE {
-                let (m, tr) = &results[i];
+            let (single, range) = take(SINGLE.len());
+            for (c, r) in SINGLE.iter().zip(&results[range]) {
                 match c {
-                    Condition::Nominal => traces[traj][k].0 = tr.clone().unwrap_or_default(),
-                    Condition::Thrusters => traces[traj][k].1 = tr.clone().unwrap_or_default(),
+                    Condition::Nominal => traces[traj][k].0 = r.1.clone().unwrap_or_default(),
+                    Condition::Thrusters => traces[traj][k].1 = r.1.clone().unwrap_or_default(),
                     _ => {}
                 }
-                singles.push((c, m.clone()));
-                i += 1;
             }
-            let mass: Vec<_> = results[i..i + spec.mass_errors.len()]
-                .iter()
-                .map(|r| r.0.clone())
-                .collect();
-            i += spec.mass_errors.len();
-            let draws: Vec<_> = results[i..i + spec.runs]
-                .iter()
-                .map(|r| r.0.clone())
-                .collect();
-            i += spec.runs;
-            let seeds: Vec<_> = results[i..i + REALISTIC_SEEDS.len()]
-                .iter()
-                .map(|r| r.0.clone())
-                .collect();
-            i += REALISTIC_SEEDS.len();
+            let singles: Vec<(Condition, Metrics)> = SINGLE.iter().copied().zip(single).collect();
+            let (mass, _) = take(spec.mass_errors.len());
+            let (draws, _) = take(spec.runs);
+            let (seeds, _) = take(REALISTIC_SEEDS.len());
             for c in Condition::ALL {
                 let (runs, completed, metrics) = if c == Condition::Uncertain {
                     let (ok, m) = aggregate(&draws);
@@ -940,7 +968,7 @@ pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult
                         .iter()
                         .find(|(cc, _)| *cc == c)
                         .map(|(_, m)| m.clone())
-                        .ok_or("internal: a condition without its run")?;
+                        .ok_or(Error::Internal("a condition without its run"))?;
                     (1, usize::from(m.completed()), m)
                 };
                 rows.push(Row {
@@ -955,15 +983,7 @@ pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult
             mass_ranges.push(mass_range(spec, *kind, &t.name, &mass));
         }
     }
-    Ok(BenchmarkResult {
-        rows,
-        mass_ranges,
-        traces,
-        robustness,
-        pareto,
-        seconds: start.elapsed().as_secs_f64(),
-        total_runs,
-    })
+    Ok((rows, mass_ranges, traces))
 }
 
 /// The contiguous run of tolerated factors around 1 (tolerated: flew the path with a position

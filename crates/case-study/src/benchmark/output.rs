@@ -2,6 +2,7 @@
 //! trajectory.
 
 use super::{BenchmarkResult, Condition, Prepared, Row};
+use crate::Error;
 use figures::write_atomic;
 use figures::{COLORS, Figure, Panel, Series, save};
 use plotters::style::RGBColor;
@@ -101,6 +102,29 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
             num(100.0 * m.saturated, 1),
         );
     }
+    mass_error_section(&mut s, p, r);
+    let _ = writeln!(s, "\n## Robustness\n\n{}", robustness_table(p, r));
+    let _ = writeln!(
+        s,
+        "\n## Gains (tuning procedure, {})\n\n{}\n",
+        p.gains.objective.label(),
+        p.gains.procedure
+    );
+    let _ = writeln!(s, "| controller | ω (rad/s) | gains |\n|---|---|---|");
+    for l in &p.gains.laws {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:?} |",
+            l.controller.label(),
+            l.bandwidth,
+            l.gains
+        );
+    }
+    s
+}
+
+/// The tolerated error in the M each controller is given, per trajectory.
+fn mass_error_section(s: &mut String, p: &Prepared, r: &BenchmarkResult) {
     let _ = writeln!(
         s,
         "\n## Tolerated error in the M each controller is given\n\nFactors on the nominal M tried: {:?}; tolerated: the path flown with position RMSE ≤ {} m. The range is the contiguous run of tolerated factors around 1.\n",
@@ -134,24 +158,6 @@ pub fn markdown(p: &Prepared, r: &BenchmarkResult) -> String {
             .collect();
         let _ = writeln!(s, "| {} | {} |", kind.label(), cells.join(" | "));
     }
-    let _ = writeln!(s, "\n## Robustness\n\n{}", robustness_table(p, r));
-    let _ = writeln!(
-        s,
-        "\n## Gains (tuning procedure, {})\n\n{}\n",
-        p.gains.objective.label(),
-        p.gains.procedure
-    );
-    let _ = writeln!(s, "| controller | ω (rad/s) | gains |\n|---|---|---|");
-    for l in &p.gains.laws {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {:?} |",
-            l.controller.label(),
-            l.bandwidth,
-            l.gains
-        );
-    }
-    s
 }
 
 /// A row's position / attitude RMSE ("diverged at t s" for a run that diverged; an aggregate
@@ -544,11 +550,37 @@ fn slug(name: &str) -> String {
 ///
 /// # Errors
 /// An I/O or drawing error.
-pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Result<(), Error> {
+    std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
     write_atomic(&dir.join("table.md"), markdown(p, r).as_bytes())?;
     write_atomic(&dir.join("table.csv"), csv(p, r).as_bytes())?;
     write_atomic(&dir.join("compact.md"), compact(p, r).as_bytes())?;
+    write_atomic(&dir.join("mass_range.csv"), mass_range_csv(r).as_bytes())?;
+    write_atomic(&dir.join("robustness.csv"), robustness_csv(r).as_bytes())?;
+    if !r.pareto.is_empty() {
+        write_atomic(&dir.join("pareto.csv"), pareto_csv(r).as_bytes())?;
+        if figures {
+            save(dir, "pareto", &pareto_figure(p, r))?;
+        }
+    }
+    if figures {
+        for (ti, t) in p.spec.trajectories.iter().enumerate() {
+            save(
+                dir,
+                &format!("fig_{}", slug(&t.name)),
+                &trajectory_figure(p, r, ti),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or(String::new(), |v| v.to_string())
+}
+
+/// `mass_range.csv`: each factor of M tried, with the tolerated range around 1.
+fn mass_range_csv(r: &BenchmarkResult) -> String {
     let mut m =
         String::from("controller,trajectory,tolerated_min,tolerated_max,factor,rmse_position_m\n");
     for mr in &r.mass_ranges {
@@ -564,10 +596,13 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
             );
         }
     }
-    write_atomic(&dir.join("mass_range.csv"), m.as_bytes())?;
+    m
+}
+
+/// `robustness.csv`: the simulated and linear delay margins and the largest offset.
+fn robustness_csv(r: &BenchmarkResult) -> String {
     let mut rb =
         String::from("controller,trajectory,delay_margin_s,linear_margin_s,largest_offset_m\n");
-    let opt = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     for x in &r.robustness {
         let _ = writeln!(
             rb,
@@ -579,72 +614,66 @@ pub fn write(dir: &Path, p: &Prepared, r: &BenchmarkResult, figures: bool) -> Re
             opt(x.offset)
         );
     }
-    write_atomic(&dir.join("robustness.csv"), rb.as_bytes())?;
-    if !r.pareto.is_empty() {
-        let mut pc = String::from(
-            "controller,bandwidth,rmse_position_m,delay_margin_s,realistic,dvl,offset,meets_field_targets\n",
+    rb
+}
+
+/// `pareto.csv`: each controller's RMSE, delay margin and field targets at each ω.
+fn pareto_csv(r: &BenchmarkResult) -> String {
+    let mut pc = String::from(
+        "controller,bandwidth,rmse_position_m,delay_margin_s,realistic,dvl,offset,meets_field_targets\n",
+    );
+    for x in &r.pareto {
+        let _ = writeln!(
+            pc,
+            "{},{},{},{},{},{},{},{}",
+            csv_field(x.controller.label()),
+            x.bandwidth,
+            x.rmse_position,
+            opt(x.delay_margin),
+            x.realistic,
+            x.dvl,
+            x.offset,
+            x.meets_field_targets()
         );
-        for x in &r.pareto {
-            let _ = writeln!(
-                pc,
-                "{},{},{},{},{},{},{},{}",
-                csv_field(x.controller.label()),
-                x.bandwidth,
-                x.rmse_position,
-                opt(x.delay_margin),
-                x.realistic,
-                x.dvl,
-                x.offset,
-                x.meets_field_targets()
-            );
-        }
-        write_atomic(&dir.join("pareto.csv"), pc.as_bytes())?;
-        if figures {
-            save(dir, "pareto", &pareto_figure(p, r))?;
-        }
     }
-    if figures {
-        for (ti, t) in p.spec.trajectories.iter().enumerate() {
-            let panel = |title: &str, which: usize| Panel {
-                title: title.to_owned(),
-                x_label: "t (s)".into(),
-                y_label: format!("‖η̃‖ (floor {FLOOR:.0e})"),
-                series: p
-                    .spec
-                    .controllers
-                    .iter()
-                    .enumerate()
-                    .map(|(k, kind)| Series {
-                        name: kind.label().to_owned(),
-                        points: {
-                            let tr = &r.traces[ti][k];
-                            let pts = if which == 0 { &tr.0 } else { &tr.1 };
-                            pts.iter()
-                                .filter(|(_, y)| y.is_finite())
-                                .map(|(t, y)| (*t, y.max(FLOOR)))
-                                .collect()
-                        },
-                        color: PALETTE[k % PALETTE.len()],
-                        markers: false,
-                    })
-                    .collect(),
-                log_y: true,
-                equal_axes: false,
-            };
-            save(
-                dir,
-                &format!("fig_{}", slug(&t.name)),
-                &Figure {
-                    title: format!("{} — every controller", t.name),
-                    grid: (2, 1),
-                    panels: vec![
-                        panel("nominal plant", 0),
-                        panel("T200 thrusters at 16 V", 1),
-                    ],
-                    size: (1100, 900),
+    pc
+}
+
+/// ‖η̃(t)‖ of every controller on trajectory `ti`, nominal and with thrusters.
+fn trajectory_figure(p: &Prepared, r: &BenchmarkResult, ti: usize) -> Figure {
+    let panel = |title: &str, which: usize| Panel {
+        title: title.to_owned(),
+        x_label: "t (s)".into(),
+        y_label: format!("‖η̃‖ (floor {FLOOR:.0e})"),
+        series: p
+            .spec
+            .controllers
+            .iter()
+            .enumerate()
+            .map(|(k, kind)| Series {
+                name: kind.label().to_owned(),
+                points: {
+                    let tr = &r.traces[ti][k];
+                    let pts = if which == 0 { &tr.0 } else { &tr.1 };
+                    pts.iter()
+                        .filter(|(_, y)| y.is_finite())
+                        .map(|(t, y)| (*t, y.max(FLOOR)))
+                        .collect()
                 },
-            )?;
-        }
+                color: PALETTE[k % PALETTE.len()],
+                markers: false,
+            })
+            .collect(),
+        log_y: true,
+        equal_axes: false,
+    };
+    Figure {
+        title: format!("{} — every controller", p.spec.trajectories[ti].name),
+        grid: (2, 1),
+        panels: vec![
+            panel("nominal plant", 0),
+            panel("T200 thrusters at 16 V", 1),
+        ],
+        size: (1100, 900),
     }
-    Ok(())
 }

@@ -15,6 +15,55 @@ pub const DEFAULT_GAINS: &str = include_str!("../../benchmark/gains.ron");
 /// `crates/case-study/benchmark/gains_field.ron`, the results page's tables.
 pub const DEFAULT_FIELD_GAINS: &str = include_str!("../../benchmark/gains_field.ron");
 
+/// Why the benchmark's spec or gains file was refused: where (file, line and column; or the
+/// field) and the value.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SpecError {
+    /// Malformed RON.
+    #[error("{origin}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A field of the benchmark spec with a value out of range.
+    #[error("benchmark spec: field `{field}`: {problem}")]
+    Field {
+        /// The field.
+        field: String,
+        /// What is wrong, with the value.
+        problem: String,
+    },
+    /// A controller's entry in the gains file holds another controller's gains.
+    #[error("gains: {controller:?} has gains of another controller: {gains}")]
+    WrongGains {
+        /// The controller.
+        controller: ControllerKind,
+        /// The gains found (as RON's debug form).
+        gains: String,
+    },
+    /// The gains file has no entry for a controller of the spec.
+    #[error("the gains file has no entry for {0:?}")]
+    NoGains(ControllerKind),
+}
+
+impl SpecError {
+    fn parse(origin: &str, e: &ron::error::SpannedError) -> Self {
+        Self::Parse {
+            origin: origin.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        }
+    }
+}
+
 /// A controller of the benchmark.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum ControllerKind {
@@ -190,28 +239,23 @@ impl Gains {
     ///
     /// # Errors
     /// The file has none for it.
-    pub fn of(&self, kind: ControllerKind) -> Result<LawGains, String> {
+    pub fn of(&self, kind: ControllerKind) -> Result<LawGains, SpecError> {
         self.laws
             .iter()
             .find(|l| l.controller == kind)
             .map(|l| l.gains)
-            .ok_or_else(|| format!("the gains file has no entry for {kind:?}"))
+            .ok_or(SpecError::NoGains(kind))
     }
 
     /// Parses a gains file; `origin` names it in errors (with line and column).
     ///
     /// # Errors
     /// Malformed RON.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, String> {
-        ron::from_str(text).map_err(|e| {
-            format!(
-                "{origin}:{}:{}: {}",
-                e.span.start.line, e.span.start.col, e.code
-            )
-        })
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, SpecError> {
+        ron::from_str(text).map_err(|e| SpecError::parse(origin, &e))
     }
 
-    pub(crate) fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), SpecError> {
         for l in &self.laws {
             let ok = matches!(
                 (l.controller, &l.gains),
@@ -230,10 +274,10 @@ impl Gains {
                     | (ControllerKind::AdaptiveSmc, LawGains::SlidingMode(_))
             );
             if !ok {
-                return Err(format!(
-                    "gains: {:?} has gains of another controller: {:?}",
-                    l.controller, l.gains
-                ));
+                return Err(SpecError::WrongGains {
+                    controller: l.controller,
+                    gains: format!("{:?}", l.gains),
+                });
             }
         }
         Ok(())
@@ -312,21 +356,21 @@ impl BenchmarkSpec {
     ///
     /// # Errors
     /// Malformed RON (values are checked by [`BenchmarkSpec::validate`]).
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, String> {
-        ron::from_str(text).map_err(|e| {
-            format!(
-                "{origin}:{}:{}: {}",
-                e.span.start.line, e.span.start.col, e.code
-            )
-        })
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, SpecError> {
+        ron::from_str(text).map_err(|e| SpecError::parse(origin, &e))
     }
 
     /// Checks the values.
     ///
     /// # Errors
     /// The first problem, naming the field and the value.
-    pub fn validate(&self) -> Result<(), String> {
-        let field = |f: &str, p: String| Err(format!("benchmark spec: field `{f}`: {p}"));
+    pub fn validate(&self) -> Result<(), SpecError> {
+        let field = |f: &str, p: String| {
+            Err(SpecError::Field {
+                field: f.to_owned(),
+                problem: p,
+            })
+        };
         if self.controllers.is_empty() {
             return field("controllers", "is empty".into());
         }

@@ -1,4 +1,5 @@
 //! The back-to-back benchmark: every controller on every trajectory and condition, one table.
+use case_study::Error;
 use case_study::benchmark::{
     BenchmarkSpec, DEFAULT_FIELD_GAINS, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective, Prepared,
     output, run, tune,
@@ -60,11 +61,11 @@ struct Args {
     no_pareto: bool,
 }
 
-fn read(path: &PathBuf) -> Result<String, String> {
-    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+fn read(path: &PathBuf) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(Error::io("read", path))
 }
 
-fn go(args: &Args) -> Result<(), String> {
+fn go(args: &Args) -> Result<(), Error> {
     let (text, origin, base) = match &args.spec {
         Some(p) => (
             read(p)?,
@@ -92,41 +93,11 @@ fn go(args: &Args) -> Result<(), String> {
         .clone()
         .or_else(|| beside("gains_field.ron"));
     if args.tune {
-        let start = std::time::Instant::now();
-        for (objective, path, default) in [
-            (
-                Objective::IdealLoop,
-                &gains_path,
-                "crates/case-study/benchmark/gains.ron",
-            ),
-            (
-                Objective::Field,
-                &field_path,
-                "crates/case-study/benchmark/gains_field.ron",
-            ),
-        ] {
-            let out = path.clone().unwrap_or_else(|| PathBuf::from(default));
-            let gains = tune::tune(&spec, base.as_deref(), args.threads, objective)?;
-            let text = ron::ser::to_string_pretty(&gains, ron::ser::PrettyConfig::default())
-                .map_err(|e| e.to_string())?;
-            figures::write_atomic(
-                &out,
-                format!(
-                    "// Written by `benchmark --tune`: the tuning procedure's result.\n{text}\n"
-                )
-                .as_bytes(),
-            )?;
-            println!("{} ({}):", out.display(), objective.label());
-            for l in &gains.laws {
-                println!("  {:<36} ω = {}", l.controller.label(), l.bandwidth);
-            }
-        }
-        println!("tuned in {:.1} s", start.elapsed().as_secs_f64());
-        return Ok(());
+        return tune_gains(args, &spec, base.as_deref(), [&gains_path, &field_path]);
     }
     let load = |path: &Option<PathBuf>, builtin: &str, name: &str| match path {
-        Some(p) => Gains::from_ron_str(&read(p)?, &p.display().to_string()),
-        None => Gains::from_ron_str(builtin, name),
+        Some(p) => Ok(Gains::from_ron_str(&read(p)?, &p.display().to_string())?),
+        None => Gains::from_ron_str(builtin, name).map_err(Error::from),
     };
     let field = load(
         &field_path,
@@ -156,6 +127,44 @@ fn go(args: &Args) -> Result<(), String> {
             " and the figures"
         }
     );
+    Ok(())
+}
+
+/// `--tune`: the tuning procedure for both objectives, each gains file written (`paths`: the
+/// ideal loop's and the field's, or beside the spec, or the shipped files).
+fn tune_gains(
+    args: &Args,
+    spec: &BenchmarkSpec,
+    base: Option<&std::path::Path>,
+    paths: [&Option<PathBuf>; 2],
+) -> Result<(), Error> {
+    let start = std::time::Instant::now();
+    for (objective, path, default) in [
+        (
+            Objective::IdealLoop,
+            paths[0],
+            "crates/case-study/benchmark/gains.ron",
+        ),
+        (
+            Objective::Field,
+            paths[1],
+            "crates/case-study/benchmark/gains_field.ron",
+        ),
+    ] {
+        let out = path.clone().unwrap_or_else(|| PathBuf::from(default));
+        let gains = tune::tune(spec, base, args.threads, objective)?;
+        let text = ron::ser::to_string_pretty(&gains, ron::ser::PrettyConfig::default())?;
+        figures::write_atomic(
+            &out,
+            format!("// Written by `benchmark --tune`: the tuning procedure's result.\n{text}\n")
+                .as_bytes(),
+        )?;
+        println!("{} ({}):", out.display(), objective.label());
+        for l in &gains.laws {
+            println!("  {:<36} ω = {}", l.controller.label(), l.bandwidth);
+        }
+    }
+    println!("tuned in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }
 

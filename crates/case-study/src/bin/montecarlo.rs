@@ -1,5 +1,6 @@
 //! The Monte Carlo sweep engine behind `cargo xtask montecarlo` (a release binary; the xtask
 //! only builds and runs it).
+use case_study::Error;
 use clap::{Parser, Subcommand};
 use monte_carlo::{SweepObserver, SweepOptions, SweepSpec, merge, sweep_observed};
 use std::ops::ControlFlow;
@@ -105,18 +106,18 @@ macro_rules! say {
     }};
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+fn parse_shard(s: &str) -> Result<(usize, usize), Error> {
     let (k, n) = s
         .split_once('/')
-        .ok_or_else(|| format!("--shard takes K/N, got {s:?}"))?;
+        .ok_or_else(|| Error::Usage(format!("--shard takes K/N, got {s:?}")))?;
     let k = k
         .trim()
         .parse()
-        .map_err(|_| format!("--shard: K must be a whole number, got {k:?}"))?;
+        .map_err(|_| Error::Usage(format!("--shard: K must be a whole number, got {k:?}")))?;
     let n = n
         .trim()
         .parse()
-        .map_err(|_| format!("--shard: N must be a whole number, got {n:?}"))?;
+        .map_err(|_| Error::Usage(format!("--shard: N must be a whole number, got {n:?}")))?;
     Ok((k, n))
 }
 
@@ -132,7 +133,7 @@ fn main() -> ExitCode {
     let result = match args.command {
         Some(Command::Merge { dirs, out }) => merge(&dirs, &out)
             .map(|n| say!("merged {n} runs into {}", out.display()))
-            .map_err(|e| e.to_string()),
+            .map_err(Error::from),
         None => run(args.run),
     };
     match result {
@@ -144,15 +145,13 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(a: RunArgs) -> Result<(), String> {
+fn run(a: RunArgs) -> Result<(), Error> {
     let (spec, dir) = match &a.spec {
         None => (SweepSpec::paper(), None),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            let text = std::fs::read_to_string(p).map_err(Error::io("read", p))?;
             (
-                SweepSpec::from_ron_str(&text, &p.display().to_string())
-                    .map_err(|e| e.to_string())?,
+                SweepSpec::from_ron_str(&text, &p.display().to_string())?,
                 p.parent().map(|d| d.to_path_buf()),
             )
         }
@@ -174,8 +173,7 @@ fn run(a: RunArgs) -> Result<(), String> {
         bar: None,
         chunks_left: a.stop_after_chunks,
     };
-    let r = sweep_observed(&spec, seed, runs, dir.as_deref(), &options, &mut bar)
-        .map_err(|e| e.to_string())?;
+    let r = sweep_observed(&spec, seed, runs, dir.as_deref(), &options, &mut bar)?;
     if let Some(b) = &bar.bar {
         b.finish_and_clear();
     }

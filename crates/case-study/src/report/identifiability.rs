@@ -1,6 +1,7 @@
 //! The identifiability maths: how well a trajectory excites the 540 adaptive parameters (the SVD
 //! of the stacked regressor, with faer).
 
+use crate::Error;
 use serde::Serialize;
 
 /// How well a trajectory excites the 540 adaptive parameters: the singular values of the stacked
@@ -29,10 +30,10 @@ pub fn identifiability(
     records: &[closed_loop::Record],
     mass: &vehicle_dynamics::Matrix6,
     stride: usize,
-) -> Result<Identifiability, String> {
+) -> Result<Identifiability, Error> {
     use sg_adaptive::regressor::phi_of;
     use vehicle_dynamics::{Eta, Nu};
-    let m_inv = mass.try_inverse().ok_or("M is singular")?;
+    let m_inv = mass.try_inverse().ok_or(Error::SingularMass)?;
     let samples: Vec<_> = records.iter().step_by(stride.max(1)).collect();
     let rows = 6 * samples.len();
     let n = sg_adaptive::N_ADAPTIVE * 36;
@@ -74,7 +75,7 @@ pub fn identifiability(
     let sv = scaled
         .as_ref()
         .singular_values()
-        .map_err(|e| format!("SVD failed: {e:?}"))?;
+        .map_err(|e| Error::Svd(format!("{e:?}")))?;
     let top = sv.first().copied().unwrap_or(0.0);
     Ok(Identifiability {
         rows,

@@ -1,7 +1,9 @@
 //! Rendering: the report's Markdown and the (h, s) grid figure.
 
+use super::identifiability::Identifiability;
 use super::row::Row;
 use super::studies::Studies;
+use crate::Error;
 use closed_loop::Outcome;
 use closed_loop::scenario::Scenario;
 use closed_loop::summary::Summary;
@@ -150,7 +152,16 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
         s,
         "| paper's claim (§7) | measured here | verdict |\n|---|---|---|"
     );
-    // 1. A transient of about 5 s.
+    claim_transient(&mut s, scenario, main);
+    claim_residual(&mut s, main);
+    claim_branches(&mut s, main, st);
+    claim_continuous_limit(&mut s, main, st);
+    claim_order(&mut s, st);
+    s
+}
+
+/// Claim: A transient of about 5 s.
+fn claim_transient(s: &mut String, scenario: &Scenario, main: &Summary) {
     let off = scenario.spec().initial_offset;
     let pos = (off[0] * off[0] + off[1] * off[1] + off[2] * off[2]).sqrt();
     let ang = (off[3] * off[3] + off[4] * off[4] + off[5] * off[5]).sqrt();
@@ -171,7 +182,10 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
         fmt_opt(main.first_below[1]),
         fmt_opt(main.first_below[2]),
     );
-    // 2. A residual set of order 1e-4.
+}
+
+/// Claim: A residual set of order 1e-4.
+fn claim_residual(s: &mut String, main: &Summary) {
     match main.steady {
         Some(x) => {
             let part =
@@ -198,7 +212,10 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             );
         }
     }
-    // 3. Optimal and suboptimal τ₂ alternate, more often in the stationary phase.
+}
+
+/// Claim: Optimal and suboptimal τ₂ alternate, more often in the stationary phase.
+fn claim_branches(s: &mut String, main: &Summary, st: &Studies) {
     if !st.branches_vs_k_v.is_empty() {
         let cells: Vec<String> = st
             .branches_vs_k_v
@@ -246,7 +263,10 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             cells.join("; ")
         );
     }
-    // 4. Comparable with the continuous-time analogue (h → 0).
+}
+
+/// Claim: Comparable with the continuous-time analogue (h → 0).
+fn claim_continuous_limit(s: &mut String, main: &Summary, st: &Studies) {
     let small_h = st.baselines.iter().find(|r| r.name.contains("h = 0.01 s"));
     if let (Some(c), Some(m)) = (small_h, settled_median(main)) {
         match settled_median(&c.summary) {
@@ -270,7 +290,10 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             }
         }
     }
-    // 5. The residual depends on ε ∈ O(h^s).
+}
+
+/// Claim: The residual depends on ε ∈ O(h^s).
+fn claim_order(s: &mut String, st: &Studies) {
     let at = |order: usize| -> Vec<(f64, Option<f64>)> {
         st.grid
             .iter()
@@ -329,7 +352,6 @@ pub fn claims(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             higher.join("; ")
         );
     }
-    s
 }
 
 /// The report as Markdown.
@@ -360,24 +382,37 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             summary: main.clone()
         }])
     );
-    if let Some(stdy) = &main.steady {
-        let _ = writeln!(
-            s,
-            "First below 1e-2 / 1e-3 / 1e-4 at {} / {} / {} s. Steady median ‖η̃‖ while moving {}, while holding {}. \
-             Branch switches per second: transient {:.2}, steady {:.2}.\n",
-            fmt_opt(main.first_below[0]),
-            fmt_opt(main.first_below[1]),
-            fmt_opt(main.first_below[2]),
-            stdy.eta_err_moving
-                .map_or("—".into(), |x| format!("{:.2e}", x.median)),
-            stdy.eta_err_holding
-                .map_or("—".into(), |x| format!("{:.2e}", x.median)),
-            main.branches_transient.switches_per_second,
-            main.branches_steady.switches_per_second
-        );
-    }
+    steady_section(&mut s, main);
     let _ = writeln!(s, "## Baselines\n\n{}", table(&st.baselines));
     let _ = writeln!(s, "## Ablation\n\n{}", table(&st.ablation));
+    grid_section(&mut s, st);
+    let _ = writeln!(s, "\n## Measurement noise\n\n{}", table(&st.noise));
+    let _ = writeln!(s, "## A second vehicle\n\n{}", table(&st.second_vehicle));
+    identifiability_section(&mut s, &st.identifiability);
+    branches_section(&mut s, st);
+    let _ = writeln!(
+        s,
+        "\n## Sensors and estimation\n\n{}",
+        super::sensors::sensor_markdown(&st.sensors)
+    );
+    if !st.thrusters.is_empty() {
+        let _ = writeln!(s, "\n## Thrusters\n");
+        let _ = writeln!(s, "{}", thruster_table(&st.thrusters));
+    }
+    if !st.skipped.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Skipped\n\nThese cells were not run: their configuration is not valid for this scenario.\n"
+        );
+        for note in &st.skipped {
+            let _ = writeln!(s, "- {note}");
+        }
+    }
+    s
+}
+
+/// The (h, s) grid's section: the median steady ‖η̃‖ of each cell.
+fn grid_section(s: &mut String, st: &Studies) {
     let _ = writeln!(s, "## Residual against (h, s)\n");
     let _ = writeln!(
         s,
@@ -402,9 +437,10 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             .collect();
         let _ = writeln!(s, "| {order} | {} |", cells.join(" | "));
     }
-    let _ = writeln!(s, "\n## Measurement noise\n\n{}", table(&st.noise));
-    let _ = writeln!(s, "## A second vehicle\n\n{}", table(&st.second_vehicle));
-    let id = &st.identifiability;
+}
+
+/// The identifiability section: the rank and conditioning of the stacked regressor.
+fn identifiability_section(s: &mut String, id: &Identifiability) {
     let top = id.singular_values.first().copied().unwrap_or(0.0);
     let smallest = id
         .singular_values
@@ -430,6 +466,10 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
         top / smallest.max(1e-300),
         id.weak_directions
     );
+}
+
+/// The τ₂ branch statistics against K_v.
+fn branches_section(s: &mut String, st: &Studies) {
     let _ = writeln!(s, "## Optimal and suboptimal τ₂ against K_v\n");
     let _ = writeln!(
         s,
@@ -453,25 +493,26 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
                 .map_or("—".into(), |x| format!("{:.2e}", x.eta_err.median))
         );
     }
-    let _ = writeln!(
-        s,
-        "\n## Sensors and estimation\n\n{}",
-        super::sensors::sensor_markdown(&st.sensors)
-    );
-    if !st.thrusters.is_empty() {
-        let _ = writeln!(s, "\n## Thrusters\n");
-        let _ = writeln!(s, "{}", thruster_table(&st.thrusters));
-    }
-    if !st.skipped.is_empty() {
+}
+
+/// When the run first got below 1e-2, 1e-3, 1e-4 and its steady errors, moving and holding.
+fn steady_section(s: &mut String, main: &Summary) {
+    if let Some(stdy) = &main.steady {
         let _ = writeln!(
             s,
-            "\n## Skipped\n\nThese cells were not run: their configuration is not valid for this scenario.\n"
+            "First below 1e-2 / 1e-3 / 1e-4 at {} / {} / {} s. Steady median ‖η̃‖ while moving {}, while holding {}. \
+             Branch switches per second: transient {:.2}, steady {:.2}.\n",
+            fmt_opt(main.first_below[0]),
+            fmt_opt(main.first_below[1]),
+            fmt_opt(main.first_below[2]),
+            stdy.eta_err_moving
+                .map_or("—".into(), |x| format!("{:.2e}", x.median)),
+            stdy.eta_err_holding
+                .map_or("—".into(), |x| format!("{:.2e}", x.median)),
+            main.branches_transient.switches_per_second,
+            main.branches_steady.switches_per_second
         );
-        for note in &st.skipped {
-            let _ = writeln!(s, "- {note}");
-        }
     }
-    s
 }
 
 /// Whether a grid cell has a steady-state residual to plot (it flew the path and settled).
@@ -532,7 +573,7 @@ pub fn grid_series(grid: &[super::studies::GridCell]) -> Vec<Series> {
 ///
 /// # Errors
 /// A drawing or I/O error.
-pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), String> {
+pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), Error> {
     let series = grid_series(&st.grid);
     save(
         dir,

@@ -3,6 +3,7 @@
 //! sensor rates, a computation delay — and one hour of noisy station keeping in a current, where
 //! parameter drift would show.
 
+use crate::Error;
 use closed_loop::scenario::{EstimatorSpec, PathSpec, Scenario, Segment};
 use closed_loop::sensors::SensorSpec;
 use closed_loop::{Outcome, RunOptions, RunResult, run_scenario};
@@ -153,13 +154,13 @@ fn variant(
     sensors: Option<SensorSpec>,
     estimator: Option<EstimatorSpec>,
     robust: Robust,
-) -> Result<Scenario, String> {
+) -> Result<Scenario, Error> {
     let mut spec = base.spec().clone();
     spec.noise = None;
     spec.sensors = sensors;
     spec.estimator = estimator;
     spec.controller.robust = robust;
-    Scenario::from_spec(spec, "sensor study", base.base_dir()).map_err(|e| e.to_string())
+    Scenario::from_spec(spec, "sensor study", base.base_dir()).map_err(Error::from)
 }
 
 struct Figures {
@@ -239,7 +240,7 @@ pub fn typical_cell(
     acceleration: f64,
     robust: Robust,
     seeds: &[u64],
-) -> Result<NoiseRow, String> {
+) -> Result<NoiseRow, Error> {
     let front = match kind {
         None => FrontEnd::Raw,
         Some(EstimatorKind::Kinematic) => FrontEnd::Kinematic,
@@ -272,11 +273,11 @@ fn cell(
     estimator: Option<EstimatorSpec>,
     seeds: &[u64],
     envelope: Option<&ThrusterLayout>,
-) -> Result<NoiseRow, String> {
+) -> Result<NoiseRow, Error> {
     let mut all = Vec::new();
     for &seed in seeds {
         let s = variant(base, make_sensors(seed), estimator.clone(), robust)?;
-        let run = run_scenario(&s, RunOptions::default()).map_err(|e| e.to_string())?;
+        let run = run_scenario(&s, RunOptions::default())?;
         all.push(figures(&run, envelope));
     }
     let medians: Vec<f64> = all.iter().filter_map(|f| f.median).collect();
@@ -366,7 +367,7 @@ fn station_keeping(
     current: [f64; 6],
     estimator: Option<EstimatorSpec>,
     robust: Robust,
-) -> Result<Scenario, String> {
+) -> Result<Scenario, Error> {
     let mut spec = base.spec().clone();
     spec.path = PathSpec {
         start: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
@@ -378,14 +379,14 @@ fn station_keeping(
     spec.estimator = estimator;
     spec.current = Some(current);
     spec.controller.robust = robust;
-    Scenario::from_spec(spec, "station keeping", base.base_dir()).map_err(|e| e.to_string())
+    Scenario::from_spec(spec, "station keeping", base.base_dir()).map_err(Error::from)
 }
 
 /// The slow current of the station-keeping run (body frame, m/s).
 pub const HOUR_CURRENT: [f64; 6] = [0.05, 0.02, 0.0, 0.0, 0.0, 0.0];
 
-fn hour_row(name: &str, s: &Scenario) -> Result<HourRow, String> {
-    let run = run_scenario(s, RunOptions::default()).map_err(|e| e.to_string())?;
+fn hour_row(name: &str, s: &Scenario) -> Result<HourRow, Error> {
+    let run = run_scenario(s, RunOptions::default())?;
     let u_max = |lo: f64, hi: f64| {
         run.records
             .iter()
@@ -434,6 +435,15 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
         .thrusters()
         .and_then(|l| l.with_model(ThrustModel::T200 { volts: 16.0 }).ok());
     let env = envelope.as_ref();
+    noise_sweep(&mut st, scenario, env);
+    robust_variants(&mut st, scenario, env);
+    loop_variants(&mut st, scenario, env);
+    hour_of_station_keeping(&mut st, scenario);
+    st
+}
+
+/// The noise scales against each front-end, no robust modification.
+fn noise_sweep(st: &mut SensorStudy, scenario: &Scenario, env: Option<&ThrusterLayout>) {
     let none = Robust::default();
     for scale in NOISE_SCALES {
         for front in FrontEnd::ALL {
@@ -454,8 +464,13 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
             }
         }
     }
+}
+
+/// Typical noise, each front-end with each robust modification of the adaptation.
+fn robust_variants(st: &mut SensorStudy, scenario: &Scenario, env: Option<&ThrusterLayout>) {
+    let none = Robust::default();
     let typical = |seed| Some(SensorSpec::typical(1.0, seed));
-    let (e, n) = closed_loop::sensors::typical_sigmas();
+    let n = closed_loop::sensors::typical_sigmas().1;
     let d_noise = 2.0 * (n.iter().map(|x| x * x).sum::<f64>()).sqrt();
     let robusts = [
         ("none", none),
@@ -499,8 +514,15 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
             }
         }
     }
-    // Realistic rates and dropouts; a computation delay; the recommended front-end on noiseless
-    // measurements (tuned for the typical noise: what it costs when there is none).
+}
+
+/// Realistic rates and dropouts; a computation delay; the recommended front-end on noiseless
+/// measurements (tuned for the typical noise: what it costs when there is none).
+// Long by design: a table of six study cells (name, sensors, front-end, estimator, noise
+// scale), read as data.
+fn loop_variants(st: &mut SensorStudy, scenario: &Scenario, env: Option<&ThrusterLayout>) {
+    let none = Robust::default();
+    let (e, n) = closed_loop::sensors::typical_sigmas();
     let realistic = |seed| Some(SensorSpec::realistic(seed));
     let delayed = |seed| {
         let mut s = SensorSpec::typical(1.0, seed);
@@ -596,7 +618,11 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
             Err(e) => st.skipped.push(format!("{name}: skipped, {e}")),
         }
     }
-    // One hour of station keeping in a slow current, with typical noise.
+}
+
+/// One hour of station keeping in a slow current, with typical noise.
+fn hour_of_station_keeping(st: &mut SensorStudy, scenario: &Scenario) {
+    let none = Robust::default();
     let kin = FrontEnd::Kinematic.spec();
     let force = FrontEnd::ForceInput.spec();
     for (name, est, robust) in [
@@ -628,7 +654,6 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
                 .push(format!("station keeping, {name}: skipped, {e}")),
         }
     }
-    st
 }
 
 /// The study's figures: median ‖η̃‖ against the noise level for each front-end, and ‖U‖ over the
@@ -636,7 +661,7 @@ pub fn sensor_study(scenario: &Scenario) -> SensorStudy {
 ///
 /// # Errors
 /// A drawing or I/O error.
-pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), String> {
+pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), Error> {
     let series = |front: FrontEnd, i: usize, f: &dyn Fn(&NoiseRow) -> f64| {
         let rows: Vec<&NoiseRow> = st
             .sweep

@@ -3,9 +3,10 @@
 
 use super::identifiability::{Identifiability, identifiability};
 use super::row::{Row, row};
+use crate::Error;
 use ab_sampled::AbCoefficients;
 use closed_loop::baselines::{NominalSource, PidGains, PidLaw, ideal_estimates, nominal_model};
-use closed_loop::scenario::{NoiseSpec, Scenario, VehicleSource};
+use closed_loop::scenario::{NoiseSpec, Scenario, ScenarioSpec, VehicleSource};
 use closed_loop::summary::{Summary, summarise};
 use closed_loop::{RunOptions, RunResult, run_config, run_law};
 use serde::Serialize;
@@ -60,16 +61,27 @@ pub struct Studies {
 /// The rows of one study, and the cells skipped because their configuration is invalid for this
 /// scenario (a study never runs a controller outside (38)–(39); it says so instead).
 struct Collect<'a> {
+    scenario: &'a Scenario,
     band: f64,
-    skipped: &'a mut Vec<String>,
+    skipped: Vec<String>,
 }
 
 impl Collect<'_> {
-    fn push(&mut self, rows: &mut Vec<Row>, name: &str, run: Result<RunResult, String>) {
+    fn push(&mut self, rows: &mut Vec<Row>, name: &str, run: Result<RunResult, Error>) {
         match run {
             Ok(run) => rows.push(row(name, &run, self.band)),
             Err(e) => self.skipped.push(format!("{name}: skipped, {e}")),
         }
+    }
+
+    /// The scenario flown by the controller `c` given the M `m`.
+    fn go(&self, c: &ControllerConfig, m: &vehicle_dynamics::Matrix6) -> Result<RunResult, Error> {
+        Ok(run_config(self.scenario, c, m, RunOptions::default())?)
+    }
+
+    /// A variant of the scenario (its relative paths resolved against the scenario's own folder).
+    fn variant(&self, spec: ScenarioSpec, what: &str) -> Result<Scenario, Error> {
+        Ok(Scenario::from_spec(spec, what, self.scenario.base_dir())?)
     }
 }
 
@@ -77,26 +89,53 @@ impl Collect<'_> {
 ///
 /// # Errors
 /// A configuration error of a study (not a diverging run: those are recorded).
-pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
-    let band = scenario.spec().residual_band;
+pub fn run_studies(scenario: &Scenario) -> Result<Studies, Error> {
     let cfg = &scenario.spec().controller;
     let mass = scenario.controller_mass();
-    let go = |c: &ControllerConfig, m| {
-        run_config(scenario, c, m, RunOptions::default()).map_err(|e| e.to_string())
-    };
-    let mut skipped = Vec::new();
     let mut collect = Collect {
-        band,
-        skipped: &mut skipped,
+        scenario,
+        band: scenario.spec().residual_band,
+        skipped: Vec::new(),
     };
-    // A variant of the scenario (its relative paths resolved against the scenario's own folder).
-    let variant = |spec, what: &str| {
-        Scenario::from_spec(spec, what, scenario.base_dir()).map_err(|e| e.to_string())
-    };
+    let baselines = baselines(&mut collect)?;
+    let ablation = ablation(&mut collect);
+    let grid = grid(&mut collect)?;
+    let noise = noise(&mut collect);
+    let second_vehicle = second_vehicle(&mut collect);
+    let branches_vs_k_v = branches_vs_k_v(&mut collect)?;
+    let main = collect.go(cfg, mass)?;
+    let identifiability = identifiability(&main.records, mass, 2)?;
+    let mut skipped = collect.skipped;
+    let thruster = super::thrusters::thruster_study(scenario);
+    skipped.extend(thruster.skipped);
+    let thruster_figure_run = thruster
+        .figure_run
+        .and_then(|(s, run)| s.actuation().map(|a| (run, a.layout.clone())));
+    let sensors = super::sensors::sensor_study(scenario);
+    skipped.extend(sensors.skipped.iter().cloned());
+    Ok(Studies {
+        sensors,
+        thrusters: thruster.rows,
+        thruster_figure_run,
+        baselines,
+        ablation,
+        grid,
+        noise,
+        second_vehicle,
+        branches_vs_k_v,
+        identifiability,
+        skipped,
+    })
+}
 
-    // Baselines.
+/// The paper's controller against (a) the same structure with fixed nominal parameters, (b) a
+/// PID with restoring compensation, (c) itself at h = 0.01 s (the continuous-time limit).
+fn baselines(collect: &mut Collect<'_>) -> Result<Vec<Row>, Error> {
+    let scenario = collect.scenario;
+    let cfg = &scenario.spec().controller;
+    let mass = scenario.controller_mass();
     // The scenario's vehicle's nominal model: the other published set, or the plant perturbed.
-    let nominal_model = nominal_model(scenario.vehicle()).map_err(|e| e.to_string())?;
+    let nominal_model = nominal_model(scenario.vehicle())?;
     let nominal = nominal_model.vehicle.clone();
     let nominal_name = match &nominal_model.source {
         NominalSource::Published(_) => nominal.name().to_owned(),
@@ -119,21 +158,22 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             zeta: 1.0,
             integral: 0.3,
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let mut small_h = cfg.clone();
     small_h.period = 0.01;
     small_h.gamma = cfg.gamma.scaled((cfg.period / 0.01).powi(2));
     let mut baselines = Vec::new();
+    let run = collect.go(cfg, mass);
     collect.push(
         &mut baselines,
         "adaptive speed gradient (the paper's controller; knows M only)",
-        go(cfg, mass),
+        run,
     );
+    let run = collect.go(&fixed, nominal.mass_matrix());
     collect.push(
         &mut baselines,
         &format!("(a) same structure, fixed nominal parameters ({nominal_name}: M and U*)"),
-        go(&fixed, nominal.mass_matrix()),
+        run,
     );
     collect.push(
         &mut baselines,
@@ -142,14 +182,20 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
         ),
         Ok(run_law(scenario, &mut pid, RunOptions::default())),
     );
+    let run = collect.go(&small_h, mass);
     collect.push(
         &mut baselines,
         "(c) adaptive speed gradient at h = 0.01 s, Γ × (h₀/h)² (continuous-time limit)",
-        go(&small_h, mass),
+        run,
     );
+    Ok(baselines)
+}
 
-    // Ablation.
-    let mut ablation = Vec::new();
+/// The τ₂ rules, adaptation off, the plain gradient law and a gentler step bound.
+fn ablation(collect: &mut Collect<'_>) -> Vec<Row> {
+    let cfg = &collect.scenario.spec().controller;
+    let mass = collect.scenario.controller_mass();
+    let mut variants = Vec::new();
     for (name, rule) in [
         ("τ₂ from (27), min ‖τ₂‖ (default)", Tau2Rule::MinNormTau2),
         ("τ₂ from (27), min ‖τ₁ + τ₂‖", Tau2Rule::MinNormTotal),
@@ -162,33 +208,33 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
     ] {
         let mut c = cfg.clone();
         c.tau2 = rule;
-        collect.push(&mut ablation, name, go(&c, mass));
+        variants.push((name, c));
     }
     let mut off = cfg.clone();
     off.gamma = GammaSpec::off();
-    collect.push(&mut ablation, "adaptation off (U = 0 held)", go(&off, mass));
+    variants.push(("adaptation off (U = 0 held)", off));
     let mut unnormalised = cfg.clone();
     unnormalised.normalised = false;
-    collect.push(
-        &mut ablation,
-        "plain gradient law (28), no normalisation",
-        go(&unnormalised, mass),
-    );
+    variants.push(("plain gradient law (28), no normalisation", unnormalised));
     let mut gentle = cfg.clone();
     gentle.step_bound = 0.25;
-    collect.push(
-        &mut ablation,
-        "normalised, κ_max = 0.25 (slower adaptation)",
-        go(&gentle, mass),
-    );
+    variants.push(("normalised, κ_max = 0.25 (slower adaptation)", gentle));
+    let mut ablation = Vec::new();
+    for (name, c) in variants {
+        let run = collect.go(&c, mass);
+        collect.push(&mut ablation, name, run);
+    }
+    ablation
+}
 
-    // Residual vs (h, s).
+/// The residual against (h, s): K_p, K_v capped at 1/a₁ to stay inside (38)–(39), Γ × (h₀/h)².
+fn grid(collect: &mut Collect<'_>) -> Result<Vec<GridCell>, Error> {
+    let cfg = &collect.scenario.spec().controller;
+    let mass = collect.scenario.controller_mass();
     let mut grid = Vec::new();
     for order in 1..=4 {
         for h in [0.2, 0.1, 0.05, 0.025] {
-            let a1 = AbCoefficients::new(order)
-                .map_err(|e| e.to_string())?
-                .a(1, h);
+            let a1 = AbCoefficients::new(order)?.a(1, h);
             let base = |g: &Gain| match g {
                 Gain::Scalar(x) => *x,
                 _ => 5.0,
@@ -201,13 +247,13 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             c.k_p = Gain::Scalar(k_p);
             c.k_v = Gain::Scalar(k_v);
             c.gamma = cfg.gamma.scaled((cfg.period / h).powi(2));
-            match go(&c, mass) {
+            match collect.go(&c, mass) {
                 Ok(run) => grid.push(GridCell {
                     h,
                     order,
                     k_p,
                     k_v,
-                    summary: summarise(&run, band),
+                    summary: summarise(&run, collect.band),
                 }),
                 Err(e) => collect.skipped.push(format!(
                     "(h, s) grid cell h = {h}, s = {order}: skipped, {e}"
@@ -215,8 +261,14 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             }
         }
     }
+    Ok(grid)
+}
 
-    // Measurement noise.
+/// White measurement noise of three sizes (the paper's controller, no estimator).
+fn noise(collect: &mut Collect<'_>) -> Vec<Row> {
+    let scenario = collect.scenario;
+    let cfg = &scenario.spec().controller;
+    let mass = scenario.controller_mass();
     let mut noise = Vec::new();
     for (name, pos, ang, lin, rate) in [
         ("σ = 1e-4 (m, rad, m/s, rad/s)", 1e-4, 1e-4, 1e-4, 1e-4),
@@ -235,19 +287,27 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
             nu_sigma: [lin, lin, lin, rate, rate, rate],
             seed: 7,
         });
-        let run = variant(spec, "noise study").and_then(|noisy| {
-            run_config(&noisy, cfg, mass, RunOptions::default()).map_err(|e| e.to_string())
-        });
+        let run = collect
+            .variant(spec, "noise study")
+            .and_then(|noisy| Ok(run_config(&noisy, cfg, mass, RunOptions::default())?));
         collect.push(&mut noise, name, run);
     }
+    noise
+}
 
-    // A second vehicle, knowing only its M.
-    let mut spec = scenario.spec().clone();
+/// A second vehicle (RexROV), the same path, the controller knowing only its M.
+fn second_vehicle(collect: &mut Collect<'_>) -> Vec<Row> {
+    let cfg = &collect.scenario.spec().controller;
+    let mut spec = collect.scenario.spec().clone();
     spec.vehicle = VehicleSource::Builtin("rexrov_berg2012".into());
     spec.controller_mass_from = None;
-    let run = variant(spec, "RexROV study").and_then(|rex| {
-        run_config(&rex, cfg, rex.controller_mass(), RunOptions::default())
-            .map_err(|e| e.to_string())
+    let run = collect.variant(spec, "RexROV study").and_then(|rex| {
+        Ok(run_config(
+            &rex,
+            cfg,
+            rex.controller_mass(),
+            RunOptions::default(),
+        )?)
     });
     let mut second_vehicle = Vec::new();
     collect.push(
@@ -255,43 +315,23 @@ pub fn run_studies(scenario: &Scenario) -> Result<Studies, String> {
         "RexROV (Berg 2012), same path, M only",
         run,
     );
-    // How often each τ₂ branch is taken depends on K_v: a₁K_v = 1 makes (I − a₁K_v)ṽ = 0 and b̄ = 0.
-    // The values are set as a₁K_v, so that they stay inside (39) (a₁K_v < 2) for any h and s; for
-    // the paper's h = 0.1 s, s = 1 they are K_v = 2, 5, 7.5, 9, 9.9.
-    let a1 = AbCoefficients::new(cfg.order)
-        .map_err(|e| e.to_string())?
-        .a(1, cfg.period);
-    let mut branches_vs_k_v = Vec::new();
+    second_vehicle
+}
+
+/// How often each τ₂ branch is taken depends on K_v: a₁K_v = 1 makes (I − a₁K_v)ṽ = 0 and b̄ = 0.
+/// The values are set as a₁K_v, so that they stay inside (39) (a₁K_v < 2) for any h and s; for
+/// the paper's h = 0.1 s, s = 1 they are K_v = 2, 5, 7.5, 9, 9.9.
+fn branches_vs_k_v(collect: &mut Collect<'_>) -> Result<Vec<Row>, Error> {
+    let cfg = &collect.scenario.spec().controller;
+    let mass = collect.scenario.controller_mass();
+    let a1 = AbCoefficients::new(cfg.order)?.a(1, cfg.period);
+    let mut rows = Vec::new();
     for a1_k_v in [0.2, 0.5, 0.75, 0.9, 0.99] {
         let k_v = (a1_k_v / a1 * 1e6).round() / 1e6;
         let mut c = cfg.clone();
         c.k_v = Gain::Scalar(k_v);
-        collect.push(
-            &mut branches_vs_k_v,
-            &format!("K_v = {k_v} (a₁K_v = {a1_k_v})"),
-            go(&c, mass),
-        );
+        let run = collect.go(&c, mass);
+        collect.push(&mut rows, &format!("K_v = {k_v} (a₁K_v = {a1_k_v})"), run);
     }
-    let main = go(cfg, mass)?;
-    let identifiability = identifiability(&main.records, mass, 2)?;
-    let thruster = super::thrusters::thruster_study(scenario);
-    skipped.extend(thruster.skipped);
-    let thruster_figure_run = thruster
-        .figure_run
-        .and_then(|(s, run)| s.actuation().map(|a| (run, a.layout.clone())));
-    let sensors = super::sensors::sensor_study(scenario);
-    skipped.extend(sensors.skipped.iter().cloned());
-    Ok(Studies {
-        sensors,
-        thrusters: thruster.rows,
-        thruster_figure_run,
-        baselines,
-        ablation,
-        grid,
-        noise,
-        second_vehicle,
-        branches_vs_k_v,
-        identifiability,
-        skipped,
-    })
+    Ok(rows)
 }

@@ -3,6 +3,7 @@
 //! applied wrench or not, and the thrusters' lag and deadband.
 
 use super::row::{Row, row};
+use crate::Error;
 use closed_loop::scenario::{ActuatorSpec, Feedback, Scenario, Segment};
 use closed_loop::summary::Stat;
 use closed_loop::{RunOptions, RunResult, run_scenario};
@@ -86,7 +87,7 @@ pub fn variant(
     scenario: &Scenario,
     actuators: Option<ActuatorSpec>,
     speed: f64,
-) -> Result<Scenario, String> {
+) -> Result<Scenario, Error> {
     let mut spec = scenario.spec().clone();
     spec.actuators = actuators;
     if speed != 1.0 {
@@ -104,13 +105,12 @@ pub fn variant(
             }
         }
     }
-    Scenario::from_spec(spec, "thruster study", scenario.base_dir()).map_err(|e| e.to_string())
+    Scenario::from_spec(spec, "thruster study", scenario.base_dir()).map_err(Error::from)
 }
 
 /// Runs the thruster study on `scenario`'s plant and path (skipped, with a note, when its
 /// vehicle has no thrusters).
 pub fn thruster_study(scenario: &Scenario) -> ThrusterStudy {
-    let band = scenario.spec().residual_band;
     let mut study = ThrusterStudy {
         rows: Vec::new(),
         figure_run: None,
@@ -123,6 +123,19 @@ pub fn thruster_study(scenario: &Scenario) -> ThrusterStudy {
         ));
         return study;
     }
+    let cells = study_cells();
+    ideal_rows(&mut study, scenario);
+    for cell in cells {
+        thruster_cell(&mut study, scenario, cell);
+    }
+    study
+}
+
+/// The study's cells with thrusters: every thrust model with every allocator; the feedback the
+/// controller gets; the pseudo-inverse allocators not told; lag, deadband and lag compensation;
+/// the path flown faster, where the limits bind.
+// Long by design: the study's grid written out cell by cell, read as data.
+fn study_cells() -> Vec<Cell> {
     let mut cells: Vec<Cell> = Vec::new();
     for (name, model) in STUDY_MODELS {
         for allocator in AllocatorKind::ALL {
@@ -202,9 +215,15 @@ pub fn thruster_study(scenario: &Scenario) -> ThrusterStudy {
             ));
         }
     }
+    cells
+}
+
+/// The ideal actuation at each path speed (the rows the thrusters are measured against).
+fn ideal_rows(study: &mut ThrusterStudy, scenario: &Scenario) {
+    let band = scenario.spec().residual_band;
     for speed in std::iter::once(1.0).chain(STUDY_SPEEDS) {
         let run = variant(scenario, None, speed)
-            .and_then(|s| run_scenario(&s, RunOptions::default()).map_err(|e| e.to_string()));
+            .and_then(|s| run_scenario(&s, RunOptions::default()).map_err(Error::from));
         let name = format!("ideal actuation, path speed ×{speed}");
         match run {
             Ok(run) => study.rows.push(ThrusterRow {
@@ -221,56 +240,60 @@ pub fn thruster_study(scenario: &Scenario) -> ThrusterStudy {
             Err(e) => study.skipped.push(format!("{name}: skipped, {e}")),
         }
     }
-    for (limits, model, allocator, feedback, lag, deadband, speed, lag_compensation) in cells {
-        let spec = ActuatorSpec {
-            allocator,
-            model: Some(model),
-            lag: Some(lag),
-            deadband: Some(deadband),
-            feedback,
-            lag_compensation,
-        };
-        let name = format!(
-            "{limits}, {}, {}, lag {lag} s{}, deadband {deadband} N, path speed ×{speed}",
-            allocator.name(),
-            feedback.name(),
-            if lag_compensation {
-                " (compensated)"
-            } else {
-                ""
-            }
-        );
-        let run = variant(scenario, Some(spec), speed).and_then(|s| {
-            run_scenario(&s, RunOptions::default())
-                .map(|r| (s, r))
-                .map_err(|e| e.to_string())
-        });
-        match run {
-            Ok((s, run)) => {
-                study.rows.push(ThrusterRow {
-                    limits: limits.to_owned(),
-                    allocator: allocator.name().to_owned(),
-                    feedback: feedback.name().to_owned(),
-                    lag,
-                    deadband,
-                    speed,
-                    lag_compensation,
-                    after_10s: after_10s(&run),
-                    row: row(&name, &run, band),
-                });
-                let is_figure = limits == STUDY_MODELS[0].0
-                    && speed == 1.0
-                    && allocator == AllocatorKind::BoxLeastSquares
-                    && feedback == Feedback::Measured
-                    && lag == STUDY_LAG
-                    && deadband == 0.0
-                    && !lag_compensation;
-                if is_figure {
-                    study.figure_run = Some((s, run));
-                }
-            }
-            Err(e) => study.skipped.push(format!("{name}: skipped, {e}")),
+}
+
+/// One cell with thrusters, run; the figure's run is kept (the first thrust model, box least squares, told
+/// the measured wrench, the study's lag, at speed ×1).
+fn thruster_cell(study: &mut ThrusterStudy, scenario: &Scenario, cell: Cell) {
+    let band = scenario.spec().residual_band;
+    let (limits, model, allocator, feedback, lag, deadband, speed, lag_compensation) = cell;
+    let spec = ActuatorSpec {
+        allocator,
+        model: Some(model),
+        lag: Some(lag),
+        deadband: Some(deadband),
+        feedback,
+        lag_compensation,
+    };
+    let name = format!(
+        "{limits}, {}, {}, lag {lag} s{}, deadband {deadband} N, path speed ×{speed}",
+        allocator.name(),
+        feedback.name(),
+        if lag_compensation {
+            " (compensated)"
+        } else {
+            ""
         }
+    );
+    let run = variant(scenario, Some(spec), speed).and_then(|s| {
+        run_scenario(&s, RunOptions::default())
+            .map(|r| (s, r))
+            .map_err(Error::from)
+    });
+    match run {
+        Ok((s, run)) => {
+            study.rows.push(ThrusterRow {
+                limits: limits.to_owned(),
+                allocator: allocator.name().to_owned(),
+                feedback: feedback.name().to_owned(),
+                lag,
+                deadband,
+                speed,
+                lag_compensation,
+                after_10s: after_10s(&run),
+                row: row(&name, &run, band),
+            });
+            let is_figure = limits == STUDY_MODELS[0].0
+                && speed == 1.0
+                && allocator == AllocatorKind::BoxLeastSquares
+                && feedback == Feedback::Measured
+                && lag == STUDY_LAG
+                && deadband == 0.0
+                && !lag_compensation;
+            if is_figure {
+                study.figure_run = Some((s, run));
+            }
+        }
+        Err(e) => study.skipped.push(format!("{name}: skipped, {e}")),
     }
-    study
 }
