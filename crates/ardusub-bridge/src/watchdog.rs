@@ -1,0 +1,210 @@
+//! The failsafes, as one state machine ticked once per control period: what the bridge may send.
+//!
+//! - A mission starts only from a healthy, fresh state stream: `fresh_periods_to_start`
+//!   consecutive periods with a state younger than `stale_after`.
+//! - Neutral (1500 µs on every channel it drives) on stale telemetry, a controller error, a
+//!   vehicle reboot or a signal (SIGINT/SIGTERM) — decided at the tick that sees it, so the
+//!   neutral command goes out within the period (two at most, with the tick's own latency).
+//! - Neutral is latched: a fault never resumes the mission by itself (a rebooted vehicle, or a
+//!   stream that comes back, may be in another state); [`Watchdog::rearm`] starts again from the
+//!   waiting state.
+//! - The RC override is sent again at least every `keep_alive` seconds, faster than ArduSub's
+//!   override timeout (ArduPilot's `RC_OVERRIDE_TIME`, 3 s by default), so that it never lapses
+//!   while the bridge runs, and lapses (ArduSub's own failsafe) when the bridge dies.
+
+use thiserror::Error;
+
+/// Why the bridge went neutral.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fault {
+    /// The newest state is older than the bound (s).
+    Stale {
+        /// Its age (s); infinite when no state ever came.
+        age: f64,
+        /// The bound (s).
+        bound: f64,
+    },
+    /// The controller (or the estimator) refused the step.
+    Controller,
+    /// The vehicle rebooted (its boot time went back).
+    Reboot,
+    /// SIGINT or SIGTERM.
+    Signal,
+}
+
+/// The state machine's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Phase {
+    /// Waiting for `fresh` consecutive fresh periods (how many so far).
+    Waiting {
+        /// Fresh periods in a row so far.
+        fresh: usize,
+    },
+    /// The controller's commands go out.
+    Flying,
+    /// Neutral, latched, with the first fault.
+    Neutral(Fault),
+}
+
+/// What one tick saw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs {
+    /// The age of the newest state (s); None when no state has come yet.
+    pub state_age: Option<f64>,
+    /// The controller computed this period's command.
+    pub controller_ok: bool,
+    /// The clock saw a reboot since the last tick.
+    pub reboot: bool,
+    /// A signal asked the bridge to stop.
+    pub signal: bool,
+}
+
+/// What to send this period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action {
+    /// Nothing yet (waiting for a healthy stream; the vehicle is not overridden).
+    Hold,
+    /// The controller's command.
+    Command,
+    /// 1500 µs on every driven channel.
+    Neutral,
+}
+
+/// Why a watchdog was refused.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
+pub enum WatchdogError {
+    /// A bound that is not finite and positive.
+    #[error("watchdog: `{field}` must be finite and > 0, got {value}")]
+    Setting {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The keep-alive is not shorter than ArduSub's override timeout.
+    #[error(
+        "watchdog: keep_alive = {keep_alive} s must be shorter than the override timeout {timeout} s (RC_OVERRIDE_TIME)"
+    )]
+    KeepAlive {
+        /// The keep-alive (s).
+        keep_alive: f64,
+        /// ArduSub's timeout (s).
+        timeout: f64,
+    },
+    /// No fresh period is needed to start: the first state would start the mission.
+    #[error("watchdog: `fresh_periods_to_start` must be ≥ 1")]
+    NoStartCheck,
+}
+
+/// The failsafes (see the module docs).
+#[derive(Clone, Debug)]
+pub struct Watchdog {
+    stale_after: f64,
+    fresh_periods_to_start: usize,
+    keep_alive: f64,
+    phase: Phase,
+    last_sent: Option<f64>,
+}
+
+impl Watchdog {
+    /// A watchdog: a state older than `stale_after` seconds is stale, `fresh_periods_to_start`
+    /// fresh periods in a row start the mission, the override is re-sent at least every
+    /// `keep_alive` seconds, which must be shorter than ArduSub's `override_timeout`.
+    ///
+    /// # Errors
+    /// A bound that is not finite and positive, a keep-alive not below the timeout, no start
+    /// check.
+    pub fn new(
+        stale_after: f64,
+        fresh_periods_to_start: usize,
+        keep_alive: f64,
+        override_timeout: f64,
+    ) -> Result<Self, WatchdogError> {
+        for (field, value) in [
+            ("stale_after", stale_after),
+            ("keep_alive", keep_alive),
+            ("override_timeout", override_timeout),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(WatchdogError::Setting { field, value });
+            }
+        }
+        if keep_alive >= override_timeout {
+            return Err(WatchdogError::KeepAlive {
+                keep_alive,
+                timeout: override_timeout,
+            });
+        }
+        if fresh_periods_to_start == 0 {
+            return Err(WatchdogError::NoStartCheck);
+        }
+        Ok(Self {
+            stale_after,
+            fresh_periods_to_start,
+            keep_alive,
+            phase: Phase::Waiting { fresh: 0 },
+            last_sent: None,
+        })
+    }
+
+    /// The state machine's state.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// One control period: what to send.
+    pub fn tick(&mut self, inputs: &Inputs) -> Action {
+        let fault = if inputs.signal {
+            Some(Fault::Signal)
+        } else if inputs.reboot {
+            Some(Fault::Reboot)
+        } else {
+            match inputs.state_age {
+                Some(age) if age.is_finite() && age <= self.stale_after => None,
+                age => Some(Fault::Stale {
+                    age: age.unwrap_or(f64::INFINITY),
+                    bound: self.stale_after,
+                }),
+            }
+        };
+        self.phase = match (self.phase, fault) {
+            (Phase::Neutral(first), _) => Phase::Neutral(first),
+            // A signal or a reboot while waiting: nothing was sent; stay neutral from here.
+            (_, Some(f @ (Fault::Signal | Fault::Reboot))) => Phase::Neutral(f),
+            (Phase::Waiting { .. }, Some(_)) => Phase::Waiting { fresh: 0 },
+            (Phase::Waiting { fresh }, None) if fresh + 1 >= self.fresh_periods_to_start => {
+                if inputs.controller_ok {
+                    Phase::Flying
+                } else {
+                    Phase::Waiting { fresh: 0 }
+                }
+            }
+            (Phase::Waiting { fresh }, None) => Phase::Waiting { fresh: fresh + 1 },
+            (Phase::Flying, Some(f)) => Phase::Neutral(f),
+            (Phase::Flying, None) if !inputs.controller_ok => Phase::Neutral(Fault::Controller),
+            (Phase::Flying, None) => Phase::Flying,
+        };
+        match self.phase {
+            Phase::Waiting { .. } => Action::Hold,
+            Phase::Flying => Action::Command,
+            Phase::Neutral(_) => Action::Neutral,
+        }
+    }
+
+    /// Whether the override must be sent at `now` (s) even without a new command: the last one
+    /// is `keep_alive` old. Call [`Watchdog::sent`] when it goes out.
+    pub fn keep_alive_due(&self, now: f64) -> bool {
+        self.last_sent.is_none_or(|t| now - t >= self.keep_alive)
+    }
+
+    /// An override went out at `now` (s).
+    pub fn sent(&mut self, now: f64) {
+        self.last_sent = Some(now);
+    }
+
+    /// Starts again from the waiting state (an operator's decision after a fault).
+    pub fn rearm(&mut self) {
+        self.phase = Phase::Waiting { fresh: 0 };
+    }
+}
