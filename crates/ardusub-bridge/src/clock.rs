@@ -11,6 +11,13 @@
 
 use thiserror::Error;
 
+/// The largest reorder tolerance (s): a vehicle that reboots within this after its last message
+/// is still seen rebooting, since a boot takes longer.
+pub const MAX_REORDER_TOLERANCE: f64 = 10.0;
+
+/// The largest drift allowance (s/s): 1 %, far beyond two crystals' difference.
+pub const MAX_DRIFT: f64 = 0.01;
+
 /// What one message's time stamp says.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Stamp {
@@ -33,13 +40,15 @@ pub enum Stamp {
 #[derive(Clone, Debug, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ClockError {
-    /// A setting is not finite or not positive.
-    #[error("clock: `{field}` must be finite and ≥ 0, got {value}")]
+    /// A setting outside its range.
+    #[error("clock: `{field}` must lie in [0, {max}], got {value}")]
     Setting {
         /// The field.
         field: &'static str,
         /// Its value.
         value: f64,
+        /// The largest value accepted.
+        max: f64,
     },
     /// A time stamp is not finite.
     #[error("clock: a time stamp is not finite (boot time {boot_time}, received {received})")]
@@ -65,11 +74,20 @@ impl VehicleClock {
     /// for a reboot (UDP may reorder messages by less) and lets the offset creep by `drift` s/s.
     ///
     /// # Errors
-    /// A setting that is negative or not finite.
+    /// A setting that is negative, not finite, or beyond its bound: a reorder tolerance over
+    /// [`MAX_REORDER_TOLERANCE`] would hide a reboot, a drift over [`MAX_DRIFT`] would let the
+    /// ages of a delayed link fade away.
     pub fn new(reorder_tolerance: f64, drift: f64) -> Result<Self, ClockError> {
-        for (field, value) in [("reorder_tolerance", reorder_tolerance), ("drift", drift)] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(ClockError::Setting { field, value });
+        for (field, value, max) in [
+            (
+                "reorder_tolerance",
+                reorder_tolerance,
+                MAX_REORDER_TOLERANCE,
+            ),
+            ("drift", drift, MAX_DRIFT),
+        ] {
+            if !(value.is_finite() && (0.0..=max).contains(&value)) {
+                return Err(ClockError::Setting { field, value, max });
             }
         }
         Ok(Self {

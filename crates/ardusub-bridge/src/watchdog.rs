@@ -92,6 +92,17 @@ pub enum WatchdogError {
         /// ArduSub's timeout (s).
         timeout: f64,
     },
+    /// A stale bound not below the override timeout: the bridge would command from states older
+    /// than ArduSub itself waits for a silent companion.
+    #[error(
+        "watchdog: stale_after = {stale_after} s must be shorter than the override timeout {timeout} s (RC_OVERRIDE_TIME)"
+    )]
+    StaleBound {
+        /// The stale bound (s).
+        stale_after: f64,
+        /// ArduSub's timeout (s).
+        timeout: f64,
+    },
     /// No fresh period is needed to start: the first state would start the mission.
     #[error("watchdog: `fresh_periods_to_start` must be ≥ 1")]
     NoStartCheck,
@@ -113,8 +124,8 @@ impl Watchdog {
     /// `keep_alive` seconds, which must be shorter than ArduSub's `override_timeout`.
     ///
     /// # Errors
-    /// A bound that is not finite and positive, a keep-alive not below the timeout, no start
-    /// check.
+    /// A bound that is not finite and positive, a keep-alive or a stale bound not below the
+    /// timeout, no start check.
     pub fn new(
         stale_after: f64,
         fresh_periods_to_start: usize,
@@ -133,6 +144,12 @@ impl Watchdog {
         if keep_alive >= override_timeout {
             return Err(WatchdogError::KeepAlive {
                 keep_alive,
+                timeout: override_timeout,
+            });
+        }
+        if stale_after >= override_timeout {
+            return Err(WatchdogError::StaleBound {
+                stale_after,
                 timeout: override_timeout,
             });
         }

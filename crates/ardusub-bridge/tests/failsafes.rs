@@ -63,9 +63,25 @@ fn bad_clock_settings_and_stamps_are_refused() {
         VehicleClock::new(-1.0, 0.0).expect_err("negative"),
         ClockError::Setting {
             field: "reorder_tolerance",
-            value: -1.0
+            value: -1.0,
+            max: 10.0
         }
     );
+    // Huge: a reboot would never be seen, a delay would fade away.
+    assert!(matches!(
+        VehicleClock::new(1e9, 0.0),
+        Err(ClockError::Setting {
+            field: "reorder_tolerance",
+            ..
+        })
+    ));
+    let e = VehicleClock::new(1.0, 0.5).expect_err("50 % drift");
+    assert_eq!(
+        e.to_string(),
+        "clock: `drift` must lie in [0, 0.01], got 0.5"
+    );
+    // Zero is allowed for both: no reordering, no drift.
+    assert!(VehicleClock::new(0.0, 0.0).is_ok());
     assert!(matches!(
         VehicleClock::new(1.0, f64::NAN),
         Err(ClockError::Setting { field: "drift", .. })
@@ -227,6 +243,28 @@ fn the_keep_alive_is_due_before_the_override_times_out() {
         Watchdog::new(0.2, 0, 1.0, 3.0).expect_err("no start check"),
         WatchdogError::NoStartCheck
     );
+    // Zero and huge bounds.
+    assert!(matches!(
+        Watchdog::new(0.0, 3, 1.0, 3.0),
+        Err(WatchdogError::Setting {
+            field: "stale_after",
+            ..
+        })
+    ));
+    assert_eq!(
+        Watchdog::new(1e9, 3, 1.0, 3.0).expect_err("never stale"),
+        WatchdogError::StaleBound {
+            stale_after: 1e9,
+            timeout: 3.0
+        }
+    );
+    assert!(matches!(
+        Watchdog::new(0.2, 3, 1.0, f64::INFINITY),
+        Err(WatchdogError::Setting {
+            field: "override_timeout",
+            ..
+        })
+    ));
 }
 
 proptest! {

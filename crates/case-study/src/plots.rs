@@ -8,13 +8,9 @@ use plotters::style::RGBColor;
 use sg_adaptive::Branch;
 use std::path::Path;
 
+/// A line of `f` over the records' times.
 fn series(name: &str, records: &[Record], color: RGBColor, f: impl Fn(&Record) -> f64) -> Series {
-    Series {
-        name: name.to_owned(),
-        points: records.iter().map(|r| (r.t, f(r))).collect(),
-        color,
-        markers: false,
-    }
+    line(name, records.iter().map(|r| (r.t, f(r))).collect(), color)
 }
 
 /// ‖(η − η_r)ᵢ‖ over the DOF `dofs` (0..3 position in m, 3..6 attitude in rad).
@@ -98,24 +94,22 @@ fn path_figure(records: &[Record], title: &str) -> Figure {
         // The vehicle first, the (thinner) reference over it: both stay visible where they
         // coincide.
         series: vec![
-            Series {
-                name: "vehicle".into(),
-                points: records
+            line(
+                "vehicle",
+                records
                     .iter()
                     .map(|r| (r.eta[i], sign * r.eta[j]))
                     .collect(),
-                color: COLORS[0],
-                markers: false,
-            },
-            Series {
-                name: "reference".into(),
-                points: records
+                COLORS[0],
+            ),
+            line(
+                "reference",
+                records
                     .iter()
                     .map(|r| (r.eta_r[i], sign * r.eta_r[j]))
                     .collect(),
-                color: REFERENCE,
-                markers: false,
-            },
+                REFERENCE,
+            ),
         ],
         log_y: false,
         equal_axes: true,
@@ -203,12 +197,7 @@ fn tau_figure(records: &[Record], title: &str) -> Figure {
                 panel(
                     TAU_NAMES[i],
                     TAU_NAMES[i],
-                    vec![Series {
-                        name: "τ".into(),
-                        points: stairs(records, |r| r.tau[i]),
-                        color: COLORS[i],
-                        markers: false,
-                    }],
+                    vec![line("τ", stairs(records, |r| r.tau[i]), COLORS[i])],
                     false,
                 )
             })
@@ -273,6 +262,7 @@ fn branches_figure(dir: &Path, records: &[Record], title: &str) -> Result<(), Er
     Ok(())
 }
 
+/// A named line through `points`.
 fn line(name: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Series {
     Series {
         name: name.to_owned(),
