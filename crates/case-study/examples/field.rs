@@ -5,7 +5,9 @@
 //! cargo run --release -p case-study --example field -- [K_p K_v T_a tau2_scale guard delay
 //! from_mass reference_regressors attitude_factor restoring_factor]...
 //!
-//! Without arguments: the robust preset (K_p = K_v = FIELD_K when set).
+//! Without arguments: the robust preset (K_p = K_v = FIELD_K when set; the velocity groups' γ =
+//! FIELD_GAMMA with the restoring γ = FIELD_RESTORING, the guard e_g = FIELD_GUARD when set).
+//! With arguments the velocity groups' γ is the paper's 200.
 //!
 //! Environment: FIELD_MASS_FACTOR (the controller's M × this), FIELD_D (the delay of the second
 //! run, default 0.05 s), FIELD_PROFILE (print the RMSE per 10 s).
@@ -16,16 +18,18 @@ use closed_loop::sensors::SensorSpec;
 use closed_loop::{ControlLaw, SgLaw};
 use sg_adaptive::{Controller, ControllerConfig, Gain};
 
+/// The number in the environment variable `name`, if it is set and parses.
+fn env_number(name: &str) -> Option<f64> {
+    std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok())
+}
+
 fn main() -> Result<(), robustness::FactoryError> {
     let spec = BenchmarkSpec::from_ron_str(benchmark::DEFAULT_SPEC, "spec")?;
     let gains = Gains::from_ron_str(benchmark::DEFAULT_GAINS, "gains")?;
     let p = Prepared::new(spec, gains, None)?;
     // FIELD_MASS_FACTOR: the controller is given this factor × the nominal model's M.
     let mass = *vehicle_dynamics::VehicleModel::mass_matrix(&p.nominal.vehicle)
-        * std::env::var("FIELD_MASS_FACTOR")
-            .ok()
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(1.0);
+        * env_number("FIELD_MASS_FACTOR").unwrap_or(1.0);
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().unwrap_or(f64::NAN))
@@ -59,12 +63,23 @@ fn main() -> Result<(), robustness::FactoryError> {
     }
     if configs.is_empty() {
         let mut cfg = ControllerConfig::robust();
-        if let Some(k) = std::env::var("FIELD_K")
-            .ok()
-            .and_then(|v| v.parse::<f64>().ok())
-        {
+        if let Some(k) = env_number("FIELD_K") {
             cfg.k_p = Gain::Scalar(k);
             cfg.k_v = Gain::Scalar(k);
+        }
+        if let Some(g) = env_number("FIELD_GAMMA") {
+            cfg.gamma = sg_adaptive::GammaSpec::Grouped {
+                coriolis: Gain::Scalar(g),
+                linear_damping: Gain::Scalar(g),
+                quadratic_damping: Gain::Scalar(g),
+                restoring: Gain::MassScaled(
+                    env_number("FIELD_RESTORING")
+                        .unwrap_or(sg_adaptive::config::ROBUST_RESTORING_GAMMA),
+                ),
+            };
+        }
+        if let Some(e) = env_number("FIELD_GUARD") {
+            cfg.transient_guard = Some(e);
         }
         configs.push(cfg);
     }
@@ -95,7 +110,7 @@ fn main() -> Result<(), robustness::FactoryError> {
             cfg.regressors,
             lin.map(|m| m.delay_margin)
         );
-        for traj in [0, 3] {
+        for traj in [0, 1, 2, 3] {
             let s: &Scenario = &p.scenarios[traj][0];
             let run = robustness::run_fresh(s, factory)?;
             let m = benchmark::metrics(&run, p.spec.warmup, &p.layout);
@@ -107,10 +122,7 @@ fn main() -> Result<(), robustness::FactoryError> {
                 println!();
             }
             let margin = robustness::simulated_delay_margin(s, factory, 0.4);
-            let delay = std::env::var("FIELD_D")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(0.05);
+            let delay = env_number("FIELD_D").unwrap_or(0.05);
             let d = s
                 .with_spec(|sp| sp.timing = TimingSpec::delay(delay))
                 .map_err(|e| e.to_string())?;

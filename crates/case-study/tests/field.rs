@@ -64,7 +64,8 @@ fn robust_flies_the_field_conditions_on_the_bluerov2() {
         .margins()
         .and_then(|m| m.delay_margin)
         .expect("rated");
-    for (traj, max_rmse) in [(MANOEUVRE, 3e-3), (STATION, 1e-3)] {
+    // The target on the manoeuvre: nominal RMSE ≤ 2e-3 m with the margin ≥ 0.15 s.
+    for (traj, max_rmse) in [(MANOEUVRE, 2e-3), (STATION, 1e-3)] {
         let s = &p.scenarios[traj][0];
         let (ok, e) = rmse(s, &make);
         println!("traj {traj}: nominal RMSE {e:.3e}");
@@ -220,7 +221,7 @@ fn the_field_scenario_file_flies() {
 fn robust_tolerates_the_controllers_mass_off_by_half_either_way() {
     let p = prepared();
     let s = &p.scenarios[MANOEUVRE][0];
-    for (factor, least_margin) in [(0.5, 0.025), (1.5, 0.1)] {
+    for (factor, least_margin) in [(0.5, 0.05), (1.5, 0.12)] {
         let make = factory(ControllerConfig::robust(), nominal_mass() * factor);
         let (ok, e) = rmse(s, &make);
         let margin = robustness::simulated_delay_margin(s, &make, 0.4);

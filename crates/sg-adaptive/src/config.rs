@@ -182,15 +182,24 @@ pub const ROBUST_ADAPTATION_TIME: f64 = 0.9;
 /// the velocity-dependent groups (damping, Coriolis) the larger share: they then learn the drag
 /// as a feed-forward along the path instead of integrating it.
 pub const ROBUST_RESTORING_GAMMA: f64 = 1.0;
-/// e_g of [`ControllerConfig::robust`] (m, rad).
-pub const ROBUST_TRANSIENT_GUARD: f64 = 0.2;
+/// γ of the velocity-dependent groups (Coriolis Γ₁–Γ₆, linear damping Γ₇–Γ₁₀, quadratic
+/// damping Γ₁₁–Γ₁₃) in [`ControllerConfig::robust`] (the paper's: 200). The normalised update
+/// caps the fraction κ ≤ h/T_a whatever Γ, so a larger γ does not speed the loop up: it gives
+/// these groups a larger share of the budget against the restoring group, and reaches the cap on
+/// smaller regressors. Measured on the benchmark's BlueROV2 (sea-bottom manoeuvre): γ = 200 gives
+/// RMSE 2.53e-3 m, 2000 gives 1.90e-3 m, at the same simulated delay margin (0.154 s against
+/// 0.156 s) and a wider tolerance of M errors with the guard e_g = 0.1 (`docs/derivation.md`,
+/// *The adaptation's gains in the preset*).
+pub const ROBUST_VELOCITY_GAMMA: f64 = 2000.0;
+/// e_g of [`ControllerConfig::robust`] (m, rad): the update is scaled by 1/(1 + (‖η̃‖/e_g)²).
+pub const ROBUST_TRANSIENT_GUARD: f64 = 0.1;
 /// The start-up join time of [`ControllerConfig::robust`] (s).
 pub const ROBUST_STARTUP: f64 = 5.0;
 /// The declared delay of [`ControllerConfig::robust`] (s). Declaring more widens the delay
 /// margin and narrows the tolerated M error upwards (the Smith predictor over-predicts a
 /// shorter true delay, and a vehicle lighter than its M is a larger loop gain): 0.075 s gave a
 /// margin of 0.161 s but diverged with the controller's M 1.3 × the vehicle's; 0.06 s gives
-/// 0.156 s and flies from 0.5 × to 1.5 × (measured on the benchmark's BlueROV2, sea-bottom
+/// 0.154 s and flies from 0.5 × to 1.5 × (measured on the benchmark's BlueROV2, sea-bottom
 /// manoeuvre; 0.4 × to 1.4 × on all four of its paths).
 pub const ROBUST_DELAY: f64 = 0.06;
 
@@ -461,9 +470,9 @@ impl ControllerConfig {
             regressors: RegressorPoint::Reference,
             startup: Some(ROBUST_STARTUP),
             gamma: GammaSpec::Grouped {
-                coriolis: Gain::Scalar(200.0),
-                linear_damping: Gain::Scalar(200.0),
-                quadratic_damping: Gain::Scalar(200.0),
+                coriolis: Gain::Scalar(ROBUST_VELOCITY_GAMMA),
+                linear_damping: Gain::Scalar(ROBUST_VELOCITY_GAMMA),
+                quadratic_damping: Gain::Scalar(ROBUST_VELOCITY_GAMMA),
                 restoring: Gain::MassScaled(ROBUST_RESTORING_GAMMA),
             },
             name: Some("robust".into()),
