@@ -1,7 +1,7 @@
 //! # ardusub-bridge
 //!
-//! The controller on a real BlueROV2 through ArduSub (issue 26). This first part holds what the
-//! link will be built on, each piece tested against hand-worked cases:
+//! The controller on a real BlueROV2 through ArduSub (issue 26): a companion-computer program
+//! (`ardusub-bridge`, `src/main.rs`) over these modules, each tested on its own:
 //! - [`frames`]: ATTITUDE, LOCAL_POSITION_NED and ODOMETRY read as η, ν in the project's
 //!   conventions (local NED, body FRD, zyx Euler), and the ENU/FLU conversions for ROS users;
 //! - [`clock`]: the vehicle's boot-time stamps against the local monotonic clock — each
@@ -9,13 +9,30 @@
 //! - [`watchdog`]: the failsafes as one state machine ticked every control period — start only
 //!   from a healthy stream, neutral (latched) on stale telemetry, a controller error, a reboot or
 //!   a signal, the override's keep-alive below ArduSub's timeout;
-//! - [`rc`]: `RC_CHANNELS_OVERRIDE` values in ArduSub's fixed channel mapping.
+//! - [`rc`]: `RC_CHANNELS_OVERRIDE` values in ArduSub's fixed channel mapping;
+//! - [`mixer`]: ArduSub's vectored 6-DOF mixer and the **wrench mode** (τ → the six pilot
+//!   inputs that make that mixer produce τ);
+//! - [`link`]: MAVLink datagrams decoded with counts of what is ignored, the vehicle's telemetry
+//!   gathered, the companion's heartbeat and overrides;
+//! - [`bridge`]: one control period without sockets — state, controller, failsafes, wrench mode,
+//!   the override to send and the period's record;
+//! - [`log`]: the record as a CSV row, and the replay that re-runs the controller on a log.
 //!
-//! Not yet here (so the crate is not published): the MAVLink connection (UDP, TCP, serial;
-//! heartbeats), the wrench and thruster command modes, the logs and their replay, and the tests
-//! against an independent MAVLink implementation (pymavlink).
+//! The controller is handed in built ([`sg_adaptive::Controller`]: M and the gains); nothing of
+//! the vehicle's plant model reaches it. Not yet here (so the crate is not published): the
+//! thruster mode (passthrough with the T200 curve), TCP and serial links. The README tells a
+//! BlueROV2 owner how to run it and what is verified.
 
+pub mod bridge;
 pub mod clock;
 pub mod frames;
+pub mod link;
+pub mod log;
+pub mod mixer;
 pub mod rc;
 pub mod watchdog;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

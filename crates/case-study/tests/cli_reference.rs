@@ -43,7 +43,9 @@ fn page() -> String {
          (crates/case-study/tests/cli_reference.rs) fails when it is out of date. -->\n\n\
          # Command-line reference\n\n\
          Every flag and exit status of the project's executables, as their `--help` prints them. The \
-         file formats they read are in [reference.md](reference.md).\n",
+         file formats they read are in [reference.md](reference.md). The ArduSub bridge's flags and \
+         exit statuses are in its own [README](../crates/ardusub-bridge/README.md) (checked against \
+         its `--help` by `crates/ardusub-bridge/tests/cli.rs`).\n",
     );
     let sections: [(&str, &str, &[&str]); 4] = [
         (

@@ -1,0 +1,493 @@
+//! The bridge's loop without its sockets: datagrams in ([`Bridge::receive`]), one control
+//! period at a time ([`Bridge::tick`]), the override to send and the period's log record out.
+//! The binary (`src/main.rs`) only adds a UDP socket, the monotonic clock and the signals, so
+//! everything here is tested with hand-made messages and times.
+//!
+//! One period at `now` (s, monotonic):
+//! 1. the state: the newest ATTITUDE with the newest LOCAL_POSITION_NED (or the newest
+//!    ODOMETRY, when it is newer), read as η, ν ([`crate::frames`]); each part's age = its
+//!    message's age on arrival ([`crate::clock`]) plus the time since it arrived, and each part
+//!    brought to the tick along its velocity ([`brought_forward`]); the state's age (for the
+//!    failsafes) is the older part's;
+//! 2. the controller ([`sg_adaptive::Controller`], given M and the gains only) on that state and
+//!    the mission's reference at t + L and t + L + h (L = its declared lead), t = the time since
+//!    the mission started;
+//! 3. the failsafes ([`crate::watchdog`]): the controller's command goes out only in the
+//!    `Flying` phase, which needs the vehicle armed in MANUAL and a fresh stream; anything else
+//!    is neutral (latched) or nothing;
+//! 4. the wrench mode ([`crate::mixer`]): τ → the six pilot inputs → `RC_CHANNELS_OVERRIDE`,
+//!    sent when the command changes and at least every keep-alive; a dry run computes and logs
+//!    the same and sends nothing.
+
+use crate::clock::{ClockError, Stamp, VehicleClock};
+use crate::frames::{self, FrameError};
+use crate::link::{self, Counters, Decoder, MODE_MANUAL, Telemetry, Update};
+use crate::mixer::WrenchMap;
+use crate::rc::{self, PilotInput};
+use crate::watchdog::{Action, Inputs, Phase, Watchdog, WatchdogError};
+use mavlink::dialects::ardupilotmega::MavMessage;
+use sg_adaptive::{Controller, Measurement, ReferencePoint};
+use thiserror::Error;
+use vehicle_kinematics::{Eta, Nu, Vector6};
+
+/// The bridge's settings (seconds unless said).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// A state older than this is stale (the failsafe goes neutral).
+    pub stale_after: f64,
+    /// Fresh periods in a row before a mission starts.
+    pub fresh_periods_to_start: usize,
+    /// The override is re-sent at least this often.
+    pub keep_alive: f64,
+    /// ArduSub's `RC_OVERRIDE_TIME` (3 s by default).
+    pub override_timeout: f64,
+    /// Boot times going back by less than this are reordered packets, not a reboot.
+    pub reorder_tolerance: f64,
+    /// The two clocks' drift allowance (s/s).
+    pub drift: f64,
+    /// Compute and log, send nothing.
+    pub dry_run: bool,
+    /// Start (and keep flying) only while the vehicle is armed in MANUAL (the wrench mode's
+    /// inputs are thrust only in MANUAL: `ArduSub/mode_manual.cpp`).
+    pub require_manual: bool,
+    /// The system id the bridge sends with: the vehicle's `SYSID_MYGCS` (ArduSub takes overrides
+    /// only from it; 255 by default).
+    pub gcs_system_id: u8,
+}
+
+impl Default for Settings {
+    /// Stale after 0.3 s (three periods of 0.1 s), 10 fresh periods (1 s) to start, keep-alive
+    /// 0.5 s against ArduSub's 3 s timeout, reorder tolerance 1 s, drift 100 ppm, sending, MANUAL
+    /// required, ArduSub's default ground-station id 255.
+    fn default() -> Self {
+        Self {
+            stale_after: 0.3,
+            fresh_periods_to_start: 10,
+            keep_alive: 0.5,
+            override_timeout: 3.0,
+            reorder_tolerance: 1.0,
+            drift: 1e-4,
+            dry_run: false,
+            require_manual: true,
+            gcs_system_id: 255,
+        }
+    }
+}
+
+/// Why a bridge was refused.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
+pub enum BridgeError {
+    /// The failsafes' settings.
+    #[error(transparent)]
+    Watchdog(#[from] WatchdogError),
+    /// The clock's settings.
+    #[error(transparent)]
+    Clock(#[from] ClockError),
+}
+
+/// What the bridge flies, relative to the pose where the mission starts: η_r(t) = η₀ + p(t) −
+/// p(0), η̇_r = ṗ(t) (positions and angles added as they are; the path is not rotated into the
+/// start heading).
+pub enum Mission {
+    /// Station keeping at the start pose.
+    Hold,
+    /// A path p(t) (η_r, η̇_r in the local NED frame).
+    Path(Box<dyn Fn(f64) -> ReferencePoint + Send>),
+}
+
+impl core::fmt::Debug for Mission {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Hold => f.write_str("Hold"),
+            Self::Path(_) => f.write_str("Path(..)"),
+        }
+    }
+}
+
+/// η, ν as read from the telemetry, or why they could not be.
+type StateReading = Result<(Eta, Nu), FrameError>;
+
+/// One period's record: what the bridge saw, computed and sent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Record {
+    /// The bridge's monotonic time (s).
+    pub now: f64,
+    /// The mission's time (s) once it started.
+    pub t: Option<f64>,
+    /// The failsafes' phase after this period.
+    pub phase: Phase,
+    /// What was decided.
+    pub action: Action,
+    /// The state's age (s) when it was used.
+    pub state_age: Option<f64>,
+    /// The state (η, ν).
+    pub state: Option<(Eta, Nu)>,
+    /// The reference the controller was given (at t + L).
+    pub reference: Option<ReferencePoint>,
+    /// The reference one period later (at t + L + h).
+    pub reference_next: Option<ReferencePoint>,
+    /// The controller's τ (N, N·m, body FRD).
+    pub tau: Option<Vector6>,
+    /// The wrench the linear mixer model achieves from the inputs sent.
+    pub achieved: Option<Vector6>,
+    /// The wrench mode saturated a group.
+    pub saturated: bool,
+    /// The override's six channels (pitch, roll, throttle, yaw, forward, lateral) when one
+    /// went out (or would have, in a dry run).
+    pub channels: Option<[u16; 6]>,
+    /// The battery voltage last heard (V).
+    pub battery_volts: Option<f64>,
+    /// The decoder's counts.
+    pub counters: Counters,
+}
+
+/// The bridge (see the module docs).
+pub struct Bridge {
+    settings: Settings,
+    controller: Controller,
+    wrench: WrenchMap,
+    mission: Mission,
+    decoder: Decoder,
+    telemetry: Telemetry,
+    clock: VehicleClock,
+    watchdog: Watchdog,
+    /// Age on arrival of the newest attitude, position and odometry.
+    arrival_age: [Option<f64>; 3],
+    reboot: bool,
+    signal: bool,
+    start: Option<(f64, Eta)>,
+    last_channels: Option<[u16; 18]>,
+    last_action: Option<Action>,
+    sequence: u8,
+}
+
+impl core::fmt::Debug for Bridge {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Bridge")
+            .field("settings", &self.settings)
+            .field("mission", &self.mission)
+            .field("phase", &self.watchdog.phase())
+            .field("vehicle", &self.telemetry.vehicle)
+            .field("counters", &self.decoder.counters())
+            .finish_non_exhaustive()
+    }
+}
+
+/// What a period sends (already encoded: one MAVLink 2 frame per datagram).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tick {
+    /// The period's record.
+    pub record: Record,
+    /// Datagrams to send to the vehicle (none in a dry run).
+    pub send: Vec<Vec<u8>>,
+}
+
+impl Bridge {
+    /// A bridge flying `controller` through `wrench` on `mission`.
+    ///
+    /// # Errors
+    /// The failsafes' or the clock's settings out of their ranges.
+    pub fn new(
+        settings: Settings,
+        controller: Controller,
+        wrench: WrenchMap,
+        mission: Mission,
+    ) -> Result<Self, BridgeError> {
+        let watchdog = Watchdog::new(
+            settings.stale_after,
+            settings.fresh_periods_to_start,
+            settings.keep_alive,
+            settings.override_timeout,
+        )?;
+        let clock = VehicleClock::new(settings.reorder_tolerance, settings.drift)?;
+        Ok(Self {
+            settings,
+            controller,
+            wrench,
+            mission,
+            decoder: Decoder::new(),
+            telemetry: Telemetry::new(),
+            clock,
+            watchdog,
+            arrival_age: [None; 3],
+            reboot: false,
+            signal: false,
+            start: None,
+            last_channels: None,
+            last_action: None,
+            sequence: 0,
+        })
+    }
+
+    /// The telemetry as last received.
+    pub fn telemetry(&self) -> &Telemetry {
+        &self.telemetry
+    }
+
+    /// The decoder's counts.
+    pub fn counters(&self) -> Counters {
+        self.decoder.counters()
+    }
+
+    /// The failsafes' phase.
+    pub fn phase(&self) -> Phase {
+        self.watchdog.phase()
+    }
+
+    /// The controller (its configuration, margins, diagnostics).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// One datagram that arrived at `now` (s).
+    pub fn receive(&mut self, bytes: &[u8], now: f64) {
+        let (telemetry, clock) = (&mut self.telemetry, &mut self.clock);
+        let (arrival, reboot) = (&mut self.arrival_age, &mut self.reboot);
+        self.decoder.datagram(bytes, |header, message| {
+            let update = telemetry.ingest(header, message, now);
+            let slot = match update {
+                Update::Attitude => 0,
+                Update::Position => 1,
+                Update::Odometry => 2,
+                _ => return,
+            };
+            let boot = match message {
+                MavMessage::ATTITUDE(a) => f64::from(a.time_boot_ms) / 1e3,
+                MavMessage::LOCAL_POSITION_NED(p) => f64::from(p.time_boot_ms) / 1e3,
+                MavMessage::ODOMETRY(o) => o.time_usec as f64 / 1e6,
+                _ => return,
+            };
+            match clock.stamp(boot, now) {
+                Ok(Stamp::Aged { age }) => arrival[slot] = Some(age),
+                Ok(Stamp::Reboot { .. }) => {
+                    *reboot = true;
+                    arrival[slot] = Some(0.0);
+                }
+                // A non-finite stamp cannot come from integer fields; the reading is not aged.
+                Err(_) => arrival[slot] = None,
+            }
+        });
+    }
+
+    /// SIGINT or SIGTERM: neutral from the next period on.
+    pub fn stop(&mut self) {
+        self.signal = true;
+    }
+
+    /// The state at `now` and the age of its oldest part: attitude + position, or odometry when
+    /// it is newer. Each part is brought from the instant it was measured to `now` along its own
+    /// velocity, η + J(η)ν·age (position and attitude each by its own age: the attitude comes at
+    /// 50 Hz, the position at 5–10 Hz, so a tick may fall up to a period after the last one):
+    /// without it the controller reads a position 0.1 s old as the present one and leads the path
+    /// by that much (measured through the emulator: 1.3e-2 against 2.5e-3 m RMS on a short move).
+    fn state(&self, now: f64) -> Option<(StateReading, f64)> {
+        let t = &self.telemetry;
+        let age = |slot: usize, at: f64| self.arrival_age[slot].map(|a| a + (now - at));
+        let pair = match (&t.attitude, &t.position) {
+            (Some(a), Some(p)) => {
+                let (att_age, pos_age) = (age(0, a.at)?, age(1, p.at)?);
+                let s = frames::from_attitude_and_position(&a.value, &p.value)
+                    .map(|s| brought_forward(s, pos_age, att_age));
+                Some((s, att_age.max(pos_age), a.at.min(p.at)))
+            }
+            _ => None,
+        };
+        let odo = t.odometry.as_ref().and_then(|o| {
+            let a = age(2, o.at)?;
+            let s = frames::from_odometry(&o.value).map(|s| brought_forward(s, a, a));
+            Some((s, a, o.at))
+        });
+        let best = match (pair, odo) {
+            (Some(p), Some(o)) => Some(if o.2 > p.2 { o } else { p }),
+            (p, o) => p.or(o),
+        };
+        best.map(|(s, a, _)| (s, a))
+    }
+
+    fn ready(&self) -> bool {
+        !self.settings.require_manual
+            || (self.telemetry.armed && self.telemetry.mode == Some(MODE_MANUAL))
+    }
+
+    /// The reference at mission time t.
+    fn reference(&self, start_pose: &Eta, t: f64) -> ReferencePoint {
+        match &self.mission {
+            Mission::Hold => ReferencePoint {
+                eta: *start_pose,
+                eta_dot: Vector6::zeros(),
+            },
+            Mission::Path(p) => {
+                let (p0, pt) = (p(0.0), p(t));
+                ReferencePoint {
+                    eta: Eta::from_vector(
+                        start_pose.as_vector() + pt.eta.as_vector() - p0.eta.as_vector(),
+                    ),
+                    eta_dot: pt.eta_dot,
+                }
+            }
+        }
+    }
+
+    /// One control period at `now` (s).
+    pub fn tick(&mut self, now: f64) -> Tick {
+        let state = self.state(now);
+        let (measured, state_age) = match state {
+            Some((Ok(s), age)) => (Some(s), Some(age)),
+            // A reading that cannot be η, ν (NaN, a frame not read) is no state.
+            Some((Err(_), _)) | None => (None, None),
+        };
+        let ready = self.ready();
+        let flying = self.watchdog.phase() == Phase::Flying;
+        let mut record = Record {
+            now,
+            t: None,
+            phase: self.watchdog.phase(),
+            action: Action::Hold,
+            state_age,
+            state: measured,
+            reference: None,
+            reference_next: None,
+            tau: None,
+            achieved: None,
+            saturated: false,
+            channels: None,
+            battery_volts: self.telemetry.battery_volts.map(|b| b.value),
+            counters: self.decoder.counters(),
+        };
+        // The controller runs whenever there is a state and the vehicle is ready (so that it
+        // has warmed up when the failsafes let its command out); the mission's clock starts
+        // with its first step.
+        let mut controller_ok = false;
+        if let (Some((eta, nu)), true) = (measured, ready) {
+            let (t0, pose0) = *self.start.get_or_insert((now, eta));
+            let t = now - t0;
+            let (lead, h) = (self.controller.lead(), self.controller.period());
+            let r_now = self.reference(&pose0, t + lead);
+            let r_next = self.reference(&pose0, t + lead + h);
+            record.t = Some(t);
+            record.reference = Some(r_now);
+            record.reference_next = Some(r_next);
+            if let Ok(out) = self
+                .controller
+                .step(&Measurement { eta, nu }, &r_now, &r_next)
+            {
+                controller_ok = true;
+                record.tau = Some(Vector6::from(out.tau));
+            }
+        }
+        let inputs = Inputs {
+            state_age,
+            // Not ready while flying (disarmed, another mode): the pilot or ArduSub took over.
+            controller_ok: controller_ok && (ready || !flying),
+            reboot: core::mem::take(&mut self.reboot),
+            signal: self.signal,
+        };
+        let action = self.watchdog.tick(&inputs);
+        record.action = action;
+        record.phase = self.watchdog.phase();
+        let channels = match action {
+            Action::Hold => None,
+            Action::Neutral => Some(rc::neutral_channels()),
+            Action::Command => record.tau.map(|tau| {
+                let cmd = self.wrench.command(&tau);
+                record.achieved = Some(cmd.achieved);
+                record.saturated = cmd.saturated;
+                rc::override_channels(&cmd.input)
+            }),
+        };
+        let changed_action = self.last_action != Some(action);
+        self.last_action = Some(action);
+        let send = self.outgoing(channels, changed_action, now, &mut record);
+        Tick { record, send }
+    }
+
+    /// The override, when it changed, the action changed (neutral goes out at once) or the
+    /// keep-alive is due.
+    fn outgoing(
+        &mut self,
+        channels: Option<[u16; 18]>,
+        changed_action: bool,
+        now: f64,
+        record: &mut Record,
+    ) -> Vec<Vec<u8>> {
+        let (Some(ch), Some(vehicle)) = (channels, self.telemetry.vehicle) else {
+            return Vec::new();
+        };
+        let due =
+            changed_action || self.last_channels != Some(ch) || self.watchdog.keep_alive_due(now);
+        if !due {
+            return Vec::new();
+        }
+        record.channels = Some([ch[0], ch[1], ch[2], ch[3], ch[4], ch[5]]);
+        self.last_channels = Some(ch);
+        self.watchdog.sent(now);
+        if self.settings.dry_run {
+            return Vec::new();
+        }
+        self.encode(&link::rc_override(vehicle, &ch))
+            .into_iter()
+            .collect()
+    }
+
+    fn encode(&mut self, message: &MavMessage) -> Option<Vec<u8>> {
+        let header = link::companion_header(self.settings.gcs_system_id, self.sequence);
+        self.sequence = self.sequence.wrapping_add(1);
+        link::encode(&header, message).ok()
+    }
+
+    /// The companion's heartbeat as a datagram (send it at 1 Hz); None before the vehicle is
+    /// heard (its system id is the companion's).
+    pub fn heartbeat(&mut self) -> Option<Vec<u8>> {
+        self.telemetry.vehicle?;
+        self.encode(&link::heartbeat())
+    }
+
+    /// Any other message of the companion's (a command: arming, the mode) as a datagram; None
+    /// before the vehicle is heard or in a dry run.
+    pub fn message(&mut self, message: &MavMessage) -> Option<Vec<u8>> {
+        self.telemetry.vehicle?;
+        if self.settings.dry_run {
+            return None;
+        }
+        self.encode(message)
+    }
+
+    /// The six channels released to the RC radio (send it when the bridge exits, after neutral);
+    /// None before the vehicle is heard or in a dry run.
+    pub fn release(&mut self) -> Option<Vec<u8>> {
+        let vehicle = self.telemetry.vehicle?;
+        if self.settings.dry_run {
+            return None;
+        }
+        self.encode(&link::rc_override(vehicle, &rc::released_channels()))
+    }
+}
+
+/// (η, ν) measured `position_age` and `attitude_age` seconds ago, brought to now: η + J(η)ν·age,
+/// the position part by its age and the attitude part by its own (ν is kept: the body
+/// velocities change slowly next to the pose over a period). At an Euler singularity, as read.
+pub fn brought_forward((eta, nu): (Eta, Nu), position_age: f64, attitude_age: f64) -> (Eta, Nu) {
+    let Ok(j) = vehicle_kinematics::kinematics::j_matrix(&eta) else {
+        return (eta, nu);
+    };
+    let rate = j * nu.as_vector();
+    let mut v = *eta.as_vector();
+    for i in 0..6 {
+        v[i] += rate[i] * if i < 3 { position_age } else { attitude_age };
+    }
+    (Eta::from_vector(v), nu)
+}
+
+/// The pilot inputs that channels stand for (what ArduSub's `norm_input` reads), for logs and
+/// tests.
+pub fn inputs_of_channels(ch: &[u16; 6]) -> PilotInput {
+    PilotInput {
+        pitch: rc::norm_input(ch[0]),
+        roll: rc::norm_input(ch[1]),
+        throttle: rc::norm_input(ch[2]),
+        yaw: rc::norm_input(ch[3]),
+        forward: rc::norm_input(ch[4]),
+        lateral: rc::norm_input(ch[5]),
+    }
+}

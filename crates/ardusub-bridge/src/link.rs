@@ -1,0 +1,314 @@
+//! The MAVLink side of the bridge (ArduPilot dialect, which includes the common set): datagrams
+//! decoded with counts of what was ignored, the vehicle's telemetry gathered into the
+//! [`crate::frames`] types, and the companion computer's own messages.
+//!
+//! - **Decoding**: each UDP datagram is read on its own ([`Decoder::datagram`]), frame by frame
+//!   with the `mavlink` crate's reader (CRC checked against the dialect; MAVLink 1 and 2). A
+//!   datagram in which no frame is valid — noise, a truncated or corrupted frame, a message of a
+//!   dialect this bridge does not know (its CRC cannot be checked) — is counted, never an error;
+//!   a valid frame whose payload does not decode (an enum value out of range) is counted apart.
+//! - **Telemetry** ([`Telemetry::ingest`]): from the vehicle's autopilot only (the system that
+//!   sends a `HEARTBEAT` of type `MAV_TYPE_SUBMARINE`; the first one heard is kept, others are
+//!   counted as foreign), ATTITUDE, LOCAL_POSITION_NED, ODOMETRY and SYS_STATUS's battery voltage,
+//!   each with the local instant it arrived.
+//! - **Companion messages**: [`heartbeat`] (`MAV_TYPE_ONBOARD_CONTROLLER`,
+//!   `MAV_AUTOPILOT_INVALID`: a companion computer, <https://mavlink.io/en/services/heartbeat.html>)
+//!   and [`rc_override`] (`RC_CHANNELS_OVERRIDE` addressed to the vehicle), sent with the ground
+//!   station's system id ([`companion_header`]: ArduSub takes overrides from no one else).
+
+use crate::frames::{Attitude, LocalPositionNed, Odometry};
+use mavlink::dialects::ardupilotmega::{
+    HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
+    RC_CHANNELS_OVERRIDE_DATA,
+};
+use mavlink::error::MessageReadError;
+use mavlink::{MavHeader, MavlinkReader};
+
+/// What the decoder has seen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Datagrams handed to the decoder.
+    pub datagrams: u64,
+    /// Bytes in them.
+    pub bytes: u64,
+    /// Messages decoded.
+    pub messages: u64,
+    /// Datagrams in which no frame was valid (noise, corruption, another dialect): ignored.
+    pub ignored_datagrams: u64,
+    /// Valid frames whose payload did not decode (an enum value out of range): ignored.
+    pub undecodable: u64,
+}
+
+/// Decodes datagrams into messages, counting what it ignores.
+#[derive(Debug, Default)]
+pub struct Decoder {
+    counters: Counters,
+}
+
+impl Decoder {
+    /// A decoder with zero counts.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The counts so far.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Every message of one datagram, in order, handed to `each`; returns how many. A frame
+    /// split across datagrams is not reassembled (UDP carries whole frames).
+    pub fn datagram(
+        &mut self,
+        bytes: &[u8],
+        mut each: impl FnMut(&MavHeader, &MavMessage),
+    ) -> usize {
+        self.counters.datagrams += 1;
+        self.counters.bytes += bytes.len() as u64;
+        let mut reader = MavlinkReader::new(bytes);
+        let mut found = 0;
+        loop {
+            match reader.read_any_message::<MavMessage>() {
+                Ok((header, message)) => {
+                    found += 1;
+                    each(&header, &message);
+                }
+                Err(MessageReadError::Parse(_)) => self.counters.undecodable += 1,
+                // The end of the datagram (or a read error of a byte slice, which cannot be).
+                Err(MessageReadError::Io(_)) => break,
+            }
+        }
+        self.counters.messages += found as u64;
+        if found == 0 && !bytes.is_empty() {
+            self.counters.ignored_datagrams += 1;
+        }
+        found
+    }
+}
+
+/// The vehicle's identity, from its first `HEARTBEAT` of type `MAV_TYPE_SUBMARINE`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VehicleId {
+    /// Its MAVLink system id.
+    pub system: u8,
+    /// Its component id (the autopilot's, normally 1).
+    pub component: u8,
+}
+
+/// A reading and the local monotonic instant (s) it arrived.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Received<T> {
+    /// The reading.
+    pub value: T,
+    /// When it arrived (s, the bridge's monotonic clock).
+    pub at: f64,
+}
+
+/// What one message changed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Update {
+    /// The vehicle was found (its first heartbeat).
+    Found(VehicleId),
+    /// A heartbeat of the vehicle (armed or not, its mode).
+    Heartbeat,
+    /// A new ATTITUDE.
+    Attitude,
+    /// A new LOCAL_POSITION_NED.
+    Position,
+    /// A new ODOMETRY.
+    Odometry,
+    /// A new battery voltage.
+    Battery,
+    /// A message the bridge does not read, from the vehicle.
+    Other,
+    /// A message from another system (a ground station, another vehicle): not read.
+    Foreign,
+}
+
+/// The vehicle's telemetry as last received.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Telemetry {
+    /// The vehicle, once heard.
+    pub vehicle: Option<VehicleId>,
+    /// Armed, from the last heartbeat (`MAV_MODE_FLAG_SAFETY_ARMED`).
+    pub armed: bool,
+    /// ArduSub's mode number (`custom_mode`; 19 = MANUAL), from the last heartbeat.
+    pub mode: Option<u32>,
+    /// The last heartbeat's arrival (s).
+    pub heartbeat_at: Option<f64>,
+    /// The last ATTITUDE.
+    pub attitude: Option<Received<Attitude>>,
+    /// The last LOCAL_POSITION_NED.
+    pub position: Option<Received<LocalPositionNed>>,
+    /// The last ODOMETRY.
+    pub odometry: Option<Received<Odometry>>,
+    /// The last battery voltage (V) of SYS_STATUS (its "unknown" value, `u16::MAX`, is skipped).
+    pub battery_volts: Option<Received<f64>>,
+    /// Messages from systems other than the vehicle.
+    pub foreign: u64,
+}
+
+/// ArduSub's MANUAL mode number (`custom_mode`), the mode the wrench mode needs.
+pub const MODE_MANUAL: u32 = 19;
+
+impl Telemetry {
+    /// Nothing heard yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Take in one message that arrived at `at` (s, the bridge's monotonic clock).
+    pub fn ingest(&mut self, header: &MavHeader, message: &MavMessage, at: f64) -> Update {
+        // System ids over 255 (MAVLink 2 extended) are not ArduSub's.
+        let Ok(system) = u8::try_from(header.system_id) else {
+            self.foreign += 1;
+            return Update::Foreign;
+        };
+        let sender = VehicleId {
+            system,
+            component: header.component_id,
+        };
+        if let MavMessage::HEARTBEAT(hb) = message
+            && self.vehicle.is_none()
+            && hb.mavtype == MavType::MAV_TYPE_SUBMARINE
+        {
+            let id = sender;
+            self.vehicle = Some(id);
+            self.heartbeat(hb, at);
+            return Update::Found(id);
+        }
+        if self.vehicle != Some(sender) {
+            self.foreign += 1;
+            return Update::Foreign;
+        }
+        self.read(message, at)
+    }
+
+    /// A message of the vehicle's.
+    fn read(&mut self, message: &MavMessage, at: f64) -> Update {
+        match message {
+            MavMessage::HEARTBEAT(hb) => {
+                self.heartbeat(hb, at);
+                Update::Heartbeat
+            }
+            MavMessage::ATTITUDE(a) => {
+                self.attitude = Some(Received {
+                    value: Attitude {
+                        time_boot_ms: a.time_boot_ms,
+                        roll: a.roll,
+                        pitch: a.pitch,
+                        yaw: a.yaw,
+                        rollspeed: a.rollspeed,
+                        pitchspeed: a.pitchspeed,
+                        yawspeed: a.yawspeed,
+                    },
+                    at,
+                });
+                Update::Attitude
+            }
+            MavMessage::LOCAL_POSITION_NED(p) => {
+                self.position = Some(Received {
+                    value: LocalPositionNed {
+                        time_boot_ms: p.time_boot_ms,
+                        x: p.x,
+                        y: p.y,
+                        z: p.z,
+                        vx: p.vx,
+                        vy: p.vy,
+                        vz: p.vz,
+                    },
+                    at,
+                });
+                Update::Position
+            }
+            MavMessage::ODOMETRY(o) => {
+                self.odometry = Some(Received {
+                    value: Odometry {
+                        time_usec: o.time_usec,
+                        frame_id: o.frame_id as u8,
+                        child_frame_id: o.child_frame_id as u8,
+                        position: [o.x, o.y, o.z],
+                        q: o.q,
+                        velocity: [o.vx, o.vy, o.vz],
+                        angular_velocity: [o.rollspeed, o.pitchspeed, o.yawspeed],
+                    },
+                    at,
+                });
+                Update::Odometry
+            }
+            MavMessage::SYS_STATUS(s) if s.voltage_battery != u16::MAX => {
+                self.battery_volts = Some(Received {
+                    value: f64::from(s.voltage_battery) / 1000.0,
+                    at,
+                });
+                Update::Battery
+            }
+            _ => Update::Other,
+        }
+    }
+
+    fn heartbeat(&mut self, hb: &HEARTBEAT_DATA, at: f64) {
+        self.armed = hb
+            .base_mode
+            .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+        self.mode = Some(hb.custom_mode);
+        self.heartbeat_at = Some(at);
+    }
+}
+
+/// The companion computer's heartbeat (sent at 1 Hz).
+pub fn heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: MavModeFlag::empty(),
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+/// `RC_CHANNELS_OVERRIDE` of channels 1–8 (`channels` as [`crate::rc`] builds them) for
+/// `vehicle`.
+pub fn rc_override(vehicle: VehicleId, channels: &[u16; 18]) -> MavMessage {
+    MavMessage::RC_CHANNELS_OVERRIDE(RC_CHANNELS_OVERRIDE_DATA {
+        chan1_raw: channels[0],
+        chan2_raw: channels[1],
+        chan3_raw: channels[2],
+        chan4_raw: channels[3],
+        chan5_raw: channels[4],
+        chan6_raw: channels[5],
+        chan7_raw: channels[6],
+        chan8_raw: channels[7],
+        target_system: vehicle.system,
+        target_component: vehicle.component,
+    })
+}
+
+/// The header of the companion's own messages: system id `gcs_system` — ArduSub takes
+/// `RC_CHANNELS_OVERRIDE` only from its ground station's system id (`SYSID_MYGCS`, 255 by default;
+/// `GCS_MAVLINK_Sub::handle_message`, `gcs().sysid_is_gcs(msg.sysid)`), and counts each as the
+/// pilot's input for its pilot-input failsafe — and component `MAV_COMP_ID_ONBOARD_COMPUTER` (191).
+pub fn companion_header(gcs_system: u8, sequence: u8) -> MavHeader {
+    MavHeader {
+        system_id: u32::from(gcs_system),
+        component_id: COMPANION_COMPONENT,
+        sequence,
+    }
+}
+
+/// `MAV_COMP_ID_ONBOARD_COMPUTER`.
+pub const COMPANION_COMPONENT: u8 = 191;
+
+/// One message as the bytes of a MAVLink 2 frame (what the bridge sends in one datagram).
+///
+/// # Errors
+/// Writing into a vector does not fail; a message the dialect cannot serialise would.
+pub fn encode(
+    header: &MavHeader,
+    message: &MavMessage,
+) -> Result<Vec<u8>, mavlink::error::MessageWriteError> {
+    let mut out = Vec::with_capacity(64);
+    mavlink::write_v2_msg(&mut out, *header, message)?;
+    Ok(out)
+}

@@ -1,0 +1,375 @@
+//! `ardusub-bridge`: the project's controller on a BlueROV2 through ArduSub, over MAVLink/UDP.
+use ardusub_bridge::bridge::{Bridge, Mission, Settings};
+use ardusub_bridge::link::{self, MODE_MANUAL};
+use ardusub_bridge::log;
+use ardusub_bridge::mixer::WrenchMap;
+use clap::{Parser, Subcommand};
+use mavlink::dialects::ardupilotmega::{COMMAND_LONG_DATA, MavCmd, MavMessage};
+use sg_adaptive::{Controller, ControllerConfig};
+use std::io::Write as _;
+use std::net::{SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use vehicle_kinematics::Matrix6;
+
+/// Flies the project's digital adaptive controller on a BlueROV2 (Heavy) through ArduSub, from a
+/// companion computer, by RC override in MANUAL mode (the wrench mode: τ → ArduSub's six pilot
+/// inputs, so that its own mixer produces τ).
+///
+/// It never arms the vehicle unless given --arm; it commands only while the vehicle is armed in
+/// MANUAL and its telemetry (ATTITUDE with LOCAL_POSITION_NED, or ODOMETRY) is fresh; it goes
+/// neutral (1500 µs on the six axes, latched) on stale telemetry, a controller error, a reboot,
+/// a mode change or SIGINT/SIGTERM, and releases the channels when it exits. Exit status: 0 when
+/// the mission ended (its duration, or a signal); 1 when a failsafe ended it or the mission did not start within --wait; 2 on a bad argument
+/// or file, or a socket that cannot be opened.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Re-runs the controller on a log (--log of an earlier run) and checks that its τ is the
+    /// logged one bit for bit. Give the same --scenario/--controller/--mass/--delay as the run.
+    Replay {
+        /// The log (CSV).
+        log: PathBuf,
+        #[command(flatten)]
+        controller: ControllerArgs,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct ControllerArgs {
+    /// A scenario (RON): its controller, its controller's M and its path (flown relative to the
+    /// pose where the mission starts). Without it: station keeping with --controller and --mass.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// The controller preset without --scenario: robust (the default to fly) or paper.
+    #[arg(long, default_value = "robust")]
+    controller: String,
+    /// The vehicle preset whose M the controller is given without --scenario (nothing else of it).
+    #[arg(long, default_value = "bluerov2_heavy_wu2018")]
+    mass: String,
+    /// The loop delay to declare (s): the controller predicts over it (default: the preset's).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    delay: Option<f64>,
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// The MAVLink link: `udpin:ADDR:PORT` (listen; reply to the sender: what BlueOS's router
+    /// sends to) or `udpout:ADDR:PORT` (send first).
+    #[arg(long, default_value = "udpin:0.0.0.0:14550")]
+    connect: String,
+    #[command(flatten)]
+    controller: ControllerArgs,
+    /// Stop after this long (s, from the mission's start); default: the scenario path's length,
+    /// station keeping until a signal.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    duration: Option<f64>,
+    /// The battery voltage of the thrusters' limits in the wrench mode (V, 10–20).
+    #[arg(long, default_value_t = 14.8, allow_negative_numbers = true)]
+    volts: f64,
+    /// Compute and log everything, send nothing to the vehicle.
+    #[arg(long)]
+    dry_run: bool,
+    /// Arm the vehicle and switch it to MANUAL (otherwise the pilot must).
+    #[arg(long)]
+    arm: bool,
+    /// Write one CSV row per control period here.
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// The system id to send with: the vehicle's SYSID_MYGCS (ArduSub takes RC overrides only
+    /// from its ground station's id). Disable the topside's joystick while the bridge flies.
+    #[arg(long, default_value_t = 255)]
+    gcs_system_id: u8,
+    /// Give up (status 1) if the mission has not started within this long (s): no vehicle
+    /// heard, not armed in MANUAL, no usable state.
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    wait: f64,
+}
+
+/// An error that ends the program with status 2.
+#[derive(Debug)]
+struct Fatal(String);
+
+impl<E: std::fmt::Display> From<E> for Fatal {
+    fn from(e: E) -> Self {
+        Self(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match args.command {
+        Some(Command::Replay { log, controller }) => replay(&log, &controller),
+        None => run(&args.run),
+    };
+    match result {
+        Ok(code) => code,
+        Err(Fatal(e)) => {
+            eprintln!("ardusub-bridge: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The controller, its mission and the path's length.
+fn controller_and_mission(a: &ControllerArgs) -> Result<(Controller, Mission, Option<f64>), Fatal> {
+    let (mut config, mass, mission, length): (ControllerConfig, Matrix6, Mission, Option<f64>) =
+        match &a.scenario {
+            Some(path) => {
+                let s = closed_loop::scenario::Scenario::from_file(path)?;
+                let reference = s.reference().clone();
+                let length = reference.duration();
+                (
+                    s.spec().controller.clone(),
+                    *s.controller_mass(),
+                    Mission::Path(Box::new(move |t| reference.at(t))),
+                    Some(length),
+                )
+            }
+            None => {
+                let config = ControllerConfig::preset(&a.controller).ok_or_else(|| {
+                    Fatal(format!(
+                        "--controller {:?}: the presets are robust, paper",
+                        a.controller
+                    ))
+                })?;
+                let vehicle =
+                    vehicle_dynamics::presets::Preset::from_name(&a.mass)?.try_vehicle()?;
+                let mass = *vehicle_dynamics::VehicleModel::mass_matrix(&vehicle);
+                (config, mass, Mission::Hold, None)
+            }
+        };
+    if let Some(d) = a.delay {
+        config.delay = d;
+    }
+    Ok((Controller::new(&config, &mass)?, mission, length))
+}
+
+fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Fatal(format!("{}: {e}", path.display())))?;
+    let (controller, _, _) = controller_and_mission(a)?;
+    let r =
+        log::replay(&text, controller).map_err(|e| Fatal(format!("{}: {e}", path.display())))?;
+    println!(
+        "{}: {} controller steps, {} with the logged τ bit for bit",
+        path.display(),
+        r.steps,
+        r.identical
+    );
+    if let Some((line, logged, replayed)) = r.first_difference {
+        println!("first difference at line {line}: logged {logged:?}, replayed {replayed:?}");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The socket and where to send (known at once for udpout, from the first datagram for udpin).
+fn open(connect: &str) -> Result<(UdpSocket, Option<SocketAddr>), Fatal> {
+    let parse = |s: &str| -> Result<SocketAddr, Fatal> {
+        use std::net::ToSocketAddrs as _;
+        s.to_socket_addrs()?
+            .next()
+            .ok_or_else(|| Fatal(format!("--connect {connect:?}: no address")))
+    };
+    if let Some(addr) = connect.strip_prefix("udpin:") {
+        Ok((UdpSocket::bind(parse(addr)?)?, None))
+    } else if let Some(addr) = connect.strip_prefix("udpout:") {
+        Ok((UdpSocket::bind("0.0.0.0:0")?, Some(parse(addr)?)))
+    } else {
+        Err(Fatal(format!(
+            "--connect {connect:?}: give udpin:ADDR:PORT or udpout:ADDR:PORT"
+        )))
+    }
+}
+
+fn command_long(command: MavCmd, p1: f32, p2: f32, vehicle: link::VehicleId) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p1,
+        param2: p2,
+        command,
+        target_system: vehicle.system,
+        target_component: vehicle.component,
+        ..COMMAND_LONG_DATA::default()
+    })
+}
+
+// Long by design: the program's loop — receive until the period's deadline, tick, send, the
+// heartbeat, arming, the exit sequence — reads best in one place.
+fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
+    let (controller, mission, length) = controller_and_mission(&a.controller)?;
+    let duration = a.duration.or(length);
+    if let Some(d) = duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(Fatal(format!("--duration {d}: must be > 0 s")));
+    }
+    if !(a.wait.is_finite() && a.wait > 0.0) {
+        return Err(Fatal(format!("--wait {}: must be > 0 s", a.wait)));
+    }
+    let wrench = WrenchMap::bluerov2_heavy(a.volts).map_err(|e| Fatal(format!("--volts: {e}")))?;
+    let h = controller.period();
+    let settings = Settings {
+        dry_run: a.dry_run,
+        gcs_system_id: a.gcs_system_id,
+        ..Settings::default()
+    };
+    let mut bridge = Bridge::new(settings, controller, wrench, mission)?;
+    let (socket, mut dest) = open(&a.connect)?;
+    let mut log = match &a.log {
+        Some(p) => {
+            let mut f = std::io::BufWriter::new(
+                std::fs::File::create(p).map_err(|e| Fatal(format!("{}: {e}", p.display())))?,
+            );
+            writeln!(f, "{}", log::header())?;
+            Some(f)
+        }
+        None => None,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))?;
+    }
+    let clock = Instant::now();
+    let now = || clock.elapsed().as_secs_f64();
+    let mut next_tick = h;
+    let (mut next_heartbeat, mut next_arm) = (0.0, 0.0);
+    let mut buf = [0u8; 65_536];
+    let mut ending: Option<usize> = None;
+    let mut exit = ExitCode::SUCCESS;
+    let send = |socket: &UdpSocket, dest: Option<SocketAddr>, d: &[u8]| {
+        if let Some(to) = dest {
+            // A send that fails (no route yet) is the stale-telemetry case ArduSub handles.
+            let _ = socket.send_to(d, to);
+        }
+    };
+    loop {
+        // Receive until this period's deadline.
+        loop {
+            let left = next_tick - now();
+            if left <= 0.0 {
+                break;
+            }
+            socket.set_read_timeout(Some(Duration::from_secs_f64(left.max(1e-4))))?;
+            match socket.recv_from(&mut buf) {
+                Ok((n, from)) => {
+                    if a.connect.starts_with("udpin:") {
+                        dest = Some(from);
+                    }
+                    bridge.receive(&buf[..n], now());
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) => {}
+                Err(e) => return Err(Fatal(format!("receive: {e}"))),
+            }
+        }
+        let t_now = now();
+        next_tick += h;
+        if stop.load(Ordering::Relaxed) && ending.is_none() {
+            bridge.stop();
+            ending = Some(2);
+        }
+        let tick = bridge.tick(t_now);
+        for d in &tick.send {
+            send(&socket, dest, d);
+        }
+        if let Some(f) = log.as_mut() {
+            writeln!(f, "{}", log::row(&tick.record))?;
+        }
+        if t_now >= next_heartbeat {
+            next_heartbeat = t_now + 1.0;
+            if let Some(hb) = bridge.heartbeat() {
+                send(&socket, dest, &hb);
+            }
+        }
+        let telemetry = bridge.telemetry();
+        if tick.record.t.is_none() && t_now > a.wait && ending.is_none() {
+            let why = match telemetry.vehicle {
+                None => format!("no ArduSub vehicle heard on {}", a.connect),
+                Some(_) if !telemetry.armed || telemetry.mode != Some(MODE_MANUAL) => format!(
+                    "the vehicle is not armed in MANUAL (armed: {}, mode: {:?}; arm it, or pass --arm)",
+                    telemetry.armed, telemetry.mode
+                ),
+                Some(_) => "no usable state (ATTITUDE with LOCAL_POSITION_NED, or ODOMETRY)".into(),
+            };
+            eprintln!(
+                "ardusub-bridge: the mission did not start within {} s: {why}",
+                a.wait
+            );
+            return Ok(ExitCode::from(1));
+        }
+        if a.arm
+            && !a.dry_run
+            && t_now >= next_arm
+            && let Some(v) = telemetry.vehicle
+            && (!telemetry.armed || telemetry.mode != Some(MODE_MANUAL))
+            && ending.is_none()
+        {
+            next_arm = t_now + 1.0;
+            let msg = if telemetry.mode == Some(MODE_MANUAL) {
+                command_long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, v)
+            } else {
+                // MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ArduSub's MANUAL.
+                command_long(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, MODE_MANUAL as f32, v)
+            };
+            if let Some(d) = bridge.message(&msg) {
+                send(&socket, dest, &d);
+            }
+        }
+        // A failsafe that latched (not a signal) ends the run after its neutral is out.
+        if let ardusub_bridge::watchdog::Phase::Neutral(f) = bridge.phase()
+            && ending.is_none()
+        {
+            if f != ardusub_bridge::watchdog::Fault::Signal {
+                eprintln!("ardusub-bridge: neutral: {f:?}");
+                exit = ExitCode::from(1);
+            }
+            ending = Some(2);
+        }
+        if let (Some(d), Some(t)) = (duration, tick.record.t)
+            && t >= d
+            && ending.is_none()
+        {
+            bridge.stop();
+            ending = Some(2);
+        }
+        match ending {
+            // Neutral has gone out for two periods: release the channels and leave.
+            Some(0) => {
+                if let Some(r) = bridge.release() {
+                    send(&socket, dest, &r);
+                }
+                break;
+            }
+            Some(k) => ending = Some(k - 1),
+            None => {}
+        }
+    }
+    if let Some(mut f) = log {
+        f.flush()?;
+    }
+    let c = bridge.counters();
+    eprintln!(
+        "ardusub-bridge: {} datagrams, {} messages, {} ignored datagrams, {} undecodable frames, {} foreign messages",
+        c.datagrams,
+        c.messages,
+        c.ignored_datagrams,
+        c.undecodable,
+        bridge.telemetry().foreign
+    );
+    Ok(exit)
+}

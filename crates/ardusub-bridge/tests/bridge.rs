@@ -1,0 +1,357 @@
+//! The bridge's loop on hand-made telemetry: when it starts, what it sends, when it goes neutral.
+
+use ardusub_bridge::bridge::{Bridge, Mission, Settings, inputs_of_channels};
+use ardusub_bridge::link::{self, Decoder};
+use ardusub_bridge::mixer::WrenchMap;
+use ardusub_bridge::watchdog::{Action, Fault, Phase};
+use mavlink::MavHeader;
+use mavlink::dialects::ardupilotmega::{
+    ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
+    MavState, MavType,
+};
+use sg_adaptive::{Controller, ControllerConfig};
+use vehicle_dynamics::VehicleModel;
+
+const H: f64 = 0.1;
+
+/// A vehicle that sends what ArduSub sends, from a pose held still.
+struct Vehicle {
+    boot_ms: u32,
+    armed: bool,
+    mode: u32,
+    z: f32,
+    seq: u8,
+}
+
+impl Vehicle {
+    fn new() -> Self {
+        Self {
+            boot_ms: 60_000,
+            armed: true,
+            mode: link::MODE_MANUAL,
+            z: 5.0,
+            seq: 0,
+        }
+    }
+
+    fn frame(&mut self, m: &MavMessage) -> Vec<u8> {
+        self.seq = self.seq.wrapping_add(1);
+        let h = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: self.seq,
+        };
+        link::encode(&h, m).expect("encodes")
+    }
+
+    /// One period's telemetry (heartbeat, attitude, position) as one datagram each.
+    fn period(&mut self) -> Vec<Vec<u8>> {
+        self.boot_ms += 100;
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: self.mode,
+            mavtype: MavType::MAV_TYPE_SUBMARINE,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            base_mode: if self.armed {
+                MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+            } else {
+                MavModeFlag::empty()
+            },
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        });
+        let att = MavMessage::ATTITUDE(ATTITUDE_DATA {
+            time_boot_ms: self.boot_ms,
+            ..ATTITUDE_DATA::default()
+        });
+        let pos = MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+            time_boot_ms: self.boot_ms,
+            z: self.z,
+            ..LOCAL_POSITION_NED_DATA::default()
+        });
+        vec![self.frame(&hb), self.frame(&att), self.frame(&pos)]
+    }
+}
+
+fn bridge(settings: Settings) -> Bridge {
+    let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
+    let controller = Controller::new(&ControllerConfig::robust(), &m).expect("robust");
+    let wrench = WrenchMap::bluerov2_heavy(16.0).expect("16 V");
+    Bridge::new(settings, controller, wrench, Mission::Hold).expect("valid settings")
+}
+
+/// The override channels in a tick's datagrams (pitch, roll, throttle, yaw, forward, lateral).
+fn sent(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 6]> {
+    let mut out = Vec::new();
+    let mut d = Decoder::new();
+    for dgram in &tick.send {
+        d.datagram(dgram, |h, m| {
+            assert_eq!((h.system_id, h.component_id), (255, 191));
+            if let MavMessage::RC_CHANNELS_OVERRIDE(o) = m {
+                assert_eq!((o.target_system, o.target_component), (1, 1));
+                out.push([
+                    o.chan1_raw,
+                    o.chan2_raw,
+                    o.chan3_raw,
+                    o.chan4_raw,
+                    o.chan5_raw,
+                    o.chan6_raw,
+                ]);
+            }
+        });
+    }
+    out
+}
+
+/// Runs `periods` periods from `*now`: the vehicle's telemetry arrives 20 ms into each.
+fn fly(
+    b: &mut Bridge,
+    v: &mut Vehicle,
+    now: &mut f64,
+    periods: usize,
+    telemetry: bool,
+) -> Vec<ardusub_bridge::bridge::Tick> {
+    let mut ticks = Vec::new();
+    for _ in 0..periods {
+        if telemetry {
+            for d in v.period() {
+                b.receive(&d, *now + 0.02);
+            }
+        }
+        *now += H;
+        ticks.push(b.tick(*now));
+    }
+    ticks
+}
+
+#[test]
+fn it_starts_only_after_a_fresh_stream_and_then_commands() {
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    // Nothing heard: nothing sent, waiting.
+    let t = b.tick(now);
+    assert_eq!((t.record.action, t.send.len()), (Action::Hold, 0));
+    let ticks = fly(&mut b, &mut v, &mut now, 12, true);
+    // 10 fresh periods to start: the first nine hold, the tenth flies.
+    for t in &ticks[..9] {
+        assert_eq!(t.record.action, Action::Hold, "{:?}", t.record);
+        assert!(t.send.is_empty());
+    }
+    assert_eq!(ticks[9].record.action, Action::Command);
+    let ch = sent(&ticks[9]);
+    assert_eq!(ch.len(), 1);
+    // Station keeping at the start pose with no error: the command is the controller's hover
+    // τ (it learns the buoyancy); whatever it is, the channels are its wrench-mode inputs.
+    let tau = ticks[9].record.tau.expect("a command");
+    let map = WrenchMap::bluerov2_heavy(16.0).expect("16 V");
+    let expect = map.command(&tau);
+    let got = inputs_of_channels(&ch[0]);
+    for (g, e) in [
+        (got.forward, expect.input.forward),
+        (got.lateral, expect.input.lateral),
+        (got.throttle, expect.input.throttle),
+        (got.roll, expect.input.roll),
+        (got.pitch, expect.input.pitch),
+        (got.yaw, expect.input.yaw),
+    ] {
+        assert!(
+            (g - e).abs() <= 0.5 / 400.0 + 1e-12,
+            "{got:?} vs {:?}",
+            expect.input
+        );
+    }
+}
+
+#[test]
+fn stale_telemetry_is_neutral_within_two_periods_and_latched() {
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    fly(&mut b, &mut v, &mut now, 15, true);
+    assert_eq!(b.phase(), Phase::Flying);
+    // The telemetry stops. Its last message is 0.08 s old at the last tick; stale after 0.3 s:
+    // neutral at the third silent tick (0.38 s), i.e. within two periods of the bound.
+    let silent = fly(&mut b, &mut v, &mut now, 6, false);
+    let first = silent
+        .iter()
+        .position(|t| t.record.action == Action::Neutral)
+        .expect("neutral");
+    assert_eq!(
+        first,
+        2,
+        "{:?}",
+        silent.iter().map(|t| t.record.action).collect::<Vec<_>>()
+    );
+    assert_eq!(sent(&silent[first]), [[1500; 6]]);
+    assert!(matches!(b.phase(), Phase::Neutral(Fault::Stale { .. })));
+    // The stream comes back: still neutral (latched), re-sent only as the keep-alive.
+    let back = fly(&mut b, &mut v, &mut now, 12, true);
+    assert!(back.iter().all(|t| t.record.action == Action::Neutral));
+    let resent = back.iter().filter(|t| !t.send.is_empty()).count();
+    // 1.2 s of neutral at a 0.5 s keep-alive: two or three re-sends, not twelve.
+    assert!((2..=3).contains(&resent), "{resent}");
+}
+
+#[test]
+fn a_reboot_is_neutral_at_once() {
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    fly(&mut b, &mut v, &mut now, 15, true);
+    v.boot_ms = 1_000; // the autopilot restarted
+    let t = fly(&mut b, &mut v, &mut now, 1, true);
+    assert_eq!(t[0].record.action, Action::Neutral);
+    assert_eq!(b.phase(), Phase::Neutral(Fault::Reboot));
+}
+
+#[test]
+fn a_signal_is_neutral_at_the_next_period_then_released_on_exit() {
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    fly(&mut b, &mut v, &mut now, 15, true);
+    b.stop();
+    let t = fly(&mut b, &mut v, &mut now, 1, true);
+    assert_eq!(t[0].record.action, Action::Neutral);
+    assert_eq!(sent(&t[0]), [[1500; 6]]);
+    let release = b.release().expect("the vehicle is known");
+    let mut seen = Vec::new();
+    Decoder::new().datagram(&release, |_, m| seen.push(m.clone()));
+    let [MavMessage::RC_CHANNELS_OVERRIDE(o)] = seen.as_slice() else {
+        panic!("{seen:?}")
+    };
+    assert_eq!([o.chan1_raw, o.chan6_raw, o.chan7_raw], [0, 0, u16::MAX]);
+}
+
+#[test]
+fn disarmed_or_not_in_manual_it_never_starts_and_a_mode_change_is_neutral() {
+    for (armed, mode) in [(false, link::MODE_MANUAL), (true, 2)] {
+        let mut b = bridge(Settings::default());
+        let (mut v, mut now) = (Vehicle::new(), 0.0);
+        v.armed = armed;
+        v.mode = mode;
+        let ticks = fly(&mut b, &mut v, &mut now, 20, true);
+        assert!(
+            ticks
+                .iter()
+                .all(|t| t.record.action == Action::Hold && t.send.is_empty())
+        );
+    }
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    fly(&mut b, &mut v, &mut now, 15, true);
+    v.mode = 2; // the pilot switched to another mode
+    let t = fly(&mut b, &mut v, &mut now, 1, true);
+    assert_eq!(t[0].record.action, Action::Neutral);
+}
+
+#[test]
+fn a_dry_run_computes_and_logs_and_sends_nothing() {
+    let mut b = bridge(Settings {
+        dry_run: true,
+        ..Settings::default()
+    });
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    let ticks = fly(&mut b, &mut v, &mut now, 15, true);
+    assert!(ticks.iter().all(|t| t.send.is_empty()));
+    assert!(
+        ticks[9..]
+            .iter()
+            .all(|t| t.record.action == Action::Command)
+    );
+    assert!(ticks[9].record.channels.is_some() && ticks[9].record.tau.is_some());
+    assert!(b.release().is_none());
+}
+
+#[test]
+fn settings_that_would_disable_a_failsafe_are_refused() {
+    let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
+    for s in [
+        Settings {
+            keep_alive: 3.0,
+            ..Settings::default()
+        },
+        Settings {
+            stale_after: f64::NAN,
+            ..Settings::default()
+        },
+        Settings {
+            fresh_periods_to_start: 0,
+            ..Settings::default()
+        },
+        Settings {
+            reorder_tolerance: 60.0,
+            ..Settings::default()
+        },
+        Settings {
+            drift: -1e-4,
+            ..Settings::default()
+        },
+    ] {
+        let controller = Controller::new(&ControllerConfig::robust(), &m).expect("robust");
+        let wrench = WrenchMap::bluerov2_heavy(16.0).expect("16 V");
+        let e = Bridge::new(s, controller, wrench, Mission::Hold).expect_err("refused");
+        assert!(!e.to_string().is_empty());
+    }
+}
+
+#[test]
+fn the_log_replays_bit_for_bit_and_a_changed_cell_is_found() {
+    use ardusub_bridge::log;
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    let mut text = log::header();
+    for t in fly(&mut b, &mut v, &mut now, 40, true) {
+        text.push('\n');
+        text.push_str(&log::row(&t.record));
+    }
+    let fresh = || {
+        let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
+        Controller::new(&ControllerConfig::robust(), &m).expect("robust")
+    };
+    let r = log::replay(&text, fresh()).expect("a log");
+    assert_eq!((r.steps, r.identical, r.first_difference), (40, 40, None));
+    // Every row has the header's cells.
+    assert!(text.lines().all(|l| l.split(',').count() == log::COLUMNS));
+    // One τ cell changed in the last bit: found, with its line.
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[20].split(',').map(str::to_string).collect();
+    let x: f64 = cells[41].parse().expect("τ_X");
+    cells[41] = format!("{:?}", f64::from_bits(x.to_bits() ^ 1));
+    lines[20] = cells.join(",");
+    let r = log::replay(&lines.join("\n"), fresh()).expect("a log");
+    assert_eq!(r.identical, 39);
+    assert_eq!(r.first_difference.map(|d| d.0), Some(21));
+    // A cell that is not a number: its line and column.
+    cells[6] = "north".into();
+    lines[20] = cells.join(",");
+    let e = log::replay(&lines.join("\n"), fresh()).expect_err("malformed");
+    assert_eq!(
+        e,
+        log::LogError::Number {
+            line: 21,
+            column: "eta_y".into(),
+            value: "north".into()
+        }
+    );
+    assert_eq!(log::replay("now,t\n", fresh()), Err(log::LogError::Header));
+}
+
+#[test]
+fn a_state_is_brought_to_the_tick_along_its_velocity() {
+    use ardusub_bridge::bridge::brought_forward;
+    use vehicle_kinematics::{Eta, Nu};
+    // Heading 90° (east), 1 m/s ahead, turning at 0.1 rad/s: the position (0.1 s old) moves
+    // 0.1 m east, the heading (0.02 s old) 0.002 rad; ν is kept.
+    let eta = Eta::from([0.0, 0.0, 5.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2]);
+    let nu = Nu::from([1.0, 0.0, 0.0, 0.0, 0.0, 0.1]);
+    let (e, n) = brought_forward((eta, nu), 0.1, 0.02);
+    let v = e.as_vector();
+    assert!(
+        v[0].abs() < 1e-12 && (v[1] - 0.1).abs() < 1e-12 && (v[2] - 5.0).abs() < 1e-12,
+        "{v}"
+    );
+    assert!(
+        (v[5] - (std::f64::consts::FRAC_PI_2 + 0.002)).abs() < 1e-12,
+        "{v}"
+    );
+    assert_eq!(n, nu);
+    // No age, no change.
+    assert_eq!(brought_forward((eta, nu), 0.0, 0.0), (eta, nu));
+}

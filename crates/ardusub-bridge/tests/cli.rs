@@ -1,0 +1,78 @@
+//! The README documents every flag the binary's `--help` prints (a flag added without its row
+//! fails here), and the binary refuses bad arguments with status 2 and a message.
+
+use std::process::Command;
+
+const EXE: &str = env!("CARGO_BIN_EXE_ardusub-bridge");
+
+fn help(args: &[&str]) -> String {
+    let out = Command::new(EXE)
+        .args(args)
+        .arg("--help")
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn flags(text: &str) -> Vec<String> {
+    let mut v: Vec<String> = text
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+        .filter(|w| w.starts_with("--") && w.len() > 2)
+        .map(str::to_string)
+        .collect();
+    v.sort();
+    v.dedup();
+    v
+}
+
+#[test]
+fn every_flag_of_the_help_is_in_the_readme() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
+    let mut all = flags(&help(&[]));
+    all.extend(flags(&help(&["replay"])));
+    assert!(all.len() >= 12, "{all:?}");
+    for f in all {
+        assert!(
+            readme.contains(&format!("`{f}")),
+            "the README does not document {f}"
+        );
+    }
+}
+
+#[test]
+fn bad_arguments_are_refused_with_status_2() {
+    for args in [
+        vec!["--connect", "tcp:1.2.3.4:5"],
+        vec!["--volts", "25", "--connect", "udpout:127.0.0.1:9"],
+        vec!["--volts", "nan", "--connect", "udpout:127.0.0.1:9"],
+        vec!["--controller", "fast"],
+        vec!["--mass", "submarine"],
+        vec!["--duration", "-1", "--connect", "udpout:127.0.0.1:9"],
+        vec!["--delay", "-0.1", "--connect", "udpout:127.0.0.1:9"],
+        vec!["--scenario", "/nonexistent.ron"],
+        vec!["replay", "/nonexistent.csv"],
+    ] {
+        let out = Command::new(EXE).args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("ardusub-bridge:"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_replay_of_a_file_that_is_not_a_log_names_the_line() {
+    let dir = std::env::temp_dir().join(format!("ardusub-bridge-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "a,b,c\n").expect("write");
+    let out = Command::new(EXE)
+        .arg("replay")
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("line 1") && err.contains("bad.csv"), "{err}");
+}

@@ -1,0 +1,191 @@
+"""The ardusub-bridge binary against an ArduSub emulator written with pymavlink (emulator.py),
+over UDP on the loopback interface, in real time. Each test bounds its own time.
+
+    pip install pymavlink pytest numpy   # and the project's Python package (crates/python)
+    cargo build --release -p ardusub-bridge
+    pytest crates/ardusub-bridge/tests/python
+
+The binary is looked for in $DSA_BIN_DIR, then $CARGO_TARGET_DIR/release, then target/release.
+"""
+import csv
+import math
+import os
+import pathlib
+import socket
+import subprocess
+import time
+
+import pytest
+
+import numpy as np
+import digital_sg_adaptive as dsa
+
+from emulator import Emulator, MANUAL, STABILIZE, in_process
+
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parents[3]
+
+
+def binary():
+    for d in (os.environ.get("DSA_BIN_DIR"),
+              os.environ.get("CARGO_TARGET_DIR") and os.path.join(os.environ["CARGO_TARGET_DIR"], "release"),
+              ROOT / "target" / "release"):
+        if d and (pathlib.Path(d) / "ardusub-bridge").exists():
+            return str(pathlib.Path(d) / "ardusub-bridge")
+    pytest.fail("ardusub-bridge not built: cargo build --release -p ardusub-bridge")
+
+
+def free_port():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def fly(tmp_path, emulator_args, bridge_args, timeout=60):
+    """Runs the bridge (udpin on a free port) against an emulator; returns (emulator, process)."""
+    port = free_port()
+    log = tmp_path / "bridge.csv"
+    wait = [] if "--wait" in bridge_args else ["--wait", "10"]
+    proc = subprocess.Popen([binary(), "--connect", f"udpin:127.0.0.1:{port}", "--log", str(log),
+                             *wait, *bridge_args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    emu = Emulator(port, **emulator_args)
+    emu.start()
+    try:
+        out, err = proc.communicate(timeout=timeout)
+        time.sleep(0.3)  # the emulator reads the bridge's last datagrams (the release)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        emu.stopped.set()
+        emu.join(timeout=5)
+    proc.stdout_text, proc.stderr_text = out, err
+    proc.log = log
+    return emu, proc
+
+
+def rows(log):
+    with open(log, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def path_rms(trace, reference, start, since=3.0, until=22.0):
+    """RMS position error against the path flown from `start`, over since ≤ t < until."""
+    r0 = reference(0.0)[0]
+    e = [np.linalg.norm(eta[:3] - (start + reference(t)[0] - r0)[:3]) for t, eta in trace if since <= t < until]
+    return math.sqrt(sum(x * x for x in e) / max(len(e), 1))
+
+
+def neutral(ch):
+    return all(c == 1500 for c in ch)
+
+
+def test_station_keeping_holds_the_start_pose_against_the_vehicles_weight(tmp_path):
+    # The plant sinks at 0.03 m/s² uncontrolled (2.4 m in 12 s, less its drag): the bridge
+    # must learn and hold it, through ArduSub's mixer and the T200's asymmetric thrust.
+    emu, proc = fly(tmp_path, dict(duration=25.0), ["--duration", "12"])
+    assert proc.returncode == 0, proc.stderr_text
+    start = emu.trace[0][1]
+    rms = emu.pose_error(start[:3], since=3.0)
+    print(f"station keeping: RMS position error {rms:.4f} m")
+    assert rms < 0.05, rms
+    # The override went out, and the channels were released at the end.
+    assert emu.overrides, "no override received"
+    assert emu.channels == [0] * 6
+    r = rows(proc.log)
+    assert any(x["action"] == "command" for x in r)
+
+
+def test_arm_and_manual_are_asked_for_only_with_the_flag(tmp_path):
+    # Without --arm: the bridge waits for the pilot, never arms, never commands, and gives up
+    # after --wait with the reason.
+    emu, proc = fly(tmp_path, dict(armed=False, mode=STABILIZE, duration=8.0), ["--duration", "2", "--wait", "3"],
+                    timeout=20)
+    assert proc.returncode == 1, proc.stderr_text
+    assert "not armed in MANUAL" in proc.stderr_text, proc.stderr_text
+    assert not emu.armed and emu.mode == STABILIZE
+    assert emu.overrides == []
+    emu, proc = fly(tmp_path, dict(armed=False, mode=STABILIZE, duration=20.0), ["--arm", "--duration", "3"])
+    assert proc.returncode == 0, proc.stderr_text
+    assert emu.armed and emu.mode == MANUAL
+    assert any(not neutral(ch) for _, ch in emu.overrides)
+
+
+def test_a_short_move_is_flown_through_the_emulator(tmp_path):
+    emu, proc = fly(tmp_path, dict(duration=35.0),
+                    ["--scenario", str(HERE / "short_move.ron")], timeout=60)
+    assert proc.returncode == 0, proc.stderr_text
+    start = emu.trace[0][1]
+    # Where the vehicle was when the bridge released it (the path's end, 22 s in):
+    t_end = emu.overrides[-1][0]
+    final = next(eta for t, eta, _ in emu.trace if t >= t_end)
+    # The path: +1.5 m north and +0.5 m down from the start, then a 30° turn.
+    err = math.dist(final[:3], [start[0] + 1.5, start[1], start[2] + 0.5])
+    # Against the same loop without MAVLink (same controller, rates, wrench mode, mixer, T200s):
+    # the tracking RMS along the path, over the bridge's mission time.
+    scenario = dsa.Scenario.from_file(HERE / "short_move.ron")
+    # The mission's clock in the emulator's: the bridge's clock against the emulator's from every
+    # override (the k-th sent, the k-th received: no loss here; each within the emulator's 10 ms
+    # step), and the mission's start on the bridge's clock (the log's first step).
+    log = rows(proc.log)
+    sent_at = [float(x["now"]) for x in log if x["ch_forward"]]
+    n = min(len(sent_at), len(emu.overrides))
+    offset = float(np.median(np.array([t for t, _ in emu.overrides[:n]]) - np.array(sent_at[:n])))
+    first = next(x for x in log if x["t"])
+    t0 = float(first["now"]) - float(first["t"]) + offset
+    bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start)
+    ref_trace = in_process(scenario.controller(), scenario.reference, 22.0)
+    local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1])
+    print(f"short move: tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process")
+    assert bridge_rms <= 1.5 * local_rms, (bridge_rms, local_rms)
+    print(f"short move: start {start[:3]}, at the release ({t_end:.1f} s) {final[:3]}: error {err:.4f} m, heading {math.degrees(final[5]):.1f}°")
+    assert err < 0.1, (final, start)
+    assert abs(final[5] - 0.5236) < 0.05
+
+
+def test_telemetry_that_stops_is_neutral_within_two_periods(tmp_path):
+    emu, proc = fly(tmp_path, dict(stop_telemetry_at=6.0, duration=12.0), ["--duration", "60"], timeout=30)
+    # A failsafe ended the run: status 1, neutral, then released.
+    assert proc.returncode == 1, proc.stderr_text
+    assert "Stale" in proc.stderr_text
+    t_neutral = next(t for t, ch in emu.overrides if t > 6.0 and neutral(ch))
+    # The last state arrived just before 6.0 s; stale after 0.3 s; neutral at the next tick:
+    # 0.3 s + two periods (0.2 s) at most, and the loopback's scheduling.
+    print(f"neutral {t_neutral - 6.0:.3f} s after the telemetry stopped")
+    assert t_neutral - 6.0 <= 0.3 + 0.2 + 0.05
+    assert emu.channels == [0] * 6
+
+
+def test_a_reboot_mid_run_is_neutral_without_a_jump(tmp_path):
+    emu, proc = fly(tmp_path, dict(reboot_at=6.0, duration=10.0), ["--duration", "60"], timeout=30)
+    assert proc.returncode == 1, proc.stderr_text
+    assert "Reboot" in proc.stderr_text
+    after = [ch for t, ch in emu.overrides if t > 6.0]
+    # Neutral or released after the reboot, never another command.
+    assert after and all(neutral(ch) or ch == [0] * 6 for ch in after), after
+
+
+def test_packet_loss_jitter_and_garbage_still_fly(tmp_path):
+    emu, proc = fly(tmp_path, dict(loss=0.1, jitter=0.05, garbage_every=20, duration=25.0),
+                    ["--duration", "12"])
+    assert proc.returncode == 0, proc.stderr_text
+    start = emu.trace[0][1]
+    rms = emu.pose_error(start[:3], since=3.0)
+    print(f"10 % loss, 0-50 ms jitter, garbage: RMS position error {rms:.4f} m; {proc.stderr_text.strip()}")
+    assert rms < 0.08, rms
+    # The garbage was counted, not fatal: "N ignored datagrams" with N > 0.
+    words = proc.stderr_text.split()
+    ignored = int(words[words.index("ignored") - 1])
+    assert ignored > 0
+
+
+def test_a_dry_run_sends_nothing_and_its_log_replays_bit_for_bit(tmp_path):
+    emu, proc = fly(tmp_path, dict(duration=15.0), ["--dry-run", "--duration", "4"], timeout=30)
+    assert proc.returncode == 0, proc.stderr_text
+    assert emu.overrides == []
+    r = rows(proc.log)
+    assert any(x["ch_forward"] for x in r), "the dry run logs the channels it would send"
+    replay = subprocess.run([binary(), "replay", str(proc.log)], capture_output=True, text=True, timeout=30)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    steps = int(replay.stdout.split(":")[1].split()[0])
+    assert steps > 20 and f"{steps} controller steps, {steps} with the logged" in replay.stdout
