@@ -240,12 +240,18 @@ impl Bridge {
         &self.controller
     }
 
-    /// One datagram that arrived at `now` (s).
-    pub fn receive(&mut self, bytes: &[u8], now: f64) {
+    /// One datagram that arrived at `now` (s); returns how many of its messages came from the
+    /// vehicle (a sender whose datagrams hold none of them is not the vehicle: the binary replies
+    /// only to the vehicle's address).
+    pub fn receive(&mut self, bytes: &[u8], now: f64) -> usize {
         let (telemetry, clock) = (&mut self.telemetry, &mut self.clock);
         let (arrival, reboot) = (&mut self.arrival_age, &mut self.reboot);
+        let mut from_vehicle = 0;
         self.decoder.datagram(bytes, |header, message| {
             let update = telemetry.ingest(header, message, now);
+            if update != Update::Foreign {
+                from_vehicle += 1;
+            }
             let slot = match update {
                 Update::Attitude => 0,
                 Update::Position => 1,
@@ -268,6 +274,12 @@ impl Bridge {
                 Err(_) => arrival[slot] = None,
             }
         });
+        from_vehicle
+    }
+
+    /// The mission has started (the controller's first step).
+    pub fn mission_started(&self) -> bool {
+        self.start.is_some()
     }
 
     /// SIGINT or SIGTERM: neutral from the next period on.
@@ -338,7 +350,6 @@ impl Bridge {
             Some((Err(_), _)) | None => (None, None),
         };
         let ready = self.ready();
-        let flying = self.watchdog.phase() == Phase::Flying;
         let mut record = Record {
             now,
             t: None,
@@ -378,8 +389,9 @@ impl Bridge {
         }
         let inputs = Inputs {
             state_age,
+            controller_ok,
             // Not ready while flying (disarmed, another mode): the pilot or ArduSub took over.
-            controller_ok: controller_ok && (ready || !flying),
+            vehicle_ready: ready,
             reboot: core::mem::take(&mut self.reboot),
             signal: self.signal,
         };

@@ -68,6 +68,7 @@ fn phase_name(p: &Phase) -> &'static str {
         Phase::Flying => "flying",
         Phase::Neutral(Fault::Stale { .. }) => "neutral:stale",
         Phase::Neutral(Fault::Controller) => "neutral:controller",
+        Phase::Neutral(Fault::VehicleNotReady) => "neutral:vehicle",
         Phase::Neutral(Fault::Reboot) => "neutral:reboot",
         Phase::Neutral(Fault::Signal) => "neutral:signal",
     }

@@ -264,10 +264,11 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
             socket.set_read_timeout(Some(Duration::from_secs_f64(left.max(1e-4))))?;
             match socket.recv_from(&mut buf) {
                 Ok((n, from)) => {
-                    if a.connect.starts_with("udpin:") {
+                    // Reply only to the vehicle: noise or another system on the port must not
+                    // redirect the overrides.
+                    if bridge.receive(&buf[..n], now()) > 0 && a.connect.starts_with("udpin:") {
                         dest = Some(from);
                     }
-                    bridge.receive(&buf[..n], now());
                 }
                 Err(e)
                     if matches!(
@@ -297,7 +298,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
             }
         }
         let telemetry = bridge.telemetry();
-        if tick.record.t.is_none() && t_now > a.wait && ending.is_none() {
+        if !bridge.mission_started() && t_now > a.wait && ending.is_none() {
             let why = match telemetry.vehicle {
                 None => format!("no ArduSub vehicle heard on {}", a.connect),
                 Some(_) if !telemetry.armed || telemetry.mode != Some(MODE_MANUAL) => format!(

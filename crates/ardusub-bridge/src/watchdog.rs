@@ -3,7 +3,7 @@
 //! - A mission starts only from a healthy, fresh state stream: `fresh_periods_to_start`
 //!   consecutive periods with a state younger than `stale_after`.
 //! - Neutral (1500 µs on every channel it drives) on stale telemetry, a controller error, a
-//!   vehicle reboot or a signal (SIGINT/SIGTERM) — decided at the tick that sees it, so the
+//!   vehicle reboot, the vehicle disarmed or out of its mode, or a signal (SIGINT/SIGTERM) — decided at the tick that sees it, so the
 //!   neutral command goes out within the period (two at most, with the tick's own latency).
 //! - Neutral is latched: a fault never resumes the mission by itself (a rebooted vehicle, or a
 //!   stream that comes back, may be in another state); [`Watchdog::rearm`] starts again from the
@@ -26,6 +26,9 @@ pub enum Fault {
     },
     /// The controller (or the estimator) refused the step.
     Controller,
+    /// The vehicle was disarmed or left the mode the bridge flies in (the pilot, or ArduSub's
+    /// own failsafe, took over).
+    VehicleNotReady,
     /// The vehicle rebooted (its boot time went back).
     Reboot,
     /// SIGINT or SIGTERM.
@@ -53,6 +56,8 @@ pub struct Inputs {
     pub state_age: Option<f64>,
     /// The controller computed this period's command.
     pub controller_ok: bool,
+    /// The vehicle is in the state the bridge flies in (armed, in MANUAL).
+    pub vehicle_ready: bool,
     /// The clock saw a reboot since the last tick.
     pub reboot: bool,
     /// A signal asked the bridge to stop.
@@ -190,6 +195,7 @@ impl Watchdog {
             // A signal or a reboot while waiting: nothing was sent; stay neutral from here.
             (_, Some(f @ (Fault::Signal | Fault::Reboot))) => Phase::Neutral(f),
             (Phase::Waiting { .. }, Some(_)) => Phase::Waiting { fresh: 0 },
+            (Phase::Waiting { .. }, None) if !inputs.vehicle_ready => Phase::Waiting { fresh: 0 },
             (Phase::Waiting { fresh }, None) if fresh + 1 >= self.fresh_periods_to_start => {
                 if inputs.controller_ok {
                     Phase::Flying
@@ -199,6 +205,9 @@ impl Watchdog {
             }
             (Phase::Waiting { fresh }, None) => Phase::Waiting { fresh: fresh + 1 },
             (Phase::Flying, Some(f)) => Phase::Neutral(f),
+            (Phase::Flying, None) if !inputs.vehicle_ready => {
+                Phase::Neutral(Fault::VehicleNotReady)
+            }
             (Phase::Flying, None) if !inputs.controller_ok => Phase::Neutral(Fault::Controller),
             (Phase::Flying, None) => Phase::Flying,
         };

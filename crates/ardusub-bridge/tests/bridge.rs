@@ -202,6 +202,31 @@ fn a_reboot_is_neutral_at_once() {
 }
 
 #[test]
+fn only_the_vehicles_datagrams_count_as_the_vehicles() {
+    let mut b = bridge(Settings::default());
+    let mut v = Vehicle::new();
+    let noise = [0xFDu8, 3, 0, 0, 0, 1, 1, 0, 0, 0, 1, 2, 3, 9, 9];
+    assert_eq!(b.receive(&noise, 0.0), 0);
+    let dgrams = v.period();
+    assert_eq!(b.receive(&dgrams[0], 0.01), 1, "the vehicle's heartbeat");
+    // A ground station's heartbeat after the vehicle is known: not the vehicle's.
+    let gcs = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        mavtype: MavType::MAV_TYPE_GCS,
+        ..HEARTBEAT_DATA::default()
+    });
+    let h = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    assert_eq!(
+        b.receive(&link::encode(&h, &gcs).expect("encodes"), 0.02),
+        0
+    );
+    assert!(!b.mission_started());
+}
+
+#[test]
 fn a_signal_is_neutral_at_the_next_period_then_released_on_exit() {
     let mut b = bridge(Settings::default());
     let (mut v, mut now) = (Vehicle::new(), 0.0);
@@ -239,6 +264,14 @@ fn disarmed_or_not_in_manual_it_never_starts_and_a_mode_change_is_neutral() {
     v.mode = 2; // the pilot switched to another mode
     let t = fly(&mut b, &mut v, &mut now, 1, true);
     assert_eq!(t[0].record.action, Action::Neutral);
+    assert_eq!(b.phase(), Phase::Neutral(Fault::VehicleNotReady));
+    // Disarmed in flight: the same.
+    let mut b = bridge(Settings::default());
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    fly(&mut b, &mut v, &mut now, 15, true);
+    v.armed = false;
+    fly(&mut b, &mut v, &mut now, 1, true);
+    assert_eq!(b.phase(), Phase::Neutral(Fault::VehicleNotReady));
 }
 
 #[test]

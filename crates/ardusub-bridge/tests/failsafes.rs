@@ -97,6 +97,7 @@ fn fresh(ok: bool) -> Inputs {
     Inputs {
         state_age: Some(0.01),
         controller_ok: ok,
+        vehicle_ready: true,
         reboot: false,
         signal: false,
     }
@@ -154,9 +155,19 @@ fn the_mission_starts_only_from_a_healthy_stream_and_a_fault_latches_neutral() {
 }
 
 #[test]
-fn a_controller_error_a_reboot_and_a_signal_each_go_neutral() {
+fn a_controller_error_a_reboot_a_signal_and_a_vehicle_not_ready_each_go_neutral() {
     for (inputs, fault) in [
         (fresh(false), Fault::Controller),
+        (
+            Inputs {
+                vehicle_ready: false,
+                // The controller is not stepped for a vehicle that is not ready: the fault
+                // named is the vehicle's.
+                controller_ok: false,
+                ..fresh(true)
+            },
+            Fault::VehicleNotReady,
+        ),
         (
             Inputs {
                 reboot: true,
@@ -180,6 +191,16 @@ fn a_controller_error_a_reboot_and_a_signal_each_go_neutral() {
         assert_eq!(w.tick(&inputs), Action::Neutral);
         assert_eq!(w.phase(), Phase::Neutral(fault));
     }
+    // A vehicle that is not ready never starts the mission, however fresh its stream.
+    let mut w = watchdog();
+    for _ in 0..10 {
+        let not_ready = Inputs {
+            vehicle_ready: false,
+            ..fresh(true)
+        };
+        assert_eq!(w.tick(&not_ready), Action::Hold);
+    }
+    assert_eq!(w.phase(), Phase::Waiting { fresh: 0 });
     // A signal while waiting: neutral too (the bridge is stopping).
     let mut w = watchdog();
     assert_eq!(

@@ -124,19 +124,28 @@ def test_a_short_move_is_flown_through_the_emulator(tmp_path):
     # Against the same loop without MAVLink (same controller, rates, wrench mode, mixer, T200s):
     # the tracking RMS along the path, over the bridge's mission time.
     scenario = dsa.Scenario.from_file(HERE / "short_move.ron")
-    # The mission's clock in the emulator's: the bridge's clock against the emulator's from every
-    # override (the k-th sent, the k-th received: no loss here; each within the emulator's 10 ms
-    # step), and the mission's start on the bridge's clock (the log's first step).
+    # The mission's clock in the emulator's. The two processes' clocks differ by an offset: found
+    # as the shift that best lays the bridge's logged state (each period's pose, brought to the
+    # tick) on the emulator's true trajectory (1 ms grid, ±0.3 s), then the mission's start on
+    # the bridge's clock (the log's first step). The state is the bridge's own reading of the
+    # truth, so this aligns clocks, not the tracking.
     log = rows(proc.log)
-    sent_at = [float(x["now"]) for x in log if x["ch_forward"]]
-    n = min(len(sent_at), len(emu.overrides))
-    offset = float(np.median(np.array([t for t, _ in emu.overrides[:n]]) - np.array(sent_at[:n])))
+    ts = np.array([t for t, _, _ in emu.trace])
+    truth = np.array([eta[:3] for _, eta, _ in emu.trace])
+    states = [(float(x["now"]), np.array([float(x["eta_x"]), float(x["eta_y"]), float(x["eta_z"])]))
+              for x in log if x["eta_x"]]
+
+    def misfit(offset):
+        e = [np.interp(t + offset, ts, truth[:, 0]) - p[0] for t, p in states if 0 < t + offset < ts[-1]]
+        return float(np.sqrt(np.mean(np.square(e))))
+    offset = min(np.arange(-0.3, 0.3, 0.001), key=misfit)
     first = next(x for x in log if x["t"])
     t0 = float(first["now"]) - float(first["t"]) + offset
     bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start)
     ref_trace = in_process(scenario.controller(), scenario.reference, 22.0)
     local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1])
-    print(f"short move: tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process")
+    print(f"short move: tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process "
+          f"(clock offset {offset * 1e3:+.0f} ms, the bridge's state against the truth {misfit(offset):.1e} m RMS)")
     assert bridge_rms <= 1.5 * local_rms, (bridge_rms, local_rms)
     print(f"short move: start {start[:3]}, at the release ({t_end:.1f} s) {final[:3]}: error {err:.4f} m, heading {math.degrees(final[5]):.1f}°")
     assert err < 0.1, (final, start)
