@@ -21,7 +21,7 @@
 
 use crate::clock::{ClockError, Stamp, VehicleClock};
 use crate::frames::{self, FrameError};
-use crate::link::{self, Counters, Decoder, MODE_MANUAL, Telemetry, Update};
+use crate::link::{self, Counters, Decoder, MODE_MANUAL, StreamDecoder, Telemetry, Update};
 use crate::mixer::WrenchMap;
 use crate::rc::{self, PilotInput};
 use crate::watchdog::{Action, Inputs, Phase, Watchdog, WatchdogError};
@@ -149,6 +149,7 @@ pub struct Bridge {
     wrench: WrenchMap,
     mission: Mission,
     decoder: Decoder,
+    stream: StreamDecoder,
     telemetry: Telemetry,
     clock: VehicleClock,
     watchdog: Watchdog,
@@ -169,7 +170,7 @@ impl core::fmt::Debug for Bridge {
             .field("mission", &self.mission)
             .field("phase", &self.watchdog.phase())
             .field("vehicle", &self.telemetry.vehicle)
-            .field("counters", &self.decoder.counters())
+            .field("counters", &self.counters())
             .finish_non_exhaustive()
     }
 }
@@ -207,6 +208,7 @@ impl Bridge {
             wrench,
             mission,
             decoder: Decoder::new(),
+            stream: StreamDecoder::new(),
             telemetry: Telemetry::new(),
             clock,
             watchdog,
@@ -225,9 +227,16 @@ impl Bridge {
         &self.telemetry
     }
 
-    /// The decoder's counts.
+    /// The decoders' counts (datagrams and stream chunks together).
     pub fn counters(&self) -> Counters {
-        self.decoder.counters()
+        let (a, b) = (self.decoder.counters(), self.stream.counters());
+        Counters {
+            datagrams: a.datagrams + b.datagrams,
+            bytes: a.bytes + b.bytes,
+            messages: a.messages + b.messages,
+            ignored_datagrams: a.ignored_datagrams + b.ignored_datagrams,
+            undecodable: a.undecodable + b.undecodable,
+        }
     }
 
     /// The failsafes' phase.
@@ -244,35 +253,27 @@ impl Bridge {
     /// vehicle (a sender whose datagrams hold none of them is not the vehicle: the binary replies
     /// only to the vehicle's address).
     pub fn receive(&mut self, bytes: &[u8], now: f64) -> usize {
+        let mut from_vehicle = 0;
         let (telemetry, clock) = (&mut self.telemetry, &mut self.clock);
         let (arrival, reboot) = (&mut self.arrival_age, &mut self.reboot);
-        let mut from_vehicle = 0;
         self.decoder.datagram(bytes, |header, message| {
-            let update = telemetry.ingest(header, message, now);
-            if update != Update::Foreign {
-                from_vehicle += 1;
-            }
-            let slot = match update {
-                Update::Attitude => 0,
-                Update::Position => 1,
-                Update::Odometry => 2,
-                _ => return,
-            };
-            let boot = match message {
-                MavMessage::ATTITUDE(a) => f64::from(a.time_boot_ms) / 1e3,
-                MavMessage::LOCAL_POSITION_NED(p) => f64::from(p.time_boot_ms) / 1e3,
-                MavMessage::ODOMETRY(o) => o.time_usec as f64 / 1e6,
-                _ => return,
-            };
-            match clock.stamp(boot, now) {
-                Ok(Stamp::Aged { age }) => arrival[slot] = Some(age),
-                Ok(Stamp::Reboot { .. }) => {
-                    *reboot = true;
-                    arrival[slot] = Some(0.0);
-                }
-                // A non-finite stamp cannot come from integer fields; the reading is not aged.
-                Err(_) => arrival[slot] = None,
-            }
+            from_vehicle += usize::from(absorb(
+                telemetry, clock, arrival, reboot, header, message, now,
+            ));
+        });
+        from_vehicle
+    }
+
+    /// One chunk of a byte stream (TCP, serial) that arrived at `now` (s); returns how many
+    /// messages it completed that came from the vehicle.
+    pub fn receive_stream(&mut self, bytes: &[u8], now: f64) -> usize {
+        let mut from_vehicle = 0;
+        let (telemetry, clock) = (&mut self.telemetry, &mut self.clock);
+        let (arrival, reboot) = (&mut self.arrival_age, &mut self.reboot);
+        self.stream.chunk(bytes, |header, message| {
+            from_vehicle += usize::from(absorb(
+                telemetry, clock, arrival, reboot, header, message, now,
+            ));
         });
         from_vehicle
     }
@@ -364,7 +365,7 @@ impl Bridge {
             saturated: false,
             channels: None,
             battery_volts: self.telemetry.battery_volts.map(|b| b.value),
-            counters: self.decoder.counters(),
+            counters: self.counters(),
         };
         // The controller runs whenever there is a state and the vehicle is ready (so that it
         // has warmed up when the failsafes let its command out); the mission's clock starts
@@ -474,6 +475,43 @@ impl Bridge {
         }
         self.encode(&link::rc_override(vehicle, &rc::released_channels()))
     }
+}
+
+/// One message into the telemetry, stamped on the vehicle's clock (its age on arrival, a
+/// reboot); true when it came from the vehicle.
+fn absorb(
+    telemetry: &mut Telemetry,
+    clock: &mut VehicleClock,
+    arrival: &mut [Option<f64>; 3],
+    reboot: &mut bool,
+    header: &mavlink::MavHeader,
+    message: &MavMessage,
+    now: f64,
+) -> bool {
+    let update = telemetry.ingest(header, message, now);
+    let slot = match update {
+        Update::Foreign => return false,
+        Update::Attitude => 0,
+        Update::Position => 1,
+        Update::Odometry => 2,
+        _ => return true,
+    };
+    let boot = match message {
+        MavMessage::ATTITUDE(a) => f64::from(a.time_boot_ms) / 1e3,
+        MavMessage::LOCAL_POSITION_NED(p) => f64::from(p.time_boot_ms) / 1e3,
+        MavMessage::ODOMETRY(o) => o.time_usec as f64 / 1e6,
+        _ => return true,
+    };
+    match clock.stamp(boot, now) {
+        Ok(Stamp::Aged { age }) => arrival[slot] = Some(age),
+        Ok(Stamp::Reboot { .. }) => {
+            *reboot = true;
+            arrival[slot] = Some(0.0);
+        }
+        // A non-finite stamp cannot come from integer fields; the reading is not aged.
+        Err(_) => arrival[slot] = None,
+    }
+    true
 }
 
 /// (η, ν) measured `position_age` and `attitude_age` seconds ago, brought to now: η + J(η)ν·age,

@@ -20,7 +20,7 @@
 //!
 //! The controller is handed in built ([`sg_adaptive::Controller`]: M and the gains); nothing of
 //! the vehicle's plant model reaches it. Not yet here (so the crate is not published): the
-//! thruster mode (passthrough with the T200 curve), TCP and serial links. The README tells a
+//! thruster mode (passthrough with the T200 curve) and a serial link (UDP and TCP are here). The README tells a
 //! BlueROV2 owner how to run it and what is verified.
 
 pub mod bridge;

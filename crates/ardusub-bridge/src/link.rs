@@ -2,7 +2,8 @@
 //! decoded with counts of what was ignored, the vehicle's telemetry gathered into the
 //! [`crate::frames`] types, and the companion computer's own messages.
 //!
-//! - **Decoding**: each UDP datagram is read on its own ([`Decoder::datagram`]), frame by frame
+//! - **Decoding**: each UDP datagram is read on its own ([`Decoder::datagram`]; a TCP or serial
+//!   stream by [`StreamDecoder::chunk`], which reassembles frames split across reads), frame by frame
 //!   with the `mavlink` crate's reader (CRC checked against the dialect; MAVLink 1 and 2). A
 //!   datagram in which no frame is valid — noise, a truncated or corrupted frame, a message of a
 //!   dialect this bridge does not know (its CRC cannot be checked) — is counted, never an error;
@@ -86,6 +87,86 @@ impl Decoder {
     }
 }
 
+/// The bytes a stream decoder has been handed and not yet read (the reader's source).
+#[derive(Debug, Default)]
+struct Pending {
+    bytes: std::collections::VecDeque<u8>,
+}
+
+impl std::io::Read for Pending {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.bytes.is_empty() {
+            // Not the end of the stream: the next chunk has not come yet.
+            return Err(std::io::ErrorKind::WouldBlock.into());
+        }
+        let n = buf.len().min(self.bytes.len());
+        for (b, x) in buf.iter_mut().zip(self.bytes.drain(..n)) {
+            *b = x;
+        }
+        Ok(n)
+    }
+}
+
+/// Decodes a byte stream (TCP, serial) into messages: a frame split across chunks is
+/// reassembled; bytes that are no frame are skipped (the reader resynchronises on the next
+/// start byte).
+pub struct StreamDecoder {
+    reader: MavlinkReader<Pending>,
+    counters: Counters,
+}
+
+impl core::fmt::Debug for StreamDecoder {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("StreamDecoder")
+            .field("counters", &self.counters)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Default for StreamDecoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl StreamDecoder {
+    /// A decoder with zero counts.
+    pub fn new() -> Self {
+        Self {
+            reader: MavlinkReader::new(Pending::default()),
+            counters: Counters::default(),
+        }
+    }
+
+    /// The counts so far (`datagrams` counts the chunks; `ignored_datagrams` stays 0: a stream
+    /// has no datagrams to ignore).
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// One chunk of the stream: every message it completes, in order, handed to `each`; returns
+    /// how many.
+    pub fn chunk(&mut self, bytes: &[u8], mut each: impl FnMut(&MavHeader, &MavMessage)) -> usize {
+        self.counters.datagrams += 1;
+        self.counters.bytes += bytes.len() as u64;
+        self.reader.get_mut().bytes.extend(bytes);
+        let mut found = 0;
+        loop {
+            match self.reader.read_any_message::<MavMessage>() {
+                Ok((header, message)) => {
+                    found += 1;
+                    each(&header, &message);
+                }
+                Err(MessageReadError::Parse(_)) => self.counters.undecodable += 1,
+                // WouldBlock: the rest of a frame is still to come.
+                Err(MessageReadError::Io(_)) => break,
+            }
+        }
+        self.counters.messages += found as u64;
+        found
+    }
+}
+
 /// The vehicle's identity, from its first `HEARTBEAT` of type `MAV_TYPE_SUBMARINE`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct VehicleId {
@@ -144,7 +225,7 @@ pub struct Telemetry {
     pub odometry: Option<Received<Odometry>>,
     /// The last battery voltage (V) of SYS_STATUS (its "unknown" value, `u16::MAX`, is skipped).
     pub battery_volts: Option<Received<f64>>,
-    /// Messages from systems other than the vehicle.
+    /// Messages not from the vehicle (another system, or before the vehicle's first heartbeat).
     pub foreign: u64,
 }
 

@@ -6,8 +6,8 @@ use ardusub_bridge::mixer::WrenchMap;
 use clap::{Parser, Subcommand};
 use mavlink::dialects::ardupilotmega::{COMMAND_LONG_DATA, MavCmd, MavMessage};
 use sg_adaptive::{Controller, ControllerConfig};
-use std::io::Write as _;
-use std::net::{SocketAddr, UdpSocket};
+use std::io::{Read as _, Write as _};
+use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -65,8 +65,9 @@ struct ControllerArgs {
 
 #[derive(clap::Args, Debug)]
 struct RunArgs {
-    /// The MAVLink link: `udpin:ADDR:PORT` (listen; reply to the sender: what BlueOS's router
-    /// sends to) or `udpout:ADDR:PORT` (send first).
+    /// The MAVLink link: `udpin:ADDR:PORT` (listen; reply to the vehicle's address: what
+    /// BlueOS's router sends to), `udpout:ADDR:PORT` (send first) or `tcpout:ADDR:PORT` (connect
+    /// to a TCP server: ArduPilot SITL's 5760, MAVProxy, BlueOS).
     #[arg(long, default_value = "udpin:0.0.0.0:14550")]
     connect: String,
     #[command(flatten)]
@@ -175,22 +176,110 @@ fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The socket and where to send (known at once for udpout, from the first datagram for udpin).
-fn open(connect: &str) -> Result<(UdpSocket, Option<SocketAddr>), Fatal> {
-    let parse = |s: &str| -> Result<SocketAddr, Fatal> {
-        use std::net::ToSocketAddrs as _;
-        s.to_socket_addrs()?
-            .next()
-            .ok_or_else(|| Fatal(format!("--connect {connect:?}: no address")))
-    };
-    if let Some(addr) = connect.strip_prefix("udpin:") {
-        Ok((UdpSocket::bind(parse(addr)?)?, None))
-    } else if let Some(addr) = connect.strip_prefix("udpout:") {
-        Ok((UdpSocket::bind("0.0.0.0:0")?, Some(parse(addr)?)))
-    } else {
-        Err(Fatal(format!(
-            "--connect {connect:?}: give udpin:ADDR:PORT or udpout:ADDR:PORT"
-        )))
+/// The link to the vehicle.
+enum Link {
+    /// UDP: the socket, where to send (known at once for udpout, from the vehicle's first
+    /// datagram for udpin) and whether to learn it.
+    Udp {
+        socket: UdpSocket,
+        dest: Option<SocketAddr>,
+        listen: bool,
+    },
+    /// A TCP connection (the vehicle, SITL, MAVProxy or BlueOS serving it).
+    Tcp(TcpStream),
+}
+
+/// What one read gave.
+enum Read {
+    /// Nothing before the timeout.
+    Nothing,
+    /// A datagram (UDP) and its sender.
+    Datagram(usize, SocketAddr),
+    /// A chunk of the stream (TCP).
+    Chunk(usize),
+}
+
+impl Link {
+    fn open(connect: &str) -> Result<Self, Fatal> {
+        let parse = |s: &str| -> Result<SocketAddr, Fatal> {
+            use std::net::ToSocketAddrs as _;
+            s.to_socket_addrs()?
+                .next()
+                .ok_or_else(|| Fatal(format!("--connect {connect:?}: no address")))
+        };
+        if let Some(addr) = connect.strip_prefix("udpin:") {
+            Ok(Self::Udp {
+                socket: UdpSocket::bind(parse(addr)?)?,
+                dest: None,
+                listen: true,
+            })
+        } else if let Some(addr) = connect.strip_prefix("udpout:") {
+            Ok(Self::Udp {
+                socket: UdpSocket::bind("0.0.0.0:0")?,
+                dest: Some(parse(addr)?),
+                listen: false,
+            })
+        } else if let Some(addr) = connect.strip_prefix("tcpout:") {
+            let to = parse(addr)?;
+            let stream = TcpStream::connect_timeout(&to, Duration::from_secs(5))
+                .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
+            stream.set_nodelay(true)?;
+            Ok(Self::Tcp(stream))
+        } else {
+            Err(Fatal(format!(
+                "--connect {connect:?}: give udpin:ADDR:PORT, udpout:ADDR:PORT or tcpout:ADDR:PORT"
+            )))
+        }
+    }
+
+    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<Read, Fatal> {
+        let quiet = |e: &std::io::Error| {
+            matches!(
+                e.kind(),
+                std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+            )
+        };
+        match self {
+            Self::Udp { socket, .. } => {
+                socket.set_read_timeout(Some(timeout))?;
+                match socket.recv_from(buf) {
+                    Ok((n, from)) => Ok(Read::Datagram(n, from)),
+                    Err(e) if quiet(&e) => Ok(Read::Nothing),
+                    Err(e) => Err(Fatal(format!("receive: {e}"))),
+                }
+            }
+            Self::Tcp(stream) => {
+                stream.set_read_timeout(Some(timeout))?;
+                match stream.read(buf) {
+                    // The other end closed: no more telemetry (the failsafes see it go stale).
+                    Ok(0) => {
+                        std::thread::sleep(timeout);
+                        Ok(Read::Nothing)
+                    }
+                    Ok(n) => Ok(Read::Chunk(n)),
+                    Err(e) if quiet(&e) => Ok(Read::Nothing),
+                    Err(e) => Err(Fatal(format!("receive: {e}"))),
+                }
+            }
+        }
+    }
+
+    /// Send one frame; a failure (no route yet, a closed connection) is the stale-telemetry case
+    /// ArduSub's own failsafes handle.
+    fn send(&mut self, frame: &[u8]) {
+        match self {
+            Self::Udp {
+                socket,
+                dest: Some(to),
+                ..
+            } => {
+                let _ = socket.send_to(frame, *to);
+            }
+            Self::Udp { dest: None, .. } => {}
+            Self::Tcp(stream) => {
+                let _ = stream.write_all(frame);
+            }
+        }
     }
 }
 
@@ -226,7 +315,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
         ..Settings::default()
     };
     let mut bridge = Bridge::new(settings, controller, wrench, mission)?;
-    let (socket, mut dest) = open(&a.connect)?;
+    let mut link = Link::open(&a.connect)?;
     let mut log = match &a.log {
         Some(p) => {
             let mut f = std::io::BufWriter::new(
@@ -248,12 +337,6 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
     let mut buf = [0u8; 65_536];
     let mut ending: Option<usize> = None;
     let mut exit = ExitCode::SUCCESS;
-    let send = |socket: &UdpSocket, dest: Option<SocketAddr>, d: &[u8]| {
-        if let Some(to) = dest {
-            // A send that fails (no route yet) is the stale-telemetry case ArduSub handles.
-            let _ = socket.send_to(d, to);
-        }
-    };
     loop {
         // Receive until this period's deadline.
         loop {
@@ -261,21 +344,22 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
             if left <= 0.0 {
                 break;
             }
-            socket.set_read_timeout(Some(Duration::from_secs_f64(left.max(1e-4))))?;
-            match socket.recv_from(&mut buf) {
-                Ok((n, from)) => {
+            match link.read(&mut buf, Duration::from_secs_f64(left.max(1e-4)))? {
+                Read::Nothing => {}
+                Read::Datagram(n, from) => {
                     // Reply only to the vehicle: noise or another system on the port must not
                     // redirect the overrides.
-                    if bridge.receive(&buf[..n], now()) > 0 && a.connect.starts_with("udpin:") {
-                        dest = Some(from);
+                    if bridge.receive(&buf[..n], now()) > 0
+                        && let Link::Udp {
+                            dest, listen: true, ..
+                        } = &mut link
+                    {
+                        *dest = Some(from);
                     }
                 }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) => {}
-                Err(e) => return Err(Fatal(format!("receive: {e}"))),
+                Read::Chunk(n) => {
+                    bridge.receive_stream(&buf[..n], now());
+                }
             }
         }
         let t_now = now();
@@ -286,7 +370,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
         }
         let tick = bridge.tick(t_now);
         for d in &tick.send {
-            send(&socket, dest, d);
+            link.send(d);
         }
         if let Some(f) = log.as_mut() {
             writeln!(f, "{}", log::row(&tick.record))?;
@@ -294,7 +378,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
         if t_now >= next_heartbeat {
             next_heartbeat = t_now + 1.0;
             if let Some(hb) = bridge.heartbeat() {
-                send(&socket, dest, &hb);
+                link.send(&hb);
             }
         }
         let telemetry = bridge.telemetry();
@@ -328,7 +412,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
                 command_long(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, MODE_MANUAL as f32, v)
             };
             if let Some(d) = bridge.message(&msg) {
-                send(&socket, dest, &d);
+                link.send(&d);
             }
         }
         // A failsafe that latched (not a signal) ends the run after its neutral is out.
@@ -352,7 +436,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
             // Neutral has gone out for two periods: release the channels and leave.
             Some(0) => {
                 if let Some(r) = bridge.release() {
-                    send(&socket, dest, &r);
+                    link.send(&r);
                 }
                 break;
             }
@@ -365,7 +449,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
     }
     let c = bridge.counters();
     eprintln!(
-        "ardusub-bridge: {} datagrams, {} messages, {} ignored datagrams, {} undecodable frames, {} foreign messages",
+        "ardusub-bridge: {} datagrams (or stream reads), {} messages, {} ignored datagrams, {} undecodable frames, {} foreign messages",
         c.datagrams,
         c.messages,
         c.ignored_datagrams,

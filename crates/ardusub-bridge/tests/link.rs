@@ -1,6 +1,6 @@
 //! The MAVLink side: what a datagram holds, what is ignored and counted, whose telemetry is read.
 
-use ardusub_bridge::link::{self, Decoder, Telemetry, Update, VehicleId};
+use ardusub_bridge::link::{self, Decoder, StreamDecoder, Telemetry, Update, VehicleId};
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
@@ -209,7 +209,53 @@ fn the_companions_messages_decode_as_sent() {
     assert_eq!(hb.autopilot, MavAutopilot::MAV_AUTOPILOT_INVALID);
 }
 
+#[test]
+fn a_stream_reassembles_frames_split_across_reads_and_skips_noise() {
+    let h = header(1, 1);
+    let mut stream = bytes(&h, &sub_heartbeat(true, 19));
+    stream.extend([0x00, 0x13, 0x37, 0x42]); // noise between frames
+    stream.extend(bytes(&h, &attitude()));
+    let mut d = StreamDecoder::new();
+    let mut seen = Vec::new();
+    // Three bytes at a time: every frame is split across reads.
+    for chunk in stream.chunks(3) {
+        d.chunk(chunk, |_, m| seen.push(m.clone()));
+    }
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    assert!(matches!(seen[0], MavMessage::HEARTBEAT(_)));
+    assert!(matches!(&seen[1], MavMessage::ATTITUDE(a) if a.time_boot_ms == 12_345));
+    let c = d.counters();
+    assert_eq!((c.messages, c.bytes), (2, stream.len() as u64));
+    // Half a frame: nothing yet; the rest: the message.
+    let frame = bytes(&h, &attitude());
+    let (a, b) = frame.split_at(frame.len() / 2);
+    assert_eq!(d.chunk(a, |_, _| {}), 0);
+    assert_eq!(d.chunk(b, |_, _| {}), 1);
+}
+
 proptest! {
+    /// A stream of random bytes, in random chunks, then a real frame: no panic, and after 300
+    /// bytes of zeros (more than any frame's length: whatever false start the noise left is
+    /// over) the frame is found.
+    #[test]
+    fn a_stream_of_random_bytes_never_panics(
+        noise in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..200), 0..10),
+    ) {
+        let mut d = StreamDecoder::new();
+        for c in &noise {
+            d.chunk(c, |_, _| {});
+        }
+        let mut tail = vec![0u8; 300];
+        tail.extend(bytes(&header(1, 1), &attitude()));
+        let mut found = 0;
+        d.chunk(&tail, |_, m| {
+            if matches!(m, MavMessage::ATTITUDE(a) if a.time_boot_ms == 12_345) {
+                found += 1;
+            }
+        });
+        prop_assert_eq!(found, 1);
+    }
+
     /// Random bytes on the port: never a panic, every datagram counted, and a real frame after
     /// the noise still decodes.
     #[test]

@@ -83,10 +83,13 @@ class Emulator(threading.Thread):
 
     def __init__(self, bridge_port, armed=True, mode=MANUAL, offset=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                  loss=0.0, jitter=0.0, stop_telemetry_at=None, reboot_at=None, garbage_every=None,
-                 duration=30.0, seed=1):
+                 duration=30.0, seed=1, transport="udp", heartbeat_from=0.0):
         super().__init__(daemon=True)
-        self.link = mavutil.mavlink_connection(f"udpout:127.0.0.1:{bridge_port}", source_system=1,
-                                               source_component=1, dialect="ardupilotmega")
+        # UDP: the emulator sends to the bridge's port (the bridge replies to its address). TCP:
+        # the emulator serves the port and the bridge connects (as SITL's tcp:5760).
+        device = f"udpout:127.0.0.1:{bridge_port}" if transport == "udp" else f"tcpin:127.0.0.1:{bridge_port}"
+        self.link = mavutil.mavlink_connection(device, source_system=1, source_component=1,
+                                               dialect="ardupilotmega")
         self.vehicle = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
         self.eta = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]) + np.array(offset)
         self.nu = np.zeros(6)
@@ -94,6 +97,7 @@ class Emulator(threading.Thread):
         self.loss, self.jitter = loss, jitter
         self.stop_telemetry_at, self.reboot_at, self.garbage_every = stop_telemetry_at, reboot_at, garbage_every
         self.duration = duration
+        self.heartbeat_from = heartbeat_from  # no heartbeat before (the bridge cannot start)
         self.rng = random.Random(seed)
         self.channels = [0] * 6  # released
         self.override_at = None
@@ -182,7 +186,7 @@ class Emulator(threading.Thread):
             self.send(mav.MAVLink_attitude_message(self.boot_ms(), phi, theta, psi, *self.nu[3:]))
         if k % 10 == 0:  # 10 Hz
             self.send(mav.MAVLink_local_position_ned_message(self.boot_ms(), *self.eta[:3], *v_ned))
-        if k % 100 == 0:  # 1 Hz
+        if k % 100 == 0 and self.t >= self.heartbeat_from:  # 1 Hz
             base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
                                                     base, self.mode, mav.MAV_STATE_ACTIVE, 3))

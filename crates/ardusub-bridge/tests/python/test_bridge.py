@@ -69,6 +69,14 @@ def rows(log):
         return list(csv.DictReader(f))
 
 
+def held_pose(emu):
+    """The pose at the mission's start (the controller's first step, nine periods before its
+    first command goes out: the start check) — what station keeping holds. Not the emulator's
+    first pose: the vehicle sinks until the bridge has heard a heartbeat (at 1 Hz) and started."""
+    t_start = emu.overrides[0][0] - 0.9
+    return t_start, next(eta for t, eta, _ in emu.trace if t >= t_start)
+
+
 def path_rms(trace, reference, start, since=3.0, until=22.0):
     """RMS position error against the path flown from `start`, over since ≤ t < until."""
     r0 = reference(0.0)[0]
@@ -85,8 +93,8 @@ def test_station_keeping_holds_the_start_pose_against_the_vehicles_weight(tmp_pa
     # must learn and hold it, through ArduSub's mixer and the T200's asymmetric thrust.
     emu, proc = fly(tmp_path, dict(duration=25.0), ["--duration", "12"])
     assert proc.returncode == 0, proc.stderr_text
-    start = emu.trace[0][1]
-    rms = emu.pose_error(start[:3], since=3.0)
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
     print(f"station keeping: RMS position error {rms:.4f} m")
     assert rms < 0.05, rms
     # The override went out, and the channels were released at the end.
@@ -112,15 +120,14 @@ def test_arm_and_manual_are_asked_for_only_with_the_flag(tmp_path):
 
 
 def test_a_short_move_is_flown_through_the_emulator(tmp_path):
-    emu, proc = fly(tmp_path, dict(duration=35.0),
+    # The first heartbeat a second in: the mission starts with the vehicle already sinking.
+    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0),
                     ["--scenario", str(HERE / "short_move.ron")], timeout=60)
     assert proc.returncode == 0, proc.stderr_text
-    start = emu.trace[0][1]
     # Where the vehicle was when the bridge released it (the path's end, 22 s in):
     t_end = emu.overrides[-1][0]
     final = next(eta for t, eta, _ in emu.trace if t >= t_end)
     # The path: +1.5 m north and +0.5 m down from the start, then a 30° turn.
-    err = math.dist(final[:3], [start[0] + 1.5, start[1], start[2] + 0.5])
     # Against the same loop without MAVLink (same controller, rates, wrench mode, mixer, T200s):
     # the tracking RMS along the path, over the bridge's mission time.
     scenario = dsa.Scenario.from_file(HERE / "short_move.ron")
@@ -141,6 +148,9 @@ def test_a_short_move_is_flown_through_the_emulator(tmp_path):
     offset = min(np.arange(-0.3, 0.3, 0.001), key=misfit)
     first = next(x for x in log if x["t"])
     t0 = float(first["now"]) - float(first["t"]) + offset
+    # The path is flown from the pose at the mission's start (the vehicle sinks until then).
+    start = next(eta for t, eta, _ in emu.trace if t >= t0)
+    err = math.dist(final[:3], [start[0] + 1.5, start[1], start[2] + 0.5])
     bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start)
     ref_trace = in_process(scenario.controller(), scenario.reference, 22.0)
     local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1])
@@ -178,14 +188,38 @@ def test_packet_loss_jitter_and_garbage_still_fly(tmp_path):
     emu, proc = fly(tmp_path, dict(loss=0.1, jitter=0.05, garbage_every=20, duration=25.0),
                     ["--duration", "12"])
     assert proc.returncode == 0, proc.stderr_text
-    start = emu.trace[0][1]
-    rms = emu.pose_error(start[:3], since=3.0)
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
     print(f"10 % loss, 0-50 ms jitter, garbage: RMS position error {rms:.4f} m; {proc.stderr_text.strip()}")
     assert rms < 0.08, rms
     # The garbage was counted, not fatal: "N ignored datagrams" with N > 0.
     words = proc.stderr_text.split()
     ignored = int(words[words.index("ignored") - 1])
     assert ignored > 0
+
+
+def test_station_keeping_over_tcp(tmp_path):
+    # The emulator serves a TCP port (as ArduPilot SITL's tcp:5760); the bridge connects.
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    emu = Emulator(port, duration=20.0, transport="tcp")
+    emu.start()
+    time.sleep(0.2)
+    try:
+        proc = subprocess.run([binary(), "--connect", f"tcpout:127.0.0.1:{port}", "--duration", "6",
+                               "--wait", "10"], capture_output=True, text=True, timeout=30)
+        time.sleep(0.3)
+    finally:
+        emu.stopped.set()
+        emu.join(timeout=5)
+    assert proc.returncode == 0, proc.stderr
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
+    print(f"TCP: RMS position error {rms:.4f} m; {proc.stderr.strip()}")
+    assert rms < 0.05, rms
+    assert any(not neutral(ch) for _, ch in emu.overrides)
+    assert emu.channels == [0] * 6
 
 
 def test_a_dry_run_sends_nothing_and_its_log_replays_bit_for_bit(tmp_path):
