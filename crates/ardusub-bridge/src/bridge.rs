@@ -253,28 +253,30 @@ impl Bridge {
     /// vehicle (a sender whose datagrams hold none of them is not the vehicle: the binary replies
     /// only to the vehicle's address).
     pub fn receive(&mut self, bytes: &[u8], now: f64) -> usize {
-        let mut from_vehicle = 0;
-        let (telemetry, clock) = (&mut self.telemetry, &mut self.clock);
-        let (arrival, reboot) = (&mut self.arrival_age, &mut self.reboot);
-        self.decoder.datagram(bytes, |header, message| {
-            from_vehicle += usize::from(absorb(
-                telemetry, clock, arrival, reboot, header, message, now,
-            ));
-        });
-        from_vehicle
+        self.take_in(bytes, now, false)
     }
 
     /// One chunk of a byte stream (TCP, serial) that arrived at `now` (s); returns how many
     /// messages it completed that came from the vehicle.
     pub fn receive_stream(&mut self, bytes: &[u8], now: f64) -> usize {
+        self.take_in(bytes, now, true)
+    }
+
+    /// The messages of `bytes` (a datagram, or a stream's chunk) into the telemetry.
+    fn take_in(&mut self, bytes: &[u8], now: f64, stream: bool) -> usize {
         let mut from_vehicle = 0;
         let (telemetry, clock) = (&mut self.telemetry, &mut self.clock);
         let (arrival, reboot) = (&mut self.arrival_age, &mut self.reboot);
-        self.stream.chunk(bytes, |header, message| {
+        let each = |header: &mavlink::MavHeader, message: &MavMessage| {
             from_vehicle += usize::from(absorb(
                 telemetry, clock, arrival, reboot, header, message, now,
             ));
-        });
+        };
+        if stream {
+            self.stream.chunk(bytes, each);
+        } else {
+            self.decoder.datagram(bytes, each);
+        }
         from_vehicle
     }
 

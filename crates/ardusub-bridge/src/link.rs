@@ -64,27 +64,39 @@ impl Decoder {
         bytes: &[u8],
         mut each: impl FnMut(&MavHeader, &MavMessage),
     ) -> usize {
-        self.counters.datagrams += 1;
-        self.counters.bytes += bytes.len() as u64;
         let mut reader = MavlinkReader::new(bytes);
-        let mut found = 0;
-        loop {
-            match reader.read_any_message::<MavMessage>() {
-                Ok((header, message)) => {
-                    found += 1;
-                    each(&header, &message);
-                }
-                Err(MessageReadError::Parse(_)) => self.counters.undecodable += 1,
-                // The end of the datagram (or a read error of a byte slice, which cannot be).
-                Err(MessageReadError::Io(_)) => break,
-            }
-        }
-        self.counters.messages += found as u64;
+        let found = read_all(&mut reader, bytes.len(), &mut self.counters, &mut each);
         if found == 0 && !bytes.is_empty() {
             self.counters.ignored_datagrams += 1;
         }
         found
     }
+}
+
+/// Every message `reader` can read now, handed to `each`, counted with the `len` bytes just
+/// given to it (one datagram or one stream read); returns how many. It stops at the end of the
+/// bytes — a datagram's end, or a stream's WouldBlock with the rest of a frame to come.
+fn read_all<R: std::io::Read>(
+    reader: &mut MavlinkReader<R>,
+    len: usize,
+    counters: &mut Counters,
+    each: &mut impl FnMut(&MavHeader, &MavMessage),
+) -> usize {
+    counters.datagrams += 1;
+    counters.bytes += len as u64;
+    let mut found = 0;
+    loop {
+        match reader.read_any_message::<MavMessage>() {
+            Ok((header, message)) => {
+                found += 1;
+                each(&header, &message);
+            }
+            Err(MessageReadError::Parse(_)) => counters.undecodable += 1,
+            Err(MessageReadError::Io(_)) => break,
+        }
+    }
+    counters.messages += found as u64;
+    found
 }
 
 /// The bytes a stream decoder has been handed and not yet read (the reader's source).
@@ -147,23 +159,8 @@ impl StreamDecoder {
     /// One chunk of the stream: every message it completes, in order, handed to `each`; returns
     /// how many.
     pub fn chunk(&mut self, bytes: &[u8], mut each: impl FnMut(&MavHeader, &MavMessage)) -> usize {
-        self.counters.datagrams += 1;
-        self.counters.bytes += bytes.len() as u64;
         self.reader.get_mut().bytes.extend(bytes);
-        let mut found = 0;
-        loop {
-            match self.reader.read_any_message::<MavMessage>() {
-                Ok((header, message)) => {
-                    found += 1;
-                    each(&header, &message);
-                }
-                Err(MessageReadError::Parse(_)) => self.counters.undecodable += 1,
-                // WouldBlock: the rest of a frame is still to come.
-                Err(MessageReadError::Io(_)) => break,
-            }
-        }
-        self.counters.messages += found as u64;
-        found
+        read_all(&mut self.reader, bytes.len(), &mut self.counters, &mut each)
     }
 }
 

@@ -112,6 +112,12 @@ fn from_array(a: &[f64; 6]) -> PilotInput {
     }
 }
 
+/// ArduSub's scale of each group, vertical then horizontal: its largest |raw output|, or 1.
+fn group_scales(raw: &[f64; 8]) -> (f64, f64) {
+    let max = |g: &[usize; 4]| g.iter().fold(1.0f64, |m, &i| m.max(raw[i].abs()));
+    (max(&VERTICAL), max(&HORIZONTAL))
+}
+
 /// The motors of the vertical group (roll, pitch, throttle) and the horizontal one.
 const VERTICAL: [usize; 4] = [4, 5, 6, 7];
 const HORIZONTAL: [usize; 4] = [0, 1, 2, 3];
@@ -133,8 +139,7 @@ impl Mixer {
         for (r, f) in raw.iter_mut().zip(&self.factors) {
             *r = f.iter().zip(&p).map(|(a, b)| a * b).sum();
         }
-        let group_max = |g: &[usize; 4]| g.iter().fold(1.0f64, |m, &i| m.max(raw[i].abs()));
-        let (v, h) = (group_max(&VERTICAL), group_max(&HORIZONTAL));
+        let (v, h) = group_scales(&raw);
         let mut out = [0.0; 8];
         for i in 0..8 {
             let scale = if VERTICAL.contains(&i) { v } else { h };
@@ -142,12 +147,6 @@ impl Mixer {
         }
         out
     }
-}
-
-/// A motor output's PWM (µs): ArduSub's `calc_thrust_to_pwm`, 1500 + 400·out within
-/// [1100, 1900] (NaN is neutral).
-pub fn motor_pwm(output: f64) -> u16 {
-    crate::rc::pulse(output)
 }
 
 /// The wrench mode: τ (body FRD: X, Y, Z, K, M, N in N and N·m) onto the six pilot inputs.
@@ -287,8 +286,7 @@ impl WrenchMap {
         for (m, r) in raw.iter_mut().enumerate() {
             *r = (0..6).map(|a| self.mixer.factors[m][a] * p[a]).sum();
         }
-        let group_max = |g: &[usize; 4]| g.iter().fold(1.0f64, |m, &i| m.max(raw[i].abs()));
-        let (v, h) = (group_max(&VERTICAL), group_max(&HORIZONTAL));
+        let (v, h) = group_scales(&raw);
         // Roll, pitch, throttle drive the vertical group; yaw, forward, lateral the other.
         for (axis, x) in p.iter_mut().enumerate() {
             *x /= if matches!(axis, 0 | 1 | 3) { v } else { h };
