@@ -76,3 +76,45 @@ fn a_replay_of_a_file_that_is_not_a_log_names_the_line() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("line 1") && err.contains("bad.csv"), "{err}");
 }
+
+#[test]
+fn the_readme_names_every_column_of_the_log() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
+    let columns = ardusub_bridge::log::columns();
+    assert_eq!(columns.len(), ardusub_bridge::log::COLUMNS);
+    for c in columns {
+        assert!(
+            readme.contains(&format!("`{c}`")),
+            "the README's log table lacks {c}"
+        );
+    }
+}
+
+#[test]
+fn nan_zero_and_out_of_range_values_and_an_unwritable_log_are_refused() {
+    let dir = std::env::temp_dir().join(format!("ardusub-bridge-bad-{}", std::process::id()));
+    let log = dir.join("missing-folder").join("run.csv");
+    let log = log.to_string_lossy().into_owned();
+    for (args, says) in [
+        (vec!["--wait", "nan"], "--wait"),
+        (vec!["--wait", "0"], "--wait"),
+        (vec!["--duration", "nan"], "--duration"),
+        (vec!["--duration", "0"], "--duration"),
+        (vec!["--duration", "1e400"], "--duration"),
+        (vec!["--volts", "0"], "--volts"),
+        (vec!["--delay", "nan"], "delay"),
+        (vec!["--gcs-system-id", "300"], "--gcs-system-id"),
+        (vec!["--log", log.as_str()], "missing-folder"),
+    ] {
+        let out = Command::new(EXE)
+            .args(["--connect", "udpout:127.0.0.1:9"])
+            .args(&args)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert!(!dir.exists(), "nothing written");
+}
