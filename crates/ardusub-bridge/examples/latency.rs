@@ -1,14 +1,16 @@
 //! The bridge's own latency, packet in → command out: one period's telemetry datagrams decoded
 //! ([`Bridge::receive`]) and the period computed and encoded ([`Bridge::tick`]: state, the robust
-//! controller's step, the failsafes, the wrench mode, the RC override frame), timed over 20 000
-//! periods of hand-made telemetry (a vehicle holding still, armed in MANUAL). Prints p50, p99 and
+//! controller's step, the failsafes, the output — the wrench mode, then the thruster mode with the
+//! exact box-constrained allocator —, the RC override frame), timed over 20 000 periods each of
+//! hand-made telemetry (a vehicle holding still, armed in MANUAL). Prints p50, p99 and
 //! the largest, in µs, with the machine's name; a benchmark, not a test (the figures depend on
 //! the machine and its load).
 //!
 //! cargo run --release -p ardusub-bridge --example latency
-use ardusub_bridge::bridge::{Bridge, Mission, Settings};
+use ardusub_bridge::bridge::{Bridge, Mission, Output, Settings};
 use ardusub_bridge::link;
 use ardusub_bridge::mixer::WrenchMap;
+use ardusub_bridge::thrusters::ThrusterMap;
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
@@ -18,6 +20,42 @@ use sg_adaptive::{Controller, ControllerConfig};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let host = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let outputs: [(&str, Output); 2] = [
+        ("wrench mode", WrenchMap::bluerov2_heavy(16.0)?.into()),
+        (
+            "thruster mode (box-constrained LS)",
+            ThrusterMap::bluerov2_heavy(
+                16.0,
+                thruster_allocation::AllocatorKind::BoxLeastSquares,
+                9,
+                [false; 8],
+            )?
+            .into(),
+        ),
+    ];
+    for (name, output) in outputs {
+        let (p50, p99, max, sent) = measure(output)?;
+        println!(
+            "{name}: packet in → command out over {PERIODS} periods ({sent} overrides sent), on \
+             {host}: p50 {p50:.1} µs, p99 {p99:.1} µs, max {max:.1} µs"
+        );
+    }
+    Ok(())
+}
+
+const PERIODS: usize = 20_000;
+
+/// p50, p99, max (µs) and the overrides sent.
+fn measure(output: Output) -> Result<(f64, f64, f64, usize), Box<dyn std::error::Error>> {
     let m = *vehicle_dynamics::VehicleModel::mass_matrix(
         &vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018(),
     );
@@ -28,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..Settings::default()
         },
         controller,
-        WrenchMap::bluerov2_heavy(16.0)?,
+        output,
         Mission::Hold,
     )?;
     let header = MavHeader {
@@ -48,7 +86,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }),
     )?;
     bridge.receive(&hb, 0.0);
-    let periods = 20_000usize;
+    let periods = PERIODS;
     let mut times = Vec::with_capacity(periods);
     let mut sent = 0usize;
     for k in 0..periods {
@@ -80,21 +118,5 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     times.sort_by(f64::total_cmp);
     let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
-    let host = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    println!(
-        "packet in → command out over {periods} periods ({sent} overrides sent), on {host}: \
-         p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
-        at(0.5),
-        at(0.99),
-        times[times.len() - 1]
-    );
-    Ok(())
+    Ok((at(0.5), at(0.99), times[times.len() - 1], sent))
 }

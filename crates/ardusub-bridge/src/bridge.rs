@@ -8,27 +8,36 @@
 //!    ODOMETRY, when it is newer), read as η, ν ([`crate::frames`]); each part's age = its
 //!    message's age on arrival ([`crate::clock`]) plus the time since it arrived, and each part
 //!    brought to the tick along its velocity ([`brought_forward`]); the state's age (for the
-//!    failsafes) is the older part's;
+//!    failsafes) is the older part's; with [`Settings::dvl_velocity`], when a DVL's
+//!    VISION_POSITION_DELTA has arrived within the stale bound (with a confidence above 0), ν's
+//!    linear part (u, v, w) is the DVL's ([`crate::frames::dvl_velocity`]) instead of the EKF's
+//!    velocity rotated into the body;
 //! 2. the controller ([`sg_adaptive::Controller`], given M and the gains only) on that state and
 //!    the mission's reference at t + L and t + L + h (L = its declared lead), t = the time since
 //!    the mission started;
 //! 3. the failsafes ([`crate::watchdog`]): the controller's command goes out only in the
 //!    `Flying` phase, which needs the vehicle armed in MANUAL and a fresh stream; anything else
 //!    is neutral (latched) or nothing;
-//! 4. the wrench mode ([`crate::mixer`]): τ → the six pilot inputs → `RC_CHANNELS_OVERRIDE`,
-//!    sent when the command changes and at least every keep-alive; a dry run computes and logs
-//!    the same and sends nothing.
+//! 4. the output ([`Output`]): the wrench mode ([`crate::mixer`]: τ → the six pilot inputs) or
+//!    the thruster mode ([`crate::thrusters`]: τ → the allocator → eight passthrough pulses), at
+//!    the battery voltage the vehicle reports (SYS_STATUS, when fresh and within the T200 table)
+//!    or the stated one; its `RC_CHANNELS_OVERRIDE` sent when the command changes and at least
+//!    every keep-alive; a dry run computes and logs the same and sends nothing;
+//! 5. the wrench the output achieves (the mixer's linear model, or the allocated thrust at the
+//!    rounded pulses) reported to the controller ([`Controller::report_applied`]): the next
+//!    prediction is made from it and the adaptation does not learn the actuators' shortfall.
 
 use crate::clock::{ClockError, Stamp, VehicleClock};
 use crate::frames::{self, FrameError};
 use crate::link::{self, Counters, Decoder, MODE_MANUAL, StreamDecoder, Telemetry, Update};
-use crate::mixer::WrenchMap;
+use crate::mixer::{MixerError, WrenchMap};
 use crate::rc::{self, PilotInput};
+use crate::thrusters::{ThrusterMap, VOLTS_STEP};
 use crate::watchdog::{Action, Inputs, Phase, Watchdog, WatchdogError};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use sg_adaptive::{Controller, Measurement, ReferencePoint};
 use thiserror::Error;
-use vehicle_kinematics::{Eta, Nu, Vector6};
+use vehicle_kinematics::{Eta, Nu, Tau, Vector6};
 
 /// The bridge's settings (seconds unless said).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,12 +62,23 @@ pub struct Settings {
     /// The system id the bridge sends with: the vehicle's `SYSID_MYGCS` (ArduSub takes overrides
     /// only from it; 255 by default).
     pub gcs_system_id: u8,
+    /// Use the battery voltage the vehicle reports (SYS_STATUS) for the thrusters' limits and
+    /// curve when it is fresh and within the T200 table (10–20 V); else the output's own.
+    pub battery_volts: bool,
+    /// Take ν's linear part from a fresh DVL message (VISION_POSITION_DELTA) rather than the
+    /// EKF's velocity. Off by default: the EKF's velocity already fuses the DVL, and the raw one
+    /// carries its noise into the controller (measured through the emulator: 1 cm/s of DVL noise
+    /// takes station keeping from 1.1 mm to 2.3 cm RMS; the same DVL without noise, 1.1 mm).
+    pub dvl_velocity: bool,
 }
+
+/// A battery reading older than this (s) is not used.
+pub const BATTERY_FRESH: f64 = 5.0;
 
 impl Default for Settings {
     /// Stale after 0.3 s (three periods of 0.1 s), 10 fresh periods (1 s) to start, keep-alive
     /// 0.5 s against ArduSub's 3 s timeout, reorder tolerance 1 s, drift 100 ppm, sending, MANUAL
-    /// required, ArduSub's default ground-station id 255.
+    /// required, ArduSub's default ground-station id 255, the reported battery voltage used.
     fn default() -> Self {
         Self {
             stale_after: 0.3,
@@ -70,6 +90,8 @@ impl Default for Settings {
             dry_run: false,
             require_manual: true,
             gcs_system_id: 255,
+            battery_volts: true,
+            dvl_velocity: false,
         }
     }
 }
@@ -84,6 +106,93 @@ pub enum BridgeError {
     /// The clock's settings.
     #[error(transparent)]
     Clock(#[from] ClockError),
+}
+
+/// How τ reaches the vehicle.
+#[derive(Clone, Debug, PartialEq)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "both variants are large (1.4 kB); one lives in each bridge and never moves per step"
+)]
+pub enum Output {
+    /// The wrench mode ([`crate::mixer`]); `volts` the voltage its map was built for (None: a
+    /// map built by hand, never rebuilt for another voltage).
+    Wrench {
+        /// The map.
+        map: WrenchMap,
+        /// The voltage of a [`WrenchMap::bluerov2_heavy`] map.
+        volts: Option<f64>,
+    },
+    /// The thruster mode ([`crate::thrusters`]).
+    Thrusters(ThrusterMap),
+}
+
+impl Output {
+    /// The wrench mode on the BlueROV2 Heavy at `volts` (rebuilt when the battery's voltage moves).
+    ///
+    /// # Errors
+    /// A voltage outside the T200 table.
+    pub fn wrench_bluerov2_heavy(volts: f64) -> Result<Self, MixerError> {
+        Ok(Self::Wrench {
+            map: WrenchMap::bluerov2_heavy(volts)?,
+            volts: Some(volts),
+        })
+    }
+
+    /// The voltage the output uses, when it knows one.
+    pub fn volts(&self) -> Option<f64> {
+        match self {
+            Self::Wrench { volts, .. } => *volts,
+            Self::Thrusters(t) => Some(t.volts()),
+        }
+    }
+
+    /// Uses `volts` when it differs from the output's by [`VOLTS_STEP`] or more and lies within
+    /// the T200 table; anything else keeps the output as it is.
+    fn follow_volts(&mut self, v: f64) {
+        match self {
+            Self::Wrench {
+                map,
+                volts: Some(old),
+            } => {
+                if (v - *old).abs() >= VOLTS_STEP
+                    && let Ok(m) = WrenchMap::bluerov2_heavy(v)
+                {
+                    (*map, *old) = (m, v);
+                }
+            }
+            Self::Wrench { volts: None, .. } => {}
+            Self::Thrusters(t) => {
+                let _ = t.set_volts(v);
+            }
+        }
+    }
+
+    fn neutral(&self) -> [u16; 18] {
+        match self {
+            Self::Wrench { .. } => rc::neutral_channels(),
+            Self::Thrusters(t) => t.neutral_channels(),
+        }
+    }
+
+    fn released(&self) -> [u16; 18] {
+        match self {
+            Self::Wrench { .. } => rc::released_channels(),
+            Self::Thrusters(t) => t.released_channels(),
+        }
+    }
+}
+
+impl From<WrenchMap> for Output {
+    fn from(map: WrenchMap) -> Self {
+        Self::Wrench { map, volts: None }
+    }
+}
+
+impl From<ThrusterMap> for Output {
+    fn from(map: ThrusterMap) -> Self {
+        Self::Thrusters(map)
+    }
 }
 
 /// What the bridge flies, relative to the pose where the mission starts: η_r(t) = η₀ + p(t) −
@@ -129,15 +238,24 @@ pub struct Record {
     pub reference_next: Option<ReferencePoint>,
     /// The controller's τ (N, N·m, body FRD).
     pub tau: Option<Vector6>,
-    /// The wrench the linear mixer model achieves from the inputs sent.
+    /// The wrench the output achieves from what it sent (the wrench mode's linear mixer model;
+    /// the thruster mode's allocated thrust at the rounded pulses), reported to the controller.
     pub achieved: Option<Vector6>,
-    /// The wrench mode saturated a group.
+    /// The wrench mode saturated a group, or the thruster mode put a thruster at a limit.
     pub saturated: bool,
-    /// The override's six channels (pitch, roll, throttle, yaw, forward, lateral) when one
-    /// went out (or would have, in a dry run).
+    /// The wrench mode's six channels (pitch, roll, throttle, yaw, forward, lateral) when an
+    /// override went out (or would have, in a dry run).
     pub channels: Option<[u16; 6]>,
+    /// The thruster mode's eight pulses (MOT_1 … MOT_8, µs) when an override went out.
+    pub motors: Option<[u16; 8]>,
+    /// The thruster mode: how many thrusters the allocator put at a limit.
+    pub limited: Option<u32>,
+    /// The voltage the output used (V).
+    pub output_volts: Option<f64>,
     /// The battery voltage last heard (V).
     pub battery_volts: Option<f64>,
+    /// ν's linear part came from the DVL, whose message arrived this long ago (s).
+    pub dvl_age: Option<f64>,
     /// The decoder's counts.
     pub counters: Counters,
 }
@@ -146,7 +264,7 @@ pub struct Record {
 pub struct Bridge {
     settings: Settings,
     controller: Controller,
-    wrench: WrenchMap,
+    output: Output,
     mission: Mission,
     decoder: Decoder,
     stream: StreamDecoder,
@@ -185,14 +303,15 @@ pub struct Tick {
 }
 
 impl Bridge {
-    /// A bridge flying `controller` through `wrench` on `mission`.
+    /// A bridge flying `controller` through `output` (a [`WrenchMap`] or a [`ThrusterMap`],
+    /// `.into()`) on `mission`.
     ///
     /// # Errors
     /// The failsafes' or the clock's settings out of their ranges.
     pub fn new(
         settings: Settings,
         controller: Controller,
-        wrench: WrenchMap,
+        output: Output,
         mission: Mission,
     ) -> Result<Self, BridgeError> {
         let watchdog = Watchdog::new(
@@ -205,7 +324,7 @@ impl Bridge {
         Ok(Self {
             settings,
             controller,
-            wrench,
+            output,
             mission,
             decoder: Decoder::new(),
             stream: StreamDecoder::new(),
@@ -242,6 +361,11 @@ impl Bridge {
     /// The failsafes' phase.
     pub fn phase(&self) -> Phase {
         self.watchdog.phase()
+    }
+
+    /// The output (its mode, its voltage).
+    pub fn output(&self) -> &Output {
+        &self.output
     }
 
     /// The controller (its configuration, margins, diagnostics).
@@ -320,6 +444,19 @@ impl Bridge {
         best.map(|(s, a, _)| (s, a))
     }
 
+    /// The DVL's body velocity and its message's age, when asked for and fresh.
+    fn dvl(&self, now: f64) -> Option<([f64; 3], f64)> {
+        if !self.settings.dvl_velocity {
+            return None;
+        }
+        let d = self.telemetry.dvl.as_ref()?;
+        let age = now - d.at;
+        if age > self.settings.stale_after {
+            return None;
+        }
+        frames::dvl_velocity(&d.value).map(|v| (v, age))
+    }
+
     fn ready(&self) -> bool {
         !self.settings.require_manual
             || (self.telemetry.armed && self.telemetry.mode == Some(MODE_MANUAL))
@@ -347,8 +484,21 @@ impl Bridge {
     /// One control period at `now` (s).
     pub fn tick(&mut self, now: f64) -> Tick {
         let state = self.state(now);
+        let dvl = self.dvl(now);
         let (measured, state_age) = match state {
-            Some((Ok(s), age)) => (Some(s), Some(age)),
+            Some((Ok((eta, nu)), age)) => {
+                let nu = match dvl {
+                    Some((v, _)) => {
+                        let mut n = *nu.as_vector();
+                        n[0] = v[0];
+                        n[1] = v[1];
+                        n[2] = v[2];
+                        Nu::from_vector(n)
+                    }
+                    None => nu,
+                };
+                (Some((eta, nu)), Some(age))
+            }
             // A reading that cannot be η, ν (NaN, a frame not read) is no state.
             Some((Err(_), _)) | None => (None, None),
         };
@@ -366,7 +516,11 @@ impl Bridge {
             achieved: None,
             saturated: false,
             channels: None,
+            motors: None,
+            limited: None,
+            output_volts: None,
             battery_volts: self.telemetry.battery_volts.map(|b| b.value),
+            dvl_age: dvl.filter(|_| measured.is_some()).map(|(_, age)| age),
             counters: self.counters(),
         };
         // The controller runs whenever there is a state and the vehicle is ready (so that it
@@ -401,20 +555,52 @@ impl Bridge {
         let action = self.watchdog.tick(&inputs);
         record.action = action;
         record.phase = self.watchdog.phase();
+        self.follow_battery(now);
+        record.output_volts = self.output.volts();
         let channels = match action {
             Action::Hold => None,
-            Action::Neutral => Some(rc::neutral_channels()),
-            Action::Command => record.tau.map(|tau| {
-                let cmd = self.wrench.command(&tau);
-                record.achieved = Some(cmd.achieved);
-                record.saturated = cmd.saturated;
-                rc::override_channels(&cmd.input)
-            }),
+            Action::Neutral => Some(self.output.neutral()),
+            Action::Command => record.tau.map(|tau| self.command(&tau, &mut record)),
         };
+        if let Some(achieved) = record.achieved {
+            // After the step, before the next (a non-finite wrench cannot come out of the maps).
+            let _ = self.controller.report_applied(&Tau::from_vector(achieved));
+        }
         let changed_action = self.last_action != Some(action);
         self.last_action = Some(action);
         let send = self.outgoing(channels, changed_action, now, &mut record);
         Tick { record, send }
+    }
+
+    /// The battery's voltage into the output, when it is to be used, fresh and in the table.
+    fn follow_battery(&mut self, now: f64) {
+        if !self.settings.battery_volts {
+            return;
+        }
+        if let Some(b) = self.telemetry.battery_volts
+            && now - b.at <= BATTERY_FRESH
+        {
+            self.output.follow_volts(b.value);
+        }
+    }
+
+    /// The override channels for τ, with what they achieve in the record.
+    fn command(&self, tau: &Vector6, record: &mut Record) -> [u16; 18] {
+        match &self.output {
+            Output::Wrench { map, .. } => {
+                let cmd = map.command(tau);
+                record.achieved = Some(cmd.achieved);
+                record.saturated = cmd.saturated;
+                rc::override_channels(&cmd.input)
+            }
+            Output::Thrusters(map) => {
+                let cmd = map.command(tau);
+                record.achieved = Some(cmd.achieved);
+                record.saturated = cmd.limited > 0;
+                record.limited = Some(cmd.limited);
+                map.channels(&cmd.pulses)
+            }
+        }
     }
 
     /// The override, when it changed, the action changed (neutral goes out at once) or the
@@ -434,7 +620,12 @@ impl Bridge {
         if !due {
             return Vec::new();
         }
-        record.channels = Some([ch[0], ch[1], ch[2], ch[3], ch[4], ch[5]]);
+        match &self.output {
+            Output::Wrench { .. } => {
+                record.channels = Some([ch[0], ch[1], ch[2], ch[3], ch[4], ch[5]])
+            }
+            Output::Thrusters(t) => record.motors = Some(t.pulses_of(&ch)),
+        }
         self.last_channels = Some(ch);
         self.watchdog.sent(now);
         if self.settings.dry_run {
@@ -468,14 +659,15 @@ impl Bridge {
         self.encode(message)
     }
 
-    /// The six channels released to the RC radio (send it when the bridge exits, after neutral);
-    /// None before the vehicle is heard or in a dry run.
+    /// The output's channels released to the RC radio (send it when the bridge exits, after
+    /// neutral); None before the vehicle is heard or in a dry run.
     pub fn release(&mut self) -> Option<Vec<u8>> {
         let vehicle = self.telemetry.vehicle?;
         if self.settings.dry_run {
             return None;
         }
-        self.encode(&link::rc_override(vehicle, &rc::released_channels()))
+        let released = self.output.released();
+        self.encode(&link::rc_override(vehicle, &released))
     }
 }
 

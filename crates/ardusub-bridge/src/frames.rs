@@ -118,6 +118,33 @@ pub struct Odometry {
     pub angular_velocity: [f32; 3],
 }
 
+/// VISION_POSITION_DELTA (#11011) as a DVL sends it to ArduSub (Water Linked's BlueOS extension:
+/// the distance travelled since the last message, in the body frame FRD — x forward, y right,
+/// z down — over `time_delta_usec`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionDelta {
+    /// The sender's timestamp (µs; its own clock, not the autopilot's).
+    pub time_usec: u64,
+    /// The interval the delta covers (µs).
+    pub time_delta_usec: u64,
+    /// The distance travelled over it (m, body FRD).
+    pub position_delta: [f32; 3],
+    /// The sender's confidence (%, 0–100).
+    pub confidence: f32,
+}
+
+/// The body linear velocity (u, v, w; m/s) of a DVL's position delta: the delta over its
+/// interval, the mean velocity over that interval. None for an empty interval, a confidence of
+/// 0 (or not finite: the DVL has no bottom lock), or a non-finite delta.
+pub fn dvl_velocity(d: &PositionDelta) -> Option<[f64; 3]> {
+    if d.time_delta_usec == 0 || !(d.confidence.is_finite() && d.confidence > 0.0) {
+        return None;
+    }
+    let dt = d.time_delta_usec as f64 / 1e6;
+    let v = d.position_delta.map(|x| f64::from(x) / dt);
+    v.iter().all(|x| x.is_finite()).then_some(v)
+}
+
 fn finite(message: &'static str, fields: &[(&'static str, f32)]) -> Result<(), FrameError> {
     match fields.iter().find(|(_, v)| !v.is_finite()) {
         Some(&(field, value)) => Err(FrameError::NonFinite {

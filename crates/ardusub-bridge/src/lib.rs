@@ -12,16 +12,18 @@
 //! - [`rc`]: `RC_CHANNELS_OVERRIDE` values in ArduSub's fixed channel mapping;
 //! - [`mixer`]: ArduSub's vectored 6-DOF mixer and the **wrench mode** (τ → the six pilot
 //!   inputs that make that mixer produce τ);
+//! - [`thrusters`]: the **thruster mode** (τ → the allocator → each T200's pulse at the battery
+//!   voltage → the RC channels ArduSub passes through to the motors);
 //! - [`link`]: MAVLink datagrams decoded with counts of what is ignored, the vehicle's telemetry
 //!   gathered, the companion's heartbeat and overrides;
-//! - [`bridge`]: one control period without sockets — state, controller, failsafes, wrench mode,
-//!   the override to send and the period's record;
+//! - [`bridge`]: one control period without sockets — state, controller, failsafes, the output
+//!   (wrench or thruster mode) at the battery's voltage, the override to send, the achieved
+//!   wrench reported to the controller, and the period's record;
 //! - [`log`]: the record as a CSV row, and the replay that re-runs the controller on a log.
 //!
 //! The controller is handed in built ([`sg_adaptive::Controller`]: M and the gains); nothing of
-//! the vehicle's plant model reaches it. Not yet here (so the crate is not published): the
-//! thruster mode (passthrough with the T200 curve) and a serial link (UDP and TCP are here). The README tells a
-//! BlueROV2 owner how to run it and what is verified.
+//! the vehicle's plant model reaches it. Not yet here (so the crate is not
+//! published): a wet test. The README tells a BlueROV2 owner how to run it and what is verified.
 
 pub mod bridge;
 pub mod clock;
@@ -30,6 +32,7 @@ pub mod link;
 pub mod log;
 pub mod mixer;
 pub mod rc;
+pub mod thrusters;
 pub mod watchdog;
 
 /// The README's examples, compiled and run as doctests.

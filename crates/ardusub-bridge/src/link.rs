@@ -17,7 +17,7 @@
 //!   and [`rc_override`] (`RC_CHANNELS_OVERRIDE` addressed to the vehicle), sent with the ground
 //!   station's system id ([`companion_header`]: ArduSub takes overrides from no one else).
 
-use crate::frames::{Attitude, LocalPositionNed, Odometry};
+use crate::frames::{Attitude, LocalPositionNed, Odometry, PositionDelta};
 use mavlink::dialects::ardupilotmega::{
     HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
     RC_CHANNELS_OVERRIDE_DATA,
@@ -197,6 +197,8 @@ pub enum Update {
     Odometry,
     /// A new battery voltage.
     Battery,
+    /// A new DVL position delta (VISION_POSITION_DELTA from the vehicle's system).
+    Dvl,
     /// A message the bridge does not read, from the vehicle.
     Other,
     /// A message from another system (a ground station, another vehicle): not read.
@@ -222,6 +224,9 @@ pub struct Telemetry {
     pub odometry: Option<Received<Odometry>>,
     /// The last battery voltage (V) of SYS_STATUS (its "unknown" value, `u16::MAX`, is skipped).
     pub battery_volts: Option<Received<f64>>,
+    /// The last VISION_POSITION_DELTA of the vehicle's system (any of its components: a DVL
+    /// driver on the companion sends as the vehicle's system, component 197).
+    pub dvl: Option<Received<PositionDelta>>,
     /// Messages not from the vehicle (another system, or before the vehicle's first heartbeat).
     pub foreign: u64,
 }
@@ -254,6 +259,20 @@ impl Telemetry {
             self.vehicle = Some(id);
             self.heartbeat(hb, at);
             return Update::Found(id);
+        }
+        if let (MavMessage::VISION_POSITION_DELTA(d), Some(v)) = (message, self.vehicle)
+            && v.system == sender.system
+        {
+            self.dvl = Some(Received {
+                value: PositionDelta {
+                    time_usec: d.time_usec,
+                    time_delta_usec: d.time_delta_usec,
+                    position_delta: d.position_delta,
+                    confidence: d.confidence,
+                },
+                at,
+            });
+            return Update::Dvl;
         }
         if self.vehicle != Some(sender) {
             self.foreign += 1;
@@ -346,20 +365,32 @@ pub fn heartbeat() -> MavMessage {
     })
 }
 
-/// `RC_CHANNELS_OVERRIDE` of channels 1–8 (`channels` as [`crate::rc`] builds them) for
+/// `RC_CHANNELS_OVERRIDE` of the eighteen channels (`channels` as [`crate::rc`] and
+/// [`crate::thrusters`] build them; channels 9–18 are MAVLink 2 extension fields) for
 /// `vehicle`.
 pub fn rc_override(vehicle: VehicleId, channels: &[u16; 18]) -> MavMessage {
+    let c = channels;
     MavMessage::RC_CHANNELS_OVERRIDE(RC_CHANNELS_OVERRIDE_DATA {
-        chan1_raw: channels[0],
-        chan2_raw: channels[1],
-        chan3_raw: channels[2],
-        chan4_raw: channels[3],
-        chan5_raw: channels[4],
-        chan6_raw: channels[5],
-        chan7_raw: channels[6],
-        chan8_raw: channels[7],
+        chan1_raw: c[0],
+        chan2_raw: c[1],
+        chan3_raw: c[2],
+        chan4_raw: c[3],
+        chan5_raw: c[4],
+        chan6_raw: c[5],
+        chan7_raw: c[6],
+        chan8_raw: c[7],
         target_system: vehicle.system,
         target_component: vehicle.component,
+        chan9_raw: c[8],
+        chan10_raw: c[9],
+        chan11_raw: c[10],
+        chan12_raw: c[11],
+        chan13_raw: c[12],
+        chan14_raw: c[13],
+        chan15_raw: c[14],
+        chan16_raw: c[15],
+        chan17_raw: c[16],
+        chan18_raw: c[17],
     })
 }
 

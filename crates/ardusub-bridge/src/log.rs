@@ -11,7 +11,7 @@ use crate::watchdog::{Action, Fault, Phase};
 use sg_adaptive::{Controller, Measurement, ReferencePoint};
 use std::fmt::Write as _;
 use thiserror::Error;
-use vehicle_kinematics::{Eta, Nu, Vector6};
+use vehicle_kinematics::{Eta, Nu, Tau, Vector6};
 
 const SIX: [&str; 6] = ["x", "y", "z", "phi", "theta", "psi"];
 const NU: [&str; 6] = ["u", "v", "w", "p", "q", "r"];
@@ -40,9 +40,13 @@ pub fn columns() -> Vec<String> {
             .iter()
             .map(|n| format!("ch_{n}")),
     );
+    c.extend((1..=8).map(|i| format!("motor_{i}")));
     c.extend(
         [
+            "limited",
+            "output_volts",
             "battery_volts",
+            "dvl_age",
             "datagrams",
             "messages",
             "ignored_datagrams",
@@ -60,7 +64,7 @@ pub fn header() -> String {
 }
 
 /// The number of columns.
-pub const COLUMNS: usize = 5 + 8 * 6 + 1 + 6 + 5;
+pub const COLUMNS: usize = 5 + 8 * 6 + 1 + 6 + 8 + 2 + 6;
 
 fn phase_name(p: &Phase) -> &'static str {
     match p {
@@ -117,7 +121,19 @@ pub fn row(r: &Record) -> String {
             let _ = write!(out, "{}", ch[i]);
         }
     }
+    for i in 0..8 {
+        out.push(',');
+        if let Some(m) = r.motors {
+            let _ = write!(out, "{}", m[i]);
+        }
+    }
+    out.push(',');
+    if let Some(l) = r.limited {
+        let _ = write!(out, "{l}");
+    }
+    push_opt(&mut out, r.output_volts);
     push_opt(&mut out, r.battery_volts);
+    push_opt(&mut out, r.dvl_age);
     let c = r.counters;
     let _ = write!(
         out,
@@ -200,7 +216,7 @@ impl Cells<'_> {
 }
 
 /// Re-runs `controller` (a fresh one, configured as the bridge's was) on the log's states and
-/// references, in order.
+/// references, in order, reporting the logged achieved wrench as the bridge did.
 ///
 /// # Errors
 /// A file that is not a bridge log, or a malformed row (with its line and column).
@@ -259,6 +275,10 @@ pub fn replay(text: &str, mut controller: Controller) -> Result<Replayed, LogErr
             .step(&measurement, &now, &next)
             .ok()
             .map(|o| Vector6::from(o.tau));
+        // The bridge reported the wrench its output achieved (when it sent a command).
+        if let Some(achieved) = row.six(47)? {
+            let _ = controller.report_applied(&Tau::from_vector(Vector6::from(achieved)));
+        }
         result.steps += 1;
         let same = match (logged, replayed) {
             (Some(a), Some(b)) => a

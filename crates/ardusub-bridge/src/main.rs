@@ -1,9 +1,9 @@
 //! `ardusub-bridge`: the project's controller on a BlueROV2 through ArduSub, over MAVLink/UDP.
-use ardusub_bridge::bridge::{Bridge, Mission, Settings};
+use ardusub_bridge::bridge::{Bridge, Mission, Output, Settings};
 use ardusub_bridge::link::{self, MODE_MANUAL};
 use ardusub_bridge::log;
-use ardusub_bridge::mixer::WrenchMap;
-use clap::{Parser, Subcommand};
+use ardusub_bridge::thrusters::{FIRST_CHANNEL_DEFAULT, ThrusterMap};
+use clap::{Parser, Subcommand, ValueEnum};
 use mavlink::dialects::ardupilotmega::{COMMAND_LONG_DATA, MavCmd, MavMessage};
 use sg_adaptive::{Controller, ControllerConfig};
 use std::io::{Read as _, Write as _};
@@ -13,15 +13,18 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use thruster_allocation::AllocatorKind;
 use vehicle_kinematics::Matrix6;
 
 /// Flies the project's digital adaptive controller on a BlueROV2 (Heavy) through ArduSub, from a
-/// companion computer, by RC override in MANUAL mode (the wrench mode: τ → ArduSub's six pilot
-/// inputs, so that its own mixer produces τ).
+/// companion computer, by RC override in MANUAL mode: the wrench mode (τ → ArduSub's six pilot
+/// inputs, so that its own mixer produces τ) or the thruster mode (τ → the project's allocator →
+/// each T200's pulse at the battery voltage → the RC channels ArduSub passes through to the
+/// motors: SERVO1..8_FUNCTION = RCIN9..16).
 ///
 /// It never arms the vehicle unless given --arm; it commands only while the vehicle is armed in
 /// MANUAL and its telemetry (ATTITUDE with LOCAL_POSITION_NED, or ODOMETRY) is fresh; it goes
-/// neutral (1500 µs on the six axes, latched) on stale telemetry, a controller error, a reboot,
+/// neutral (1500 µs on its channels, latched) on stale telemetry, a controller error, a reboot,
 /// a mode change or SIGINT/SIGTERM, and releases the channels when it exits. Exit status: 0 when
 /// the mission ended (its duration, or a signal); 1 when a failsafe ended it or the mission did not start within --wait; 2 on a bad argument
 /// or file, or a socket that cannot be opened.
@@ -63,11 +66,32 @@ struct ControllerArgs {
     delay: Option<f64>,
 }
 
+/// How τ reaches the vehicle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum OutputMode {
+    /// τ → the six pilot inputs (channels 1–6), ArduSub's mixer drives the motors.
+    Wrench,
+    /// τ → the allocator → eight T200 pulses on the passthrough channels (--first-channel).
+    Thrusters,
+}
+
+/// The thruster mode's allocator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum AllocatorArg {
+    /// The exact best attainable wrench inside the thrusters' limits.
+    BoxLs,
+    /// ArduSub's own: pseudo-inverse, each group scaled down as a whole.
+    GroupScaling,
+    /// Pseudo-inverse, each thruster clipped.
+    PseudoInverse,
+}
+
 #[derive(clap::Args, Debug)]
 struct RunArgs {
     /// The MAVLink link: `udpin:ADDR:PORT` (listen; reply to the vehicle's address: what
-    /// BlueOS's router sends to), `udpout:ADDR:PORT` (send first) or `tcpout:ADDR:PORT` (connect
-    /// to a TCP server: ArduPilot SITL's 5760, MAVProxy, BlueOS).
+    /// BlueOS's router sends to), `udpout:ADDR:PORT` (send first), `tcpout:ADDR:PORT` (connect
+    /// to a TCP server: ArduPilot SITL's 5760, MAVProxy, BlueOS) or `serial:DEVICE:BAUD` (the
+    /// autopilot's USB port or a radio: `serial:/dev/ttyACM0:115200`).
     #[arg(long, default_value = "udpin:0.0.0.0:14550")]
     connect: String,
     #[command(flatten)]
@@ -76,9 +100,30 @@ struct RunArgs {
     /// station keeping until a signal.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     duration: Option<f64>,
-    /// The battery voltage of the thrusters' limits in the wrench mode (V, 10–20).
+    /// How τ reaches the vehicle.
+    #[arg(long, value_enum, default_value_t = OutputMode::Wrench)]
+    output: OutputMode,
+    /// The thruster mode's allocator.
+    #[arg(long, value_enum, default_value_t = AllocatorArg::BoxLs)]
+    allocator: AllocatorArg,
+    /// The thruster mode: the override channel of MOT_1 (MOT_i on this + i − 1; 9, 10 or 11).
+    #[arg(long, default_value_t = FIRST_CHANNEL_DEFAULT)]
+    first_channel: usize,
+    /// The thruster mode: the motors whose MOT_n_DIRECTION is −1 (e.g. `--reversed 1,3,6`);
+    /// each is sent the pulse of the opposite thrust (passthrough skips ArduSub's direction).
+    #[arg(long, value_delimiter = ',', value_name = "N,...")]
+    reversed: Vec<usize>,
+    /// The battery voltage (V, 10–20) of the thrusters' limits and curve until the vehicle
+    /// reports one (SYS_STATUS, fresh, within 10–20 V), and always with --fixed-volts.
     #[arg(long, default_value_t = 14.8, allow_negative_numbers = true)]
     volts: f64,
+    /// Use --volts only, not the battery voltage the vehicle reports.
+    #[arg(long)]
+    fixed_volts: bool,
+    /// Take the body velocity from a DVL's VISION_POSITION_DELTA when one is fresh (≤ 0.3 s),
+    /// not from the EKF (which already fuses the DVL, and filters its noise).
+    #[arg(long)]
+    dvl_velocity: bool,
     /// Compute and log everything, send nothing to the vehicle.
     #[arg(long)]
     dry_run: bool,
@@ -176,6 +221,41 @@ fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The output of --output, --allocator, --first-channel, --reversed, --volts.
+fn output_of(a: &RunArgs) -> Result<Output, Fatal> {
+    if a.output == OutputMode::Wrench {
+        if !a.reversed.is_empty() {
+            return Err(Fatal(
+                "--reversed: only for --output thrusters (in the wrench mode ArduSub's \
+                 MOT_n_DIRECTION applies)"
+                    .into(),
+            ));
+        }
+        return Output::wrench_bluerov2_heavy(a.volts).map_err(|e| Fatal(format!("--volts: {e}")));
+    }
+    let mut reversed = [false; 8];
+    for &n in &a.reversed {
+        if !(1..=8).contains(&n) {
+            return Err(Fatal(format!("--reversed {n}: motors are 1–8")));
+        }
+        reversed[n - 1] = true;
+    }
+    let allocator = match a.allocator {
+        AllocatorArg::BoxLs => AllocatorKind::BoxLeastSquares,
+        AllocatorArg::GroupScaling => AllocatorKind::GroupScaling,
+        AllocatorArg::PseudoInverse => AllocatorKind::PseudoInverseClamp,
+    };
+    if !(9..=11).contains(&a.first_channel) {
+        return Err(Fatal(format!(
+            "--first-channel {}: must be 9, 10 or 11 (eight channels within the override's 9–18)",
+            a.first_channel
+        )));
+    }
+    ThrusterMap::bluerov2_heavy(a.volts, allocator, a.first_channel, reversed)
+        .map(Output::from)
+        .map_err(|e| Fatal(format!("--volts: {e}")))
+}
+
 /// The link to the vehicle.
 enum Link {
     /// UDP: the socket, where to send (known at once for udpout, from the vehicle's first
@@ -187,6 +267,8 @@ enum Link {
     },
     /// A TCP connection (the vehicle, SITL, MAVProxy or BlueOS serving it).
     Tcp(TcpStream),
+    /// A serial port (the autopilot's USB or a telemetry radio), 8N1, no flow control.
+    Serial(serialport::TTYPort),
 }
 
 /// What one read gave.
@@ -225,9 +307,24 @@ impl Link {
                 .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
             stream.set_nodelay(true)?;
             Ok(Self::Tcp(stream))
+        } else if let Some(spec) = connect.strip_prefix("serial:") {
+            let (path, baud) = spec
+                .rsplit_once(':')
+                .and_then(|(p, b)| Some((p, b.parse::<u32>().ok().filter(|&b| b > 0)?)))
+                .ok_or_else(|| {
+                    Fatal(format!(
+                        "--connect {connect:?}: give serial:DEVICE:BAUD (e.g. serial:/dev/ttyACM0:115200)"
+                    ))
+                })?;
+            let port = serialport::new(path, baud)
+                .timeout(Duration::from_millis(10))
+                .open_native()
+                .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
+            Ok(Self::Serial(port))
         } else {
             Err(Fatal(format!(
-                "--connect {connect:?}: give udpin:ADDR:PORT, udpout:ADDR:PORT or tcpout:ADDR:PORT"
+                "--connect {connect:?}: give udpin:ADDR:PORT, udpout:ADDR:PORT, tcpout:ADDR:PORT or \
+                 serial:DEVICE:BAUD"
             )))
         }
     }
@@ -261,6 +358,16 @@ impl Link {
                     Err(e) => Err(Fatal(format!("receive: {e}"))),
                 }
             }
+            Self::Serial(port) => {
+                use serialport::SerialPort as _;
+                port.set_timeout(timeout.max(Duration::from_millis(1)))?;
+                match port.read(buf) {
+                    Ok(0) => Ok(Read::Nothing),
+                    Ok(n) => Ok(Read::Chunk(n)),
+                    Err(e) if quiet(&e) => Ok(Read::Nothing),
+                    Err(e) => Err(Fatal(format!("receive: {e}"))),
+                }
+            }
         }
     }
 
@@ -278,6 +385,9 @@ impl Link {
             Self::Udp { dest: None, .. } => {}
             Self::Tcp(stream) => {
                 let _ = stream.write_all(frame);
+            }
+            Self::Serial(port) => {
+                let _ = port.write_all(frame);
             }
         }
     }
@@ -307,14 +417,16 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
     if !(a.wait.is_finite() && a.wait > 0.0) {
         return Err(Fatal(format!("--wait {}: must be > 0 s", a.wait)));
     }
-    let wrench = WrenchMap::bluerov2_heavy(a.volts).map_err(|e| Fatal(format!("--volts: {e}")))?;
+    let output = output_of(a)?;
     let h = controller.period();
     let settings = Settings {
         dry_run: a.dry_run,
         gcs_system_id: a.gcs_system_id,
+        battery_volts: !a.fixed_volts,
+        dvl_velocity: a.dvl_velocity,
         ..Settings::default()
     };
-    let mut bridge = Bridge::new(settings, controller, wrench, mission)?;
+    let mut bridge = Bridge::new(settings, controller, output, mission)?;
     let mut link = Link::open(&a.connect)?;
     let mut log = match &a.log {
         Some(p) => {

@@ -81,6 +81,14 @@ pub enum MixerError {
         /// The value given.
         value: f64,
     },
+    /// The thruster mode's eight passthrough channels must lie within the override's 9–18.
+    #[error(
+        "the first passthrough channel must be 9, 10 or 11 (eight channels within 9–18), got {first}"
+    )]
+    PassthroughChannel {
+        /// The first channel given.
+        first: usize,
+    },
     /// The six inputs do not reach the six axes (A is singular).
     #[error("the mixer's inputs do not span the six axes (smallest singular value {smallest:.3e})")]
     Singular {

@@ -2,8 +2,9 @@
 //!
 //! - **Values** (<https://mavlink.io/en/messages/common.html#RC_CHANNELS_OVERRIDE>): a pulse
 //!   width in µs; on channels 1–8 `UINT16_MAX` (65535) leaves a channel as it is and 0 releases
-//!   it back to the RC radio (channels 9–18 also read 65535 as "leave as it is"; this bridge
-//!   drives 1–6 only).
+//!   it back to the RC radio; on channels 9–18 0 and 65535 leave a channel as it is and 65534
+//!   releases it (the wrench mode drives 1–6, the thruster mode eight of 9–18:
+//!   [`crate::thrusters`]).
 //! - **Which channel is which**: ArduSub's fixed mapping of MAVLink overrides
 //!   (<https://ardupilot.org/sub/docs/sub-hardware.html>, *MAVLink Overrides*): 1 pitch, 2 roll,
 //!   3 vertical (throttle), 4 yaw, 5 forward, 6 lateral.
@@ -21,8 +22,11 @@ pub const MAX: u16 = 1900;
 pub const MIN: u16 = 1100;
 /// "Leave this channel as it is" (channels 1–8).
 pub const NO_CHANGE: u16 = u16::MAX;
-/// "Release this channel to the RC radio".
+/// "Release this channel to the RC radio" (channels 1–8).
 pub const RELEASE: u16 = 0;
+/// "Release this channel to the RC radio" on channels 9–18 (`UINT16_MAX − 1`; 0 and 65535 leave
+/// those as they are).
+pub const RELEASE_ABOVE_8: u16 = u16::MAX - 1;
 
 /// The pilot inputs of ArduSub's six axes, each normalised to [−1, 1], each in ArduSub's own
 /// sense of its axis (mapping τ onto them — signs and the frame's limits, so that ArduSub's mixer

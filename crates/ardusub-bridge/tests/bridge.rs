@@ -7,7 +7,7 @@ use ardusub_bridge::watchdog::{Action, Fault, Phase};
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
-    MavState, MavType,
+    MavState, MavType, SYS_STATUS_DATA,
 };
 use sg_adaptive::{Controller, ControllerConfig};
 use vehicle_dynamics::VehicleModel;
@@ -21,6 +21,8 @@ struct Vehicle {
     mode: u32,
     z: f32,
     seq: u8,
+    /// SYS_STATUS's battery voltage (mV) sent each period, if any.
+    volts_mv: Option<u16>,
 }
 
 impl Vehicle {
@@ -31,6 +33,7 @@ impl Vehicle {
             mode: link::MODE_MANUAL,
             z: 5.0,
             seq: 0,
+            volts_mv: None,
         }
     }
 
@@ -68,7 +71,14 @@ impl Vehicle {
             z: self.z,
             ..LOCAL_POSITION_NED_DATA::default()
         });
-        vec![self.frame(&hb), self.frame(&att), self.frame(&pos)]
+        let mut out = vec![self.frame(&hb), self.frame(&att), self.frame(&pos)];
+        if let Some(mv) = self.volts_mv {
+            out.push(self.frame(&MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+                voltage_battery: mv,
+                ..SYS_STATUS_DATA::default()
+            })));
+        }
+        out
     }
 }
 
@@ -76,7 +86,7 @@ fn bridge(settings: Settings) -> Bridge {
     let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
     let controller = Controller::new(&ControllerConfig::robust(), &m).expect("robust");
     let wrench = WrenchMap::bluerov2_heavy(16.0).expect("16 V");
-    Bridge::new(settings, controller, wrench, Mission::Hold).expect("valid settings")
+    Bridge::new(settings, controller, wrench.into(), Mission::Hold).expect("valid settings")
 }
 
 /// The override channels in a tick's datagrams (pitch, roll, throttle, yaw, forward, lateral).
@@ -319,7 +329,7 @@ fn settings_that_would_disable_a_failsafe_are_refused() {
     ] {
         let controller = Controller::new(&ControllerConfig::robust(), &m).expect("robust");
         let wrench = WrenchMap::bluerov2_heavy(16.0).expect("16 V");
-        let e = Bridge::new(s, controller, wrench, Mission::Hold).expect_err("refused");
+        let e = Bridge::new(s, controller, wrench.into(), Mission::Hold).expect_err("refused");
         assert!(!e.to_string().is_empty());
     }
 }
@@ -387,4 +397,233 @@ fn a_state_is_brought_to_the_tick_along_its_velocity() {
     assert_eq!(n, nu);
     // No age, no change.
     assert_eq!(brought_forward((eta, nu), 0.0, 0.0), (eta, nu));
+}
+
+fn thruster_bridge(settings: Settings, volts: f64) -> Bridge {
+    use ardusub_bridge::thrusters::ThrusterMap;
+    let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
+    let controller = Controller::new(&ControllerConfig::robust(), &m).expect("robust");
+    let map = ThrusterMap::bluerov2_heavy(
+        volts,
+        thruster_allocation::AllocatorKind::BoxLeastSquares,
+        9,
+        [false; 8],
+    )
+    .expect("valid");
+    Bridge::new(settings, controller, map.into(), Mission::Hold).expect("valid settings")
+}
+
+/// The eighteen override values in a tick's datagrams.
+fn sent18(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 18]> {
+    let mut out = Vec::new();
+    let mut d = Decoder::new();
+    for dgram in &tick.send {
+        d.datagram(dgram, |_, m| {
+            if let MavMessage::RC_CHANNELS_OVERRIDE(o) = m {
+                out.push([
+                    o.chan1_raw,
+                    o.chan2_raw,
+                    o.chan3_raw,
+                    o.chan4_raw,
+                    o.chan5_raw,
+                    o.chan6_raw,
+                    o.chan7_raw,
+                    o.chan8_raw,
+                    o.chan9_raw,
+                    o.chan10_raw,
+                    o.chan11_raw,
+                    o.chan12_raw,
+                    o.chan13_raw,
+                    o.chan14_raw,
+                    o.chan15_raw,
+                    o.chan16_raw,
+                    o.chan17_raw,
+                    o.chan18_raw,
+                ]);
+            }
+        });
+    }
+    out
+}
+
+#[test]
+fn the_thruster_mode_commands_the_passthrough_channels_and_goes_neutral_and_releases_them() {
+    let mut b = thruster_bridge(Settings::default(), 16.0);
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    let ticks = fly(&mut b, &mut v, &mut now, 12, true);
+    let first = ticks
+        .iter()
+        .position(|t| t.record.action == Action::Command)
+        .expect("commands after the start check");
+    let ch = sent18(&ticks[first]);
+    assert_eq!(ch.len(), 1);
+    // Channels 1–8 left alone (65535); 9–16 the motors' pulses; 17–18 left alone.
+    assert!(ch[0][..8].iter().all(|&c| c == 65535), "{:?}", ch[0]);
+    assert!(
+        ch[0][8..16].iter().all(|&c| (1100..=1900).contains(&c)),
+        "{:?}",
+        ch[0]
+    );
+    assert_eq!(
+        ticks[first].record.motors.map(|m| m.to_vec()),
+        Some(ch[0][8..16].to_vec())
+    );
+    assert_eq!(ticks[first].record.channels, None);
+    // The vehicle weighs more than it floats (the controller pushes up: −Z, the verticals).
+    let rec = &ticks[first].record;
+    assert!(rec.achieved.is_some() && rec.limited == Some(0));
+    // Telemetry stops: neutral on 9–16 at the third silent tick.
+    let silent = fly(&mut b, &mut v, &mut now, 4, false);
+    let neutral = silent
+        .iter()
+        .find(|t| t.record.action == Action::Neutral)
+        .expect("neutral");
+    let ch = sent18(neutral);
+    assert!(ch[0][8..16].iter().all(|&c| c == 1500), "{:?}", ch[0]);
+    assert!(ch[0][..8].iter().all(|&c| c == 65535));
+    // Released with 65534 on 9–16.
+    let rel = b.release().expect("the vehicle was heard");
+    let t = ardusub_bridge::bridge::Tick {
+        record: neutral.record,
+        send: vec![rel],
+    };
+    let ch = sent18(&t);
+    assert!(ch[0][8..16].iter().all(|&c| c == 65534), "{:?}", ch[0]);
+}
+
+#[test]
+fn the_battery_voltage_the_vehicle_reports_sets_the_thrusters_and_bad_readings_are_ignored() {
+    let mut b = thruster_bridge(Settings::default(), 16.0);
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    v.volts_mv = Some(12_600);
+    let t = fly(&mut b, &mut v, &mut now, 3, true);
+    assert_eq!(t[2].record.output_volts, Some(12.6));
+    assert_eq!(t[2].record.battery_volts, Some(12.6));
+    // A reading outside the T200 table (no battery monitor: 0 V) keeps the last good voltage.
+    v.volts_mv = Some(0);
+    let t = fly(&mut b, &mut v, &mut now, 2, true);
+    assert_eq!(t[1].record.output_volts, Some(12.6));
+    // With the setting off, the stated voltage stays.
+    let mut b = thruster_bridge(
+        Settings {
+            battery_volts: false,
+            ..Settings::default()
+        },
+        16.0,
+    );
+    v.volts_mv = Some(12_600);
+    let t = fly(&mut b, &mut v, &mut now, 3, true);
+    assert_eq!(t[2].record.output_volts, Some(16.0));
+    // The wrench mode follows the battery as well.
+    let mut b = Bridge::new(
+        Settings::default(),
+        Controller::new(
+            &ControllerConfig::robust(),
+            vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix(),
+        )
+        .expect("robust"),
+        ardusub_bridge::bridge::Output::wrench_bluerov2_heavy(14.8).expect("14.8 V"),
+        Mission::Hold,
+    )
+    .expect("valid");
+    let t = fly(&mut b, &mut v, &mut now, 3, true);
+    assert_eq!(t[2].record.output_volts, Some(12.6));
+}
+
+#[test]
+fn a_thruster_mode_log_replays_bit_for_bit_with_the_achieved_wrench_reported() {
+    use ardusub_bridge::log;
+    let mut b = thruster_bridge(Settings::default(), 16.0);
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    let mut text = log::header();
+    let (mut commands, mut limited) = (0, 0);
+    // Held still, then 10 m off (the thrusters saturate: the achieved wrench is not τ).
+    let mut ticks = fly(&mut b, &mut v, &mut now, 20, true);
+    v.z = 15.0;
+    ticks.extend(fly(&mut b, &mut v, &mut now, 20, true));
+    for t in ticks {
+        commands += usize::from(t.record.action == Action::Command);
+        limited += usize::from(t.record.limited.is_some_and(|l| l > 0));
+        text.push('\n');
+        text.push_str(&log::row(&t.record));
+    }
+    assert!(commands > 20 && limited > 5, "{commands} {limited}");
+    let fresh = || {
+        let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
+        Controller::new(&ControllerConfig::robust(), &m).expect("robust")
+    };
+    let r = log::replay(&text, fresh()).expect("a log");
+    assert_eq!((r.steps, r.identical, r.first_difference), (40, 40, None));
+    // The achieved wrench matters: with it blanked the replay parts from the log.
+    let names = log::columns();
+    let ax = names
+        .iter()
+        .position(|c| c == "achieved_X")
+        .expect("column");
+    let blanked: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return l.to_string();
+            }
+            let mut c: Vec<&str> = l.split(',').collect();
+            for k in 0..6 {
+                c[ax + k] = "";
+            }
+            c.join(",")
+        })
+        .collect();
+    let r = log::replay(&blanked.join("\n"), fresh()).expect("a log");
+    assert!(r.identical < 40, "{r:?}");
+}
+
+#[test]
+fn a_fresh_dvl_velocity_replaces_the_ekfs_when_asked_and_a_stale_one_does_not() {
+    use mavlink::dialects::ardupilotmega::VISION_POSITION_DELTA_DATA;
+    let mut b = bridge(Settings {
+        dvl_velocity: true,
+        ..Settings::default()
+    });
+    let (mut v, mut now) = (Vehicle::new(), 0.0);
+    fly(&mut b, &mut v, &mut now, 3, true);
+    let dvl = MavMessage::VISION_POSITION_DELTA(VISION_POSITION_DELTA_DATA {
+        time_usec: 5,
+        time_delta_usec: 100_000,
+        angle_delta: [0.0; 3],
+        position_delta: [0.03, 0.01, -0.005],
+        confidence: 80.0,
+    });
+    let frame = link::encode(
+        &MavHeader {
+            system_id: 1,
+            component_id: 197,
+            sequence: 0,
+        },
+        &dvl,
+    )
+    .expect("encodes");
+    b.receive(&frame, now + 0.05);
+    let t = fly(&mut b, &mut v, &mut now, 1, true);
+    let (_, nu) = t[0].record.state.expect("a state");
+    // 3 cm, 1 cm, −0.5 cm in 0.1 s; the EKF's velocity was zero (the vehicle held still).
+    let n = nu.as_vector();
+    assert!(
+        (n[0] - 0.3).abs() < 1e-6 && (n[1] - 0.1).abs() < 1e-6 && (n[2] + 0.05).abs() < 1e-6,
+        "{n}"
+    );
+    assert!(t[0].record.dvl_age.is_some_and(|a| (a - 0.05).abs() < 1e-9));
+    // Three periods later (older than the 0.3 s stale bound): the EKF's velocity again.
+    let t = fly(&mut b, &mut v, &mut now, 3, true);
+    let (_, nu) = t[2].record.state.expect("a state");
+    assert_eq!(nu.as_vector().rows(0, 3).amax(), 0.0);
+    assert_eq!(t[2].record.dvl_age, None);
+    // Not asked for (the default): the EKF's velocity, whatever the DVL sends.
+    let mut b = bridge(Settings::default());
+    fly(&mut b, &mut v, &mut now, 3, true);
+    b.receive(&frame, now + 0.05);
+    let t = fly(&mut b, &mut v, &mut now, 1, true);
+    let (_, nu) = t[0].record.state.expect("a state");
+    assert_eq!(nu.as_vector().rows(0, 3).amax(), 0.0);
+    assert_eq!(t[0].record.dvl_age, None);
 }

@@ -53,11 +53,71 @@ fn bad_arguments_are_refused_with_status_2() {
         vec!["--delay", "-0.1", "--connect", "udpout:127.0.0.1:9"],
         vec!["--scenario", "/nonexistent.ron"],
         vec!["replay", "/nonexistent.csv"],
+        vec![
+            "--output",
+            "thrusters",
+            "--first-channel",
+            "8",
+            "--connect",
+            "udpout:127.0.0.1:9",
+        ],
+        vec![
+            "--output",
+            "thrusters",
+            "--first-channel",
+            "12",
+            "--connect",
+            "udpout:127.0.0.1:9",
+        ],
+        vec![
+            "--output",
+            "thrusters",
+            "--reversed",
+            "9",
+            "--connect",
+            "udpout:127.0.0.1:9",
+        ],
+        vec![
+            "--output",
+            "thrusters",
+            "--reversed",
+            "0",
+            "--connect",
+            "udpout:127.0.0.1:9",
+        ],
+        vec![
+            "--output",
+            "thrusters",
+            "--volts",
+            "9",
+            "--connect",
+            "udpout:127.0.0.1:9",
+        ],
+        vec!["--reversed", "1", "--connect", "udpout:127.0.0.1:9"],
     ] {
         let out = Command::new(EXE).args(&args).output().expect("runs");
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains("ardusub-bridge:"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn an_unknown_mode_or_allocator_is_refused_with_the_values_there_are() {
+    for (args, values) in [
+        (["--output", "rpm"], "wrench, thrusters"),
+        (
+            ["--allocator", "magic"],
+            "box-ls, group-scaling, pseudo-inverse",
+        ),
+    ] {
+        let out = Command::new(EXE).args(args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("invalid value") && err.contains(values),
+            "{args:?}: {err}"
+        );
     }
 }
 

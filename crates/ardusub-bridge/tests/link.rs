@@ -297,3 +297,52 @@ proptest! {
         prop_assert!(found == 1 || posing, "{:?}", before);
     }
 }
+
+#[test]
+fn a_dvls_position_delta_is_read_from_any_component_of_the_vehicles_system() {
+    use ardusub_bridge::frames::{PositionDelta, dvl_velocity};
+    use mavlink::dialects::ardupilotmega::VISION_POSITION_DELTA_DATA;
+    let delta = |dx: f32, dt: u64, confidence: f32| {
+        MavMessage::VISION_POSITION_DELTA(VISION_POSITION_DELTA_DATA {
+            time_usec: 1_000_000,
+            time_delta_usec: dt,
+            angle_delta: [0.0; 3],
+            position_delta: [dx, -0.5 * dx, 0.25 * dx],
+            confidence,
+        })
+    };
+    let mut telemetry = Telemetry::new();
+    // Before the vehicle is heard: foreign.
+    assert_eq!(
+        telemetry.ingest(&header(1, 197), &delta(0.02, 200_000, 90.0), 0.5),
+        Update::Foreign
+    );
+    telemetry.ingest(&header(1, 1), &sub_heartbeat(true, 19), 1.0);
+    // The DVL driver sends as the vehicle's system, component 197 (MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY).
+    assert_eq!(
+        telemetry.ingest(&header(1, 197), &delta(0.02, 200_000, 90.0), 1.5),
+        Update::Dvl
+    );
+    let d = telemetry.dvl.expect("read");
+    assert_eq!(d.at, 1.5);
+    // 2 cm ahead in 0.2 s: 0.1 m/s forward, 0.05 m/s to port, 0.025 m/s down.
+    let v = dvl_velocity(&d.value).expect("a velocity");
+    assert!((v[0] - 0.1).abs() < 1e-7 && (v[1] + 0.05).abs() < 1e-7 && (v[2] - 0.025).abs() < 1e-7);
+    // Another system's DVL is not this vehicle's.
+    assert_eq!(
+        telemetry.ingest(&header(2, 197), &delta(0.5, 200_000, 90.0), 2.0),
+        Update::Foreign
+    );
+    assert_eq!(telemetry.dvl.map(|d| d.at), Some(1.5));
+    // No bottom lock (confidence 0), an empty interval, a NaN delta: no velocity.
+    let pd = |dx: f32, dt: u64, confidence: f32| PositionDelta {
+        time_usec: 0,
+        time_delta_usec: dt,
+        position_delta: [dx, 0.0, 0.0],
+        confidence,
+    };
+    assert_eq!(dvl_velocity(&pd(0.02, 200_000, 0.0)), None);
+    assert_eq!(dvl_velocity(&pd(0.02, 0, 90.0)), None);
+    assert_eq!(dvl_velocity(&pd(f32::NAN, 200_000, 90.0)), None);
+    assert_eq!(dvl_velocity(&pd(0.02, 200_000, f32::NAN)), None);
+}

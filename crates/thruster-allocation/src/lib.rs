@@ -32,6 +32,7 @@
 //! | [`ThrusterSpec`], [`ThrustModel`] | one thruster as written in a vehicle file (RON) |
 //! | [`ThrusterLayout`] | validated: B of rank 6, boxes, B⁺, BᵀB; errors name the field and value |
 //! | [`PseudoInverseClamp`], [`GroupScaling`], [`BoxLeastSquares`] | the allocators ([`Allocator`]) |
+//! | [`t200_thrust`], [`t200_pulse`] | the T200's thrust against its ESC pulse at a voltage, and the inverse |
 //! | [`ThrusterBank`] | deadband, limits and first-order lag over a held period, in closed form |
 //! | [`bluerov2_heavy`] | the BlueROV2 Heavy's eight T200s, vectored 6-DOF frame (ArduSub's MOT_1…8) |
 #![deny(missing_docs)]
@@ -40,6 +41,7 @@ pub mod actuator;
 pub mod allocate;
 pub mod layout;
 pub mod model;
+pub mod pulse;
 
 pub use actuator::{PeriodThrust, ThrusterBank};
 pub use allocate::{
@@ -52,6 +54,7 @@ pub use layout::{
 pub use model::{
     ModelError, T200_TABLE, ThrustModel, t200_limits, von_benzon_peak, von_benzon_thrust,
 };
+pub use pulse::{t200_pulse, t200_thrust};
 
 /// The BlueROV2 Heavy's eight thrusters (vectored 6-DOF frame), all with the limits `model`, no
 /// lag and no deadband. Positions from the vehicle's own publication: von Benzon et al. (2022),

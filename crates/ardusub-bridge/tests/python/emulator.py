@@ -14,15 +14,27 @@ What it emulates (ArduSub 4.x, MANUAL mode, the BlueROV2 Heavy's vectored 6-DOF 
   limits at 16 V (51.5 N forward, 39.9 N reverse, linear in the output), the thrust to the body
   wrench with the thruster poses of von Benzon et al. (2022) Table A1 as shared/vehicles.md §4
   gives them, written out here again (not taken from the Rust crate);
+- RC-input passthrough (`passthrough=True`: SERVO1..8_FUNCTION = RCIN9..16, ArduPilot
+  SRV_Channel_aux.cpp `output_ch`): override channels 9-16 straight to motors 1-8, whether armed
+  or not (passthrough is not gated by arming), 65534 releases a channel (then no pulse: the ESC
+  stops), 0 and 65535 leave it; each pulse to thrust through the T200's bollard thrust at 16 V,
+  Blue Robotics' published readings (T200 Public Performance Data, 2019) at pulses other than
+  those the Rust crate keeps, joined by straight lines;
+- a DVL (`dvl=True`): VISION_POSITION_DELTA at 5 Hz from component 197 of the vehicle's system
+  (as Water Linked's BlueOS extension sends it), the body distance travelled over the last
+  0.2 s with 1 cm/s of noise; `ekf_velocity=False` zeroes LOCAL_POSITION_NED's velocities (so a
+  test sees which velocity the bridge used);
 - the plant: the package's BlueROV2 Heavy (von Benzon 2022) model, RK4 at 10 ms in real time.
 
 Faults for the tests: telemetry that stops, packet loss and jitter, a reboot, garbage datagrams.
 """
 import math
+import os
 import random
 import socket
 import threading
 import time
+import tty
 
 import numpy as np
 from pymavlink import mavutil
@@ -53,6 +65,14 @@ DIRECTIONS = np.array([
 ], dtype=float)
 B = np.vstack([DIRECTIONS.T, np.cross(POSITIONS, DIRECTIONS).T])
 T200_FORWARD, T200_REVERSE = 51.5, 39.9  # N at 16 V
+# Blue Robotics, T200 at 16 V: pulse (µs) → bollard thrust (kgf), readings at other pulses than
+# the Rust crate's knots (thruster-allocation/src/pulse.rs).
+T200_PULSES = np.array([1100, 1140, 1180, 1220, 1260, 1300, 1340, 1380, 1420, 1440, 1460, 1468, 1472,
+                        1528, 1532, 1540, 1560, 1580, 1620, 1660, 1700, 1740, 1780, 1820, 1860, 1900],
+                       dtype=float)
+T200_KGF = np.array([-4.07, -3.66, -2.99, -2.45, -1.94, -1.44, -1.02, -0.65, -0.32, -0.18, -0.07, -0.04, 0.0,
+                     0.0, 0.04, 0.08, 0.22, 0.40, 0.82, 1.28, 1.82, 2.43, 3.11, 3.82, 4.65, 5.25])
+KGF = 9.80665
 MANUAL, STABILIZE = 19, 0
 OVERRIDE_TIMEOUT = 3.0
 GCS_SYSID = 255
@@ -78,18 +98,71 @@ def thrust(out):
     return np.where(out >= 0.0, T200_FORWARD * out, T200_REVERSE * out)
 
 
+def t200(pulses):
+    """Thrust (N) of each ESC pulse (µs); 0 (no pulse) is no thrust."""
+    p = np.asarray(pulses, dtype=float)
+    return np.where(p > 0, KGF * np.interp(p, T200_PULSES, T200_KGF), 0.0)
+
+
+def t200_pulse(f):
+    """The pulse (µs) for a thrust (N), on the same readings (the in-process loop's inverse)."""
+    if f > 0:
+        return float(np.interp(f / KGF, T200_KGF[13:], T200_PULSES[13:]))
+    if f < 0:
+        return float(np.interp(f / KGF, T200_KGF[:13], T200_PULSES[:13]))
+    return 1500.0
+
+
+class PtyLink:
+    """The vehicle's end of a serial line: a pseudo-terminal's master, the bridge opening its
+    slave device as a serial port (`serial:PATH:BAUD`). pymavlink's own parser and packer on the
+    master's file descriptor."""
+
+    def __init__(self):
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        tty.setraw(self.master)
+        self.path = os.ttyname(slave)
+        self._slave = slave  # kept open so the line exists before the bridge opens it
+        os.set_blocking(self.master, False)
+        self.mav = mav.MAVLink(self, srcSystem=1, srcComponent=1)
+        self.queue = []
+
+    def write(self, data):
+        try:
+            os.write(self.master, bytes(data))
+        except (BlockingIOError, OSError):
+            pass  # the line's buffer is full (no reader): lost, as on a real serial line
+
+    def recv_match(self, blocking=False):
+        try:
+            while True:
+                chunk = os.read(self.master, 4096)
+                if not chunk:
+                    break
+                self.queue.extend(self.mav.parse_buffer(chunk) or [])
+        except (BlockingIOError, OSError):
+            pass
+        return self.queue.pop(0) if self.queue else None
+
+
 class Emulator(threading.Thread):
     """The vehicle, on a UDP port of the loopback interface, sending to the bridge's port."""
 
     def __init__(self, bridge_port, armed=True, mode=MANUAL, offset=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                  loss=0.0, jitter=0.0, stop_telemetry_at=None, reboot_at=None, garbage_every=None,
-                 duration=30.0, seed=1, transport="udp", heartbeat_from=0.0):
+                 duration=30.0, seed=1, transport="udp", heartbeat_from=0.0, passthrough=False,
+                 dvl=False, ekf_velocity=True):
         super().__init__(daemon=True)
         # UDP: the emulator sends to the bridge's port (the bridge replies to its address). TCP:
         # the emulator serves the port and the bridge connects (as SITL's tcp:5760).
-        device = f"udpout:127.0.0.1:{bridge_port}" if transport == "udp" else f"tcpin:127.0.0.1:{bridge_port}"
-        self.link = mavutil.mavlink_connection(device, source_system=1, source_component=1,
-                                               dialect="ardupilotmega")
+        # Serial: a pseudo-terminal, the bridge opens `self.link.path`.
+        if transport == "serial":
+            self.link = PtyLink()
+        else:
+            device = f"udpout:127.0.0.1:{bridge_port}" if transport == "udp" else f"tcpin:127.0.0.1:{bridge_port}"
+            self.link = mavutil.mavlink_connection(device, source_system=1, source_component=1,
+                                                   dialect="ardupilotmega")
         self.vehicle = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
         self.eta = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]) + np.array(offset)
         self.nu = np.zeros(6)
@@ -100,6 +173,12 @@ class Emulator(threading.Thread):
         self.heartbeat_from = heartbeat_from  # no heartbeat before (the bridge cannot start)
         self.rng = random.Random(seed)
         self.channels = [0] * 6  # released
+        self.passthrough = passthrough
+        self.dvl, self.ekf_velocity = dvl, ekf_velocity
+        self.dvl_mav = mav.MAVLink(self.link, srcSystem=1, srcComponent=197)
+        self.travelled = np.zeros(3)  # body distance since the last DVL message
+        self.motors = [0] * 8  # channels 9-16: released (no pulse)
+        self.motor_overrides = []  # (t, motors) received
         self.override_at = None
         self.overrides = []  # (t, channels) received
         self.foreign = 0  # messages from another system id than the ground station's
@@ -114,20 +193,20 @@ class Emulator(threading.Thread):
     def boot_ms(self):
         return int((self.t - self.boot_offset) * 1000) & 0xFFFFFFFF
 
-    def send(self, message, telemetry=True):
+    def send(self, message, telemetry=True, sender=None):
         if telemetry and self.stop_telemetry_at is not None and self.t >= self.stop_telemetry_at:
             return
         if self.rng.random() < self.loss:
             return
         delay = self.rng.uniform(0.0, self.jitter) if self.jitter > 0 else 0.0
-        self.pending.append((time.monotonic() + delay, message))
+        self.pending.append((time.monotonic() + delay, message, sender or self.link.mav))
 
     def flush(self):
         now = time.monotonic()
         due = [p for p in self.pending if p[0] <= now]
         self.pending = [p for p in self.pending if p[0] > now]
-        for _, msg in sorted(due, key=lambda p: p[0]):
-            self.link.mav.send(msg)
+        for _, msg, sender in sorted(due, key=lambda p: p[0]):
+            sender.send(msg)
 
     def receive(self):
         while True:
@@ -145,8 +224,15 @@ class Emulator(threading.Thread):
                 for i, v in enumerate(raw):
                     if v != 65535:
                         self.channels[i] = v
+                high = [getattr(msg, f"chan{9 + i}_raw", 0) for i in range(8)]
+                for i, v in enumerate(high):
+                    if v == 65534:
+                        self.motors[i] = 0
+                    elif v not in (0, 65535):
+                        self.motors[i] = v
                 self.override_at = self.t
                 self.overrides.append((self.t, list(self.channels)))
+                self.motor_overrides.append((self.t, list(self.motors)))
             elif kind == "COMMAND_LONG" and msg.target_system == 1:
                 if msg.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
                     self.armed = msg.param1 == 1.0
@@ -155,6 +241,9 @@ class Emulator(threading.Thread):
 
     def tau(self):
         fresh = self.override_at is not None and self.t - self.override_at < OVERRIDE_TIMEOUT
+        if self.passthrough:
+            # Not gated by arming or the mode; a lapsed override is no pulse.
+            return B @ t200(self.motors if fresh else [0] * 8)
         if not (self.armed and self.mode == MANUAL and fresh):
             return np.zeros(6)
         x = [norm_input(c) if c != 0 else 0.0 for c in self.channels]  # released: the radio (none)
@@ -184,8 +273,17 @@ class Emulator(threading.Thread):
         v_ned = r @ self.nu[:3]
         if k % 2 == 0:  # 50 Hz
             self.send(mav.MAVLink_attitude_message(self.boot_ms(), phi, theta, psi, *self.nu[3:]))
+        if not self.ekf_velocity:
+            v_ned = np.zeros(3)
         if k % 10 == 0:  # 10 Hz
             self.send(mav.MAVLink_local_position_ned_message(self.boot_ms(), *self.eta[:3], *v_ned))
+        self.travelled += self.nu[:3] * 0.01
+        if self.dvl and k % 20 == 0 and k > 0:  # 5 Hz
+            noise = np.array([self.rng.gauss(0.0, 0.01) for _ in range(3)]) * 0.2
+            self.send(mav.MAVLink_vision_position_delta_message(int(self.t * 1e6), 200_000, [0.0, 0.0, 0.0],
+                                                                list(self.travelled + noise), 90.0),
+                      sender=self.dvl_mav)
+            self.travelled = np.zeros(3)
         if k % 100 == 0 and self.t >= self.heartbeat_from:  # 1 Hz
             base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
@@ -242,12 +340,20 @@ def wrench_inputs(tau, volts_limits=(51.5, 39.9)):
     return p
 
 
-def in_process(controller, reference, duration, start_periods=9):
+def thruster_pulses(tau):
+    """The thruster mode as the bridge computes it when no thruster is at a limit (then the
+    exact box-constrained allocation is the least-norm solution, B⁺τ): each thrust's pulse on
+    the T200 readings above, rounded to the µs."""
+    f = np.linalg.pinv(B) @ tau
+    return [round(t200_pulse(x)) for x in f]
+
+
+def in_process(controller, reference, duration, start_periods=9, mode="wrench"):
     """The same loop without MAVLink: every 0.1 s the controller on the newest attitude (50 Hz)
-    and position (10 Hz) samples, its τ through the wrench mode, the channels' µs rounding,
-    ArduSub's mixer and the T200s into the same plant; nothing applied for the first
-    `start_periods` (the bridge's start check: its first command goes out at the tenth fresh
-    period). Returns [(t, eta)] at 10 ms."""
+    and position (10 Hz) samples, its τ through the wrench mode (the channels' µs rounding,
+    ArduSub's mixer and the T200s) or the thruster mode (`thruster_pulses`, the T200 readings)
+    into the same plant; nothing applied for the first `start_periods` (the bridge's start check:
+    its first command goes out at the tenth fresh period). Returns [(t, eta)] at 10 ms."""
     vehicle = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
     emu = Emulator.__new__(Emulator)  # the plant only: no socket
     emu.vehicle, emu.eta, emu.nu = vehicle, np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]), np.zeros(6)
@@ -271,7 +377,9 @@ def in_process(controller, reference, duration, start_periods=9):
                 r0, _ = reference(0.0)
                 return (start + r - r0, rd)
             tau = controller.step(eta, nu, ref(t + lead), ref(t + lead + h))
-            if k // 10 >= start_periods:
+            if k // 10 >= start_periods and mode == "thrusters":
+                applied = B @ t200(thruster_pulses(tau))
+            elif k // 10 >= start_periods:
                 p = wrench_inputs(tau)
                 pwm = [round(1500 + 400 * max(-1.0, min(1.0, x))) for x in p]
                 roll, pitch, yaw, throttle, forward, lateral = [norm_input(x) for x in pwm]

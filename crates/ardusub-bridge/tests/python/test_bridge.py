@@ -119,10 +119,13 @@ def test_arm_and_manual_are_asked_for_only_with_the_flag(tmp_path):
     assert any(not neutral(ch) for _, ch in emu.overrides)
 
 
-def test_a_short_move_is_flown_through_the_emulator(tmp_path):
+def short_move(tmp_path, mode):
+    """The 1.5 m / 0.5 m / 30° move through the emulator in `mode` ("wrench" or "thrusters"),
+    against the same loop in process: (bridge RMS, in-process RMS, final error, final heading,
+    the log's rows)."""
     # The first heartbeat a second in: the mission starts with the vehicle already sinking.
-    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0),
-                    ["--scenario", str(HERE / "short_move.ron")], timeout=60)
+    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0, passthrough=mode == "thrusters"),
+                    ["--scenario", str(HERE / "short_move.ron"), "--output", mode], timeout=60)
     assert proc.returncode == 0, proc.stderr_text
     # Where the vehicle was when the bridge released it (the path's end, 22 s in):
     t_end = emu.overrides[-1][0]
@@ -152,14 +155,64 @@ def test_a_short_move_is_flown_through_the_emulator(tmp_path):
     start = next(eta for t, eta, _ in emu.trace if t >= t0)
     err = math.dist(final[:3], [start[0] + 1.5, start[1], start[2] + 0.5])
     bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start)
-    ref_trace = in_process(scenario.controller(), scenario.reference, 22.0)
+    ref_trace = in_process(scenario.controller(), scenario.reference, 22.0, mode=mode)
     local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1])
-    print(f"short move: tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process "
+    print(f"short move ({mode}): tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process "
           f"(clock offset {offset * 1e3:+.0f} ms, the bridge's state against the truth {misfit(offset):.1e} m RMS)")
+    print(f"short move ({mode}): start {start[:3]}, at the release ({t_end:.1f} s) {final[:3]}: "
+          f"error {err:.4f} m, heading {math.degrees(final[5]):.1f}°")
+    return emu, bridge_rms, local_rms, err, final[5], log
+
+
+def test_a_short_move_is_flown_through_the_emulator(tmp_path):
+    emu, bridge_rms, local_rms, err, heading, _ = short_move(tmp_path, "wrench")
     assert bridge_rms <= 1.5 * local_rms, (bridge_rms, local_rms)
-    print(f"short move: start {start[:3]}, at the release ({t_end:.1f} s) {final[:3]}: error {err:.4f} m, heading {math.degrees(final[5]):.1f}°")
-    assert err < 0.1, (final, start)
-    assert abs(final[5] - 0.5236) < 0.05
+    assert err < 0.1 and abs(heading - 0.5236) < 0.05, (err, heading)
+
+
+def test_a_short_move_in_the_thruster_mode_through_passthrough(tmp_path):
+    emu, bridge_rms, local_rms, err, heading, log = short_move(tmp_path, "thrusters")
+    assert bridge_rms <= 1.5 * local_rms, (bridge_rms, local_rms)
+    assert err < 0.1 and abs(heading - 0.5236) < 0.05, (err, heading)
+    # No thruster at a limit (so the in-process loop's B⁺τ is the bridge's allocation), the
+    # battery's 16 V used, the pilot channels never touched, the motors released at the end.
+    assert all(x["limited"] in ("", "0") for x in log)
+    assert {x["output_volts"] for x in log if x["output_volts"]} >= {"16.0"}
+    assert emu.channels == [0] * 6 and emu.motors == [0] * 8
+    assert any(m != [1500] * 8 for _, m in emu.motor_overrides)
+
+
+def test_station_keeping_in_the_thruster_mode_and_no_pulse_before_the_pilot_arms(tmp_path):
+    # Passthrough is not gated by ArduSub's arming: the bridge must not send while disarmed.
+    emu, proc = fly(tmp_path, dict(armed=False, mode=STABILIZE, duration=8.0, passthrough=True),
+                    ["--output", "thrusters", "--duration", "2", "--wait", "3"], timeout=20)
+    assert proc.returncode == 1, proc.stderr_text
+    assert emu.motor_overrides == [] and emu.motors == [0] * 8
+    emu, proc = fly(tmp_path, dict(duration=25.0, passthrough=True), ["--output", "thrusters", "--duration", "12"])
+    assert proc.returncode == 0, proc.stderr_text
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
+    print(f"station keeping (thruster mode): RMS position error {rms:.4f} m")
+    assert rms < 0.05, rms
+    assert emu.motors == [0] * 8, "released at the end"
+    assert emu.channels == [0] * 6, "the pilot channels untouched"
+
+
+def test_a_dvls_velocity_is_used_when_asked_for_and_the_vehicle_sends_one(tmp_path):
+    # The EKF's velocities zeroed: the only velocity is the DVL's (5 Hz, 1 cm/s noise).
+    emu, proc = fly(tmp_path, dict(duration=25.0, dvl=True, ekf_velocity=False),
+                    ["--duration", "10", "--dvl-velocity"])
+    assert proc.returncode == 0, proc.stderr_text
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
+    r = rows(proc.log)
+    used = [x for x in r if x["action"] == "command"]
+    with_dvl = [x for x in used if x["dvl_age"]]
+    print(f"DVL: RMS position error {rms:.4f} m; {len(with_dvl)} of {len(used)} commands on the DVL's velocity")
+    assert rms < 0.05, rms
+    assert len(with_dvl) >= 0.9 * len(used)
+    # ν's linear part is the DVL's: not the zero the EKF sent.
+    assert any(abs(float(x["nu_u"])) > 1e-4 for x in with_dvl)
 
 
 def test_telemetry_that_stops_is_neutral_within_two_periods(tmp_path):
@@ -217,6 +270,26 @@ def test_station_keeping_over_tcp(tmp_path):
     t_start, held = held_pose(emu)
     rms = emu.pose_error(held[:3], since=t_start + 3.0)
     print(f"TCP: RMS position error {rms:.4f} m; {proc.stderr.strip()}")
+    assert rms < 0.05, rms
+    assert any(not neutral(ch) for _, ch in emu.overrides)
+    assert emu.channels == [0] * 6
+
+
+def test_station_keeping_over_a_serial_line(tmp_path):
+    # A pseudo-terminal stands for the autopilot's USB port: the bridge opens it as a serial port.
+    emu = Emulator(0, duration=20.0, transport="serial")
+    emu.start()
+    try:
+        proc = subprocess.run([binary(), "--connect", f"serial:{emu.link.path}:115200", "--duration", "6",
+                               "--wait", "10"], capture_output=True, text=True, timeout=30)
+        time.sleep(0.3)
+    finally:
+        emu.stopped.set()
+        emu.join(timeout=5)
+    assert proc.returncode == 0, proc.stderr
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
+    print(f"serial: RMS position error {rms:.4f} m; {proc.stderr.strip()}")
     assert rms < 0.05, rms
     assert any(not neutral(ch) for _, ch in emu.overrides)
     assert emu.channels == [0] * 6
