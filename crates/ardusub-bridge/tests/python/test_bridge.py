@@ -41,16 +41,26 @@ def free_port():
         return s.getsockname()[1]
 
 
-def fly(tmp_path, emulator_args, bridge_args, timeout=60):
-    """Runs the bridge (udpin on a free port) against an emulator; returns (emulator, process)."""
+def start_flight(tmp_path, emulator_args, bridge_args, name="bridge"):
+    """Starts the bridge (udpin on a free port) and an emulator; returns (emulator, process, log)."""
     port = free_port()
-    log = tmp_path / "bridge.csv"
+    log = tmp_path / f"{name}.csv"
     wait = [] if "--wait" in bridge_args else ["--wait", "10"]
     proc = subprocess.Popen([binary(), "--connect", f"udpin:127.0.0.1:{port}", "--log", str(log),
                              *wait, *bridge_args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     emu = Emulator(port, **emulator_args)
     emu.start()
+    return emu, proc, log
+
+
+def fly(tmp_path, emulator_args, bridge_args, timeout=60):
+    """Runs the bridge against an emulator to its end; returns (emulator, process)."""
+    return finish_flight(*start_flight(tmp_path, emulator_args, bridge_args), timeout)
+
+
+def finish_flight(emu, proc, log, timeout):
+    """Waits for the bridge to end (at most `timeout` s), then stops the emulator."""
     try:
         out, err = proc.communicate(timeout=timeout)
         time.sleep(0.3)  # the emulator reads the bridge's last datagrams (the release)
@@ -119,21 +129,12 @@ def test_arm_and_manual_are_asked_for_only_with_the_flag(tmp_path):
     assert any(not neutral(ch) for _, ch in emu.overrides)
 
 
-def short_move(tmp_path, mode):
-    """The 1.5 m / 0.5 m / 30° move through the emulator in `mode` ("wrench" or "thrusters"),
-    against the same loop in process: (bridge RMS, in-process RMS, final error, final heading,
-    the log's rows)."""
-    # The first heartbeat a second in: the mission starts with the vehicle already sinking.
-    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0, passthrough=mode == "thrusters"),
-                    ["--scenario", str(HERE / "short_move.ron"), "--output", mode], timeout=60)
-    assert proc.returncode == 0, proc.stderr_text
-    # Where the vehicle was when the bridge released it (the path's end, 22 s in):
-    t_end = emu.overrides[-1][0]
-    final = next(eta for t, eta, _ in emu.trace if t >= t_end)
-    # The path: +1.5 m north and +0.5 m down from the start, then a 30° turn.
-    # Against the same loop without MAVLink (same controller, rates, wrench mode, mixer, T200s):
-    # the tracking RMS along the path, over the bridge's mission time.
-    scenario = dsa.Scenario.from_file(HERE / "short_move.ron")
+def tracking(emu, proc, scenario_file, mode, until):
+    """The tracking RMS along the scenario's path through MAVLink and for the same loop in
+    process (same controller, rates, output, mixer or allocation, T200s), over 3 s ≤ t < until of
+    the mission; returns (bridge RMS, in-process RMS, the start pose, the log's rows, a line to
+    print)."""
+    scenario = dsa.Scenario.from_file(scenario_file)
     # The mission's clock in the emulator's. The two processes' clocks differ by an offset: found
     # as the shift that best lays the bridge's logged state (each period's pose, brought to the
     # tick) on the emulator's true trajectory (1 ms grid, ±0.3 s), then the mission's start on
@@ -145,23 +146,63 @@ def short_move(tmp_path, mode):
     states = [(float(x["now"]), np.array([float(x["eta_x"]), float(x["eta_y"]), float(x["eta_z"])]))
               for x in log if x["eta_x"]]
 
+    st = np.array([t for t, _ in states])
+    sx = np.array([p[0] for _, p in states])
+
     def misfit(offset):
-        e = [np.interp(t + offset, ts, truth[:, 0]) - p[0] for t, p in states if 0 < t + offset < ts[-1]]
+        inside = (st + offset > 0) & (st + offset < ts[-1])
+        e = np.interp(st[inside] + offset, ts, truth[:, 0]) - sx[inside]
         return float(np.sqrt(np.mean(np.square(e))))
     offset = min(np.arange(-0.3, 0.3, 0.001), key=misfit)
     first = next(x for x in log if x["t"])
     t0 = float(first["now"]) - float(first["t"]) + offset
     # The path is flown from the pose at the mission's start (the vehicle sinks until then).
     start = next(eta for t, eta, _ in emu.trace if t >= t0)
+    bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start,
+                          until=until)
+    ref_trace = in_process(scenario.controller(), scenario.reference, until, mode=mode)
+    local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1], until=until)
+    line = (f"({mode}): tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process "
+            f"(clock offset {offset * 1e3:+.0f} ms, the bridge's state against the truth {misfit(offset):.1e} m RMS)")
+    return bridge_rms, local_rms, start, log, line
+
+
+def short_move(tmp_path, mode):
+    """The 1.5 m / 0.5 m / 30° move through the emulator in `mode` ("wrench" or "thrusters"),
+    against the same loop in process: (emulator, bridge RMS, in-process RMS, final error, final
+    heading, the log's rows)."""
+    # The first heartbeat a second in: the mission starts with the vehicle already sinking.
+    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0, passthrough=mode == "thrusters"),
+                    ["--scenario", str(HERE / "short_move.ron"), "--output", mode], timeout=60)
+    assert proc.returncode == 0, proc.stderr_text
+    bridge_rms, local_rms, start, log, line = tracking(emu, proc, HERE / "short_move.ron", mode, 22.0)
+    # Where the vehicle was when the bridge released it (the path's end, 22 s in): the path is
+    # +1.5 m north and +0.5 m down from the start, then a 30° turn.
+    t_end = emu.overrides[-1][0]
+    final = next(eta for t, eta, _ in emu.trace if t >= t_end)
     err = math.dist(final[:3], [start[0] + 1.5, start[1], start[2] + 0.5])
-    bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start)
-    ref_trace = in_process(scenario.controller(), scenario.reference, 22.0, mode=mode)
-    local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1])
-    print(f"short move ({mode}): tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process "
-          f"(clock offset {offset * 1e3:+.0f} ms, the bridge's state against the truth {misfit(offset):.1e} m RMS)")
+    print(f"short move {line}")
     print(f"short move ({mode}): start {start[:3]}, at the release ({t_end:.1f} s) {final[:3]}: "
           f"error {err:.4f} m, heading {math.degrees(final[5]):.1f}°")
     return emu, bridge_rms, local_rms, err, final[5], log
+
+
+def test_the_papers_manoeuvre_in_both_modes(tmp_path):
+    # 205 s each, in real time: the two modes fly at once, each against its own emulator.
+    flights = {}
+    for mode in ("wrench", "thrusters"):
+        flights[mode] = start_flight(tmp_path, dict(duration=230.0, passthrough=mode == "thrusters"),
+                                     ["--scenario", str(HERE / "paper_manoeuvre.ron"), "--output", mode],
+                                     name=mode)
+    done = {mode: finish_flight(*f, timeout=260) for mode, f in flights.items()}
+    for mode, (emu, proc) in done.items():
+        assert proc.returncode == 0, proc.stderr_text
+        bridge_rms, local_rms, _, log, line = tracking(emu, proc, HERE / "paper_manoeuvre.ron", mode, 205.0)
+        limited = sum(1 for x in log if x["limited"] not in ("", "0"))
+        print(f"paper's manoeuvre {line}; {limited} periods with a thruster at a limit")
+        assert bridge_rms <= 1.5 * local_rms, (mode, bridge_rms, local_rms)
+        if mode == "thrusters":
+            assert limited == 0
 
 
 def test_a_short_move_is_flown_through_the_emulator(tmp_path):
