@@ -320,9 +320,9 @@ class Emulator(threading.Thread):
         z = [eta[2] - reference for t, eta, _ in self.trace if t >= since]
         return math.sqrt(sum(e * e for e in z) / max(len(z), 1))
 
-    def pose_error(self, pose, since=0.0):
-        """RMS position error against `pose` (x, y, z) over t ≥ since."""
-        e = [np.linalg.norm(eta[:3] - np.array(pose)) for t, eta, _ in self.trace if t >= since]
+    def pose_error(self, pose, since=0.0, until=math.inf):
+        """RMS position error against `pose` (x, y, z) over since ≤ t < until."""
+        e = [np.linalg.norm(eta[:3] - np.array(pose)) for t, eta, _ in self.trace if since <= t < until]
         return math.sqrt(sum(x * x for x in e) / max(len(e), 1))
 
 
@@ -348,15 +348,20 @@ def thruster_pulses(tau):
     return [round(t200_pulse(x)) for x in f]
 
 
-def in_process(controller, reference, duration, start_periods=9, mode="wrench"):
+def in_process(controller, reference, duration, start_periods=9, mode="wrench", idle=0.0):
     """The same loop without MAVLink: every 0.1 s the controller on the newest attitude (50 Hz)
     and position (10 Hz) samples, its τ through the wrench mode (the channels' µs rounding,
     ArduSub's mixer and the T200s) or the thruster mode (`thruster_pulses`, the T200 readings)
     into the same plant; nothing applied for the first `start_periods` (the bridge's start check:
-    its first command goes out at the tenth fresh period). Returns [(t, eta)] at 10 ms."""
+    its first command goes out at the tenth fresh period). The plant sinks uncontrolled for
+    `idle` s first (the bridge had not heard the vehicle yet); the controller's first step is the
+    mission's start, whose pose the path is flown from. Returns [(t, eta)] at 10 ms over
+    `duration` s of the mission (t from its start)."""
     vehicle = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
     emu = Emulator.__new__(Emulator)  # the plant only: no socket
     emu.vehicle, emu.eta, emu.nu = vehicle, np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]), np.zeros(6)
+    for _ in range(int(round(idle / 0.01))):
+        emu.step_plant(np.zeros(6), 0.01)
     start = emu.eta.copy()
     att, pos = emu.eta.copy(), emu.eta.copy()
     nu_att, v_body = emu.nu.copy(), emu.nu.copy()

@@ -94,6 +94,17 @@ def path_rms(trace, reference, start, since=3.0, until=22.0):
     return math.sqrt(sum(x * x for x in e) / max(len(e), 1))
 
 
+def hold_in_process(mode, seconds, idle):
+    """Station keeping for `seconds` in process (the binary's defaults: the robust preset, the
+    Wu 2018 M), the mission starting after the plant sank for `idle` s as it did before the
+    bridge's start: the RMS position error over 3 s ≤ t < seconds of the mission."""
+    m = dsa.Vehicle.preset("bluerov2_heavy_wu2018").mass_matrix()
+    controller = dsa.Controller(m, preset="robust")
+    still = lambda t: (np.zeros(6), np.zeros(6))  # noqa: E731
+    trace = in_process(controller, still, seconds, mode=mode, idle=idle)
+    return path_rms(trace, still, trace[0][1], until=seconds)
+
+
 def neutral(ch):
     return all(c == 1500 for c in ch)
 
@@ -104,9 +115,11 @@ def test_station_keeping_holds_the_start_pose_against_the_vehicles_weight(tmp_pa
     emu, proc = fly(tmp_path, dict(duration=25.0), ["--duration", "12"])
     assert proc.returncode == 0, proc.stderr_text
     t_start, held = held_pose(emu)
-    rms = emu.pose_error(held[:3], since=t_start + 3.0)
-    print(f"station keeping: RMS position error {rms:.4f} m")
-    assert rms < 0.05, rms
+    # Over the mission's 3 s ≤ t < 12 s, as in process (not the sinking after the release).
+    rms = emu.pose_error(held[:3], since=t_start + 3.0, until=t_start + 12.0)
+    local = hold_in_process("wrench", 12.0, idle=t_start)
+    print(f"station keeping: RMS position error {rms:.4f} m through MAVLink, {local:.4f} m in process")
+    assert rms < 0.05 and rms <= 1.5 * local, (rms, local)
     # The override went out, and the channels were released at the end.
     assert emu.overrides, "no override received"
     assert emu.channels == [0] * 6
@@ -160,7 +173,8 @@ def tracking(emu, proc, scenario_file, mode, until):
     start = next(eta for t, eta, _ in emu.trace if t >= t0)
     bridge_rms = path_rms([(t - t0, eta) for t, eta, _ in emu.trace if t >= t0], scenario.reference, start,
                           until=until)
-    ref_trace = in_process(scenario.controller(), scenario.reference, until, mode=mode)
+    # The same start in process: the plant sank for t0 before the mission began.
+    ref_trace = in_process(scenario.controller(), scenario.reference, until, mode=mode, idle=t0)
     local_rms = path_rms(ref_trace, scenario.reference, ref_trace[0][1], until=until)
     line = (f"({mode}): tracking RMS {bridge_rms:.2e} m through MAVLink, {local_rms:.2e} m in process "
             f"(clock offset {offset * 1e3:+.0f} ms, the bridge's state against the truth {misfit(offset):.1e} m RMS)")
@@ -232,9 +246,11 @@ def test_station_keeping_in_the_thruster_mode_and_no_pulse_before_the_pilot_arms
     emu, proc = fly(tmp_path, dict(duration=25.0, passthrough=True), ["--output", "thrusters", "--duration", "12"])
     assert proc.returncode == 0, proc.stderr_text
     t_start, held = held_pose(emu)
-    rms = emu.pose_error(held[:3], since=t_start + 3.0)
-    print(f"station keeping (thruster mode): RMS position error {rms:.4f} m")
-    assert rms < 0.05, rms
+    # Over the mission's 3 s ≤ t < 12 s, as in process (not the sinking after the release).
+    rms = emu.pose_error(held[:3], since=t_start + 3.0, until=t_start + 12.0)
+    local = hold_in_process("thrusters", 12.0, idle=t_start)
+    print(f"station keeping (thruster mode): RMS position error {rms:.4f} m through MAVLink, {local:.4f} m in process")
+    assert rms < 0.05 and rms <= 1.5 * local, (rms, local)
     assert emu.motors == [0] * 8, "released at the end"
     assert emu.channels == [0] * 6, "the pilot channels untouched"
 
