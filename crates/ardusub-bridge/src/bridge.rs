@@ -481,27 +481,27 @@ impl Bridge {
         }
     }
 
-    /// One control period at `now` (s).
-    pub fn tick(&mut self, now: f64) -> Tick {
-        let state = self.state(now);
+    /// The state the controller is given at `now`, its age, and the DVL message's age when ν's
+    /// linear part is the DVL's.
+    fn measured(&self, now: f64) -> (Option<(Eta, Nu)>, Option<f64>, Option<f64>) {
         let dvl = self.dvl(now);
-        let (measured, state_age) = match state {
+        match self.state(now) {
             Some((Ok((eta, nu)), age)) => {
-                let nu = match dvl {
-                    Some((v, _)) => {
-                        let mut n = *nu.as_vector();
-                        n[0] = v[0];
-                        n[1] = v[1];
-                        n[2] = v[2];
-                        Nu::from_vector(n)
-                    }
-                    None => nu,
+                let Some((v, dvl_age)) = dvl else {
+                    return (Some((eta, nu)), Some(age), None);
                 };
-                (Some((eta, nu)), Some(age))
+                let mut n = *nu.as_vector();
+                n.fixed_rows_mut::<3>(0).copy_from_slice(&v);
+                (Some((eta, Nu::from_vector(n))), Some(age), Some(dvl_age))
             }
             // A reading that cannot be η, ν (NaN, a frame not read) is no state.
-            Some((Err(_), _)) | None => (None, None),
-        };
+            Some((Err(_), _)) | None => (None, None, None),
+        }
+    }
+
+    /// One control period at `now` (s).
+    pub fn tick(&mut self, now: f64) -> Tick {
+        let (measured, state_age, dvl_age) = self.measured(now);
         let ready = self.ready();
         let mut record = Record {
             now,
@@ -520,7 +520,7 @@ impl Bridge {
             limited: None,
             output_volts: None,
             battery_volts: self.telemetry.battery_volts.map(|b| b.value),
-            dvl_age: dvl.filter(|_| measured.is_some()).map(|(_, age)| age),
+            dvl_age,
             counters: self.counters(),
         };
         // The controller runs whenever there is a state and the vehicle is ready (so that it
