@@ -89,27 +89,13 @@ fn bridge(settings: Settings) -> Bridge {
     Bridge::new(settings, controller, wrench.into(), Mission::Hold).expect("valid settings")
 }
 
-/// The override channels in a tick's datagrams (pitch, roll, throttle, yaw, forward, lateral).
+/// The override channels in a tick's datagrams (pitch, roll, throttle, yaw, forward, lateral),
+/// each addressed to the vehicle from the ground station's id.
 fn sent(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 6]> {
-    let mut out = Vec::new();
-    let mut d = Decoder::new();
-    for dgram in &tick.send {
-        d.datagram(dgram, |h, m| {
-            assert_eq!((h.system_id, h.component_id), (255, 191));
-            if let MavMessage::RC_CHANNELS_OVERRIDE(o) = m {
-                assert_eq!((o.target_system, o.target_component), (1, 1));
-                out.push([
-                    o.chan1_raw,
-                    o.chan2_raw,
-                    o.chan3_raw,
-                    o.chan4_raw,
-                    o.chan5_raw,
-                    o.chan6_raw,
-                ]);
-            }
-        });
-    }
-    out
+    sent18(tick)
+        .iter()
+        .map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]])
+        .collect()
 }
 
 /// Runs `periods` periods from `*now`: the vehicle's telemetry arrives 20 ms into each.
@@ -418,8 +404,10 @@ fn sent18(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 18]> {
     let mut out = Vec::new();
     let mut d = Decoder::new();
     for dgram in &tick.send {
-        d.datagram(dgram, |_, m| {
+        d.datagram(dgram, |h, m| {
+            assert_eq!((h.system_id, h.component_id), (255, 191));
             if let MavMessage::RC_CHANNELS_OVERRIDE(o) = m {
+                assert_eq!((o.target_system, o.target_component), (1, 1));
                 out.push([
                     o.chan1_raw,
                     o.chan2_raw,

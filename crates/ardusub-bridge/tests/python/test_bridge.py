@@ -308,17 +308,20 @@ def test_packet_loss_jitter_and_garbage_still_fly(tmp_path):
     assert ignored > 0
 
 
-def test_station_keeping_over_tcp(tmp_path):
-    # The emulator serves a TCP port (as ArduPilot SITL's tcp:5760); the bridge connects.
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    emu = Emulator(port, duration=20.0, transport="tcp")
+def station_keeping_over(transport, connect):
+    """Station keeping for 6 s over a stream link: the emulator on `transport`, the bridge given
+    `connect(emulator)`; returns the RMS position error."""
+    port = 0
+    if transport == "tcp":
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+    emu = Emulator(port, duration=20.0, transport=transport)
     emu.start()
     time.sleep(0.2)
     try:
-        proc = subprocess.run([binary(), "--connect", f"tcpout:127.0.0.1:{port}", "--duration", "6",
-                               "--wait", "10"], capture_output=True, text=True, timeout=30)
+        proc = subprocess.run([binary(), "--connect", connect(emu, port), "--duration", "6", "--wait", "10"],
+                              capture_output=True, text=True, timeout=30)
         time.sleep(0.3)
     finally:
         emu.stopped.set()
@@ -326,30 +329,22 @@ def test_station_keeping_over_tcp(tmp_path):
     assert proc.returncode == 0, proc.stderr
     t_start, held = held_pose(emu)
     rms = emu.pose_error(held[:3], since=t_start + 3.0)
-    print(f"TCP: RMS position error {rms:.4f} m; {proc.stderr.strip()}")
-    assert rms < 0.05, rms
+    print(f"{transport}: RMS position error {rms:.4f} m; {proc.stderr.strip()}")
     assert any(not neutral(ch) for _, ch in emu.overrides)
     assert emu.channels == [0] * 6
+    return rms
 
 
-def test_station_keeping_over_a_serial_line(tmp_path):
+def test_station_keeping_over_tcp():
+    # The emulator serves a TCP port (as ArduPilot SITL's tcp:5760); the bridge connects.
+    rms = station_keeping_over("tcp", lambda emu, port: f"tcpout:127.0.0.1:{port}")
+    assert rms < 0.05, rms
+
+
+def test_station_keeping_over_a_serial_line():
     # A pseudo-terminal stands for the autopilot's USB port: the bridge opens it as a serial port.
-    emu = Emulator(0, duration=20.0, transport="serial")
-    emu.start()
-    try:
-        proc = subprocess.run([binary(), "--connect", f"serial:{emu.link.path}:115200", "--duration", "6",
-                               "--wait", "10"], capture_output=True, text=True, timeout=30)
-        time.sleep(0.3)
-    finally:
-        emu.stopped.set()
-        emu.join(timeout=5)
-    assert proc.returncode == 0, proc.stderr
-    t_start, held = held_pose(emu)
-    rms = emu.pose_error(held[:3], since=t_start + 3.0)
-    print(f"serial: RMS position error {rms:.4f} m; {proc.stderr.strip()}")
+    rms = station_keeping_over("serial", lambda emu, port: f"serial:{emu.link.path}:115200")
     assert rms < 0.05, rms
-    assert any(not neutral(ch) for _, ch in emu.overrides)
-    assert emu.channels == [0] * 6
 
 
 def test_a_dry_run_sends_nothing_and_its_log_replays_bit_for_bit(tmp_path):
