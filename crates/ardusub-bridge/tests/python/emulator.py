@@ -30,6 +30,8 @@ Faults for the tests: telemetry that stops, packet loss and jitter, a reboot, ga
 """
 import math
 import os
+import pathlib
+import sys
 import random
 import socket
 import threading
@@ -42,6 +44,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 import digital_sg_adaptive as dsa
 
+# The plant's thrusters (geometry, the T200's published curve), shared with the SITL backend.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "sitl"))
+from bluerov2_json import B, KGF, T200_KGF, T200_PULSES, rotation, t200  # noqa: E402
+
 # AP_Motors6DOF.cpp, SUB_FRAME_VECTORED_6DOF: roll, pitch, yaw, throttle, forward, lateral.
 FACTORS = np.array([
     [0, 0, 1, 0, -1, 1],
@@ -53,26 +59,7 @@ FACTORS = np.array([
     [1, 1, 0, -1, 0, 0],
     [-1, 1, 0, -1, 0, 0],
 ], dtype=float)
-# vehicles.md §4 (von Benzon et al. 2022, Table A1), body FRD, m; directions of positive thrust.
-S = 1.0 / math.sqrt(2.0)
-POSITIONS = np.array([
-    [0.156, 0.111, 0.085], [0.156, -0.110, 0.085], [-0.157, 0.110, 0.085], [-0.156, -0.111, 0.085],
-    [0.120, 0.218, 0.0], [0.120, -0.218, 0.0], [-0.121, 0.218, 0.0], [-0.120, -0.218, 0.0],
-])
-DIRECTIONS = np.array([
-    [-S, S, 0], [-S, -S, 0], [S, S, 0], [S, -S, 0],
-    [0, 0, 1], [0, 0, 1], [0, 0, 1], [0, 0, 1],
-], dtype=float)
-B = np.vstack([DIRECTIONS.T, np.cross(POSITIONS, DIRECTIONS).T])
 T200_FORWARD, T200_REVERSE = 51.5, 39.9  # N at 16 V
-# Blue Robotics, T200 at 16 V: pulse (µs) → bollard thrust (kgf), readings at other pulses than
-# the Rust crate's knots (thruster-allocation/src/pulse.rs).
-T200_PULSES = np.array([1100, 1140, 1180, 1220, 1260, 1300, 1340, 1380, 1420, 1440, 1460, 1468, 1472,
-                        1528, 1532, 1540, 1560, 1580, 1620, 1660, 1700, 1740, 1780, 1820, 1860, 1900],
-                       dtype=float)
-T200_KGF = np.array([-4.07, -3.66, -2.99, -2.45, -1.94, -1.44, -1.02, -0.65, -0.32, -0.18, -0.07, -0.04, 0.0,
-                     0.0, 0.04, 0.08, 0.22, 0.40, 0.82, 1.28, 1.82, 2.43, 3.11, 3.82, 4.65, 5.25])
-KGF = 9.80665
 MANUAL, STABILIZE = 19, 0
 OVERRIDE_TIMEOUT = 3.0
 GCS_SYSID = 255
@@ -96,12 +83,6 @@ def mixer(roll, pitch, yaw, throttle, forward, lateral):
 
 def thrust(out):
     return np.where(out >= 0.0, T200_FORWARD * out, T200_REVERSE * out)
-
-
-def t200(pulses):
-    """Thrust (N) of each ESC pulse (µs); 0 (no pulse) is no thrust."""
-    p = np.asarray(pulses, dtype=float)
-    return np.where(p > 0, KGF * np.interp(p, T200_PULSES, T200_KGF), 0.0)
 
 
 def t200_pulse(f):
@@ -263,13 +244,7 @@ class Emulator(threading.Thread):
 
     def telemetry(self, k):
         phi, theta, psi = self.eta[3:]
-        cphi, sphi, cth, sth, cpsi, spsi = (math.cos(phi), math.sin(phi), math.cos(theta),
-                                            math.sin(theta), math.cos(psi), math.sin(psi))
-        r = np.array([
-            [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-            [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-            [-sth, cth * sphi, cth * cphi],
-        ])
+        r = rotation(phi, theta, psi)
         v_ned = r @ self.nu[:3]
         if k % 2 == 0:  # 50 Hz
             self.send(mav.MAVLink_attitude_message(self.boot_ms(), phi, theta, psi, *self.nu[3:]))
