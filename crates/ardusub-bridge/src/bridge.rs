@@ -12,6 +12,11 @@
 //!    VISION_POSITION_DELTA has arrived within the stale bound (with a confidence above 0), ν's
 //!    linear part (u, v, w) is the DVL's ([`crate::frames::dvl_velocity`]) instead of the EKF's
 //!    velocity rotated into the body;
+//!    with an estimator ([`Bridge::with_estimator`]: any [`state_estimation::Filter`]) the
+//!    readings as measured — each channel with its age, fresh when its message is new since the
+//!    last period — go through the filter instead, which compares each with its estimate of the
+//!    instant it was taken (and may use the controller's prediction or its input's
+//!    acceleration: M and U only), and its estimate is the state;
 //! 2. the controller ([`sg_adaptive::Controller`], given M and the gains only) on that state and
 //!    the mission's reference at t + L and t + L + h (L = its declared lead), t = the time since
 //!    the mission started;
@@ -36,6 +41,7 @@ use crate::thrusters::{ThrusterMap, VOLTS_STEP};
 use crate::watchdog::{Action, Inputs, Phase, Watchdog, WatchdogError};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use sg_adaptive::{Controller, Measurement, ReferencePoint};
+use state_estimation::{EstimatorConfig, EstimatorError, Filter, Knowledge, Reading};
 use thiserror::Error;
 use vehicle_kinematics::{Eta, Nu, Tau, Vector6};
 
@@ -106,6 +112,9 @@ pub enum BridgeError {
     /// The clock's settings.
     #[error(transparent)]
     Clock(#[from] ClockError),
+    /// The estimator's configuration.
+    #[error("the estimator: {0}")]
+    Estimator(#[from] EstimatorError),
 }
 
 /// How τ reaches the vehicle.
@@ -217,6 +226,18 @@ impl core::fmt::Debug for Mission {
 /// η, ν as read from the telemetry, or why they could not be.
 type StateReading = Result<(Eta, Nu), FrameError>;
 
+/// The state's parts as read, before they are brought to the tick.
+struct Raw {
+    /// η, ν as read.
+    state: StateReading,
+    /// The position's (and its velocity's) age at the tick.
+    position_age: f64,
+    /// The attitude's (and its rates') age at the tick.
+    attitude_age: f64,
+    /// The arrival times of the position's and the attitude's messages (the same for odometry).
+    arrived: (f64, f64),
+}
+
 /// One period's record: what the bridge saw, computed and sent.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Record {
@@ -279,6 +300,9 @@ pub struct Bridge {
     last_channels: Option<[u16; 18]>,
     last_action: Option<Action>,
     sequence: u8,
+    /// The estimator, and the arrival times of the position, attitude and DVL messages it was
+    /// last given (a channel is fresh when its message is newer).
+    filter: Option<(Filter, [f64; 3])>,
 }
 
 impl core::fmt::Debug for Bridge {
@@ -338,7 +362,19 @@ impl Bridge {
             last_channels: None,
             last_action: None,
             sequence: 0,
+            filter: None,
         })
+    }
+
+    /// The same bridge with an estimator between the readings and the controller (see the
+    /// module docs), at the controller's period.
+    ///
+    /// # Errors
+    /// [`BridgeError::Estimator`] for a σ that is negative or not finite.
+    pub fn with_estimator(mut self, config: &EstimatorConfig) -> Result<Self, BridgeError> {
+        let filter = Filter::new(config, self.controller.period())?;
+        self.filter = Some((filter, [f64::NEG_INFINITY; 3]));
+        Ok(self)
     }
 
     /// The telemetry as last received.
@@ -421,27 +457,102 @@ impl Bridge {
     /// without it the controller reads a position 0.1 s old as the present one and leads the path
     /// by that much (measured through the emulator: 1.3e-2 against 2.5e-3 m RMS on a short move).
     fn state(&self, now: f64) -> Option<(StateReading, f64)> {
+        self.raw(now).map(|r| {
+            let age = r.position_age.max(r.attitude_age);
+            let s = r
+                .state
+                .map(|s| brought_forward(s, r.position_age, r.attitude_age));
+            (s, age)
+        })
+    }
+
+    /// The state's parts as read at `now`, with their ages (see [`Bridge::state`]).
+    fn raw(&self, now: f64) -> Option<Raw> {
         let t = &self.telemetry;
         let age = |slot: usize, at: f64| self.arrival_age[slot].map(|a| a + (now - at));
         let pair = match (&t.attitude, &t.position) {
-            (Some(a), Some(p)) => {
-                let (att_age, pos_age) = (age(0, a.at)?, age(1, p.at)?);
-                let s = frames::from_attitude_and_position(&a.value, &p.value)
-                    .map(|s| brought_forward(s, pos_age, att_age));
-                Some((s, att_age.max(pos_age), a.at.min(p.at)))
-            }
+            (Some(a), Some(p)) => Some(Raw {
+                state: frames::from_attitude_and_position(&a.value, &p.value),
+                position_age: age(1, p.at)?,
+                attitude_age: age(0, a.at)?,
+                arrived: (p.at, a.at),
+            }),
             _ => None,
         };
         let odo = t.odometry.as_ref().and_then(|o| {
             let a = age(2, o.at)?;
-            let s = frames::from_odometry(&o.value).map(|s| brought_forward(s, a, a));
-            Some((s, a, o.at))
+            Some(Raw {
+                state: frames::from_odometry(&o.value),
+                position_age: a,
+                attitude_age: a,
+                arrived: (o.at, o.at),
+            })
         });
-        let best = match (pair, odo) {
-            (Some(p), Some(o)) => Some(if o.2 > p.2 { o } else { p }),
+        match (pair, odo) {
+            (Some(p), Some(o)) => Some(if o.arrived.0 > p.arrived.0.min(p.arrived.1) {
+                o
+            } else {
+                p
+            }),
             (p, o) => p.or(o),
+        }
+    }
+
+    /// The estimate of the filter from the readings at `now` (the DVL's velocity when it is
+    /// used), or None without a filter; an error of the filter is no state.
+    fn filtered(&mut self, now: f64, dvl: Option<([f64; 3], f64)>) -> Option<Option<(Eta, Nu)>> {
+        self.filter.as_ref()?;
+        let raw = self.raw(now)?;
+        let Ok((eta, nu)) = raw.state else {
+            return Some(None);
         };
-        best.map(|(s, a, _)| (s, a))
+        let mut nu = *nu.as_vector();
+        let mut velocity_age = raw.position_age;
+        let dvl_at = self
+            .telemetry
+            .dvl
+            .as_ref()
+            .map_or(f64::NEG_INFINITY, |d| d.at);
+        let (pos_at, att_at) = raw.arrived;
+        let (filter, seen) = self.filter.as_mut()?;
+        let mut velocity_fresh = pos_at > seen[0];
+        if let Some((v, age)) = dvl {
+            nu.fixed_rows_mut::<3>(0).copy_from_slice(&v);
+            velocity_age = age;
+            velocity_fresh = dvl_at > seen[2];
+        }
+        let (pos_fresh, att_fresh) = (pos_at > seen[0], att_at > seen[1]);
+        *seen = [pos_at, att_at, dvl_at];
+        let mut fresh = [false; 12];
+        let mut age = [0.0; 12];
+        for i in 0..3 {
+            (fresh[i], age[i]) = (pos_fresh, raw.position_age);
+            (fresh[3 + i], age[3 + i]) = (att_fresh, raw.attitude_age);
+            (fresh[6 + i], age[6 + i]) = (velocity_fresh, velocity_age);
+            (fresh[9 + i], age[9 + i]) = (att_fresh, raw.attitude_age);
+        }
+        let reading = Reading {
+            eta,
+            nu: Nu::from_vector(nu),
+            fresh,
+            age: age.map(|a: f64| a.max(0.0)),
+        };
+        let known = Knowledge {
+            prediction: self.controller.predicted_state(),
+            input_acceleration: self
+                .controller
+                .state()
+                .model()
+                .input_history()
+                .get(0)
+                .copied(),
+        };
+        Some(
+            filter
+                .estimate(&reading, &known)
+                .ok()
+                .map(|m| (m.eta, m.nu)),
+        )
     }
 
     /// The DVL's body velocity and its message's age, when asked for and fresh.
@@ -483,8 +594,17 @@ impl Bridge {
 
     /// The state the controller is given at `now`, its age, and the DVL message's age when ν's
     /// linear part is the DVL's.
-    fn measured(&self, now: f64) -> (Option<(Eta, Nu)>, Option<f64>, Option<f64>) {
+    fn measured(&mut self, now: f64) -> (Option<(Eta, Nu)>, Option<f64>, Option<f64>) {
         let dvl = self.dvl(now);
+        if let Some(estimate) = self.filtered(now, dvl) {
+            let age = self.state(now).map(|(_, a)| a);
+            let estimate = estimate.filter(|_| age.is_some());
+            return (
+                estimate,
+                age.filter(|_| estimate.is_some()),
+                dvl.map(|d| d.1),
+            );
+        }
         match self.state(now) {
             Some((Ok((eta, nu)), age)) => {
                 let Some((v, dvl_age)) = dvl else {

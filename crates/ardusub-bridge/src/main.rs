@@ -75,6 +75,19 @@ enum OutputMode {
     Thrusters,
 }
 
+/// The estimator between the readings and the controller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum EstimatorArg {
+    /// None: the readings, brought to the tick along their velocities.
+    None,
+    /// A constant-velocity Kalman filter per DOF.
+    Kinematic,
+    /// The same, predicting with the controller's own model (M and U).
+    Model,
+    /// The unknown acceleration as a third state per DOF, the applied force's M⁻¹τ as an input.
+    ForceInput,
+}
+
 /// The thruster mode's allocator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum AllocatorArg {
@@ -124,6 +137,10 @@ struct RunArgs {
     /// not from the EKF (which already fuses the DVL, and filters its noise).
     #[arg(long)]
     dvl_velocity: bool,
+    /// An estimator between the readings and the controller (sensor σ: position 0.05 m, depth
+    /// 0.01 m, roll/pitch 0.5°, heading 1°, velocity 1 cm/s, rates 0.5°/s; σ_a 1 per DOF).
+    #[arg(long, value_enum, default_value_t = EstimatorArg::None)]
+    estimator: EstimatorArg,
     /// Compute and log everything, send nothing to the vehicle.
     #[arg(long)]
     dry_run: bool,
@@ -219,6 +236,39 @@ fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The estimator of --estimator: the typical sensor suite of `shared/vehicles.md` (position from
+/// ArduSub's EKF taken at 5 cm), σ_a 1 per DOF (the field scenario's).
+fn estimator_of(kind: EstimatorArg) -> Option<state_estimation::EstimatorConfig> {
+    use state_estimation::EstimatorKind;
+    let kind = match kind {
+        EstimatorArg::None => return None,
+        EstimatorArg::Kinematic => EstimatorKind::Kinematic,
+        EstimatorArg::Model => EstimatorKind::Model,
+        EstimatorArg::ForceInput => EstimatorKind::ForceInput,
+    };
+    let (deg, cm) = (std::f64::consts::PI / 180.0, 0.01);
+    Some(state_estimation::EstimatorConfig {
+        kind,
+        measurement_sigma: [
+            5.0 * cm,
+            5.0 * cm,
+            cm,
+            0.5 * deg,
+            0.5 * deg,
+            deg,
+            cm,
+            cm,
+            cm,
+            0.5 * deg,
+            0.5 * deg,
+            0.5 * deg,
+        ],
+        acceleration_sigma: [1.0; 6],
+        delayed: false,
+        bias_walk: None,
+    })
 }
 
 /// The output of --output, --allocator, --first-channel, --reversed, --volts.
@@ -427,6 +477,9 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
         ..Settings::default()
     };
     let mut bridge = Bridge::new(settings, controller, output, mission)?;
+    if let Some(config) = estimator_of(a.estimator) {
+        bridge = bridge.with_estimator(&config)?;
+    }
     let mut link = Link::open(&a.connect)?;
     let mut log = match &a.log {
         Some(p) => {

@@ -615,3 +615,42 @@ fn a_fresh_dvl_velocity_replaces_the_ekfs_when_asked_and_a_stale_one_does_not() 
     assert_eq!(nu.as_vector().rows(0, 3).amax(), 0.0);
     assert_eq!(t[0].record.dvl_age, None);
 }
+
+#[test]
+fn an_estimator_smooths_noisy_readings_before_the_controller() {
+    use state_estimation::{EstimatorConfig, EstimatorKind};
+    let config = |kind, sigma: f64| EstimatorConfig {
+        kind,
+        measurement_sigma: [
+            0.05, 0.05, 0.01, 0.01, 0.01, 0.02, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01,
+        ],
+        acceleration_sigma: [sigma; 6],
+        delayed: false,
+        bias_walk: None,
+    };
+    for kind in [EstimatorKind::Kinematic, EstimatorKind::ForceInput] {
+        let mut b = bridge(Settings::default())
+            .with_estimator(&config(kind, 0.1))
+            .expect("valid");
+        let (mut v, mut now) = (Vehicle::new(), 0.0);
+        let mut given = Vec::new();
+        // The depth reads 5 m ± 1 cm, alternating: the controller is given the filter's estimate.
+        for n in 0..80 {
+            v.z = if n % 2 == 0 { 5.01 } else { 4.99 };
+            let t = fly(&mut b, &mut v, &mut now, 1, true);
+            if n >= 40 {
+                given.push(t[0].record.state.expect("a state").0.as_vector()[2]);
+            }
+        }
+        let mean = given.iter().sum::<f64>() / given.len() as f64;
+        let spread = given.iter().map(|z| (z - mean).abs()).fold(0.0, f64::max);
+        // The readings spread ±1 cm about 5 m; the estimate far less, centred on 5 m.
+        assert!((mean - 5.0).abs() < 2e-3, "{kind:?}: mean {mean}");
+        assert!(spread < 5e-3, "{kind:?}: the estimate spreads {spread} m");
+    }
+    // A σ that is negative: refused, with the value.
+    let e = bridge(Settings::default())
+        .with_estimator(&config(EstimatorKind::Kinematic, -1.0))
+        .expect_err("refused");
+    assert!(e.to_string().starts_with("the estimator:"), "{e}");
+}

@@ -272,6 +272,16 @@ def test_a_dvls_velocity_is_used_when_asked_for_and_the_vehicle_sends_one(tmp_pa
     assert any(abs(float(x["nu_u"])) > 1e-4 for x in with_dvl)
 
 
+def test_an_estimator_between_a_noisy_dvl_and_the_controller_still_flies(tmp_path):
+    emu, proc = fly(tmp_path, dict(duration=25.0, dvl=True, ekf_velocity=False),
+                    ["--duration", "10", "--dvl-velocity", "--estimator", "force-input"])
+    assert proc.returncode == 0, proc.stderr_text
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0, until=t_start + 10.0)
+    print(f"DVL through the force-input estimator: RMS position error {rms:.4f} m")
+    assert rms < 0.05, rms
+
+
 def test_telemetry_that_stops_is_neutral_within_two_periods(tmp_path):
     emu, proc = fly(tmp_path, dict(stop_telemetry_at=6.0, duration=12.0), ["--duration", "60"], timeout=30)
     # A failsafe ended the run: status 1, neutral, then released.
