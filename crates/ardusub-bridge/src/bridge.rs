@@ -275,6 +275,8 @@ pub struct Record {
     pub output_volts: Option<f64>,
     /// The battery voltage last heard (V).
     pub battery_volts: Option<f64>,
+    /// The depth sensor's absolute pressure last heard (hPa; SCALED_PRESSURE2).
+    pub pressure_hpa: Option<f64>,
     /// ν's linear part came from the DVL, whose message arrived this long ago (s).
     pub dvl_age: Option<f64>,
     /// The decoder's counts.
@@ -640,6 +642,7 @@ impl Bridge {
             limited: None,
             output_volts: None,
             battery_volts: self.telemetry.battery_volts.map(|b| b.value),
+            pressure_hpa: self.telemetry.pressure_hpa.map(|p| p.value),
             dvl_age,
             counters: self.counters(),
         };

@@ -199,6 +199,8 @@ pub enum Update {
     Battery,
     /// A new DVL position delta (VISION_POSITION_DELTA from the vehicle's system).
     Dvl,
+    /// A new reading of the depth sensor (SCALED_PRESSURE2).
+    Pressure,
     /// A message the bridge does not read, from the vehicle.
     Other,
     /// A message from another system (a ground station, another vehicle): not read.
@@ -224,6 +226,9 @@ pub struct Telemetry {
     pub odometry: Option<Received<Odometry>>,
     /// The last battery voltage (V) of SYS_STATUS (its "unknown" value, `u16::MAX`, is skipped).
     pub battery_volts: Option<Received<f64>>,
+    /// The last absolute pressure of the depth sensor (hPa): SCALED_PRESSURE2, ArduSub's
+    /// external (Bar30) barometer. Logged as a cross-check of the EKF's depth, not flown on.
+    pub pressure_hpa: Option<Received<f64>>,
     /// The last VISION_POSITION_DELTA of the vehicle's system (any of its components: a DVL
     /// driver on the companion sends as the vehicle's system, component 197).
     pub dvl: Option<Received<PositionDelta>>,
@@ -332,6 +337,13 @@ impl Telemetry {
                     at,
                 });
                 Update::Odometry
+            }
+            MavMessage::SCALED_PRESSURE2(p) if p.press_abs.is_finite() => {
+                self.pressure_hpa = Some(Received {
+                    value: f64::from(p.press_abs),
+                    at,
+                });
+                Update::Pressure
             }
             MavMessage::SYS_STATUS(s) if s.voltage_battery != u16::MAX => {
                 self.battery_volts = Some(Received {

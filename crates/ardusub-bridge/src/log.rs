@@ -46,6 +46,7 @@ pub fn columns() -> Vec<String> {
             "limited",
             "output_volts",
             "battery_volts",
+            "pressure_hpa",
             "dvl_age",
             "datagrams",
             "messages",
@@ -64,7 +65,7 @@ pub fn header() -> String {
 }
 
 /// The number of columns.
-pub const COLUMNS: usize = 5 + 8 * 6 + 1 + 6 + 8 + 2 + 6;
+pub const COLUMNS: usize = 5 + 8 * 6 + 1 + 6 + 8 + 2 + 7;
 
 fn phase_name(p: &Phase) -> &'static str {
     match p {
@@ -133,6 +134,7 @@ pub fn row(r: &Record) -> String {
     }
     push_opt(&mut out, r.output_volts);
     push_opt(&mut out, r.battery_volts);
+    push_opt(&mut out, r.pressure_hpa);
     push_opt(&mut out, r.dvl_age);
     let c = r.counters;
     let _ = write!(

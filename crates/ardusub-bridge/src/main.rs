@@ -103,8 +103,9 @@ enum AllocatorArg {
 struct RunArgs {
     /// The MAVLink link: `udpin:ADDR:PORT` (listen; reply to the vehicle's address: what
     /// BlueOS's router sends to), `udpout:ADDR:PORT` (send first), `tcpout:ADDR:PORT` (connect
-    /// to a TCP server: ArduPilot SITL's 5760, MAVProxy, BlueOS) or `serial:DEVICE:BAUD` (the
-    /// autopilot's USB port or a radio: `serial:/dev/ttyACM0:115200`).
+    /// to a TCP server: ArduPilot SITL's 5760, MAVProxy, BlueOS), `tcpin:ADDR:PORT` (serve one
+    /// TCP client: a router's TCP client endpoint; it must connect within --wait) or
+    /// `serial:DEVICE:BAUD` (the autopilot's USB port or a radio: `serial:/dev/ttyACM0:115200`).
     #[arg(long, default_value = "udpin:0.0.0.0:14550")]
     connect: String,
     #[command(flatten)]
@@ -332,7 +333,7 @@ enum Read {
 }
 
 impl Link {
-    fn open(connect: &str) -> Result<Self, Fatal> {
+    fn open(connect: &str, wait: Duration) -> Result<Self, Fatal> {
         let parse = |s: &str| -> Result<SocketAddr, Fatal> {
             use std::net::ToSocketAddrs as _;
             s.to_socket_addrs()?
@@ -357,6 +358,29 @@ impl Link {
                 .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
             stream.set_nodelay(true)?;
             Ok(Self::Tcp(stream))
+        } else if let Some(addr) = connect.strip_prefix("tcpin:") {
+            let listener = std::net::TcpListener::bind(parse(addr)?)
+                .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
+            listener.set_nonblocking(true)?;
+            let deadline = Instant::now() + wait;
+            loop {
+                match listener.accept() {
+                    Ok((stream, _)) => {
+                        stream.set_nonblocking(false)?;
+                        stream.set_nodelay(true)?;
+                        return Ok(Self::Tcp(stream));
+                    }
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                        if Instant::now() >= deadline {
+                            return Err(Fatal(format!(
+                                "--connect {connect:?}: no client connected within --wait"
+                            )));
+                        }
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                    Err(e) => return Err(Fatal(format!("--connect {connect:?}: {e}"))),
+                }
+            }
         } else if let Some(spec) = connect.strip_prefix("serial:") {
             let (path, baud) = spec
                 .rsplit_once(':')
@@ -373,8 +397,8 @@ impl Link {
             Ok(Self::Serial(port))
         } else {
             Err(Fatal(format!(
-                "--connect {connect:?}: give udpin:ADDR:PORT, udpout:ADDR:PORT, tcpout:ADDR:PORT or \
-                 serial:DEVICE:BAUD"
+                "--connect {connect:?}: give udpin:ADDR:PORT, udpout:ADDR:PORT, tcpout:ADDR:PORT, \
+                 tcpin:ADDR:PORT or serial:DEVICE:BAUD"
             )))
         }
     }
@@ -480,7 +504,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
     if let Some(config) = estimator_of(a.estimator) {
         bridge = bridge.with_estimator(&config)?;
     }
-    let mut link = Link::open(&a.connect)?;
+    let mut link = Link::open(&a.connect, Duration::from_secs_f64(a.wait))?;
     let mut log = match &a.log {
         Some(p) => {
             let mut f = std::io::BufWriter::new(

@@ -346,3 +346,36 @@ fn a_dvls_position_delta_is_read_from_any_component_of_the_vehicles_system() {
     assert_eq!(dvl_velocity(&pd(f32::NAN, 200_000, 90.0)), None);
     assert_eq!(dvl_velocity(&pd(0.02, 200_000, f32::NAN)), None);
 }
+
+#[test]
+fn the_depth_sensors_pressure_is_read_and_a_nan_one_is_not() {
+    use mavlink::dialects::ardupilotmega::SCALED_PRESSURE2_DATA;
+    let mut telemetry = Telemetry::new();
+    telemetry.ingest(&header(1, 1), &sub_heartbeat(true, 19), 0.0);
+    let p = |hpa: f32| {
+        MavMessage::SCALED_PRESSURE2(SCALED_PRESSURE2_DATA {
+            time_boot_ms: 1,
+            press_abs: hpa,
+            ..SCALED_PRESSURE2_DATA::default()
+        })
+    };
+    // 1013.25 hPa at the surface + 5 m of sea water (1025 kg/m³): 1515.8 hPa.
+    assert_eq!(
+        telemetry.ingest(&header(1, 1), &p(1515.8), 1.0),
+        Update::Pressure
+    );
+    assert_eq!(
+        telemetry.pressure_hpa.map(|r| (r.value as f32, r.at)),
+        Some((1515.8, 1.0))
+    );
+    assert_eq!(
+        telemetry.ingest(&header(1, 1), &p(f32::NAN), 2.0),
+        Update::Other
+    );
+    assert_eq!(telemetry.pressure_hpa.map(|r| r.at), Some(1.0));
+    // Another system's barometer is not the vehicle's.
+    assert_eq!(
+        telemetry.ingest(&header(3, 1), &p(900.0), 3.0),
+        Update::Foreign
+    );
+}

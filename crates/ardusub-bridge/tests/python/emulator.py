@@ -5,7 +5,8 @@ What it emulates (ArduSub 4.x, MANUAL mode, the BlueROV2 Heavy's vectored 6-DOF 
 - HEARTBEAT as a submarine (MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_ARDUPILOTMEGA) at 1 Hz, with the
   armed flag and the mode (custom_mode 19 = MANUAL); arming and the mode by COMMAND_LONG
   (MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_DO_SET_MODE);
-- ATTITUDE at 50 Hz, LOCAL_POSITION_NED at 10 Hz, SYS_STATUS (battery voltage) at 1 Hz, stamped
+- ATTITUDE at 50 Hz, LOCAL_POSITION_NED and SCALED_PRESSURE2 (the depth sensor, sea water) at
+  10 Hz, SYS_STATUS (battery voltage) at 1 Hz, stamped
   with the time since its boot;
 - RC_CHANNELS_OVERRIDE: channels 1-6 (pitch, roll, throttle, yaw, forward, lateral), 0 releases
   a channel, 65535 leaves it; an override older than RC_OVERRIDE_TIME (3 s) lapses to neutral;
@@ -141,7 +142,8 @@ class Emulator(threading.Thread):
         if transport == "serial":
             self.link = PtyLink()
         else:
-            device = f"udpout:127.0.0.1:{bridge_port}" if transport == "udp" else f"tcpin:127.0.0.1:{bridge_port}"
+            device = {"udp": f"udpout:127.0.0.1:{bridge_port}", "tcp": f"tcpin:127.0.0.1:{bridge_port}",
+                      "tcpclient": f"tcp:127.0.0.1:{bridge_port}"}[transport]
             self.link = mavutil.mavlink_connection(device, source_system=1, source_component=1,
                                                    dialect="ardupilotmega")
         self.vehicle = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
@@ -252,6 +254,9 @@ class Emulator(threading.Thread):
             v_ned = np.zeros(3)
         if k % 10 == 0:  # 10 Hz
             self.send(mav.MAVLink_local_position_ned_message(self.boot_ms(), *self.eta[:3], *v_ned))
+            # The Bar30 (SCALED_PRESSURE2): the surface's 1013.25 hPa plus sea water's weight.
+            self.send(mav.MAVLink_scaled_pressure2_message(self.boot_ms(), 1013.25 + 1025.0 * 9.80665 * self.eta[2] / 100.0,
+                                                           0.0, 1500))
         self.travelled += self.nu[:3] * 0.01
         if self.dvl and k % 20 == 0 and k > 0:  # 5 Hz
             noise = np.array([self.rng.gauss(0.0, 0.01) for _ in range(3)]) * 0.2

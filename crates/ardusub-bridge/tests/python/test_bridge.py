@@ -125,6 +125,10 @@ def test_station_keeping_holds_the_start_pose_against_the_vehicles_weight(tmp_pa
     assert emu.channels == [0] * 6
     r = rows(proc.log)
     assert any(x["action"] == "command" for x in r)
+    # The depth sensor's pressure is logged and agrees with the EKF's depth (sea water, 1 cm).
+    depth = [((float(x["pressure_hpa"]) - 1013.25) * 100 / (1025 * 9.80665), float(x["eta_z"]))
+             for x in r if x["pressure_hpa"] and x["eta_z"]]
+    assert depth and all(abs(a - b) < 0.01 for a, b in depth), depth[:3]
 
 
 def test_arm_and_manual_are_asked_for_only_with_the_flag(tmp_path):
@@ -349,6 +353,27 @@ def test_station_keeping_over_tcp():
     # The emulator serves a TCP port (as ArduPilot SITL's tcp:5760); the bridge connects.
     rms = station_keeping_over("tcp", lambda emu, port: f"tcpout:127.0.0.1:{port}")
     assert rms < 0.05, rms
+
+
+def test_station_keeping_with_the_bridge_serving_tcp(tmp_path):
+    # The bridge serves (tcpin, as a router's TCP client endpoint would reach it); the emulator
+    # connects as a client.
+    port = free_port()
+    proc = subprocess.Popen([binary(), "--connect", f"tcpin:127.0.0.1:{port}", "--duration", "6", "--wait", "10"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    emu = Emulator(port, duration=20.0, transport="tcpclient")
+    emu.start()
+    emu, proc = finish_flight(emu, proc, tmp_path / "unused.csv", timeout=30)
+    assert proc.returncode == 0, proc.stderr_text
+    t_start, held = held_pose(emu)
+    rms = emu.pose_error(held[:3], since=t_start + 3.0)
+    print(f"tcpin: RMS position error {rms:.4f} m")
+    assert rms < 0.05, rms
+    # Nobody connects: status 2, naming the link, after --wait.
+    out = subprocess.run([binary(), "--connect", f"tcpin:127.0.0.1:{free_port()}", "--wait", "1"],
+                         capture_output=True, text=True, timeout=10)
+    assert out.returncode == 2 and "no client connected within --wait" in out.stderr, out.stderr
 
 
 def test_station_keeping_over_a_serial_line():
