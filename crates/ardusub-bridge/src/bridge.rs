@@ -452,23 +452,8 @@ impl Bridge {
         self.signal = true;
     }
 
-    /// The state at `now` and the age of its oldest part: attitude + position, or odometry when
-    /// it is newer. Each part is brought from the instant it was measured to `now` along its own
-    /// velocity, η + J(η)ν·age (position and attitude each by its own age: the attitude comes at
-    /// 50 Hz, the position at 5–10 Hz, so a tick may fall up to a period after the last one):
-    /// without it the controller reads a position 0.1 s old as the present one and leads the path
-    /// by that much (measured through the emulator: 1.3e-2 against 2.5e-3 m RMS on a short move).
-    fn state(&self, now: f64) -> Option<(StateReading, f64)> {
-        self.raw(now).map(|r| {
-            let age = r.position_age.max(r.attitude_age);
-            let s = r
-                .state
-                .map(|s| brought_forward(s, r.position_age, r.attitude_age));
-            (s, age)
-        })
-    }
-
-    /// The state's parts as read at `now`, with their ages (see [`Bridge::state`]).
+    /// The state's parts as read at `now`, with their ages: attitude + position, or odometry
+    /// when it is newer.
     fn raw(&self, now: f64) -> Option<Raw> {
         let t = &self.telemetry;
         let age = |slot: usize, at: f64| self.arrival_age[slot].map(|a| a + (now - at));
@@ -500,16 +485,9 @@ impl Bridge {
         }
     }
 
-    /// The estimate of the filter from the readings at `now` (the DVL's velocity when it is
-    /// used), or None without a filter; an error of the filter is no state.
-    fn filtered(&mut self, now: f64, dvl: Option<([f64; 3], f64)>) -> Option<Option<(Eta, Nu)>> {
-        self.filter.as_ref()?;
-        let raw = self.raw(now)?;
-        let Ok((eta, nu)) = raw.state else {
-            return Some(None);
-        };
-        let mut nu = *nu.as_vector();
-        let mut velocity_age = raw.position_age;
+    /// The filter's estimate from the readings `raw` (η, ν as read, with ν's linear part the
+    /// DVL's when `dvl` is given); None when the filter refuses them (no state this period).
+    fn filtered(&mut self, raw: &Raw, eta: Eta, nu: Nu, dvl: Option<f64>) -> Option<(Eta, Nu)> {
         let dvl_at = self
             .telemetry
             .dvl
@@ -517,13 +495,11 @@ impl Bridge {
             .map_or(f64::NEG_INFINITY, |d| d.at);
         let (pos_at, att_at) = raw.arrived;
         let (filter, seen) = self.filter.as_mut()?;
-        let mut velocity_fresh = pos_at > seen[0];
-        if let Some((v, age)) = dvl {
-            nu.fixed_rows_mut::<3>(0).copy_from_slice(&v);
-            velocity_age = age;
-            velocity_fresh = dvl_at > seen[2];
-        }
         let (pos_fresh, att_fresh) = (pos_at > seen[0], att_at > seen[1]);
+        let (velocity_fresh, velocity_age) = match dvl {
+            Some(age) => (dvl_at > seen[2], age),
+            None => (pos_fresh, raw.position_age),
+        };
         *seen = [pos_at, att_at, dvl_at];
         let mut fresh = [false; 12];
         let mut age = [0.0; 12];
@@ -535,7 +511,7 @@ impl Bridge {
         }
         let reading = Reading {
             eta,
-            nu: Nu::from_vector(nu),
+            nu,
             fresh,
             age: age.map(|a: f64| a.max(0.0)),
         };
@@ -549,12 +525,10 @@ impl Bridge {
                 .get(0)
                 .copied(),
         };
-        Some(
-            filter
-                .estimate(&reading, &known)
-                .ok()
-                .map(|m| (m.eta, m.nu)),
-        )
+        filter
+            .estimate(&reading, &known)
+            .ok()
+            .map(|m| (m.eta, m.nu))
     }
 
     /// The DVL's body velocity and its message's age, when asked for and fresh.
@@ -594,31 +568,43 @@ impl Bridge {
         }
     }
 
-    /// The state the controller is given at `now`, its age, and the DVL message's age when ν's
-    /// linear part is the DVL's.
+    /// The state the controller is given at `now`, its age (the older part's), and the DVL
+    /// message's age when ν's linear part is the DVL's. Read once per period: without a filter
+    /// each part is brought from the instant it was measured to `now` along its own velocity,
+    /// η + J(η)ν·age (position and attitude each by its own age: the attitude comes at 50 Hz, the
+    /// position at 5–10 Hz, so a tick may fall up to a period after the last one) — without it the
+    /// controller reads a position 0.1 s old as the present one and leads the path by that much
+    /// (measured through the emulator: 1.3e-2 against 2.5e-3 m RMS on a short move); with a
+    /// filter the readings go in as read, with their ages, and its estimate is the state.
     fn measured(&mut self, now: f64) -> (Option<(Eta, Nu)>, Option<f64>, Option<f64>) {
+        let Some(raw) = self.raw(now) else {
+            return (None, None, None);
+        };
+        // A reading that cannot be η, ν (NaN, a frame not read) is no state.
+        let Ok((eta, nu)) = raw.state else {
+            return (None, None, None);
+        };
+        let age = raw.position_age.max(raw.attitude_age);
         let dvl = self.dvl(now);
-        if let Some(estimate) = self.filtered(now, dvl) {
-            let age = self.state(now).map(|(_, a)| a);
-            let estimate = estimate.filter(|_| age.is_some());
-            return (
-                estimate,
-                age.filter(|_| estimate.is_some()),
-                dvl.map(|d| d.1),
-            );
-        }
-        match self.state(now) {
-            Some((Ok((eta, nu)), age)) => {
-                let Some((v, dvl_age)) = dvl else {
-                    return (Some((eta, nu)), Some(age), None);
-                };
+        let dvl_age = dvl.map(|d| d.1);
+        // ν's linear part the DVL's, when it is used (after the pose is brought forward on the
+        // EKF's velocity, without a filter).
+        let with_dvl = |nu: Nu| match dvl {
+            Some((v, _)) => {
                 let mut n = *nu.as_vector();
                 n.fixed_rows_mut::<3>(0).copy_from_slice(&v);
-                (Some((eta, Nu::from_vector(n))), Some(age), Some(dvl_age))
+                Nu::from_vector(n)
             }
-            // A reading that cannot be η, ν (NaN, a frame not read) is no state.
-            Some((Err(_), _)) | None => (None, None, None),
+            None => nu,
+        };
+        if self.filter.is_some() {
+            return match self.filtered(&raw, eta, with_dvl(nu), dvl_age) {
+                Some(estimate) => (Some(estimate), Some(age), dvl_age),
+                None => (None, None, dvl_age),
+            };
         }
+        let (eta, nu) = brought_forward((eta, nu), raw.position_age, raw.attitude_age);
+        (Some((eta, with_dvl(nu))), Some(age), dvl_age)
     }
 
     /// One control period at `now` (s).
