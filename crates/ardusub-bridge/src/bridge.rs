@@ -38,7 +38,7 @@ use crate::link::{self, Counters, Decoder, MODE_MANUAL, StreamDecoder, Telemetry
 use crate::mixer::{MixerError, WrenchMap};
 use crate::rc::{self, PilotInput};
 use crate::thrusters::{ThrusterMap, VOLTS_STEP};
-use crate::watchdog::{Action, Inputs, Phase, Watchdog, WatchdogError};
+use crate::watchdog::{Action, Fault, Inputs, Phase, Watchdog, WatchdogError};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use sg_adaptive::{Controller, Measurement, ReferencePoint};
 use state_estimation::{EstimatorConfig, EstimatorError, Filter, Knowledge, Reading};
@@ -305,6 +305,13 @@ pub struct Bridge {
     /// The estimator, and the arrival times of the position, attitude and DVL messages it was
     /// last given (a channel is fresh when its message is newer).
     filter: Option<(Filter, [f64; 3])>,
+    /// Whoever runs the bridge lets it start (the session's preflight, guard, heartbeat).
+    permit: bool,
+    /// The failsafes have let the controller's command out at least once.
+    flew: bool,
+    /// The last error of the controller, the estimator or the applied-wrench report (why a
+    /// `neutral:controller` happened), as text.
+    last_error: Option<String>,
 }
 
 impl core::fmt::Debug for Bridge {
@@ -365,6 +372,9 @@ impl Bridge {
             last_action: None,
             sequence: 0,
             filter: None,
+            permit: true,
+            flew: false,
+            last_error: None,
         })
     }
 
@@ -442,14 +452,50 @@ impl Bridge {
         from_vehicle
     }
 
-    /// The mission has started (the controller's first step).
+    /// The mission has started: the failsafes have let the controller's command out at least
+    /// once (the mission's clock runs from the controller's first step of the healthy stream
+    /// that started it; a stream that goes stale before the start restarts that clock).
     pub fn mission_started(&self) -> bool {
-        self.start.is_some()
+        self.flew
     }
 
     /// SIGINT or SIGTERM: neutral from the next period on.
     pub fn stop(&mut self) {
         self.signal = true;
+    }
+
+    /// Neutral from the next period on, latched, with `fault` as its cause (the first fault is
+    /// kept): what a session detects itself (a second vehicle, a stale heartbeat, a command the
+    /// vehicle does not apply, the link, a panic, the mission's end).
+    pub fn trip(&mut self, fault: Fault) {
+        self.watchdog.trip(fault);
+    }
+
+    /// Whether the bridge may start (the failsafes stay waiting while it may not); true unless
+    /// set. A session withholds it until its preflight has passed.
+    pub fn set_permit(&mut self, permit: bool) {
+        self.permit = permit;
+    }
+
+    /// The last error of the controller, the estimator or the applied-wrench report, as text.
+    pub fn last_error(&self) -> Option<&str> {
+        self.last_error.as_deref()
+    }
+
+    /// The output's neutral as a datagram for the vehicle (None before it is heard or in a dry
+    /// run): what a stop sends every period of its neutral phase.
+    pub fn neutral(&mut self) -> Option<Vec<u8>> {
+        let vehicle = self.telemetry.vehicle?;
+        if self.settings.dry_run {
+            return None;
+        }
+        let neutral = self.output.neutral();
+        self.encode(&link::rc_override(vehicle, &neutral))
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
     }
 
     /// The state's parts as read at `now`, with their ages: attitude + position, or odometry
@@ -525,10 +571,13 @@ impl Bridge {
                 .get(0)
                 .copied(),
         };
-        filter
-            .estimate(&reading, &known)
-            .ok()
-            .map(|m| (m.eta, m.nu))
+        match filter.estimate(&reading, &known) {
+            Ok(m) => Some((m.eta, m.nu)),
+            Err(e) => {
+                self.last_error = Some(format!("the estimator: {e}"));
+                None
+            }
+        }
     }
 
     /// The DVL's body velocity and its message's age, when asked for and fresh.
@@ -545,8 +594,9 @@ impl Bridge {
     }
 
     fn ready(&self) -> bool {
-        !self.settings.require_manual
-            || (self.telemetry.armed && self.telemetry.mode == Some(MODE_MANUAL))
+        self.permit
+            && (!self.settings.require_manual
+                || (self.telemetry.armed && self.telemetry.mode == Some(MODE_MANUAL)))
     }
 
     /// The reference at mission time t.
@@ -645,12 +695,15 @@ impl Bridge {
             record.t = Some(t);
             record.reference = Some(r_now);
             record.reference_next = Some(r_next);
-            if let Ok(out) = self
+            match self
                 .controller
                 .step(&Measurement { eta, nu }, &r_now, &r_next)
             {
-                controller_ok = true;
-                record.tau = Some(Vector6::from(out.tau));
+                Ok(out) => {
+                    controller_ok = true;
+                    record.tau = Some(Vector6::from(out.tau));
+                }
+                Err(e) => self.last_error = Some(format!("the controller: {e}")),
             }
         }
         let inputs = Inputs {
@@ -664,21 +717,46 @@ impl Bridge {
         let action = self.watchdog.tick(&inputs);
         record.action = action;
         record.phase = self.watchdog.phase();
+        self.follow_phase(record.phase);
         self.follow_battery(now);
         record.output_volts = self.output.volts();
-        let channels = match action {
-            Action::Hold => None,
-            Action::Neutral => Some(self.output.neutral()),
-            Action::Command => record.tau.map(|tau| self.command(&tau, &mut record)),
-        };
+        let channels = self.channels_for(action, ready, &mut record);
         if let Some(achieved) = record.achieved {
             // After the step, before the next (a non-finite wrench cannot come out of the maps).
-            let _ = self.controller.report_applied(&Tau::from_vector(achieved));
+            if let Err(e) = self.controller.report_applied(&Tau::from_vector(achieved)) {
+                self.last_error = Some(format!("the applied wrench: {e}"));
+            }
         }
         let changed_action = self.last_action != Some(action);
         self.last_action = Some(action);
         let send = self.outgoing(channels, changed_action, now, &mut record);
         Tick { record, send }
+    }
+
+    /// The mission's clock and the start flag after the failsafes' tick.
+    fn follow_phase(&mut self, phase: Phase) {
+        match phase {
+            Phase::Flying => self.flew = true,
+            // A stream that went stale (or a vehicle not ready) before the start: the mission's
+            // clock starts again with the next healthy stream.
+            Phase::Waiting { fresh: 0 } if !self.flew => self.start = None,
+            _ => {}
+        }
+    }
+
+    /// The channels an action sends (None: nothing).
+    fn channels_for(&self, action: Action, ready: bool, record: &mut Record) -> Option<[u16; 18]> {
+        match action {
+            // The thruster mode holds the guard at neutral while it waits, armed in MANUAL:
+            // the guard follows the bridge only after its neutral (a restart never resumes an
+            // old command).
+            Action::Hold if ready && matches!(self.output, Output::Thrusters(_)) => {
+                Some(self.output.neutral())
+            }
+            Action::Hold => None,
+            Action::Neutral => Some(self.output.neutral()),
+            Action::Command => record.tau.map(|tau| self.command(&tau, record)),
+        }
     }
 
     /// The battery's voltage into the output, when it is to be used, fresh and in the table.
@@ -724,8 +802,12 @@ impl Bridge {
         let (Some(ch), Some(vehicle)) = (channels, self.telemetry.vehicle) else {
             return Vec::new();
         };
-        let due =
-            changed_action || self.last_channels != Some(ch) || self.watchdog.keep_alive_due(now);
+        // The thruster mode sends every period: the vehicle-side guard takes a command older
+        // than 0.3 s as the companion's death.
+        let due = changed_action
+            || self.last_channels != Some(ch)
+            || self.watchdog.keep_alive_due(now)
+            || matches!(self.output, Output::Thrusters(_));
         if !due {
             return Vec::new();
         }
@@ -793,7 +875,8 @@ fn absorb(
 ) -> bool {
     let update = telemetry.ingest(header, message, now);
     let slot = match update {
-        Update::Foreign => return false,
+        // Not the autopilot's own messages (the DVL's and the guard's are read, not counted).
+        Update::Foreign | Update::SecondVehicle(_) | Update::Dvl | Update::Guard => return false,
         Update::Attitude => 0,
         Update::Position => 1,
         Update::Odometry => 2,

@@ -32,6 +32,7 @@ pub mod link;
 pub mod log;
 pub mod mixer;
 pub mod rc;
+pub mod session;
 pub mod thrusters;
 pub mod watchdog;
 

@@ -19,8 +19,8 @@
 
 use crate::frames::{Attitude, LocalPositionNed, Odometry, PositionDelta};
 use mavlink::dialects::ardupilotmega::{
-    HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
-    RC_CHANNELS_OVERRIDE_DATA,
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState,
+    MavType, PARAM_REQUEST_READ_DATA, RC_CHANNELS_OVERRIDE_DATA,
 };
 use mavlink::error::MessageReadError;
 use mavlink::{MavHeader, MavlinkReader};
@@ -201,6 +201,16 @@ pub enum Update {
     Dvl,
     /// A new reading of the depth sensor (SCALED_PRESSURE2).
     Pressure,
+    /// A parameter's value (PARAM_VALUE).
+    Param,
+    /// The vehicle's RC inputs (RC_CHANNELS: what it does with the overrides).
+    RcChannels,
+    /// The vehicle's outputs (SERVO_OUTPUT_RAW: the motors' pulses).
+    ServoOutputs,
+    /// The vehicle-side guard's report (NAMED_VALUE_FLOAT `DSAGUARD`).
+    Guard,
+    /// A submarine's heartbeat from another id than the vehicle's: a second vehicle.
+    SecondVehicle(VehicleId),
     /// A message the bridge does not read, from the vehicle.
     Other,
     /// A message from another system (a ground station, another vehicle): not read.
@@ -232,9 +242,28 @@ pub struct Telemetry {
     /// The last VISION_POSITION_DELTA of the vehicle's system (any of its components: a DVL
     /// driver on the companion sends as the vehicle's system, component 197).
     pub dvl: Option<Received<PositionDelta>>,
+    /// The parameters read so far (PARAM_VALUE), by name.
+    pub params: std::collections::BTreeMap<String, f32>,
+    /// The last RC_CHANNELS: channels 1–18 as ArduSub reads them (an override, when one is fresh).
+    pub rc_channels: Option<Received<[u16; 18]>>,
+    /// The last SERVO_OUTPUT_RAW of outputs 1–8 (port 0): the pulses the motors get.
+    pub servo_outputs: Option<Received<[u16; 8]>>,
+    /// The guard script's last report (NAMED_VALUE_FLOAT `DSAGUARD` of the vehicle's system):
+    /// [`GUARD_FOLLOWING`] or [`GUARD_NEUTRAL`].
+    pub guard: Option<Received<f32>>,
+    /// A second submarine heard (its heartbeat's id), once one was.
+    pub second_vehicle: Option<VehicleId>,
     /// Messages not from the vehicle (another system, or before the vehicle's first heartbeat).
     pub foreign: u64,
 }
+
+/// The guard's report: it applies the bridge's pulses.
+pub const GUARD_FOLLOWING: f32 = 1.0;
+/// The guard's report: it holds the motors at ArduSub's own output (neutral), waiting for the
+/// bridge's neutral to re-arm it.
+pub const GUARD_NEUTRAL: f32 = 0.0;
+/// The name the guard reports under (NAMED_VALUE_FLOAT, at most 10 characters).
+pub const GUARD_NAME: &str = "DSAGUARD";
 
 /// ArduSub's MANUAL mode number (`custom_mode`), the mode the wrench mode needs.
 pub const MODE_MANUAL: u32 = 19;
@@ -257,13 +286,28 @@ impl Telemetry {
             component: header.component_id,
         };
         if let MavMessage::HEARTBEAT(hb) = message
-            && self.vehicle.is_none()
             && hb.mavtype == MavType::MAV_TYPE_SUBMARINE
         {
-            let id = sender;
-            self.vehicle = Some(id);
-            self.heartbeat(hb, at);
-            return Update::Found(id);
+            match self.vehicle {
+                None => {
+                    self.vehicle = Some(sender);
+                    self.heartbeat(hb, at);
+                    return Update::Found(sender);
+                }
+                Some(v) if v != sender => {
+                    self.foreign += 1;
+                    self.second_vehicle.get_or_insert(sender);
+                    return Update::SecondVehicle(sender);
+                }
+                Some(_) => {}
+            }
+        }
+        if let (MavMessage::NAMED_VALUE_FLOAT(n), Some(v)) = (message, self.vehicle)
+            && v.system == sender.system
+            && n.name.to_str() == Ok(GUARD_NAME)
+        {
+            self.guard = Some(Received { value: n.value, at });
+            return Update::Guard;
         }
         if let (MavMessage::VISION_POSITION_DELTA(d), Some(v)) = (message, self.vehicle)
             && v.system == sender.system
@@ -287,6 +331,7 @@ impl Telemetry {
     }
 
     /// A message of the vehicle's.
+    // Long by design: one flat arm per message the bridge reads, each a field copy.
     fn read(&mut self, message: &MavMessage, at: f64) -> Update {
         match message {
             MavMessage::HEARTBEAT(hb) => {
@@ -345,6 +390,29 @@ impl Telemetry {
                 });
                 Update::Pressure
             }
+            MavMessage::PARAM_VALUE(p) => {
+                let _ = p
+                    .param_id
+                    .to_str()
+                    .map(|n| self.params.insert(n.into(), p.param_value));
+                Update::Param
+            }
+            MavMessage::RC_CHANNELS(c) => {
+                self.rc_channels = Some(Received {
+                    value: rc_channels_of(c),
+                    at,
+                });
+                Update::RcChannels
+            }
+            MavMessage::SERVO_OUTPUT_RAW(o) if o.port == 0 => {
+                let value = [o.servo1_raw, o.servo2_raw, o.servo3_raw, o.servo4_raw]
+                    .into_iter()
+                    .chain([o.servo5_raw, o.servo6_raw, o.servo7_raw, o.servo8_raw]);
+                let mut v = [0u16; 8];
+                v.iter_mut().zip(value).for_each(|(a, b)| *a = b);
+                self.servo_outputs = Some(Received { value: v, at });
+                Update::ServoOutputs
+            }
             MavMessage::SYS_STATUS(s) if s.voltage_battery != u16::MAX => {
                 self.battery_volts = Some(Received {
                     value: f64::from(s.voltage_battery) / 1000.0,
@@ -365,6 +433,30 @@ impl Telemetry {
     }
 }
 
+/// RC_CHANNELS' eighteen channels, in order.
+fn rc_channels_of(c: &mavlink::dialects::ardupilotmega::RC_CHANNELS_DATA) -> [u16; 18] {
+    [
+        c.chan1_raw,
+        c.chan2_raw,
+        c.chan3_raw,
+        c.chan4_raw,
+        c.chan5_raw,
+        c.chan6_raw,
+        c.chan7_raw,
+        c.chan8_raw,
+        c.chan9_raw,
+        c.chan10_raw,
+        c.chan11_raw,
+        c.chan12_raw,
+        c.chan13_raw,
+        c.chan14_raw,
+        c.chan15_raw,
+        c.chan16_raw,
+        c.chan17_raw,
+        c.chan18_raw,
+    ]
+}
+
 /// The companion computer's heartbeat (sent at 1 Hz).
 pub fn heartbeat() -> MavMessage {
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
@@ -374,6 +466,40 @@ pub fn heartbeat() -> MavMessage {
         base_mode: MavModeFlag::empty(),
         system_status: MavState::MAV_STATE_ACTIVE,
         mavlink_version: 3,
+    })
+}
+
+/// `PARAM_REQUEST_READ` of the parameter `name` (at most 16 characters) from `vehicle`; it
+/// answers with PARAM_VALUE (nothing when it has no such parameter).
+pub fn param_request(vehicle: VehicleId, name: &str) -> MavMessage {
+    MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: vehicle.system,
+        target_component: vehicle.component,
+        param_id: name.into(),
+    })
+}
+
+/// `MAV_CMD_SET_MESSAGE_INTERVAL` (common.xml, 511): `vehicle` to send message `id` every
+/// `interval_us` µs on this link.
+pub fn message_interval(vehicle: VehicleId, id: u32, interval_us: f32) -> MavMessage {
+    command(
+        vehicle,
+        MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        [id as f32, interval_us, 0.0],
+    )
+}
+
+/// A `COMMAND_LONG` to `vehicle` with its first three parameters.
+pub fn command(vehicle: VehicleId, command: MavCmd, p: [f32; 3]) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        command,
+        target_system: vehicle.system,
+        target_component: vehicle.component,
+        ..COMMAND_LONG_DATA::default()
     })
 }
 

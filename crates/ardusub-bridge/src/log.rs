@@ -52,6 +52,7 @@ pub fn columns() -> Vec<String> {
             "messages",
             "ignored_datagrams",
             "undecodable",
+            "cause",
         ]
         .iter()
         .map(|s| (*s).to_string()),
@@ -65,17 +66,29 @@ pub fn header() -> String {
 }
 
 /// The number of columns.
-pub const COLUMNS: usize = 5 + 8 * 6 + 1 + 6 + 8 + 2 + 7;
+pub const COLUMNS: usize = 5 + 8 * 6 + 1 + 6 + 8 + 2 + 8;
 
-fn phase_name(p: &Phase) -> &'static str {
+fn phase_name(p: &Phase) -> String {
     match p {
-        Phase::Waiting { .. } => "waiting",
-        Phase::Flying => "flying",
-        Phase::Neutral(Fault::Stale { .. }) => "neutral:stale",
-        Phase::Neutral(Fault::Controller) => "neutral:controller",
-        Phase::Neutral(Fault::VehicleNotReady) => "neutral:vehicle",
-        Phase::Neutral(Fault::Reboot) => "neutral:reboot",
-        Phase::Neutral(Fault::Signal) => "neutral:signal",
+        Phase::Waiting { .. } => "waiting".into(),
+        Phase::Flying => "flying".into(),
+        Phase::Neutral(f) => format!("neutral:{}", f.name()),
+    }
+}
+
+/// The neutral's cause as a cell: the fault in words, no commas (`;` instead).
+fn cause(p: &Phase) -> String {
+    match p {
+        Phase::Neutral(f) => f.to_string().replace(',', ";"),
+        _ => String::new(),
+    }
+}
+
+/// The fault of a phase, for callers that name it (the binary's stderr).
+pub fn fault_of(p: &Phase) -> Option<Fault> {
+    match p {
+        Phase::Neutral(f) => Some(*f),
+        _ => None,
     }
 }
 
@@ -139,8 +152,12 @@ pub fn row(r: &Record) -> String {
     let c = r.counters;
     let _ = write!(
         out,
-        ",{},{},{},{}",
-        c.datagrams, c.messages, c.ignored_datagrams, c.undecodable
+        ",{},{},{},{},{}",
+        c.datagrams,
+        c.messages,
+        c.ignored_datagrams,
+        c.undecodable,
+        cause(&r.phase)
     );
     out
 }

@@ -1,13 +1,15 @@
 //! `ardusub-bridge`: the project's controller on a BlueROV2 through ArduSub, over MAVLink/UDP.
+mod io;
+
 use ardusub_bridge::bridge::{Bridge, Mission, Output, Settings};
-use ardusub_bridge::link::{self, MODE_MANUAL};
 use ardusub_bridge::log;
+use ardusub_bridge::session::{MAX_SECONDS, Next, Session, SessionSettings};
 use ardusub_bridge::thrusters::{FIRST_CHANNEL_DEFAULT, ThrusterMap};
+use ardusub_bridge::watchdog::Fault;
 use clap::{Parser, Subcommand, ValueEnum};
-use mavlink::dialects::ardupilotmega::{COMMAND_LONG_DATA, MavCmd, MavMessage};
+use io::{Link, Read};
 use sg_adaptive::{Controller, ControllerConfig};
-use std::io::{Read as _, Write as _};
-use std::net::{SocketAddr, TcpStream, UdpSocket};
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -163,7 +165,7 @@ struct RunArgs {
 
 /// An error that ends the program with status 2.
 #[derive(Debug)]
-struct Fatal(String);
+pub(crate) struct Fatal(pub(crate) String);
 
 impl<E: std::fmt::Display> From<E> for Fatal {
     fn from(e: E) -> Self {
@@ -289,6 +291,9 @@ fn output_of(a: &RunArgs) -> Result<Output, Fatal> {
         if !(1..=8).contains(&n) {
             return Err(Fatal(format!("--reversed {n}: motors are 1–8")));
         }
+        if reversed[n - 1] {
+            return Err(Fatal(format!("--reversed: motor {n} given twice")));
+        }
         reversed[n - 1] = true;
     }
     let allocator = match a.allocator {
@@ -296,9 +301,9 @@ fn output_of(a: &RunArgs) -> Result<Output, Fatal> {
         AllocatorArg::GroupScaling => AllocatorKind::GroupScaling,
         AllocatorArg::PseudoInverse => AllocatorKind::PseudoInverseClamp,
     };
-    if !(9..=11).contains(&a.first_channel) {
+    if a.first_channel != FIRST_CHANNEL_DEFAULT {
         return Err(Fatal(format!(
-            "--first-channel {}: must be 9, 10 or 11 (eight channels within the override's 9–18)",
+            "--first-channel {}: must be {FIRST_CHANNEL_DEFAULT} (the guard reads MOT_1…8 from override channels 9–16; ArduPilot's RC_Channels::set_override drops channels 17–18)",
             a.first_channel
         )));
     }
@@ -307,192 +312,31 @@ fn output_of(a: &RunArgs) -> Result<Output, Fatal> {
         .map_err(|e| Fatal(format!("--volts: {e}")))
 }
 
-/// The link to the vehicle.
-enum Link {
-    /// UDP: the socket, where to send (known at once for udpout, from the vehicle's first
-    /// datagram for udpin) and whether to learn it.
-    Udp {
-        socket: UdpSocket,
-        dest: Option<SocketAddr>,
-        listen: bool,
-    },
-    /// A TCP connection (the vehicle, SITL, MAVProxy or BlueOS serving it).
-    Tcp(TcpStream),
-    /// A serial port (the autopilot's USB or a telemetry radio), 8N1, no flow control.
-    Serial(serialport::TTYPort),
-}
-
-/// What one read gave.
-enum Read {
-    /// Nothing before the timeout.
-    Nothing,
-    /// A datagram (UDP) and its sender.
-    Datagram(usize, SocketAddr),
-    /// A chunk of the stream (TCP).
-    Chunk(usize),
-}
-
-impl Link {
-    fn open(connect: &str, wait: Duration) -> Result<Self, Fatal> {
-        let parse = |s: &str| -> Result<SocketAddr, Fatal> {
-            use std::net::ToSocketAddrs as _;
-            s.to_socket_addrs()?
-                .next()
-                .ok_or_else(|| Fatal(format!("--connect {connect:?}: no address")))
-        };
-        if let Some(addr) = connect.strip_prefix("udpin:") {
-            Ok(Self::Udp {
-                socket: UdpSocket::bind(parse(addr)?)?,
-                dest: None,
-                listen: true,
-            })
-        } else if let Some(addr) = connect.strip_prefix("udpout:") {
-            Ok(Self::Udp {
-                socket: UdpSocket::bind("0.0.0.0:0")?,
-                dest: Some(parse(addr)?),
-                listen: false,
-            })
-        } else if let Some(addr) = connect.strip_prefix("tcpout:") {
-            let to = parse(addr)?;
-            let stream = TcpStream::connect_timeout(&to, Duration::from_secs(5))
-                .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
-            stream.set_nodelay(true)?;
-            Ok(Self::Tcp(stream))
-        } else if let Some(addr) = connect.strip_prefix("tcpin:") {
-            let listener = std::net::TcpListener::bind(parse(addr)?)
-                .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
-            listener.set_nonblocking(true)?;
-            let deadline = Instant::now() + wait;
-            loop {
-                match listener.accept() {
-                    Ok((stream, _)) => {
-                        stream.set_nonblocking(false)?;
-                        stream.set_nodelay(true)?;
-                        return Ok(Self::Tcp(stream));
-                    }
-                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                        if Instant::now() >= deadline {
-                            return Err(Fatal(format!(
-                                "--connect {connect:?}: no client connected within --wait"
-                            )));
-                        }
-                        std::thread::sleep(Duration::from_millis(20));
-                    }
-                    Err(e) => return Err(Fatal(format!("--connect {connect:?}: {e}"))),
-                }
-            }
-        } else if let Some(spec) = connect.strip_prefix("serial:") {
-            let (path, baud) = spec
-                .rsplit_once(':')
-                .and_then(|(p, b)| Some((p, b.parse::<u32>().ok().filter(|&b| b > 0)?)))
-                .ok_or_else(|| {
-                    Fatal(format!(
-                        "--connect {connect:?}: give serial:DEVICE:BAUD (e.g. serial:/dev/ttyACM0:115200)"
-                    ))
-                })?;
-            let port = serialport::new(path, baud)
-                .timeout(Duration::from_millis(10))
-                .open_native()
-                .map_err(|e| Fatal(format!("--connect {connect:?}: {e}")))?;
-            Ok(Self::Serial(port))
-        } else {
-            Err(Fatal(format!(
-                "--connect {connect:?}: give udpin:ADDR:PORT, udpout:ADDR:PORT, tcpout:ADDR:PORT, \
-                 tcpin:ADDR:PORT or serial:DEVICE:BAUD"
-            )))
-        }
-    }
-
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<Read, Fatal> {
-        let quiet = |e: &std::io::Error| {
-            matches!(
-                e.kind(),
-                std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-            )
-        };
-        match self {
-            Self::Udp { socket, .. } => {
-                socket.set_read_timeout(Some(timeout))?;
-                match socket.recv_from(buf) {
-                    Ok((n, from)) => Ok(Read::Datagram(n, from)),
-                    Err(e) if quiet(&e) => Ok(Read::Nothing),
-                    Err(e) => Err(Fatal(format!("receive: {e}"))),
-                }
-            }
-            Self::Tcp(stream) => {
-                stream.set_read_timeout(Some(timeout))?;
-                match stream.read(buf) {
-                    // The other end closed: no more telemetry (the failsafes see it go stale).
-                    Ok(0) => {
-                        std::thread::sleep(timeout);
-                        Ok(Read::Nothing)
-                    }
-                    Ok(n) => Ok(Read::Chunk(n)),
-                    Err(e) if quiet(&e) => Ok(Read::Nothing),
-                    Err(e) => Err(Fatal(format!("receive: {e}"))),
-                }
-            }
-            Self::Serial(port) => {
-                use serialport::SerialPort as _;
-                port.set_timeout(timeout.max(Duration::from_millis(1)))?;
-                match port.read(buf) {
-                    Ok(0) => Ok(Read::Nothing),
-                    Ok(n) => Ok(Read::Chunk(n)),
-                    Err(e) if quiet(&e) => Ok(Read::Nothing),
-                    Err(e) => Err(Fatal(format!("receive: {e}"))),
-                }
-            }
-        }
-    }
-
-    /// Send one frame; a failure (no route yet, a closed connection) is the stale-telemetry case
-    /// ArduSub's own failsafes handle.
-    fn send(&mut self, frame: &[u8]) {
-        match self {
-            Self::Udp {
-                socket,
-                dest: Some(to),
-                ..
-            } => {
-                let _ = socket.send_to(frame, *to);
-            }
-            Self::Udp { dest: None, .. } => {}
-            Self::Tcp(stream) => {
-                let _ = stream.write_all(frame);
-            }
-            Self::Serial(port) => {
-                let _ = port.write_all(frame);
-            }
-        }
+/// A number of seconds from a flag: finite, > 0 and at most a day.
+fn seconds(flag: &str, v: f64) -> Result<f64, Fatal> {
+    if v.is_finite() && v > 0.0 && v <= MAX_SECONDS {
+        Ok(v)
+    } else {
+        Err(Fatal(format!(
+            "{flag} {v}: must be finite, > 0 and at most {MAX_SECONDS} s"
+        )))
     }
 }
 
-fn command_long(command: MavCmd, p1: f32, p2: f32, vehicle: link::VehicleId) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p1,
-        param2: p2,
-        command,
-        target_system: vehicle.system,
-        target_component: vehicle.component,
-        ..COMMAND_LONG_DATA::default()
-    })
-}
-
-// Long by design: the program's loop — receive until the period's deadline, tick, send, the
-// heartbeat, arming, the exit sequence — reads best in one place.
-fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
+/// The session of the arguments: the controller, the output, the bridge and its policies.
+fn session_of(a: &RunArgs) -> Result<Session, Fatal> {
     let (controller, mission, length) = controller_and_mission(&a.controller)?;
-    let duration = a.duration.or(length);
-    if let Some(d) = duration
-        && !(d.is_finite() && d > 0.0)
-    {
-        return Err(Fatal(format!("--duration {d}: must be > 0 s")));
-    }
-    if !(a.wait.is_finite() && a.wait > 0.0) {
-        return Err(Fatal(format!("--wait {}: must be > 0 s", a.wait)));
+    let duration = match a.duration.or(length) {
+        Some(d) => Some(seconds("--duration", d)?),
+        None => None,
+    };
+    let wait = seconds("--wait", a.wait)?;
+    if a.gcs_system_id == 0 {
+        return Err(Fatal(
+            "--gcs-system-id 0: MAVLink's system ids are 1–255 (0 is the broadcast id)".into(),
+        ));
     }
     let output = output_of(a)?;
-    let h = controller.period();
     let settings = Settings {
         dry_run: a.dry_run,
         gcs_system_id: a.gcs_system_id,
@@ -500,150 +344,110 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
         dvl_velocity: a.dvl_velocity,
         ..Settings::default()
     };
-    let mut bridge = Bridge::new(settings, controller, output, mission)?;
+    let mut bridge =
+        Bridge::new(settings, controller, output, mission).map_err(|e| Fatal(e.to_string()))?;
     if let Some(config) = estimator_of(a.estimator) {
-        bridge = bridge.with_estimator(&config)?;
+        bridge = bridge
+            .with_estimator(&config)
+            .map_err(|e| Fatal(e.to_string()))?;
     }
-    let mut link = Link::open(&a.connect, Duration::from_secs_f64(a.wait))?;
-    let mut log = match &a.log {
-        Some(p) => {
-            let mut f = std::io::BufWriter::new(
-                std::fs::File::create(p).map_err(|e| Fatal(format!("{}: {e}", p.display())))?,
-            );
-            writeln!(f, "{}", log::header())?;
-            Some(f)
-        }
-        None => None,
+    let session = SessionSettings {
+        wait,
+        duration,
+        arm: a.arm && !a.dry_run,
+        preflight: !a.dry_run,
+        ..SessionSettings::default()
     };
+    Session::new(bridge, session).map_err(|e| Fatal(e.to_string()))
+}
+
+fn open_log(path: Option<&Path>) -> Result<Option<std::io::BufWriter<std::fs::File>>, Fatal> {
+    let Some(p) = path else {
+        return Ok(None);
+    };
+    let file = std::fs::File::create(p).map_err(|e| Fatal(format!("{}: {e}", p.display())))?;
+    let mut f = std::io::BufWriter::new(file);
+    writeln!(f, "{}", log::header()).map_err(|e| Fatal(format!("{}: {e}", p.display())))?;
+    Ok(Some(f))
+}
+
+/// The program's loop: bytes in until the period's deadline, one session period, its frames out.
+/// Every way out goes through the session's stop sequence; a panic sends its emergency frames.
+fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
+    let mut session = session_of(a)?;
+    let h = session.bridge().controller().period();
+    let mut link = Link::open(&a.connect, Duration::from_secs_f64(a.wait))?;
+    let mut log = open_log(a.log.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| Fatal(e.to_string()))?;
     }
     let clock = Instant::now();
     let now = || clock.elapsed().as_secs_f64();
     let mut next_tick = h;
-    let (mut next_heartbeat, mut next_arm) = (0.0, 0.0);
     let mut buf = [0u8; 65_536];
-    let mut ending: Option<usize> = None;
-    let mut exit = ExitCode::SUCCESS;
-    loop {
-        // Receive until this period's deadline.
-        loop {
-            let left = next_tick - now();
-            if left <= 0.0 {
-                break;
-            }
-            match link.read(&mut buf, Duration::from_secs_f64(left.max(1e-4)))? {
-                Read::Nothing => {}
-                Read::Datagram(n, from) => {
-                    // Reply only to the vehicle: noise or another system on the port must not
-                    // redirect the overrides.
-                    if bridge.receive(&buf[..n], now()) > 0
-                        && let Link::Udp {
-                            dest, listen: true, ..
-                        } = &mut link
-                    {
-                        *dest = Some(from);
-                    }
-                }
-                Read::Chunk(n) => {
-                    bridge.receive_stream(&buf[..n], now());
+    let exit = loop {
+        while let Some(left) = Some(next_tick - now()).filter(|l| *l > 0.0) {
+            match link.read(&mut buf, Duration::from_secs_f64(left.max(1e-4))) {
+                Ok(Read::Nothing) => {}
+                Ok(Read::Bytes(n, source)) => session.receive(&buf[..n], source, now()),
+                Err(kind) => {
+                    session.fail(Fault::Io {
+                        kind,
+                        receiving: true,
+                    });
+                    break;
                 }
             }
+        }
+        next_tick += h;
+        if stop.load(Ordering::Relaxed) {
+            session.fail(Fault::Signal);
         }
         let t_now = now();
-        next_tick += h;
-        if stop.load(Ordering::Relaxed) && ending.is_none() {
-            bridge.stop();
-            ending = Some(2);
-        }
-        let tick = bridge.tick(t_now);
-        for d in &tick.send {
-            link.send(d);
-        }
-        if let Some(f) = log.as_mut() {
-            writeln!(f, "{}", log::row(&tick.record))?;
-        }
-        if t_now >= next_heartbeat {
-            next_heartbeat = t_now + 1.0;
-            if let Some(hb) = bridge.heartbeat() {
-                link.send(&hb);
+        let period =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| session.period(t_now)));
+        let Ok(period) = period else {
+            // The session's state is not to be trusted: neutral and the release at once.
+            let to = session.reply_to();
+            for frame in session.emergency() {
+                let _ = link.send(to, &frame);
             }
-        }
-        let telemetry = bridge.telemetry();
-        if !bridge.mission_started() && t_now > a.wait && ending.is_none() {
-            let why = match telemetry.vehicle {
-                None => format!("no ArduSub vehicle heard on {}", a.connect),
-                Some(_) if !telemetry.armed || telemetry.mode != Some(MODE_MANUAL) => format!(
-                    "the vehicle is not armed in MANUAL (armed: {}, mode: {:?}; arm it, or pass --arm)",
-                    telemetry.armed, telemetry.mode
-                ),
-                Some(_) => "no usable state (ATTITUDE with LOCAL_POSITION_NED, or ODOMETRY)".into(),
-            };
             eprintln!(
-                "ardusub-bridge: the mission did not start within {} s: {why}",
-                a.wait
+                "ardusub-bridge: neutral: {} — sent neutral and the release",
+                Fault::Panic
             );
             return Ok(ExitCode::from(1));
-        }
-        if a.arm
-            && !a.dry_run
-            && t_now >= next_arm
-            && let Some(v) = telemetry.vehicle
-            && (!telemetry.armed || telemetry.mode != Some(MODE_MANUAL))
-            && ending.is_none()
-        {
-            next_arm = t_now + 1.0;
-            let msg = if telemetry.mode == Some(MODE_MANUAL) {
-                command_long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, v)
-            } else {
-                // MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ArduSub's MANUAL.
-                command_long(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, MODE_MANUAL as f32, v)
-            };
-            if let Some(d) = bridge.message(&msg) {
-                link.send(&d);
+        };
+        let to = session.reply_to();
+        for frame in &period.send {
+            if let Err(kind) = link.send(to, frame) {
+                session.fail(Fault::Io {
+                    kind,
+                    receiving: false,
+                });
             }
         }
-        // A failsafe that latched (not a signal) ends the run after its neutral is out.
-        if let ardusub_bridge::watchdog::Phase::Neutral(f) = bridge.phase()
-            && ending.is_none()
-        {
-            if f != ardusub_bridge::watchdog::Fault::Signal {
-                eprintln!("ardusub-bridge: neutral: {f:?}");
-                exit = ExitCode::from(1);
-            }
-            ending = Some(2);
+        if let Some(f) = log.as_mut() {
+            // A log that cannot be written is not a reason to leave thrusters running.
+            let _ = writeln!(f, "{}", log::row(&period.record));
         }
-        if let (Some(d), Some(t)) = (duration, tick.record.t)
-            && t >= d
-            && ending.is_none()
-        {
-            bridge.stop();
-            ending = Some(2);
+        if let Next::Exit(exit) = period.next {
+            break exit;
         }
-        match ending {
-            // Neutral has gone out for two periods: release the channels and leave.
-            Some(0) => {
-                if let Some(r) = bridge.release() {
-                    link.send(&r);
-                }
-                break;
-            }
-            Some(k) => ending = Some(k - 1),
-            None => {}
-        }
-    }
+    };
     if let Some(mut f) = log {
-        f.flush()?;
+        let _ = f.flush();
     }
-    let c = bridge.counters();
+    let c = session.bridge().counters();
+    eprintln!("ardusub-bridge: {}", exit.message);
     eprintln!(
         "ardusub-bridge: {} datagrams (or stream reads), {} messages, {} ignored datagrams, {} undecodable frames, {} foreign messages",
         c.datagrams,
         c.messages,
         c.ignored_datagrams,
         c.undecodable,
-        bridge.telemetry().foreign
+        session.bridge().telemetry().foreign
     );
-    Ok(exit)
+    Ok(ExitCode::from(exit.status))
 }

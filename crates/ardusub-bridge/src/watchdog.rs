@@ -33,6 +33,112 @@ pub enum Fault {
     Reboot,
     /// SIGINT or SIGTERM.
     Signal,
+    /// The mission's duration ran out: the planned end (exit status 0).
+    Ended,
+    /// A second vehicle on the link: a submarine's heartbeat with another id, or the pinned
+    /// vehicle's id arriving from another source (address or stream).
+    SecondVehicle,
+    /// The vehicle's HEARTBEAT is older than the bound (its armed state and mode are unknown).
+    StaleHeartbeat {
+        /// Its age (s).
+        age: f64,
+        /// The bound (s).
+        bound: f64,
+    },
+    /// The vehicle does not apply what the bridge sends (its echo differs, or is silent).
+    NotApplied(CommandPath),
+    /// The thruster mode's vehicle-side guard (the Lua script) stopped answering.
+    GuardLost {
+        /// The age of its last report (s; infinite when it never answered).
+        age: f64,
+    },
+    /// The link failed (receiving or sending).
+    Io {
+        /// The error's kind.
+        kind: std::io::ErrorKind,
+        /// On receiving (else on sending).
+        receiving: bool,
+    },
+    /// A panic in the bridge's own code (the law, the output, the encoder).
+    Panic,
+}
+
+/// The echo that confirms a command path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CommandPath {
+    /// RC_CHANNELS does not echo the override's channels 1–6 (the wrench mode).
+    Overrides,
+    /// SERVO_OUTPUT_RAW does not show the motor pulses (the thruster mode, through the guard).
+    MotorOutputs,
+}
+
+impl Fault {
+    /// The exit status of a run that this fault ended: 0 for a signal or the planned end, 1 for
+    /// anything else.
+    pub fn exit_status(&self) -> u8 {
+        match self {
+            Self::Signal | Self::Ended => 0,
+            _ => 1,
+        }
+    }
+
+    /// A short name (the log's `phase` column: `neutral:NAME`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Stale { .. } => "stale",
+            Self::Controller => "controller",
+            Self::VehicleNotReady => "vehicle",
+            Self::Reboot => "reboot",
+            Self::Signal => "signal",
+            Self::Ended => "ended",
+            Self::SecondVehicle => "second-vehicle",
+            Self::StaleHeartbeat { .. } => "heartbeat",
+            Self::NotApplied(_) => "not-applied",
+            Self::GuardLost { .. } => "guard",
+            Self::Io { .. } => "io",
+            Self::Panic => "panic",
+        }
+    }
+}
+
+impl core::fmt::Display for Fault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Stale { age, bound } => {
+                write!(f, "the state is {age:.3} s old (the bound is {bound} s)")
+            }
+            Self::Controller => f.write_str("the controller (or the estimator) refused the step"),
+            Self::VehicleNotReady => {
+                f.write_str("the vehicle was disarmed or left MANUAL (the pilot took over)")
+            }
+            Self::Reboot => f.write_str("the vehicle rebooted (its boot time went back)"),
+            Self::Signal => f.write_str("SIGINT or SIGTERM"),
+            Self::Ended => f.write_str("the mission's duration ended"),
+            Self::SecondVehicle => f.write_str(
+                "a second vehicle on the link (another submarine's heartbeat, or the vehicle's id from another source)",
+            ),
+            Self::StaleHeartbeat { age, bound } => write!(
+                f,
+                "the vehicle's HEARTBEAT is {age:.2} s old (the bound is {bound} s): its armed state and mode are unknown"
+            ),
+            Self::NotApplied(CommandPath::Overrides) => f.write_str(
+                "the vehicle does not apply the overrides (RC_CHANNELS does not echo them): check SYSID_MYGCS (MAV_GCS_SYSID) = --gcs-system-id, RCMAP_*, RC_OVERRIDE_TIME > 0, and that RC_CHANNELS is streamed (SRn_RC_CHAN)",
+            ),
+            Self::NotApplied(CommandPath::MotorOutputs) => f.write_str(
+                "the motors do not show the bridge's pulses (SERVO_OUTPUT_RAW): check that the guard script runs (SCR_ENABLE = 1, dsa_guard.lua in APM/scripts), SERVO1..8_FUNCTION = 33..40, SYSID_MYGCS (MAV_GCS_SYSID) = --gcs-system-id, and that SERVO_OUTPUT_RAW is streamed (SRn_RC_CHAN)",
+            ),
+            Self::GuardLost { age } => write!(
+                f,
+                "the vehicle-side guard (dsa_guard.lua) has not answered for {age:.2} s"
+            ),
+            Self::Io { kind, receiving } => write!(
+                f,
+                "the link failed on {}: {kind}",
+                if *receiving { "receiving" } else { "sending" }
+            ),
+            Self::Panic => f.write_str("a panic in the bridge (a bug: please report it with the log)"),
+        }
+    }
 }
 
 /// The state machine's state.
@@ -227,6 +333,15 @@ impl Watchdog {
     /// An override went out at `now` (s).
     pub fn sent(&mut self, now: f64) {
         self.last_sent = Some(now);
+    }
+
+    /// Neutral from now on, latched, with `fault` as its cause (unless a fault latched before:
+    /// the first one is kept). For faults the caller detects itself (a second vehicle, a stale
+    /// heartbeat, an unconfirmed command, the link, a panic, the mission's end).
+    pub fn trip(&mut self, fault: Fault) {
+        if !matches!(self.phase, Phase::Neutral(_)) {
+            self.phase = Phase::Neutral(fault);
+        }
     }
 
     /// Starts again from the waiting state (an operator's decision after a fault).

@@ -166,6 +166,24 @@ fn nan_zero_and_out_of_range_values_and_an_unwritable_log_are_refused() {
         (vec!["--delay", "nan"], "delay"),
         (vec!["--gcs-system-id", "300"], "--gcs-system-id"),
         (vec!["--log", log.as_str()], "missing-folder"),
+        // Issue 34's cases: a huge wait (was a panic), the broadcast id, a motor twice, a port
+        // out of range and a host that does not resolve, channels 17–18.
+        (vec!["--wait", "1e308"], "--wait"),
+        (vec!["--wait", "inf"], "--wait"),
+        (vec!["--duration", "1e12"], "--duration"),
+        (vec!["--gcs-system-id", "0"], "--gcs-system-id"),
+        (
+            vec!["--output", "thrusters", "--reversed", "1,1"],
+            "--reversed",
+        ),
+        (
+            vec!["--output", "thrusters", "--first-channel", "10"],
+            "--first-channel",
+        ),
+        (
+            vec!["--output", "thrusters", "--first-channel", "11"],
+            "--first-channel",
+        ),
     ] {
         let out = Command::new(EXE)
             .args(["--connect", "udpout:127.0.0.1:9"])
@@ -177,4 +195,57 @@ fn nan_zero_and_out_of_range_values_and_an_unwritable_log_are_refused() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
     assert!(!dir.exists(), "nothing written");
+}
+
+#[test]
+fn a_bad_connect_address_is_refused_naming_the_flag() {
+    for connect in [
+        "udpin:127.0.0.1:99999",
+        "udpout:127.0.0.1:port",
+        "udpin:no-such-host.invalid:14550",
+        "tcpout:127.0.0.1",
+        "serial:/dev/ttyACM0",
+    ] {
+        let out = Command::new(EXE)
+            .args(["--connect", connect, "--wait", "1"])
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{connect}: {err}");
+        assert!(err.contains("--connect"), "{connect}: {err}");
+    }
+}
+
+#[test]
+fn sigint_and_sigterm_while_waiting_in_recv_end_with_status_0_every_time() {
+    // Issue 34: a signal during a blocking read returned EINTR, which ended the bridge with
+    // status 2 and nothing sent; it is now "nothing received", and the stop sequence runs.
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free port")
+        .port();
+    for (k, signal) in ["INT", "TERM", "INT", "TERM", "INT", "TERM"]
+        .iter()
+        .enumerate()
+    {
+        let child = Command::new(EXE)
+            .args([
+                "--connect",
+                &format!("udpin:127.0.0.1:{}", port + k as u16 % 2),
+            ])
+            .args(["--wait", "20"])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("starts");
+        std::thread::sleep(std::time::Duration::from_millis(300 + 37 * k as u64));
+        let sent = Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .expect("kill runs");
+        assert!(sent.success());
+        let out = child.wait_with_output().expect("ends");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "SIG{signal}: {err}");
+        assert!(err.contains("SIGINT or SIGTERM"), "SIG{signal}: {err}");
+    }
 }

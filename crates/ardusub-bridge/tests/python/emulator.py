@@ -27,6 +27,21 @@ What it emulates (ArduSub 4.x, MANUAL mode, the BlueROV2 Heavy's vectored 6-DOF 
   test sees which velocity the bridge used);
 - the plant: the package's BlueROV2 Heavy (von Benzon 2022) model, RK4 at 10 ms in real time.
 
+- the parameters the bridge's preflight reads (PARAM_REQUEST_READ → PARAM_VALUE; `params`
+  overrides ArduSub's defaults), RC_CHANNELS (each channel's radio_in) and SERVO_OUTPUT_RAW (the
+  motors' pulses) at 10 Hz;
+- what ArduSub does when the companion stops, as its sources read: an override lapses after
+  RC_OVERRIDE_TIME but radio_in keeps its last value (`RC_Channel::update` returns without
+  reading when there is no RC receiver), so the last override is held on channels 1-6 until the
+  pilot-input failsafe (`Sub::failsafe_pilot_input_check`: FS_PILOT_TIMEOUT after the last
+  override, `set_neutral_controls()` then, with FS_PILOT_INPUT = 2, the disarm); passthrough
+  outputs (RCIN9..16) hold their last pulse forever; a disarmed vehicle's motors get 1500 µs
+  (`AP_Motors6DOF::output_to_motors`, SHUT_DOWN);
+- the vehicle-side guard (`guard=True`): the shipped `guard/dsa_guard.lua` run under Lua by
+  `guard_host.GuardHost`, fed every RC_CHANNELS_OVERRIDE the vehicle receives, its output
+  overrides on MOT_1..8 (SERVOn_FUNCTION = Motor n) and its DSAGUARD reports sent as the
+  autopilot's NAMED_VALUE_FLOAT.
+
 Faults for the tests: telemetry that stops, packet loss and jitter, a reboot, garbage datagrams.
 """
 import math
@@ -44,6 +59,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 import digital_sg_adaptive as dsa
+from guard_host import GuardHost
 
 # The plant's thrusters (geometry, the T200's published curve), shared with the SITL backend.
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "sitl"))
@@ -134,7 +150,7 @@ class Emulator(threading.Thread):
     def __init__(self, bridge_port, armed=True, mode=MANUAL, offset=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                  loss=0.0, jitter=0.0, stop_telemetry_at=None, reboot_at=None, garbage_every=None,
                  duration=30.0, seed=1, transport="udp", heartbeat_from=0.0, passthrough=False,
-                 dvl=False, ekf_velocity=True):
+                 dvl=False, ekf_velocity=True, guard=False, params=None, sysid=1):
         super().__init__(daemon=True)
         # UDP: the emulator sends to the bridge's port (the bridge replies to its address). TCP:
         # the emulator serves the port and the bridge connects (as SITL's tcp:5760).
@@ -144,7 +160,7 @@ class Emulator(threading.Thread):
         else:
             device = {"udp": f"udpout:127.0.0.1:{bridge_port}", "tcp": f"tcpin:127.0.0.1:{bridge_port}",
                       "tcpclient": f"tcp:127.0.0.1:{bridge_port}"}[transport]
-            self.link = mavutil.mavlink_connection(device, source_system=1, source_component=1,
+            self.link = mavutil.mavlink_connection(device, source_system=sysid, source_component=1,
                                                    dialect="ardupilotmega")
         self.vehicle = dsa.Vehicle.preset("bluerov2_heavy_vonbenzon2022")
         self.eta = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]) + np.array(offset)
@@ -172,6 +188,21 @@ class Emulator(threading.Thread):
         self.stopped = threading.Event()
         self.raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.bridge_addr = ("127.0.0.1", bridge_port)
+        self.sysid = sysid
+        # ArduSub's defaults for what the preflight reads; the thruster setup as asked.
+        self.params = {"FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 3.0, "RC_OVERRIDE_TIME": 3.0,
+                       "SYSID_MYGCS": 255.0, "RCMAP_PITCH": 1.0, "RCMAP_ROLL": 2.0, "RCMAP_THROTTLE": 3.0,
+                       "RCMAP_YAW": 4.0, "RCMAP_FORWARD": 5.0, "RCMAP_LATERAL": 6.0,
+                       "SCR_ENABLE": 1.0 if guard else 0.0}
+        for i in range(8):
+            self.params[f"SERVO{i + 1}_FUNCTION"] = float(59 + i if passthrough else 33 + i)
+        self.params.update(params or {})
+        self.radio_in = [1500] * 6  # channels 1-6 (no RC receiver: held when an override lapses)
+        self.pilot_input_at = None  # the last override (FS_PILOT_INPUT's clock)
+        self.pilot_failsafe = False
+        self.outputs = [1500] * 8  # the motors' pulses (SERVO_OUTPUT_RAW)
+        self.guard = GuardHost(params={"SYSID_MYGCS": self.params["SYSID_MYGCS"]}) if guard else None
+        self.guard_reports = 0
 
     def boot_ms(self):
         return int((self.t - self.boot_offset) * 1000) & 0xFFFFFFFF
@@ -199,14 +230,28 @@ class Emulator(threading.Thread):
             kind = msg.get_type()
             # GCS_MAVLINK_Sub::handle_message: overrides (and here commands) only from the
             # ground station's system id (SYSID_MYGCS, 255).
-            if msg.get_srcSystem() != GCS_SYSID:
+            if kind == "RC_CHANNELS_OVERRIDE" and self.guard is not None:
+                # AP_Scripting sees every message it registered, before ArduSub's own handling.
+                self.guard.deliver(msg.get_msgbuf())
+            # Parameters are answered to anyone (GCS_MAVLINK::handle_param_request_read); overrides
+            # and commands only from the ground station's id.
+            if kind == "PARAM_REQUEST_READ" and msg.target_system == self.sysid:
+                name = msg.param_id
+                if name in self.params:
+                    self.send(mav.MAVLink_param_value_message(name.encode(), self.params[name],
+                                                              mav.MAV_PARAM_TYPE_REAL32, len(self.params), 0),
+                              telemetry=False)
+                continue
+            if msg.get_srcSystem() != int(self.params["SYSID_MYGCS"]):
                 self.foreign += 1
                 continue
-            if kind == "RC_CHANNELS_OVERRIDE" and msg.target_system == 1:
+            if kind == "RC_CHANNELS_OVERRIDE" and msg.target_system == self.sysid:
                 raw = [msg.chan1_raw, msg.chan2_raw, msg.chan3_raw, msg.chan4_raw, msg.chan5_raw, msg.chan6_raw]
                 for i, v in enumerate(raw):
                     if v != 65535:
                         self.channels[i] = v
+                        if v != 0:
+                            self.radio_in[i] = v  # a release (0) leaves radio_in as it was
                 high = [getattr(msg, f"chan{9 + i}_raw", 0) for i in range(8)]
                 for i, v in enumerate(high):
                     if v == 65534:
@@ -214,24 +259,59 @@ class Emulator(threading.Thread):
                     elif v not in (0, 65535):
                         self.motors[i] = v
                 self.override_at = self.t
-                self.overrides.append((self.t, list(self.channels)))
-                self.motor_overrides.append((self.t, list(self.motors)))
+                self.pilot_input_at, self.pilot_failsafe = self.t, False
+                if any(v != 65535 for v in raw):
+                    self.overrides.append((self.t, list(self.channels)))
+                if any(v not in (0, 65535) for v in high):
+                    self.motor_overrides.append((self.t, list(self.motors)))
             elif kind == "COMMAND_LONG" and msg.target_system == 1:
                 if msg.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
                     self.armed = msg.param1 == 1.0
                 elif msg.command == mav.MAV_CMD_DO_SET_MODE:
                     self.mode = int(msg.param2)
 
+    def failsafes(self):
+        """ArduSub's pilot-input failsafe: FS_PILOT_TIMEOUT after the last override, channels 1-6
+        neutral (and, with FS_PILOT_INPUT = 2, disarmed)."""
+        fs = self.params["FS_PILOT_INPUT"]
+        if fs == 0 or self.pilot_input_at is None or self.pilot_failsafe:
+            return
+        if self.t - self.pilot_input_at > self.params["FS_PILOT_TIMEOUT"]:
+            self.pilot_failsafe = True
+            self.radio_in = [1500] * 6
+            if fs == 2:
+                self.armed = False
+
     def tau(self):
-        fresh = self.override_at is not None and self.t - self.override_at < OVERRIDE_TIMEOUT
-        if self.passthrough:
-            # Not gated by arming or the mode; a lapsed override is no pulse.
-            return B @ t200(self.motors if fresh else [0] * 8)
-        if not (self.armed and self.mode == MANUAL and fresh):
-            return np.zeros(6)
-        x = [norm_input(c) if c != 0 else 0.0 for c in self.channels]  # released: the radio (none)
-        pitch, roll, throttle, yaw, forward, lateral = x
-        return B @ thrust(mixer(roll, pitch, yaw, throttle, forward, lateral))
+        self.failsafes()
+        if self.guard is not None:
+            self.guard.armed = self.armed
+            self.guard.advance(10)
+        # ArduSub's own motor output: the mixer of channels 1-6 (radio_in: an override, held when
+        # it lapses) while armed in MANUAL, else 1500 µs.
+        if self.armed and self.mode == MANUAL:
+            pitch, roll, throttle, yaw, forward, lateral = [norm_input(c) for c in self.radio_in]
+            out = mixer(roll, pitch, yaw, throttle, forward, lateral)
+        else:
+            out = np.zeros(8)
+        mixed = [int(round(1500 + 400 * o)) for o in out]
+        linear = thrust(out)
+        pulses, forces = [], []
+        for i in range(8):
+            if self.passthrough:
+                # RCIN9..16: radio_in of channels 9-16, held forever (no receiver), not gated by arming.
+                p = self.motors[i]
+                pulses.append(p)
+                forces.append(t200([p])[0])
+            elif self.guard is not None and self.guard.override[i] is not None:
+                p = self.guard.override[i]
+                pulses.append(p)
+                forces.append(t200([p])[0])
+            else:
+                pulses.append(mixed[i])
+                forces.append(linear[i])
+        self.outputs = pulses
+        return B @ np.array(forces)
 
     def step_plant(self, tau, dt):
         def f(eta, nu):
@@ -252,6 +332,16 @@ class Emulator(threading.Thread):
             self.send(mav.MAVLink_attitude_message(self.boot_ms(), phi, theta, psi, *self.nu[3:]))
         if not self.ekf_velocity:
             v_ned = np.zeros(3)
+        if k % 10 == 5:  # 10 Hz: what ArduSub does with the overrides, and the motors' pulses
+            ch = [int(c) for c in self.radio_in] + [int(m) if m else 0 for m in self.motors] + [0] * 4
+            self.send(mav.MAVLink_rc_channels_message(self.boot_ms(), 16, *ch, 255), telemetry=False)
+            self.send(mav.MAVLink_servo_output_raw_message(int(self.t * 1e6) & 0xFFFFFFFF, 0,
+                                                          *[int(p) for p in self.outputs]), telemetry=False)
+        if self.guard is not None and len(self.guard.reports) > self.guard_reports:
+            for _, name, value in self.guard.reports[self.guard_reports:]:
+                self.send(mav.MAVLink_named_value_float_message(self.boot_ms(), name.encode(), value),
+                          telemetry=False)
+            self.guard_reports = len(self.guard.reports)
         if k % 10 == 0:  # 10 Hz
             self.send(mav.MAVLink_local_position_ned_message(self.boot_ms(), *self.eta[:3], *v_ned))
             # The Bar30 (SCALED_PRESSURE2): the surface's 1013.25 hPa plus sea water's weight.
@@ -272,7 +362,7 @@ class Emulator(threading.Thread):
 
     def run(self):
         dt, k = 0.01, 0
-        start = time.monotonic()
+        start = self.start_mono = time.monotonic()
         while self.t < self.duration and not self.stopped.is_set():
             self.receive()
             if self.reboot_at is not None and self.t >= self.reboot_at:

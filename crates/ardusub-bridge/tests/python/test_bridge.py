@@ -83,8 +83,14 @@ def held_pose(emu):
     """The pose at the mission's start (the controller's first step, nine periods before its
     first command goes out: the start check) — what station keeping holds. Not the emulator's
     first pose: the vehicle sinks until the bridge has heard a heartbeat (at 1 Hz) and started."""
-    t_start = emu.overrides[0][0] - 0.9
+    t_start = first_command(emu) - 0.9
     return t_start, next(eta for t, eta, _ in emu.trace if t >= t_start)
+
+
+def first_command(emu):
+    """When the first command (not the thruster mode's waiting neutral) reached the vehicle."""
+    times = [t for t, ch in emu.overrides] + [t for t, m in emu.motor_overrides if m != [1500] * 8]
+    return min(times)
 
 
 def path_rms(trace, reference, start, since=3.0, until=22.0):
@@ -190,13 +196,13 @@ def short_move(tmp_path, mode):
     against the same loop in process: (emulator, bridge RMS, in-process RMS, final error, final
     heading, the log's rows)."""
     # The first heartbeat a second in: the mission starts with the vehicle already sinking.
-    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0, passthrough=mode == "thrusters"),
+    emu, proc = fly(tmp_path, dict(duration=35.0, heartbeat_from=1.0, guard=mode == "thrusters"),
                     ["--scenario", str(HERE / "short_move.ron"), "--output", mode], timeout=60)
     assert proc.returncode == 0, proc.stderr_text
     bridge_rms, local_rms, start, log, line = tracking(emu, proc, HERE / "short_move.ron", mode, 22.0)
     # Where the vehicle was when the bridge released it (the path's end, 22 s in): the path is
     # +1.5 m north and +0.5 m down from the start, then a 30° turn.
-    t_end = emu.overrides[-1][0]
+    t_end = max([t for t, _ in emu.overrides] + [t for t, _ in emu.motor_overrides])
     final = next(eta for t, eta, _ in emu.trace if t >= t_end)
     err = math.dist(final[:3], [start[0] + 1.5, start[1], start[2] + 0.5])
     print(f"short move {line}")
@@ -209,7 +215,7 @@ def test_the_papers_manoeuvre_in_both_modes(tmp_path):
     # 205 s each, in real time: the two modes fly at once, each against its own emulator.
     flights = {}
     for mode in ("wrench", "thrusters"):
-        flights[mode] = start_flight(tmp_path, dict(duration=230.0, passthrough=mode == "thrusters"),
+        flights[mode] = start_flight(tmp_path, dict(duration=230.0, guard=mode == "thrusters"),
                                      ["--scenario", str(HERE / "paper_manoeuvre.ron"), "--output", mode],
                                      name=mode)
     done = {mode: finish_flight(*f, timeout=260) for mode, f in flights.items()}
@@ -229,7 +235,7 @@ def test_a_short_move_is_flown_through_the_emulator(tmp_path):
     assert err < 0.1 and abs(heading - 0.5236) < 0.05, (err, heading)
 
 
-def test_a_short_move_in_the_thruster_mode_through_passthrough(tmp_path):
+def test_a_short_move_in_the_thruster_mode_through_the_guard(tmp_path):
     emu, bridge_rms, local_rms, err, heading, log = short_move(tmp_path, "thrusters")
     assert bridge_rms <= 1.5 * local_rms, (bridge_rms, local_rms)
     assert err < 0.1 and abs(heading - 0.5236) < 0.05, (err, heading)
@@ -242,12 +248,12 @@ def test_a_short_move_in_the_thruster_mode_through_passthrough(tmp_path):
 
 
 def test_station_keeping_in_the_thruster_mode_and_no_pulse_before_the_pilot_arms(tmp_path):
-    # Passthrough is not gated by ArduSub's arming: the bridge must not send while disarmed.
-    emu, proc = fly(tmp_path, dict(armed=False, mode=STABILIZE, duration=8.0, passthrough=True),
+    # The guard is gated by arming, and the bridge sends nothing while the vehicle is disarmed.
+    emu, proc = fly(tmp_path, dict(armed=False, mode=STABILIZE, duration=8.0, guard=True),
                     ["--output", "thrusters", "--duration", "2", "--wait", "3"], timeout=20)
     assert proc.returncode == 1, proc.stderr_text
     assert emu.motor_overrides == [] and emu.motors == [0] * 8
-    emu, proc = fly(tmp_path, dict(duration=25.0, passthrough=True), ["--output", "thrusters", "--duration", "12"])
+    emu, proc = fly(tmp_path, dict(duration=25.0, guard=True), ["--output", "thrusters", "--duration", "12"])
     assert proc.returncode == 0, proc.stderr_text
     t_start, held = held_pose(emu)
     # Over the mission's 3 s ≤ t < 12 s, as in process (not the sinking after the release).
@@ -290,7 +296,7 @@ def test_telemetry_that_stops_is_neutral_within_two_periods(tmp_path):
     emu, proc = fly(tmp_path, dict(stop_telemetry_at=6.0, duration=12.0), ["--duration", "60"], timeout=30)
     # A failsafe ended the run: status 1, neutral, then released.
     assert proc.returncode == 1, proc.stderr_text
-    assert "Stale" in proc.stderr_text
+    assert "the state is" in proc.stderr_text and "old (the bound is 0.3 s)" in proc.stderr_text
     t_neutral = next(t for t, ch in emu.overrides if t > 6.0 and neutral(ch))
     # The last state arrived just before 6.0 s; stale after 0.3 s; neutral at the next tick:
     # 0.3 s + two periods (0.2 s) at most, and the loopback's scheduling.
@@ -302,7 +308,7 @@ def test_telemetry_that_stops_is_neutral_within_two_periods(tmp_path):
 def test_a_reboot_mid_run_is_neutral_without_a_jump(tmp_path):
     emu, proc = fly(tmp_path, dict(reboot_at=6.0, duration=10.0), ["--duration", "60"], timeout=30)
     assert proc.returncode == 1, proc.stderr_text
-    assert "Reboot" in proc.stderr_text
+    assert "rebooted" in proc.stderr_text
     after = [ch for t, ch in emu.overrides if t > 6.0]
     # Neutral or released after the reboot, never another command.
     assert after and all(neutral(ch) or ch == [0] * 6 for ch in after), after
@@ -392,3 +398,80 @@ def test_a_dry_run_sends_nothing_and_its_log_replays_bit_for_bit(tmp_path):
     assert replay.returncode == 0, replay.stdout + replay.stderr
     steps = int(replay.stdout.split(":")[1].split()[0])
     assert steps > 20 and f"{steps} controller steps, {steps} with the logged" in replay.stdout
+
+
+def test_the_thruster_mode_refuses_rc_passthrough_which_would_hold_the_last_pulse_forever(tmp_path):
+    emu, proc = fly(tmp_path, dict(duration=10.0, passthrough=True, params={"SCR_ENABLE": 1.0}), ["--output", "thrusters"], timeout=20)
+    assert proc.returncode == 1, proc.stderr_text
+    assert "SERVO1_FUNCTION = 59" in proc.stderr_text and "passthrough" in proc.stderr_text, proc.stderr_text
+    assert all(m == [1500] * 8 or m == [0] * 8 for _, m in emu.motor_overrides)
+
+
+def test_a_vehicle_whose_gcs_id_differs_is_refused_before_anything_is_sent(tmp_path):
+    emu, proc = fly(tmp_path, dict(duration=10.0, params={"SYSID_MYGCS": 254.0}), [], timeout=20)
+    assert proc.returncode == 1, proc.stderr_text
+    assert "SYSID_MYGCS = 254" in proc.stderr_text, proc.stderr_text
+
+
+KILLS = int(os.environ.get("DSA_KILLS", "3"))  # per mode and phase; the README's figures: 20
+
+
+def neutral_after(emu, t_kill, until):
+    """The first emulator time ≥ t_kill from which the thrust stays zero (all motors at 1500 µs, or
+    the mixer's inputs neutral) up to `until`; None if it never does."""
+    seen = [(t, np.abs(tau).max()) for t, _, tau in emu.trace if t_kill <= t < until]
+    for i, (t, _) in enumerate(seen):
+        if all(f < 1e-9 for _, f in seen[i:]):
+            return t
+    return None
+
+
+@pytest.mark.parametrize("mode", ["wrench", "thrusters"])
+def test_killed_in_every_phase_the_thrusters_reach_neutral_within_the_bound(tmp_path, mode):
+    # One emulated vehicle, the bridge started and killed again and again (SIGKILL, SIGINT,
+    # SIGTERM in turn) while waiting, while flying and during its own stop sequence. What stops
+    # the thrusters after a SIGKILL is the vehicle's side alone: the guard (thruster mode, 0.52 s)
+    # or ArduSub's pilot-input failsafe (wrench mode, FS_PILOT_TIMEOUT, 1 s here).
+    port = free_port()
+    emu = Emulator(port, duration=3600.0, guard=mode == "thrusters", params={"FS_PILOT_TIMEOUT": 1.0})
+    emu.start()
+    bound = {"thrusters": 0.52, "wrench": 1.0}[mode] + 0.15  # + a period and the loopback
+    worst = {}
+    try:
+        for phase in ("waiting", "flying", "stopping"):
+            for k in range(KILLS):
+                signal = ["KILL", "INT", "TERM"][k % 3]
+                started = time.monotonic() - emu.start_mono
+                proc = subprocess.Popen([binary(), "--connect", f"udpin:127.0.0.1:{port}", "--arm", "--wait", "10",
+                                         "--output", mode], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                if phase == "waiting":
+                    time.sleep(0.3 + 0.1 * k % 0.5)
+                else:
+                    deadline = time.monotonic() + 8.0
+                    while time.monotonic() < deadline:
+                        cmds = [t for t, ch in emu.overrides if t > started and not neutral(ch)]
+                        cmds += [t for t, m in emu.motor_overrides if t > started and m != [1500] * 8]
+                        if cmds:
+                            break
+                        time.sleep(0.02)
+                    assert cmds, f"{mode}/{phase}: the bridge never flew: {proc.stderr.read1().decode()}"
+                    time.sleep(0.5)
+                if phase == "stopping":
+                    proc.send_signal(2)  # SIGINT starts the stop sequence …
+                    time.sleep(0.05 + 0.02 * (k % 4))
+                t_kill = time.monotonic() - emu.start_mono
+                subprocess.run(["kill", f"-{signal}", str(proc.pid)], check=True)
+                proc.wait(timeout=10)
+                time.sleep(bound + 0.6)
+                until = time.monotonic() - emu.start_mono
+                t0 = neutral_after(emu, t_kill, until)
+                assert t0 is not None, f"{mode}/{phase}/SIG{signal}: thrust still on {until - t_kill:.2f} s after"
+                delay = max(0.0, t0 - t_kill)
+                worst[phase] = max(worst.get(phase, 0.0), delay)
+                assert delay <= bound, f"{mode}/{phase}/SIG{signal}: neutral {delay:.3f} s after (bound {bound} s)"
+                # The emulator's FS_PILOT_INPUT (2) disarms after a silent second: --arm re-arms.
+    finally:
+        emu.stopped.set()
+        emu.join(timeout=5)
+    print(f"kills ({mode}, {KILLS} per phase): worst time to neutral " +
+          ", ".join(f"{p} {w:.3f} s" for p, w in worst.items()) + f" (bound {bound:.2f} s)")
