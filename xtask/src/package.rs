@@ -14,7 +14,7 @@ use std::path::Path;
 use std::process::Command;
 
 /// The crates published, in dependency order.
-pub const PUBLISHED: [&str; 11] = [
+pub const PUBLISHED: [&str; 12] = [
     "vehicle-kinematics",
     "state-estimation",
     "rk-integrators",
@@ -23,6 +23,7 @@ pub const PUBLISHED: [&str; 11] = [
     "ab-model",
     "ab-sampled",
     "sg-adaptive",
+    "control-law",
     "figures",
     "closed-loop",
     "monte-carlo",

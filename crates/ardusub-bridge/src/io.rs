@@ -3,7 +3,7 @@
 //! is handed to the session (neutral and the release are still attempted).
 
 use crate::Fatal;
-use ardusub_bridge::session::Source;
+use ardusub_link::session::Source;
 use std::io::{ErrorKind, Read as _, Write as _};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::time::{Duration, Instant};

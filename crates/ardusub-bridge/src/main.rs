@@ -1,11 +1,11 @@
 //! `ardusub-bridge`: the project's controller on a BlueROV2 through ArduSub, over MAVLink/UDP.
 mod io;
 
-use ardusub_bridge::bridge::{Bridge, Mission, Output, Settings};
-use ardusub_bridge::log;
-use ardusub_bridge::session::{MAX_SECONDS, Next, Session, SessionSettings};
-use ardusub_bridge::thrusters::{FIRST_CHANNEL_DEFAULT, ThrusterMap};
-use ardusub_bridge::watchdog::Fault;
+use ardusub_link::bridge::{Bridge, Mission, Output, Settings};
+use ardusub_link::log;
+use ardusub_link::session::{MAX_SECONDS, Next, Session, SessionSettings};
+use ardusub_link::thrusters::{FIRST_CHANNEL_DEFAULT, ThrusterMap};
+use ardusub_link::watchdog::Fault;
 use clap::{Parser, Subcommand, ValueEnum};
 use io::{Link, Read};
 use sg_adaptive::{Controller, ControllerConfig};
@@ -64,7 +64,12 @@ struct ControllerArgs {
     #[arg(long, default_value = "bluerov2_heavy_wu2018")]
     mass: String,
     /// The loop delay to declare (s): the controller predicts over it (default: the preset's).
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     delay: Option<f64>,
 }
 
@@ -114,7 +119,12 @@ struct RunArgs {
     controller: ControllerArgs,
     /// Stop after this long (s, from the mission's start); default: the scenario path's length,
     /// station keeping until a signal.
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     duration: Option<f64>,
     /// How τ reaches the vehicle.
     #[arg(long, value_enum, default_value_t = OutputMode::Wrench)]
@@ -131,7 +141,12 @@ struct RunArgs {
     reversed: Vec<usize>,
     /// The battery voltage (V, 10–20) of the thrusters' limits and curve until the vehicle
     /// reports one (SYS_STATUS, fresh, within 10–20 V), and always with --fixed-volts.
-    #[arg(long, default_value_t = 14.8, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        default_value_t = 14.8,
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     volts: f64,
     /// Use --volts only, not the battery voltage the vehicle reports.
     #[arg(long)]
@@ -159,7 +174,12 @@ struct RunArgs {
     gcs_system_id: u8,
     /// Give up (status 1) if the mission has not started within this long (s): no vehicle
     /// heard, not armed in MANUAL, no usable state.
-    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        default_value_t = 30.0,
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     wait: f64,
 }
 
@@ -194,6 +214,12 @@ fn controller_and_mission(a: &ControllerArgs) -> Result<(Controller, Mission, Op
         match &a.scenario {
             Some(path) => {
                 let s = closed_loop::scenario::Scenario::from_file(path)?;
+                heavy_frame(s.vehicle()).map_err(|why| {
+                    Fatal(format!(
+                        "--scenario {}: its vehicle {why}; the bridge's two modes know the BlueROV2 Heavy's vectored frame only (ArduSub's SUB_FRAME_VECTORED_6DOF, the project's MOT_1…8 poses)",
+                        path.display()
+                    ))
+                })?;
                 let reference = s.reference().clone();
                 let length = reference.duration();
                 (
@@ -219,7 +245,49 @@ fn controller_and_mission(a: &ControllerArgs) -> Result<(Controller, Mission, Op
     if let Some(d) = a.delay {
         config.delay = d;
     }
-    Ok((Controller::new(&config, &mass)?, mission, length))
+    let controller = Controller::new(&config, &mass).map_err(|e| match a.delay {
+        Some(d) => Fatal(format!("--delay {d}: {e}")),
+        None => Fatal(format!("the controller: {e}")),
+    })?;
+    Ok((controller, mission, length))
+}
+
+/// Whether `vehicle` flies on the BlueROV2 Heavy's thrusters (the only frame the wrench mode's
+/// mixer and the thruster mode's allocation know): its thrusters at the Heavy's poses (1 mm,
+/// 1e-3 in direction), or, for a vehicle file without thrusters, a BlueROV2 Heavy by name.
+fn heavy_frame(vehicle: &vehicle_dynamics::Vehicle) -> Result<(), String> {
+    let name = vehicle.name();
+    let Some(layout) = vehicle.thrusters() else {
+        let lower = name.to_lowercase();
+        return if lower.contains("bluerov2 heavy") || lower.contains("bluerov2_heavy") {
+            Ok(())
+        } else {
+            Err(format!(
+                "`{name}` has no thrusters and is not a BlueROV2 Heavy"
+            ))
+        };
+    };
+    let heavy =
+        thruster_allocation::bluerov2_heavy(thruster_allocation::ThrustModel::T200 { volts: 16.0 });
+    let unit = |d: [f64; 3]| {
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        d.map(|x| x / n)
+    };
+    let same = layout.specs().len() == heavy.len()
+        && layout.specs().iter().zip(&heavy).all(|(a, b)| {
+            let (da, db) = (unit(a.direction), unit(b.direction));
+            (0..3).all(|i| {
+                (a.position[i] - b.position[i]).abs() <= 1e-3 && (da[i] - db[i]).abs() <= 1e-3
+            })
+        });
+    if same {
+        Ok(())
+    } else {
+        Err(format!(
+            "`{name}` has {} thrusters that are not the BlueROV2 Heavy's",
+            layout.specs().len()
+        ))
+    }
 }
 
 fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {

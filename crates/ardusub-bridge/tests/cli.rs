@@ -141,8 +141,8 @@ fn a_replay_of_a_file_that_is_not_a_log_names_the_line() {
 fn the_readme_names_every_column_of_the_log() {
     let readme =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
-    let columns = ardusub_bridge::log::columns();
-    assert_eq!(columns.len(), ardusub_bridge::log::COLUMNS);
+    let columns = ardusub_link::log::columns();
+    assert_eq!(columns.len(), ardusub_link::log::COLUMNS);
     for c in columns {
         assert!(
             readme.contains(&format!("`{c}`")),
@@ -247,5 +247,71 @@ fn sigint_and_sigterm_while_waiting_in_recv_end_with_status_0_every_time() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(0), "SIG{signal}: {err}");
         assert!(err.contains("SIGINT or SIGTERM"), "SIG{signal}: {err}");
+    }
+}
+
+#[test]
+fn a_scenario_whose_vehicle_is_not_a_bluerov2_heavy_is_refused() {
+    // Issue 34: the modes know the Heavy's frame only; another vehicle's scenario flew on it.
+    let dir = std::env::temp_dir().join(format!("ardusub-bridge-rexrov-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/python/short_move.ron"
+    ))
+    .expect("the test scenario")
+    .replace(
+        "vehicle: Builtin(\"bluerov2_heavy_vonbenzon2022\")",
+        "vehicle: Builtin(\"rexrov_berg2012\")",
+    );
+    assert!(text.contains("rexrov"));
+    let file = dir.join("rexrov.ron");
+    std::fs::write(&file, text).expect("write");
+    for output in ["wrench", "thrusters"] {
+        let out = Command::new(EXE)
+            .args([
+                "--connect",
+                "udpout:127.0.0.1:9",
+                "--output",
+                output,
+                "--scenario",
+            ])
+            .arg(&file)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{output}: {err}");
+        assert!(
+            err.contains("--scenario") && err.contains("RexROV"),
+            "{output}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn every_numeric_flag_is_refused_at_nan_infinity_zero_negative_and_huge_naming_it() {
+    // (flag, the values it refuses; --delay takes 0: no declared delay)
+    for (flag, values) in [
+        (
+            "--duration",
+            &["nan", "inf", "-inf", "0", "-1", "1e308"][..],
+        ),
+        ("--wait", &["nan", "inf", "-inf", "0", "-1", "1e308"][..]),
+        ("--volts", &["nan", "inf", "-inf", "0", "-1", "1e308"][..]),
+        ("--delay", &["nan", "inf", "-inf", "-1", "1e308"][..]),
+        ("--gcs-system-id", &["0", "-1", "256"][..]),
+        ("--first-channel", &["0", "-1", "8", "12"][..]),
+    ] {
+        for v in values {
+            let out = Command::new(EXE)
+                .args(["--connect", "udpout:127.0.0.1:9", "--output", "thrusters"])
+                .arg(format!("{flag}={v}"))
+                .output()
+                .expect("runs");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{flag} {v}: {err}");
+            assert!(err.contains(flag), "{flag} {v}: {err}");
+        }
     }
 }

@@ -140,3 +140,32 @@ fn the_layers_below_the_controller_know_no_vehicle_either() {
     let c = closure("rk-integrators", &names, &deps);
     assert!(!c.contains("vehicle-kinematics"), "{c:?}");
 }
+
+#[test]
+fn the_laws_seat_and_the_vehicle_bridge_cannot_reach_the_plant_either() {
+    // control-law (the ControlLaw trait the loop and the bridges share) and ardusub-link (the
+    // bridge's library: a companion computer's view of the vehicle) are in the repository's graph;
+    // control-law also in the unpacked published set, ardusub-link (unpublished) only here.
+    let meta = metadata();
+    let (names, deps) = graph(&meta);
+    let mut checked = 0;
+    for (layer, must_have) in [
+        ("control-law", "sg-adaptive"),
+        ("ardusub-link", "control-law"),
+    ] {
+        if !names.values().any(|n| n == layer) {
+            continue;
+        }
+        let c = closure(layer, &names, &deps);
+        assert!(c.contains(must_have), "{layer}: {c:?}");
+        for plant in PLANT_CRATES.iter().chain(&["closed-loop", "monte-carlo"]) {
+            assert!(!c.contains(*plant), "{layer} depends on {plant}: {c:?}");
+        }
+        checked += 1;
+    }
+    assert!(checked >= 1, "control-law is always in the graph");
+    // The loop does depend on the law's seat (the check above is not vacuous).
+    if names.values().any(|n| n == "closed-loop") {
+        assert!(closure("closed-loop", &names, &deps).contains("control-law"));
+    }
+}

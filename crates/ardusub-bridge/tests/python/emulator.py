@@ -13,8 +13,7 @@ What it emulates (ArduSub 4.x, MANUAL mode, the BlueROV2 Heavy's vectored 6-DOF 
 - the mixer of ArduPilot's AP_Motors6DOF (SUB_FRAME_VECTORED_6DOF factors, each group scaled by
   its largest output above 1), each motor's output to thrust through the T200's asymmetric
   limits at 16 V (51.5 N forward, 39.9 N reverse, linear in the output), the thrust to the body
-  wrench with the thruster poses of von Benzon et al. (2022) Table A1 as shared/vehicles.md §4
-  gives them, written out here again (not taken from the Rust crate);
+  wrench with the thruster poses of von Benzon et al. (2022) Table A1, written out here again (not taken from the Rust crate);
 - RC-input passthrough (`passthrough=True`: SERVO1..8_FUNCTION = RCIN9..16, ArduPilot
   SRV_Channel_aux.cpp `output_ch`): override channels 9-16 straight to motors 1-8, whether armed
   or not (passthrough is not gated by arming), 65534 releases a channel (then no pulse: the ESC
@@ -150,7 +149,7 @@ class Emulator(threading.Thread):
     def __init__(self, bridge_port, armed=True, mode=MANUAL, offset=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                  loss=0.0, jitter=0.0, stop_telemetry_at=None, reboot_at=None, garbage_every=None,
                  duration=30.0, seed=1, transport="udp", heartbeat_from=0.0, passthrough=False,
-                 dvl=False, ekf_velocity=True, guard=False, params=None, sysid=1):
+                 dvl=False, ekf_velocity=True, guard=False, params=None, sysid=1, mode_at=None):
         super().__init__(daemon=True)
         # UDP: the emulator sends to the bridge's port (the bridge replies to its address). TCP:
         # the emulator serves the port and the bridge connects (as SITL's tcp:5760).
@@ -203,6 +202,8 @@ class Emulator(threading.Thread):
         self.outputs = [1500] * 8  # the motors' pulses (SERVO_OUTPUT_RAW)
         self.guard = GuardHost(params={"SYSID_MYGCS": self.params["SYSID_MYGCS"]}) if guard else None
         self.guard_reports = 0
+        self.heartbeat_steps = 100  # 1 Hz; MAV_CMD_SET_MESSAGE_INTERVAL on HEARTBEAT changes it
+        self.mode_at = mode_at  # (t, mode): the pilot switches the mode then
 
     def boot_ms(self):
         return int((self.t - self.boot_offset) * 1000) & 0xFFFFFFFF
@@ -269,6 +270,9 @@ class Emulator(threading.Thread):
                     self.armed = msg.param1 == 1.0
                 elif msg.command == mav.MAV_CMD_DO_SET_MODE:
                     self.mode = int(msg.param2)
+                elif msg.command == mav.MAV_CMD_SET_MESSAGE_INTERVAL and int(msg.param1) == 0:
+                    # HEARTBEAT is one of GCS_MAVLINK's deferred messages: its interval is set.
+                    self.heartbeat_steps = max(1, int(round(msg.param2 / 10_000.0)))
 
     def failsafes(self):
         """ArduSub's pilot-input failsafe: FS_PILOT_TIMEOUT after the last override, channels 1-6
@@ -354,10 +358,11 @@ class Emulator(threading.Thread):
                                                                 list(self.travelled + noise), 90.0),
                       sender=self.dvl_mav)
             self.travelled = np.zeros(3)
-        if k % 100 == 0 and self.t >= self.heartbeat_from:  # 1 Hz
+        if k % self.heartbeat_steps == 0 and self.t >= self.heartbeat_from:  # 1 Hz unless asked
             base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
                                                     base, self.mode, mav.MAV_STATE_ACTIVE, 3))
+        if k % 100 == 0 and self.t >= self.heartbeat_from:  # 1 Hz
             self.send(mav.MAVLink_sys_status_message(0, 0, 0, 0, 16000, -1, -1, 0, 0, 0, 0, 0, 0))
 
     def run(self):
@@ -365,6 +370,8 @@ class Emulator(threading.Thread):
         start = self.start_mono = time.monotonic()
         while self.t < self.duration and not self.stopped.is_set():
             self.receive()
+            if self.mode_at is not None and self.t >= self.mode_at[0]:
+                self.mode, self.mode_at = self.mode_at[1], None
             if self.reboot_at is not None and self.t >= self.reboot_at:
                 self.boot_offset, self.reboot_at = self.t, None  # the boot time starts again
                 self.armed = False

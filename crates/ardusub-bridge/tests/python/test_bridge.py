@@ -305,6 +305,18 @@ def test_telemetry_that_stops_is_neutral_within_two_periods(tmp_path):
     assert emu.channels == [0] * 6
 
 
+def test_a_pilots_switch_out_of_manual_is_neutral_within_a_fast_heartbeat(tmp_path):
+    # The bridge asks for the HEARTBEAT at 10 Hz (ArduPilot's deferred message, its interval
+    # settable): a switch to STABILIZE is seen within 0.1 s and a period, not ArduSub's 1 s.
+    emu, proc = fly(tmp_path, dict(mode_at=(6.0, STABILIZE), duration=10.0), ["--duration", "60"], timeout=30)
+    assert proc.returncode == 1, proc.stderr_text
+    assert "left MANUAL" in proc.stderr_text, proc.stderr_text
+    assert emu.heartbeat_steps == 10
+    t_neutral = next(t for t, ch in emu.overrides if t > 6.0 and neutral(ch))
+    print(f"neutral {t_neutral - 6.0:.3f} s after the switch out of MANUAL")
+    assert t_neutral - 6.0 <= 0.1 + 0.1 + 0.1  # a heartbeat, a period, the tick and the loopback
+
+
 def test_a_reboot_mid_run_is_neutral_without_a_jump(tmp_path):
     emu, proc = fly(tmp_path, dict(reboot_at=6.0, duration=10.0), ["--duration", "60"], timeout=30)
     assert proc.returncode == 1, proc.stderr_text

@@ -1,9 +1,9 @@
 //! The bridge's loop on hand-made telemetry: when it starts, what it sends, when it goes neutral.
 
-use ardusub_bridge::bridge::{Bridge, Mission, Settings, inputs_of_channels};
-use ardusub_bridge::link::{self, Decoder};
-use ardusub_bridge::mixer::WrenchMap;
-use ardusub_bridge::watchdog::{Action, Fault, Phase};
+use ardusub_link::bridge::{Bridge, Mission, Settings, inputs_of_channels};
+use ardusub_link::link::{self, Decoder};
+use ardusub_link::mixer::WrenchMap;
+use ardusub_link::watchdog::{Action, Fault, Phase};
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
@@ -91,7 +91,7 @@ fn bridge(settings: Settings) -> Bridge {
 
 /// The override channels in a tick's datagrams (pitch, roll, throttle, yaw, forward, lateral),
 /// each addressed to the vehicle from the ground station's id.
-fn sent(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 6]> {
+fn sent(tick: &ardusub_link::bridge::Tick) -> Vec<[u16; 6]> {
     sent18(tick)
         .iter()
         .map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]])
@@ -105,7 +105,7 @@ fn fly(
     now: &mut f64,
     periods: usize,
     telemetry: bool,
-) -> Vec<ardusub_bridge::bridge::Tick> {
+) -> Vec<ardusub_link::bridge::Tick> {
     let mut ticks = Vec::new();
     for _ in 0..periods {
         if telemetry {
@@ -322,7 +322,7 @@ fn settings_that_would_disable_a_failsafe_are_refused() {
 
 #[test]
 fn the_log_replays_bit_for_bit_and_a_changed_cell_is_found() {
-    use ardusub_bridge::log;
+    use ardusub_link::log;
     let mut b = bridge(Settings::default());
     let (mut v, mut now) = (Vehicle::new(), 0.0);
     let mut text = log::header();
@@ -364,7 +364,7 @@ fn the_log_replays_bit_for_bit_and_a_changed_cell_is_found() {
 
 #[test]
 fn a_state_is_brought_to_the_tick_along_its_velocity() {
-    use ardusub_bridge::bridge::brought_forward;
+    use ardusub_link::bridge::brought_forward;
     use vehicle_kinematics::{Eta, Nu};
     // Heading 90° (east), 1 m/s ahead, turning at 0.1 rad/s: the position (0.1 s old) moves
     // 0.1 m east, the heading (0.02 s old) 0.002 rad; ν is kept.
@@ -386,7 +386,7 @@ fn a_state_is_brought_to_the_tick_along_its_velocity() {
 }
 
 fn thruster_bridge(settings: Settings, volts: f64) -> Bridge {
-    use ardusub_bridge::thrusters::ThrusterMap;
+    use ardusub_link::thrusters::ThrusterMap;
     let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
     let controller = Controller::new(&ControllerConfig::robust(), &m).expect("robust");
     let map = ThrusterMap::bluerov2_heavy(
@@ -400,7 +400,7 @@ fn thruster_bridge(settings: Settings, volts: f64) -> Bridge {
 }
 
 /// The eighteen override values in a tick's datagrams.
-fn sent18(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 18]> {
+fn sent18(tick: &ardusub_link::bridge::Tick) -> Vec<[u16; 18]> {
     let mut out = Vec::new();
     let mut d = Decoder::new();
     for dgram in &tick.send {
@@ -408,26 +408,7 @@ fn sent18(tick: &ardusub_bridge::bridge::Tick) -> Vec<[u16; 18]> {
             assert_eq!((h.system_id, h.component_id), (255, 191));
             if let MavMessage::RC_CHANNELS_OVERRIDE(o) = m {
                 assert_eq!((o.target_system, o.target_component), (1, 1));
-                out.push([
-                    o.chan1_raw,
-                    o.chan2_raw,
-                    o.chan3_raw,
-                    o.chan4_raw,
-                    o.chan5_raw,
-                    o.chan6_raw,
-                    o.chan7_raw,
-                    o.chan8_raw,
-                    o.chan9_raw,
-                    o.chan10_raw,
-                    o.chan11_raw,
-                    o.chan12_raw,
-                    o.chan13_raw,
-                    o.chan14_raw,
-                    o.chan15_raw,
-                    o.chan16_raw,
-                    o.chan17_raw,
-                    o.chan18_raw,
-                ]);
+                out.push(link::override_channels_of(o));
             }
         });
     }
@@ -471,7 +452,7 @@ fn the_thruster_mode_commands_the_passthrough_channels_and_goes_neutral_and_rele
     assert!(ch[0][..8].iter().all(|&c| c == 65535));
     // Released with 65534 on 9–16.
     let rel = b.release().expect("the vehicle was heard");
-    let t = ardusub_bridge::bridge::Tick {
+    let t = ardusub_link::bridge::Tick {
         record: neutral.record,
         send: vec![rel],
     };
@@ -510,7 +491,7 @@ fn the_battery_voltage_the_vehicle_reports_sets_the_thrusters_and_bad_readings_a
             vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix(),
         )
         .expect("robust"),
-        ardusub_bridge::bridge::Output::wrench_bluerov2_heavy(14.8).expect("14.8 V"),
+        ardusub_link::bridge::Output::wrench_bluerov2_heavy(14.8).expect("14.8 V"),
         Mission::Hold,
     )
     .expect("valid");
@@ -520,7 +501,7 @@ fn the_battery_voltage_the_vehicle_reports_sets_the_thrusters_and_bad_readings_a
 
 #[test]
 fn a_thruster_mode_log_replays_bit_for_bit_with_the_achieved_wrench_reported() {
-    use ardusub_bridge::log;
+    use ardusub_link::log;
     let mut b = thruster_bridge(Settings::default(), 16.0);
     let (mut v, mut now) = (Vehicle::new(), 0.0);
     let mut text = log::header();

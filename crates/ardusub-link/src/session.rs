@@ -121,6 +121,12 @@ pub enum SessionError {
     NoNeutral,
 }
 
+/// A heartbeat interval at most this (s) means the vehicle streams it at the requested 10 Hz.
+pub const FAST_HEARTBEAT: f64 = 0.5;
+/// The heartbeat's stale bound once it is fast (s): a pilot's switch out of MANUAL is then seen
+/// within 0.1 s and a period, and a silent vehicle within 1 s.
+pub const FAST_STALE: f64 = 1.0;
+
 /// The longest duration a session accepts (s): a day.
 pub const MAX_SECONDS: f64 = 86_400.0;
 
@@ -314,7 +320,8 @@ pub fn check_parameter(name: &str, value: f32, rule: Rule) -> Result<(), String>
     Err(format!("{name} = {value}: {why}"))
 }
 
-/// The message ids the confirmation needs streamed.
+/// The message ids the confirmation needs streamed, and the heartbeat's.
+const HEARTBEAT_ID: u32 = 0;
 const RC_CHANNELS_ID: u32 = 65;
 const SERVO_OUTPUT_RAW_ID: u32 = 36;
 
@@ -547,11 +554,12 @@ impl Session {
             fault = Some(Fault::SecondVehicle);
         }
         let heartbeat_age = t.heartbeat_at.map_or(f64::INFINITY, |h| now - h);
-        let heartbeat_ok = heartbeat_age <= self.settings.heartbeat_stale;
+        let bound = self.heartbeat_bound();
+        let heartbeat_ok = heartbeat_age <= bound;
         if flying && !heartbeat_ok {
             fault = fault.or(Some(Fault::StaleHeartbeat {
                 age: heartbeat_age,
-                bound: self.settings.heartbeat_stale,
+                bound,
             }));
         }
         let guard_age = self.guard_age(now);
@@ -579,6 +587,23 @@ impl Session {
         self.bridge.set_permit(permit);
         if let Some(f) = fault {
             self.bridge.trip(f);
+        }
+    }
+
+    /// The vehicle's heartbeat comes at least every [`FAST_HEARTBEAT`] s (it honoured the request).
+    fn fast_heartbeat(&self) -> bool {
+        self.bridge
+            .telemetry()
+            .heartbeat_interval
+            .is_some_and(|i| i <= FAST_HEARTBEAT)
+    }
+
+    /// The heartbeat's stale bound: the setting, or [`FAST_STALE`] once the heartbeat is fast.
+    fn heartbeat_bound(&self) -> f64 {
+        if self.fast_heartbeat() {
+            self.settings.heartbeat_stale.min(FAST_STALE)
+        } else {
+            self.settings.heartbeat_stale
         }
     }
 
@@ -733,7 +758,7 @@ impl Session {
             return "the thruster mode's guard (dsa_guard.lua) does not answer: install it in APM/scripts, SCR_ENABLE = 1, reboot".into();
         }
         if t.heartbeat_at
-            .is_none_or(|h| now - h > self.settings.heartbeat_stale)
+            .is_none_or(|h| now - h > self.heartbeat_bound())
         {
             return "the vehicle's HEARTBEAT stopped".into();
         }
@@ -787,8 +812,15 @@ impl Session {
             .collect()
     }
 
-    /// MAV_CMD_SET_MESSAGE_INTERVAL for the confirmation's echo (10 Hz), until it streams.
+    /// MAV_CMD_SET_MESSAGE_INTERVAL for the confirmation's echo (10 Hz) until it streams, and for
+    /// the HEARTBEAT (10 Hz: ArduPilot keeps it among its `deferred_message`s, whose interval
+    /// `GCS_MAVLINK::set_ap_message_interval` sets, so armed and mode come ten times as often) until
+    /// it comes faster than [`FAST_HEARTBEAT`].
     fn stream_requests(&mut self, vehicle: VehicleId, send: &mut Vec<Vec<u8>>) {
+        if !self.fast_heartbeat() {
+            let m = link::message_interval(vehicle, HEARTBEAT_ID, 100_000.0);
+            send.extend(self.bridge.message(&m));
+        }
         let (_, echo) = self.echo();
         if echo.is_some() && self.requested_interval {
             return;

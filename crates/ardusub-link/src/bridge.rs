@@ -17,7 +17,8 @@
 //!    last period — go through the filter instead, which compares each with its estimate of the
 //!    instant it was taken (and may use the controller's prediction or its input's
 //!    acceleration: M and U only), and its estimate is the state;
-//! 2. the controller ([`sg_adaptive::Controller`], given M and the gains only) on that state and
+//! 2. the law (any [`ControlLaw`]: the speed-gradient controller [`sg_adaptive::Controller`], given
+//!    M and the gains only, or a baseline) on that state and
 //!    the mission's reference at t + L and t + L + h (L = its declared lead), t = the time since
 //!    the mission started;
 //! 3. the failsafes ([`crate::watchdog`]): the controller's command goes out only in the
@@ -29,7 +30,7 @@
 //!    or the stated one; its `RC_CHANNELS_OVERRIDE` sent when the command changes and at least
 //!    every keep-alive; a dry run computes and logs the same and sends nothing;
 //! 5. the wrench the output achieves (the mixer's linear model, or the allocated thrust at the
-//!    rounded pulses) reported to the controller ([`Controller::report_applied`]): the next
+//!    rounded pulses) reported to the law ([`ControlLaw::report_applied`]): the next
 //!    prediction is made from it and the adaptation does not learn the actuators' shortfall.
 
 use crate::clock::{ClockError, Stamp, VehicleClock};
@@ -39,8 +40,9 @@ use crate::mixer::{MixerError, WrenchMap};
 use crate::rc::{self, PilotInput};
 use crate::thrusters::{ThrusterMap, VOLTS_STEP};
 use crate::watchdog::{Action, Fault, Inputs, Phase, Watchdog, WatchdogError};
+use control_law::ControlLaw;
 use mavlink::dialects::ardupilotmega::MavMessage;
-use sg_adaptive::{Controller, Measurement, ReferencePoint};
+use sg_adaptive::{Measurement, ReferencePoint};
 use state_estimation::{EstimatorConfig, EstimatorError, Filter, Knowledge, Reading};
 use thiserror::Error;
 use vehicle_kinematics::{Eta, Nu, Tau, Vector6};
@@ -223,6 +225,33 @@ impl core::fmt::Debug for Mission {
     }
 }
 
+/// Each state message's age on arrival (s), by kind: the newest attitude, position and odometry.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Arrivals {
+    attitude: Option<f64>,
+    position: Option<f64>,
+    odometry: Option<f64>,
+}
+
+/// The arrival times (s) of the messages the estimator was last given, by channel: a channel is
+/// fresh when its message is newer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Seen {
+    position: f64,
+    attitude: f64,
+    dvl: f64,
+}
+
+impl Default for Seen {
+    fn default() -> Self {
+        Self {
+            position: f64::NEG_INFINITY,
+            attitude: f64::NEG_INFINITY,
+            dvl: f64::NEG_INFINITY,
+        }
+    }
+}
+
 /// η, ν as read from the telemetry, or why they could not be.
 type StateReading = Result<(Eta, Nu), FrameError>;
 
@@ -286,7 +315,7 @@ pub struct Record {
 /// The bridge (see the module docs).
 pub struct Bridge {
     settings: Settings,
-    controller: Controller,
+    controller: Box<dyn ControlLaw + Send>,
     output: Output,
     mission: Mission,
     decoder: Decoder,
@@ -295,7 +324,7 @@ pub struct Bridge {
     clock: VehicleClock,
     watchdog: Watchdog,
     /// Age on arrival of the newest attitude, position and odometry.
-    arrival_age: [Option<f64>; 3],
+    arrival_age: Arrivals,
     reboot: bool,
     signal: bool,
     start: Option<(f64, Eta)>,
@@ -304,7 +333,7 @@ pub struct Bridge {
     sequence: u8,
     /// The estimator, and the arrival times of the position, attitude and DVL messages it was
     /// last given (a channel is fresh when its message is newer).
-    filter: Option<(Filter, [f64; 3])>,
+    filter: Option<(Filter, Seen)>,
     /// Whoever runs the bridge lets it start (the session's preflight, guard, heartbeat).
     permit: bool,
     /// The failsafes have let the controller's command out at least once.
@@ -336,14 +365,15 @@ pub struct Tick {
 }
 
 impl Bridge {
-    /// A bridge flying `controller` through `output` (a [`WrenchMap`] or a [`ThrusterMap`],
+    /// A bridge flying `controller` (any [`ControlLaw`]: an [`sg_adaptive::Controller`], a
+    /// baseline) through `output` (a [`WrenchMap`] or a [`ThrusterMap`],
     /// `.into()`) on `mission`.
     ///
     /// # Errors
     /// The failsafes' or the clock's settings out of their ranges.
     pub fn new(
         settings: Settings,
-        controller: Controller,
+        controller: impl ControlLaw + Send + 'static,
         output: Output,
         mission: Mission,
     ) -> Result<Self, BridgeError> {
@@ -356,7 +386,7 @@ impl Bridge {
         let clock = VehicleClock::new(settings.reorder_tolerance, settings.drift)?;
         Ok(Self {
             settings,
-            controller,
+            controller: Box::new(controller),
             output,
             mission,
             decoder: Decoder::new(),
@@ -364,7 +394,7 @@ impl Bridge {
             telemetry: Telemetry::new(),
             clock,
             watchdog,
-            arrival_age: [None; 3],
+            arrival_age: Arrivals::default(),
             reboot: false,
             signal: false,
             start: None,
@@ -385,7 +415,7 @@ impl Bridge {
     /// [`BridgeError::Estimator`] for a σ that is negative or not finite.
     pub fn with_estimator(mut self, config: &EstimatorConfig) -> Result<Self, BridgeError> {
         let filter = Filter::new(config, self.controller.period())?;
-        self.filter = Some((filter, [f64::NEG_INFINITY; 3]));
+        self.filter = Some((filter, Seen::default()));
         Ok(self)
     }
 
@@ -416,9 +446,9 @@ impl Bridge {
         &self.output
     }
 
-    /// The controller (its configuration, margins, diagnostics).
-    pub fn controller(&self) -> &Controller {
-        &self.controller
+    /// The law (its period, its lead).
+    pub fn controller(&self) -> &dyn ControlLaw {
+        self.controller.as_ref()
     }
 
     /// One datagram that arrived at `now` (s); returns how many of its messages came from the
@@ -502,18 +532,19 @@ impl Bridge {
     /// when it is newer.
     fn raw(&self, now: f64) -> Option<Raw> {
         let t = &self.telemetry;
-        let age = |slot: usize, at: f64| self.arrival_age[slot].map(|a| a + (now - at));
+        let age = |on_arrival: Option<f64>, at: f64| on_arrival.map(|a| a + (now - at));
+        let arrived = &self.arrival_age;
         let pair = match (&t.attitude, &t.position) {
             (Some(a), Some(p)) => Some(Raw {
                 state: frames::from_attitude_and_position(&a.value, &p.value),
-                position_age: age(1, p.at)?,
-                attitude_age: age(0, a.at)?,
+                position_age: age(arrived.position, p.at)?,
+                attitude_age: age(arrived.attitude, a.at)?,
                 arrived: (p.at, a.at),
             }),
             _ => None,
         };
         let odo = t.odometry.as_ref().and_then(|o| {
-            let a = age(2, o.at)?;
+            let a = age(arrived.odometry, o.at)?;
             Some(Raw {
                 state: frames::from_odometry(&o.value),
                 position_age: a,
@@ -541,12 +572,16 @@ impl Bridge {
             .map_or(f64::NEG_INFINITY, |d| d.at);
         let (pos_at, att_at) = raw.arrived;
         let (filter, seen) = self.filter.as_mut()?;
-        let (pos_fresh, att_fresh) = (pos_at > seen[0], att_at > seen[1]);
+        let (pos_fresh, att_fresh) = (pos_at > seen.position, att_at > seen.attitude);
         let (velocity_fresh, velocity_age) = match dvl {
-            Some(age) => (dvl_at > seen[2], age),
+            Some(age) => (dvl_at > seen.dvl, age),
             None => (pos_fresh, raw.position_age),
         };
-        *seen = [pos_at, att_at, dvl_at];
+        *seen = Seen {
+            position: pos_at,
+            attitude: att_at,
+            dvl: dvl_at,
+        };
         let mut fresh = [false; 12];
         let mut age = [0.0; 12];
         for i in 0..3 {
@@ -563,13 +598,7 @@ impl Bridge {
         };
         let known = Knowledge {
             prediction: self.controller.predicted_state(),
-            input_acceleration: self
-                .controller
-                .state()
-                .model()
-                .input_history()
-                .get(0)
-                .copied(),
+            input_acceleration: self.controller.last_input_acceleration(),
         };
         match filter.estimate(&reading, &known) {
             Ok(m) => Some((m.eta, m.nu)),
@@ -689,7 +718,7 @@ impl Bridge {
         if let (Some((eta, nu)), true) = (measured, ready) {
             let (t0, pose0) = *self.start.get_or_insert((now, eta));
             let t = now - t0;
-            let (lead, h) = (self.controller.lead(), self.controller.period());
+            let (lead, h) = (self.controller.reference_lead(), self.controller.period());
             let r_now = self.reference(&pose0, t + lead);
             let r_next = self.reference(&pose0, t + lead + h);
             record.t = Some(t);
@@ -697,7 +726,7 @@ impl Bridge {
             record.reference_next = Some(r_next);
             match self
                 .controller
-                .step(&Measurement { eta, nu }, &r_now, &r_next)
+                .step(t, &Measurement { eta, nu }, &r_now, &r_next)
             {
                 Ok(out) => {
                     controller_ok = true;
@@ -867,7 +896,7 @@ impl Bridge {
 fn absorb(
     telemetry: &mut Telemetry,
     clock: &mut VehicleClock,
-    arrival: &mut [Option<f64>; 3],
+    arrival: &mut Arrivals,
     reboot: &mut bool,
     header: &mavlink::MavHeader,
     message: &MavMessage,
@@ -877,9 +906,9 @@ fn absorb(
     let slot = match update {
         // Not the autopilot's own messages (the DVL's and the guard's are read, not counted).
         Update::Foreign | Update::SecondVehicle(_) | Update::Dvl | Update::Guard => return false,
-        Update::Attitude => 0,
-        Update::Position => 1,
-        Update::Odometry => 2,
+        Update::Attitude => &mut arrival.attitude,
+        Update::Position => &mut arrival.position,
+        Update::Odometry => &mut arrival.odometry,
         _ => return true,
     };
     let boot = match message {
@@ -889,13 +918,13 @@ fn absorb(
         _ => return true,
     };
     match clock.stamp(boot, now) {
-        Ok(Stamp::Aged { age }) => arrival[slot] = Some(age),
+        Ok(Stamp::Aged { age }) => *slot = Some(age),
         Ok(Stamp::Reboot { .. }) => {
             *reboot = true;
-            arrival[slot] = Some(0.0);
+            *slot = Some(0.0);
         }
         // A non-finite stamp cannot come from integer fields; the reading is not aged.
-        Err(_) => arrival[slot] = None,
+        Err(_) => *slot = None,
     }
     true
 }

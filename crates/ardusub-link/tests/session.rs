@@ -7,14 +7,14 @@
 //! reports the channels' `radio_in`, the override while one is fresh; PARAM_VALUE answers
 //! PARAM_REQUEST_READ by name; the guard script reports `DSAGUARD` and drives outputs 1–8).
 
-use ardusub_bridge::bridge::{Bridge, Mission, Settings};
-use ardusub_bridge::link::{self, GUARD_FOLLOWING, GUARD_NAME};
-use ardusub_bridge::mixer::WrenchMap;
-use ardusub_bridge::session::{
+use ardusub_link::bridge::{Bridge, Mission, Settings};
+use ardusub_link::link::{self, GUARD_FOLLOWING, GUARD_NAME};
+use ardusub_link::mixer::WrenchMap;
+use ardusub_link::session::{
     Next, Period, Rule, Session, SessionSettings, Source, check_parameter,
 };
-use ardusub_bridge::thrusters::ThrusterMap;
-use ardusub_bridge::watchdog::{CommandPath, Fault, Phase};
+use ardusub_link::thrusters::ThrusterMap;
+use ardusub_link::watchdog::{CommandPath, Fault, Phase};
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
@@ -53,8 +53,9 @@ struct Sub {
     echoes: bool,
     /// The guard script runs and reports.
     guard: bool,
-    /// Send a heartbeat each period.
+    /// Send heartbeats (every `heartbeat_every` periods: 1 is the 10 Hz the bridge asks for).
     heartbeats: bool,
+    heartbeat_every: u32,
     /// Send a position every this many periods (1: 10 Hz).
     position_every: u32,
     period: u32,
@@ -98,6 +99,7 @@ impl Sub {
             echoes: true,
             guard: thrusters,
             heartbeats: true,
+            heartbeat_every: 1,
             position_every: 1,
             period: 0,
             z: 5.0,
@@ -152,7 +154,7 @@ impl Sub {
         self.period += 1;
         self.z += self.sink;
         let mut out = Vec::new();
-        if self.heartbeats {
+        if self.heartbeats && self.period.is_multiple_of(self.heartbeat_every) {
             let hb = heartbeat(self.armed, self.mode);
             out.push(self.frame(&hb));
         }
@@ -243,26 +245,7 @@ fn decode(frame: &[u8]) -> (MavHeader, MavMessage) {
 }
 
 fn channels(o: &mavlink::dialects::ardupilotmega::RC_CHANNELS_OVERRIDE_DATA) -> [u16; 18] {
-    [
-        o.chan1_raw,
-        o.chan2_raw,
-        o.chan3_raw,
-        o.chan4_raw,
-        o.chan5_raw,
-        o.chan6_raw,
-        o.chan7_raw,
-        o.chan8_raw,
-        o.chan9_raw,
-        o.chan10_raw,
-        o.chan11_raw,
-        o.chan12_raw,
-        o.chan13_raw,
-        o.chan14_raw,
-        o.chan15_raw,
-        o.chan16_raw,
-        o.chan17_raw,
-        o.chan18_raw,
-    ]
+    link::override_channels_of(o)
 }
 
 /// The overrides among a period's frames.
@@ -329,7 +312,7 @@ fn run(
     out
 }
 
-fn exit_of(r: &Run) -> &ardusub_bridge::session::Exit {
+fn exit_of(r: &Run) -> &ardusub_link::session::Exit {
     match &r.periods.last().expect("a period").next {
         Next::Exit(e) => e,
         Next::Continue => panic!("the run did not end"),
@@ -554,28 +537,38 @@ fn motor_outputs_that_do_not_follow_are_detected_in_the_thruster_mode() {
 }
 
 #[test]
-fn a_stale_heartbeat_is_a_fault_while_flying() {
-    let mut s = session(false, SessionSettings::default());
-    let mut v = Sub::new(false);
-    let r = run(&mut s, &mut v, 80, |k, _, v| {
-        if k == 20 {
-            v.heartbeats = false;
-        }
-    });
-    let e = exit_of(&r);
-    assert!(
-        matches!(e.fault, Some(Fault::StaleHeartbeat { age, bound }) if age > bound && bound == 2.5),
-        "{e:?}"
-    );
-    // Neutral 2.5–2.7 s after the last heartbeat (it arrived 20 ms into period 20).
-    let neutral = r
-        .periods
-        .iter()
-        .position(|p| matches!(p.record.phase, Phase::Neutral(_)))
-        .expect("neutral");
-    let after = (neutral as f64 + 1.0) * H - (19.0 * H + 0.02);
-    assert!((2.5..=2.7).contains(&after), "{after}");
-    assert_safe_stop(&r, false);
+fn a_stale_heartbeat_is_a_fault_while_flying_sooner_once_the_vehicle_streams_it_fast() {
+    // (heartbeat every n periods, the stale bound the session uses, when the last one came)
+    for (every, bound) in [(1, 1.0), (10, 2.5)] {
+        let mut s = session(false, SessionSettings::default());
+        let mut v = Sub::new(false);
+        v.heartbeat_every = every;
+        let r = run(&mut s, &mut v, 100, |k, _, v| {
+            if k == 40 {
+                v.heartbeats = false;
+            }
+        });
+        let e = exit_of(&r);
+        assert!(
+            matches!(e.fault, Some(Fault::StaleHeartbeat { age, bound: b }) if age > b && b == bound),
+            "{e:?}"
+        );
+        // The vehicle's n-th period (from 1) sends one when n is a multiple of `every`: the last
+        // before the stop is the run's period 39 (n = 40) for both, 20 ms into it; neutral at the
+        // first period whose tick sees it older than the bound.
+        let last = 39.0 * H + 0.02;
+        let neutral = r
+            .periods
+            .iter()
+            .position(|p| matches!(p.record.phase, Phase::Neutral(_)))
+            .expect("neutral");
+        let after = (neutral as f64 + 1.0) * H - last;
+        assert!(
+            (bound..=bound + 0.15).contains(&after),
+            "every {every}: {after}"
+        );
+        assert_safe_stop(&r, false);
+    }
 }
 
 #[test]
@@ -754,4 +747,43 @@ fn settings_out_of_range_are_refused_naming_the_field() {
         let err = Session::new(bridge, s).expect_err("refused").to_string();
         assert!(err.contains(field), "{err}");
     }
+}
+
+#[test]
+fn any_control_law_flies_through_the_session_a_baseline_included() {
+    // ArduSub's own kind of controller (closed-loop's cascade PID, given only the diagonal of M)
+    // through the same session: it starts, its commands are confirmed, a signal ends it cleanly.
+    let m = *vehicle_dynamics::Vehicle::bluerov2_heavy_wu2018().mass_matrix();
+    let law = closed_loop::baselines::CascadePid::new(
+        &m,
+        H,
+        &closed_loop::baselines::CascadeGains::from_bandwidth(2.0),
+    )
+    .expect("valid gains");
+    let bridge = Bridge::new(
+        Settings::default(),
+        law,
+        WrenchMap::bluerov2_heavy(16.0).expect("16 V").into(),
+        Mission::Hold,
+    )
+    .expect("valid");
+    let mut s = Session::new(bridge, SessionSettings::default()).expect("valid");
+    let mut v = Sub::new(false);
+    let r = run(&mut s, &mut v, 60, |k, s, _| {
+        if k == 40 {
+            s.fail(Fault::Signal);
+        }
+    });
+    let fly = first_flying(&r);
+    // It commanded thrust against the sinking, and the vehicle echoed it.
+    assert!(
+        r.periods[fly..40]
+            .iter()
+            .flat_map(overrides)
+            .any(|c| c[2] != 1500),
+        "no heave command"
+    );
+    let e = exit_of(&r);
+    assert_eq!((e.status, e.fault), (0, Some(Fault::Signal)), "{e:?}");
+    assert_safe_stop(&r, false);
 }

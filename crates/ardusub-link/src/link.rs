@@ -228,6 +228,8 @@ pub struct Telemetry {
     pub mode: Option<u32>,
     /// The last heartbeat's arrival (s).
     pub heartbeat_at: Option<f64>,
+    /// The time between the last two heartbeats (s).
+    pub heartbeat_interval: Option<f64>,
     /// The last ATTITUDE.
     pub attitude: Option<Received<Attitude>>,
     /// The last LOCAL_POSITION_NED.
@@ -429,8 +431,35 @@ impl Telemetry {
             .base_mode
             .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
         self.mode = Some(hb.custom_mode);
+        if let Some(last) = self.heartbeat_at {
+            self.heartbeat_interval = Some(at - last);
+        }
         self.heartbeat_at = Some(at);
     }
+}
+
+/// An RC_CHANNELS_OVERRIDE's eighteen channels, in order (what [`rc_override`] wrote).
+pub fn override_channels_of(o: &RC_CHANNELS_OVERRIDE_DATA) -> [u16; 18] {
+    [
+        o.chan1_raw,
+        o.chan2_raw,
+        o.chan3_raw,
+        o.chan4_raw,
+        o.chan5_raw,
+        o.chan6_raw,
+        o.chan7_raw,
+        o.chan8_raw,
+        o.chan9_raw,
+        o.chan10_raw,
+        o.chan11_raw,
+        o.chan12_raw,
+        o.chan13_raw,
+        o.chan14_raw,
+        o.chan15_raw,
+        o.chan16_raw,
+        o.chan17_raw,
+        o.chan18_raw,
+    ]
 }
 
 /// RC_CHANNELS' eighteen channels, in order.

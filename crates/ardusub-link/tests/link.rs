@@ -1,6 +1,6 @@
 //! The MAVLink side: what a datagram holds, what is ignored and counted, whose telemetry is read.
 
-use ardusub_bridge::link::{self, Decoder, StreamDecoder, Telemetry, Update, VehicleId};
+use ardusub_link::link::{self, Decoder, StreamDecoder, Telemetry, Update, VehicleId};
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,
@@ -183,7 +183,7 @@ fn the_companions_messages_decode_as_sent() {
         system: 1,
         component: 1,
     };
-    let ch = ardusub_bridge::rc::neutral_channels();
+    let ch = ardusub_link::rc::neutral_channels();
     let dgram = bytes(
         &link::companion_header(255, 3),
         &link::rc_override(vehicle, &ch),
@@ -300,7 +300,7 @@ proptest! {
 
 #[test]
 fn a_dvls_position_delta_is_read_from_any_component_of_the_vehicles_system() {
-    use ardusub_bridge::frames::{PositionDelta, dvl_velocity};
+    use ardusub_link::frames::{PositionDelta, dvl_velocity};
     use mavlink::dialects::ardupilotmega::VISION_POSITION_DELTA_DATA;
     let delta = |dx: f32, dt: u64, confidence: f32| {
         MavMessage::VISION_POSITION_DELTA(VISION_POSITION_DELTA_DATA {

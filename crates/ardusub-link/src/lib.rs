@@ -1,7 +1,8 @@
-//! # ardusub-bridge
+//! # ardusub-link
 //!
-//! The controller on a real BlueROV2 through ArduSub (issue 26): a companion-computer program
-//! (`ardusub-bridge`, `src/main.rs`) over these modules, each tested on its own:
+//! A digital control law on an ArduSub vehicle over MAVLink, without sockets and without a plant:
+//! the library under the companion-computer program `ardusub-bridge` (which adds only the
+//! sockets, the serial port, the signals and the command line). Its modules, each tested on its own:
 //! - [`frames`]: ATTITUDE, LOCAL_POSITION_NED and ODOMETRY read as η, ν in the project's
 //!   conventions (local NED, body FRD, zyx Euler), and the ENU/FLU conversions for ROS users;
 //! - [`clock`]: the vehicle's boot-time stamps against the local monotonic clock — each
@@ -19,11 +20,16 @@
 //! - [`bridge`]: one control period without sockets — state, controller, failsafes, the output
 //!   (wrench or thruster mode) at the battery's voltage, the override to send, the achieved
 //!   wrench reported to the controller, and the period's record;
+//! - [`session`]: one run as a state machine fed bytes and periods — the vehicle pinned, the
+//!   preflight, the vehicle-side guard, the confirmation of the command path, the heartbeat,
+//!   arming, the start timeout and one safe-stop sequence for every way out;
 //! - [`log`]: the record as a CSV row, and the replay that re-runs the controller on a log.
 //!
-//! The controller is handed in built ([`sg_adaptive::Controller`]: M and the gains); nothing of
-//! the vehicle's plant model reaches it. Not yet here (so the crate is not
-//! published): a wet test. The README tells a BlueROV2 owner how to run it and what is verified.
+//! The law is handed in built: any [`control_law::ControlLaw`] — the speed-gradient controller
+//! ([`sg_adaptive::Controller`]: M and the gains), or a baseline. Nothing in this crate's
+//! dependency closure can evaluate a vehicle's dynamics (sg-adaptive's `tests/honesty.rs` checks
+//! it). Not yet here (so the crate is not published): a wet test. The `ardusub-bridge` README tells
+//! a BlueROV2 owner how to run it and what is verified.
 
 pub mod bridge;
 pub mod clock;

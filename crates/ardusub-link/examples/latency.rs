@@ -6,11 +6,11 @@
 //! the largest, in µs, with the machine's name; a benchmark, not a test (the figures depend on
 //! the machine and its load).
 //!
-//! cargo run --release -p ardusub-bridge --example latency
-use ardusub_bridge::bridge::{Bridge, Mission, Output, Settings};
-use ardusub_bridge::link;
-use ardusub_bridge::mixer::WrenchMap;
-use ardusub_bridge::thrusters::ThrusterMap;
+//! cargo run --release -p ardusub-link --example latency
+use ardusub_link::bridge::{Bridge, Mission, Output, Settings};
+use ardusub_link::link;
+use ardusub_link::mixer::WrenchMap;
+use ardusub_link::thrusters::ThrusterMap;
 use mavlink::MavHeader;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavMessage, MavModeFlag,

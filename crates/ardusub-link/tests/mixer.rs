@@ -1,8 +1,8 @@
 //! The wrench mode against hand-worked cases of ArduSub's mixer on the BlueROV2 Heavy, and its
 //! inverse against the mixer run forward.
 
-use ardusub_bridge::mixer::{Mixer, MixerError, VECTORED_6DOF, WrenchMap};
-use ardusub_bridge::rc::PilotInput;
+use ardusub_link::mixer::{Mixer, MixerError, VECTORED_6DOF, WrenchMap};
+use ardusub_link::rc::PilotInput;
 use proptest::prelude::*;
 use thruster_allocation::{ThrustModel, ThrusterLayout};
 use vehicle_kinematics::Vector6;

@@ -1,7 +1,7 @@
 //! Each mapping of the vehicle's telemetry into η, ν against hand-worked cases and against the
 //! kinematics crate's own R(Θ) (an independent construction of the same rotation).
 
-use ardusub_bridge::frames::{
+use ardusub_link::frames::{
     Attitude, FrameError, LocalPositionNed, MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED, Odometry,
     euler_ned_frd_from_enu_flu, euler_zyx, frd_from_flu, from_attitude_and_position, from_odometry,
     ned_from_enu, rotation_of_quaternion, wrap,

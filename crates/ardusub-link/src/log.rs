@@ -8,7 +8,8 @@
 
 use crate::bridge::Record;
 use crate::watchdog::{Action, Fault, Phase};
-use sg_adaptive::{Controller, Measurement, ReferencePoint};
+use control_law::ControlLaw;
+use sg_adaptive::{Measurement, ReferencePoint};
 use std::fmt::Write as _;
 use thiserror::Error;
 use vehicle_kinematics::{Eta, Nu, Tau, Vector6};
@@ -234,12 +235,13 @@ impl Cells<'_> {
     }
 }
 
-/// Re-runs `controller` (a fresh one, configured as the bridge's was) on the log's states and
-/// references, in order, reporting the logged achieved wrench as the bridge did.
+/// Re-runs `controller` (a fresh law — an [`sg_adaptive::Controller`] or any [`ControlLaw`] —
+/// configured as the bridge's was) on the log's states and references, in order, at the logged
+/// mission times, reporting the logged achieved wrench as the bridge did.
 ///
 /// # Errors
 /// A file that is not a bridge log, or a malformed row (with its line and column).
-pub fn replay(text: &str, mut controller: Controller) -> Result<Replayed, LogError> {
+pub fn replay(text: &str, mut controller: impl ControlLaw) -> Result<Replayed, LogError> {
     let names = columns();
     let mut lines = text.lines();
     if lines.next() != Some(header().as_str()) {
@@ -290,8 +292,9 @@ pub fn replay(text: &str, mut controller: Controller) -> Result<Replayed, LogErr
             eta: Eta::from(n),
             eta_dot: Vector6::from(nd),
         };
+        let t = row.number(1)?.unwrap_or(0.0);
         let replayed = controller
-            .step(&measurement, &now, &next)
+            .step(t, &measurement, &now, &next)
             .ok()
             .map(|o| Vector6::from(o.tau));
         // The bridge reported the wrench its output achieved (when it sent a command).

@@ -1,9 +1,9 @@
 //! The thruster mode against hand-worked cases and the published pure-axis limits of
 //! `shared/vehicles.md` §4 (an LP vertex enumeration done apart from this code).
 
-use ardusub_bridge::mixer::MixerError;
-use ardusub_bridge::rc::{NEUTRAL, NO_CHANGE, RELEASE_ABOVE_8};
-use ardusub_bridge::thrusters::{FIRST_CHANNEL_DEFAULT, ThrusterMap};
+use ardusub_link::mixer::MixerError;
+use ardusub_link::rc::{NEUTRAL, NO_CHANGE, RELEASE_ABOVE_8};
+use ardusub_link::thrusters::{FIRST_CHANNEL_DEFAULT, ThrusterMap};
 use thruster_allocation::{
     AllocatorKind, ThrustModel, ThrusterLayout, bluerov2_heavy, t200_thrust,
 };

@@ -1,11 +1,11 @@
 //! The clock, the watchdog and the override channels against hand-worked sequences.
 
-use ardusub_bridge::clock::{ClockError, Stamp, VehicleClock};
-use ardusub_bridge::rc::{
+use ardusub_link::clock::{ClockError, Stamp, VehicleClock};
+use ardusub_link::rc::{
     MAX, MIN, NEUTRAL, NO_CHANGE, PilotInput, RELEASE, neutral_channels, norm_input,
     override_channels, pulse, released_channels,
 };
-use ardusub_bridge::watchdog::{Action, Fault, Inputs, Phase, Watchdog, WatchdogError};
+use ardusub_link::watchdog::{Action, Fault, Inputs, Phase, Watchdog, WatchdogError};
 use proptest::prelude::*;
 
 fn age(s: Stamp) -> f64 {
