@@ -123,6 +123,11 @@ pub fn package(args: &[String]) -> Result<(), String> {
         "xtask",
         "--exclude",
         "digital-sg-adaptive-py",
+        // Unpublished until a wet test; the program depends on its library by path only.
+        "--exclude",
+        "ardusub-link",
+        "--exclude",
+        "ardusub-bridge",
     ];
     println!("== cargo publish --dry-run (library crates)");
     let mut c = cargo();

@@ -190,3 +190,51 @@ impl Link {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_signal_or_a_timeout_is_nothing_and_any_other_error_is_handed_on() {
+        // EINTR (a signal during the blocking read) was a fatal "receive" error before issue 34.
+        for kind in [
+            ErrorKind::Interrupted,
+            ErrorKind::WouldBlock,
+            ErrorKind::TimedOut,
+        ] {
+            assert!(quiet(kind), "{kind:?}");
+        }
+        for kind in [
+            ErrorKind::ConnectionRefused,
+            ErrorKind::BrokenPipe,
+            ErrorKind::ConnectionReset,
+            ErrorKind::NotConnected,
+        ] {
+            assert!(!quiet(kind), "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn a_closed_tcp_peer_is_an_error_on_sending_not_a_panic() {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("a port");
+        let addr = listener.local_addr().expect("its address");
+        let mut link = Link::open(&format!("tcpout:{addr}"), Duration::from_secs(1))
+            .map_err(|e| e.0)
+            .expect("connects");
+        drop(listener.accept().expect("accepted"));
+        drop(listener);
+        let mut buf = [0u8; 64];
+        // The peer closed: reading gives nothing (the failsafes see the state go stale) …
+        assert!(matches!(
+            link.read(&mut buf, Duration::from_millis(10)),
+            Ok(Read::Nothing)
+        ));
+        // … and sending fails with the error's kind within a few writes (the RST arrives).
+        let failed = (0..50).any(|_| {
+            std::thread::sleep(Duration::from_millis(5));
+            link.send(None, &[0xFD; 40]).is_err()
+        });
+        assert!(failed, "sending to a closed peer never failed");
+    }
+}

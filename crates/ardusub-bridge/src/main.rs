@@ -439,76 +439,50 @@ fn open_log(path: Option<&Path>) -> Result<Option<std::io::BufWriter<std::fs::Fi
     Ok(Some(f))
 }
 
-/// The program's loop: bytes in until the period's deadline, one session period, its frames out.
-/// Every way out goes through the session's stop sequence; a panic sends its emergency frames.
-fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
-    let mut session = session_of(a)?;
-    let h = session.bridge().controller().period();
-    let mut link = Link::open(&a.connect, Duration::from_secs_f64(a.wait))?;
-    let mut log = open_log(a.log.as_deref())?;
+/// SIGINT and SIGTERM set the flag (the loop hands them to the session).
+fn signals() -> Result<Arc<AtomicBool>, Fatal> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| Fatal(e.to_string()))?;
     }
-    let clock = Instant::now();
-    let now = || clock.elapsed().as_secs_f64();
-    let mut next_tick = h;
-    let mut buf = [0u8; 65_536];
-    let exit = loop {
-        while let Some(left) = Some(next_tick - now()).filter(|l| *l > 0.0) {
-            match link.read(&mut buf, Duration::from_secs_f64(left.max(1e-4))) {
-                Ok(Read::Nothing) => {}
-                Ok(Read::Bytes(n, source)) => session.receive(&buf[..n], source, now()),
-                Err(kind) => {
-                    session.fail(Fault::Io {
-                        kind,
-                        receiving: true,
-                    });
-                    break;
-                }
+    Ok(stop)
+}
+
+/// Bytes in until `deadline` (s on `now`'s clock); an error is handed to the session.
+fn receive_until(
+    link: &mut Link,
+    session: &mut Session,
+    buf: &mut [u8],
+    deadline: f64,
+    now: &impl Fn() -> f64,
+) {
+    while let Some(left) = Some(deadline - now()).filter(|l| *l > 0.0) {
+        match link.read(buf, Duration::from_secs_f64(left.max(1e-4))) {
+            Ok(Read::Nothing) => {}
+            Ok(Read::Bytes(n, source)) => session.receive(&buf[..n], source, now()),
+            Err(kind) => {
+                let receiving = true;
+                return session.fail(Fault::Io { kind, receiving });
             }
         }
-        next_tick += h;
-        if stop.load(Ordering::Relaxed) {
-            session.fail(Fault::Signal);
-        }
-        let t_now = now();
-        let period =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| session.period(t_now)));
-        let Ok(period) = period else {
-            // The session's state is not to be trusted: neutral and the release at once.
-            let to = session.reply_to();
-            for frame in session.emergency() {
-                let _ = link.send(to, &frame);
-            }
-            eprintln!(
-                "ardusub-bridge: neutral: {} — sent neutral and the release",
-                Fault::Panic
-            );
-            return Ok(ExitCode::from(1));
-        };
-        let to = session.reply_to();
-        for frame in &period.send {
-            if let Err(kind) = link.send(to, frame) {
-                session.fail(Fault::Io {
-                    kind,
-                    receiving: false,
-                });
-            }
-        }
-        if let Some(f) = log.as_mut() {
-            // A log that cannot be written is not a reason to leave thrusters running.
-            let _ = writeln!(f, "{}", log::row(&period.record));
-        }
-        if let Next::Exit(exit) = period.next {
-            break exit;
-        }
-    };
-    if let Some(mut f) = log {
-        let _ = f.flush();
     }
+}
+
+/// The frames out to the vehicle; an error is handed to the session (the stop goes on).
+fn send_all(link: &mut Link, session: &mut Session, frames: &[Vec<u8>]) {
+    let to = session.reply_to();
+    for frame in frames {
+        if let Err(kind) = link.send(to, frame) {
+            let receiving = false;
+            session.fail(Fault::Io { kind, receiving });
+        }
+    }
+}
+
+/// How the run ended, and the decoders' counts, on stderr.
+fn report(session: &Session, message: &str) {
     let c = session.bridge().counters();
-    eprintln!("ardusub-bridge: {}", exit.message);
+    eprintln!("ardusub-bridge: {message}");
     eprintln!(
         "ardusub-bridge: {} datagrams (or stream reads), {} messages, {} ignored datagrams, {} undecodable frames, {} foreign messages",
         c.datagrams,
@@ -517,5 +491,46 @@ fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
         c.undecodable,
         session.bridge().telemetry().foreign
     );
-    Ok(ExitCode::from(exit.status))
+}
+
+/// The program's loop: bytes in until the period's deadline, one session period, its frames out.
+/// Every way out goes through the session's stop sequence; a panic anywhere in an iteration (the
+/// decoder, the law, the output) sends the session's emergency frames at once.
+fn run(a: &RunArgs) -> Result<ExitCode, Fatal> {
+    let mut session = session_of(a)?;
+    let h = session.bridge().controller().period();
+    let mut link = Link::open(&a.connect, Duration::from_secs_f64(a.wait))?;
+    let mut log = open_log(a.log.as_deref())?;
+    let stop = signals()?;
+    let clock = Instant::now();
+    let now = || clock.elapsed().as_secs_f64();
+    let (mut next_tick, mut buf) = (h, vec![0u8; 65_536]);
+    loop {
+        let iteration = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            receive_until(&mut link, &mut session, &mut buf, next_tick, &now);
+            if stop.load(Ordering::Relaxed) {
+                session.fail(Fault::Signal);
+            }
+            let period = session.period(now());
+            send_all(&mut link, &mut session, &period.send);
+            period
+        }));
+        let Ok(period) = iteration else {
+            // The session's state is not to be trusted: neutral and the release at once.
+            let frames = session.emergency();
+            send_all(&mut link, &mut session, &frames);
+            report(&session, &format!("neutral: {}", Fault::Panic));
+            return Ok(ExitCode::from(1));
+        };
+        next_tick += h;
+        if let Some(f) = log.as_mut() {
+            // A log that cannot be written is not a reason to leave thrusters running.
+            let _ = writeln!(f, "{}", log::row(&period.record));
+        }
+        if let Next::Exit(exit) = period.next {
+            let _ = log.as_mut().map(std::io::Write::flush);
+            report(&session, &exit.message);
+            return Ok(ExitCode::from(exit.status));
+        }
+    }
 }

@@ -170,6 +170,7 @@ class Emulator(threading.Thread):
         self.duration = duration
         self.heartbeat_from = heartbeat_from  # no heartbeat before (the bridge cannot start)
         self.rng = random.Random(seed)
+        self.replies = random.Random(seed + 1000)  # the losses of the echoes and the replies
         self.channels = [0] * 6  # released
         self.passthrough = passthrough
         self.dvl, self.ekf_velocity = dvl, ekf_velocity
@@ -208,12 +209,16 @@ class Emulator(threading.Thread):
     def boot_ms(self):
         return int((self.t - self.boot_offset) * 1000) & 0xFFFFFFFF
 
-    def send(self, message, telemetry=True, sender=None):
+    def send(self, message, telemetry=True, sender=None, stream=None):
+        """Queues a message, lost with probability `loss` and delayed by up to `jitter`, each
+        drawn from `stream` (the echoes' and replies' own generator, so that the state messages
+        see the same losses whatever else is sent)."""
         if telemetry and self.stop_telemetry_at is not None and self.t >= self.stop_telemetry_at:
             return
-        if self.rng.random() < self.loss:
+        rng = stream or self.rng
+        if rng.random() < self.loss:
             return
-        delay = self.rng.uniform(0.0, self.jitter) if self.jitter > 0 else 0.0
+        delay = rng.uniform(0.0, self.jitter) if self.jitter > 0 else 0.0
         self.pending.append((time.monotonic() + delay, message, sender or self.link.mav))
 
     def flush(self):
@@ -241,7 +246,7 @@ class Emulator(threading.Thread):
                 if name in self.params:
                     self.send(mav.MAVLink_param_value_message(name.encode(), self.params[name],
                                                               mav.MAV_PARAM_TYPE_REAL32, len(self.params), 0),
-                              telemetry=False)
+                              telemetry=False, stream=self.replies)
                 continue
             if msg.get_srcSystem() != int(self.params["SYSID_MYGCS"]):
                 self.foreign += 1
@@ -338,13 +343,15 @@ class Emulator(threading.Thread):
             v_ned = np.zeros(3)
         if k % 10 == 5:  # 10 Hz: what ArduSub does with the overrides, and the motors' pulses
             ch = [int(c) for c in self.radio_in] + [int(m) if m else 0 for m in self.motors] + [0] * 4
-            self.send(mav.MAVLink_rc_channels_message(self.boot_ms(), 16, *ch, 255), telemetry=False)
+            self.send(mav.MAVLink_rc_channels_message(self.boot_ms(), 16, *ch, 255), telemetry=False,
+                      stream=self.replies)
             self.send(mav.MAVLink_servo_output_raw_message(int(self.t * 1e6) & 0xFFFFFFFF, 0,
-                                                          *[int(p) for p in self.outputs]), telemetry=False)
+                                                          *[int(p) for p in self.outputs]), telemetry=False,
+                      stream=self.replies)
         if self.guard is not None and len(self.guard.reports) > self.guard_reports:
             for _, name, value in self.guard.reports[self.guard_reports:]:
                 self.send(mav.MAVLink_named_value_float_message(self.boot_ms(), name.encode(), value),
-                          telemetry=False)
+                          telemetry=False, stream=self.replies)
             self.guard_reports = len(self.guard.reports)
         if k % 10 == 0:  # 10 Hz
             self.send(mav.MAVLink_local_position_ned_message(self.boot_ms(), *self.eta[:3], *v_ned))
@@ -361,7 +368,8 @@ class Emulator(threading.Thread):
         if k % self.heartbeat_steps == 0 and self.t >= self.heartbeat_from:  # 1 Hz unless asked
             base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                                    base, self.mode, mav.MAV_STATE_ACTIVE, 3))
+                                                    base, self.mode, mav.MAV_STATE_ACTIVE, 3),
+                      stream=None if k % 100 == 0 else self.replies)
         if k % 100 == 0 and self.t >= self.heartbeat_from:  # 1 Hz
             self.send(mav.MAVLink_sys_status_message(0, 0, 0, 0, 16000, -1, -1, 0, 0, 0, 0, 0, 0))
 
@@ -403,7 +411,7 @@ class Emulator(threading.Thread):
         return math.sqrt(sum(x * x for x in e) / max(len(e), 1))
 
 
-# The wrench mode as the bridge computes it (crates/ardusub-bridge/src/mixer.rs), written again
+# The wrench mode as the bridge computes it (crates/ardusub-link/src/mixer.rs), written again
 # from its documented model: thruster i gives k·out_i, k the mean of the T200's limits at the
 # bridge's --volts; A = B·K·F; p = A⁻¹τ; a saturated group scaled as ArduSub scales it.
 def wrench_inputs(tau, volts_limits=(51.5, 39.9)):
