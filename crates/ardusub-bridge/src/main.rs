@@ -21,15 +21,17 @@ use vehicle_kinematics::Matrix6;
 /// Flies the project's digital adaptive controller on a BlueROV2 (Heavy) through ArduSub, from a
 /// companion computer, by RC override in MANUAL mode: the wrench mode (τ → ArduSub's six pilot
 /// inputs, so that its own mixer produces τ) or the thruster mode (τ → the project's allocator →
-/// each T200's pulse at the battery voltage → the RC channels ArduSub passes through to the
-/// motors: SERVO1..8_FUNCTION = RCIN9..16).
+/// each T200's pulse at the battery voltage → override channels 9–16 → the vehicle-side guard
+/// script dsa_guard.lua, which drives the motors only while the commands keep coming).
 ///
-/// It never arms the vehicle unless given --arm; it commands only while the vehicle is armed in
-/// MANUAL and its telemetry (ATTITUDE with LOCAL_POSITION_NED, or ODOMETRY) is fresh; it goes
-/// neutral (1500 µs on its channels, latched) on stale telemetry, a controller error, a reboot,
-/// a mode change or SIGINT/SIGTERM, and releases the channels when it exits. Exit status: 0 when
-/// the mission ended (its duration, or a signal); 1 when a failsafe ended it or the mission did not start within --wait; 2 on a bad argument
-/// or file, or a socket that cannot be opened.
+/// Before it starts it reads the vehicle's safety parameters (FS_PILOT_INPUT, FS_PILOT_TIMEOUT,
+/// RC_OVERRIDE_TIME, SYSID_MYGCS, the channel map or the motor outputs) and sees ArduSub's motors
+/// at rest with neutral inputs; it never arms the vehicle unless given --arm; it commands only
+/// while the vehicle is armed in MANUAL, its telemetry is fresh and the vehicle echoes what it
+/// sends. Every way out — the mission's end, SIGINT/SIGTERM, a failsafe, an I/O error, a panic —
+/// sends neutral for two periods, then releases the channels. Exit status: 0 the mission ended
+/// (its duration, or a signal); 1 a failsafe ended it, the vehicle was refused, or the mission
+/// did not start within --wait; 2 a bad argument or file, or a socket that cannot be opened.
 #[derive(Parser, Debug)]
 #[command(version, about, long_about)]
 struct Args {
@@ -78,7 +80,8 @@ struct ControllerArgs {
 enum OutputMode {
     /// τ → the six pilot inputs (channels 1–6), ArduSub's mixer drives the motors.
     Wrench,
-    /// τ → the allocator → eight T200 pulses on the passthrough channels (--first-channel).
+    /// τ → the allocator → eight T200 pulses on channels 9–16, which the vehicle-side guard
+    /// (dsa_guard.lua) writes to the motors while they keep coming.
     Thrusters,
 }
 
@@ -136,7 +139,7 @@ struct RunArgs {
     #[arg(long, default_value_t = FIRST_CHANNEL_DEFAULT)]
     first_channel: usize,
     /// The thruster mode: the motors whose MOT_n_DIRECTION is −1 (e.g. `--reversed 1,3,6`);
-    /// each is sent the pulse of the opposite thrust (passthrough skips ArduSub's direction).
+    /// each is sent the pulse of the opposite thrust (the guard writes pulses raw).
     #[arg(long, value_delimiter = ',', value_name = "N,...")]
     reversed: Vec<usize>,
     /// The battery voltage (V, 10–20) of the thrusters' limits and curve until the vehicle
@@ -483,6 +486,9 @@ fn send_all(link: &mut Link, session: &mut Session, frames: &[Vec<u8>]) {
 fn report(session: &Session, message: &str) {
     let c = session.bridge().counters();
     eprintln!("ardusub-bridge: {message}");
+    if let Some(firmware) = session.bridge().telemetry().firmware {
+        eprintln!("ardusub-bridge: the vehicle's firmware: {firmware}");
+    }
     eprintln!(
         "ardusub-bridge: {} datagrams (or stream reads), {} messages, {} ignored datagrams, {} undecodable frames, {} foreign messages",
         c.datagrams,

@@ -25,7 +25,8 @@
 //!    `Flying` phase, which needs the vehicle armed in MANUAL and a fresh stream; anything else
 //!    is neutral (latched) or nothing;
 //! 4. the output ([`Output`]): the wrench mode ([`crate::mixer`]: τ → the six pilot inputs) or
-//!    the thruster mode ([`crate::thrusters`]: τ → the allocator → eight passthrough pulses), at
+//!    the thruster mode ([`crate::thrusters`]: τ → the allocator → eight motor pulses for the
+//!    vehicle-side guard), at
 //!    the battery voltage the vehicle reports (SYS_STATUS, when fresh and within the T200 table)
 //!    or the stated one; its `RC_CHANNELS_OVERRIDE` sent when the command changes and at least
 //!    every keep-alive; a dry run computes and logs the same and sends nothing;
@@ -336,6 +337,10 @@ pub struct Bridge {
     filter: Option<(Filter, Seen)>,
     /// Whoever runs the bridge lets it start (the session's preflight, guard, heartbeat).
     permit: bool,
+    /// Whoever runs the bridge lets the mission start (its checks of the vehicle at rest).
+    start_permit: bool,
+    /// Send the output's neutral while waiting, armed in MANUAL.
+    hold_neutral: bool,
     /// The failsafes have let the controller's command out at least once.
     flew: bool,
     /// The last error of the controller, the estimator or the applied-wrench report (why a
@@ -403,6 +408,8 @@ impl Bridge {
             sequence: 0,
             filter: None,
             permit: true,
+            start_permit: true,
+            hold_neutral: false,
             flew: false,
             last_error: None,
         })
@@ -505,6 +512,20 @@ impl Bridge {
     /// set. A session withholds it until its preflight has passed.
     pub fn set_permit(&mut self, permit: bool) {
         self.permit = permit;
+    }
+
+    /// Whether the mission may start (false keeps the failsafes waiting even with a ready
+    /// vehicle and a fresh stream); true unless set. A session withholds it until it has seen
+    /// ArduSub's own motor output at rest.
+    pub fn set_start_permit(&mut self, permit: bool) {
+        self.start_permit = permit;
+    }
+
+    /// Whether to send the output's neutral while waiting with the vehicle ready (armed in
+    /// MANUAL, the bridge permitted); false unless set. A session sets it: in the wrench mode to
+    /// see ArduSub's mixer turn neutral into no thrust, in the thruster mode to re-arm the guard.
+    pub fn set_hold_neutral(&mut self, hold: bool) {
+        self.hold_neutral = hold;
     }
 
     /// The last error of the controller, the estimator or the applied-wrench report, as text.
@@ -690,6 +711,9 @@ impl Bridge {
     pub fn tick(&mut self, now: f64) -> Tick {
         let (measured, state_age, dvl_age) = self.measured(now);
         let ready = self.ready();
+        // May start (or go on): the vehicle ready and whoever runs the bridge letting it start.
+        let may_start =
+            ready && (self.start_permit || self.watchdog.phase() == Phase::Flying);
         let mut record = Record {
             now,
             t: None,
@@ -711,11 +735,11 @@ impl Bridge {
             dvl_age,
             counters: self.counters(),
         };
-        // The controller runs whenever there is a state and the vehicle is ready (so that it
+        // The controller runs whenever there is a state and the vehicle may start (so that it
         // has warmed up when the failsafes let its command out); the mission's clock starts
         // with its first step.
         let mut controller_ok = false;
-        if let (Some((eta, nu)), true) = (measured, ready) {
+        if let (Some((eta, nu)), true) = (measured, may_start) {
             let (t0, pose0) = *self.start.get_or_insert((now, eta));
             let t = now - t0;
             let (lead, h) = (self.controller.reference_lead(), self.controller.period());
@@ -739,7 +763,7 @@ impl Bridge {
             state_age,
             controller_ok,
             // Not ready while flying (disarmed, another mode): the pilot or ArduSub took over.
-            vehicle_ready: ready,
+            vehicle_ready: may_start,
             reboot: core::mem::take(&mut self.reboot),
             signal: self.signal,
         };
@@ -776,12 +800,9 @@ impl Bridge {
     /// The channels an action sends (None: nothing).
     fn channels_for(&self, action: Action, ready: bool, record: &mut Record) -> Option<[u16; 18]> {
         match action {
-            // The thruster mode holds the guard at neutral while it waits, armed in MANUAL:
-            // the guard follows the bridge only after its neutral (a restart never resumes an
-            // old command).
-            Action::Hold if ready && matches!(self.output, Output::Thrusters(_)) => {
-                Some(self.output.neutral())
-            }
+            // Neutral while waiting, armed in MANUAL, when asked (the session's checks: ArduSub's
+            // mixer at rest, the guard re-armed only by neutral).
+            Action::Hold if ready && self.hold_neutral => Some(self.output.neutral()),
             Action::Hold => None,
             Action::Neutral => Some(self.output.neutral()),
             Action::Command => record.tau.map(|tau| self.command(&tau, record)),

@@ -255,8 +255,52 @@ pub struct Telemetry {
     pub guard: Option<Received<f32>>,
     /// A second submarine heard (its heartbeat's id), once one was.
     pub second_vehicle: Option<VehicleId>,
+    /// The autopilot's firmware version (AUTOPILOT_VERSION's `flight_sw_version` and the first
+    /// bytes of its git hash, `flight_custom_version`), once reported.
+    pub firmware: Option<Firmware>,
     /// Messages not from the vehicle (another system, or before the vehicle's first heartbeat).
     pub foreign: u64,
+}
+
+/// The autopilot's firmware, as AUTOPILOT_VERSION reports it (MAVLink common.xml:
+/// `flight_sw_version` = major << 24 | minor << 16 | patch << 8 | FIRMWARE_VERSION_TYPE).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Firmware {
+    /// The packed version.
+    pub version: u32,
+    /// The first eight bytes of the git hash (ArduPilot: ASCII).
+    pub git: [u8; 8],
+}
+
+impl core::fmt::Display for Firmware {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let [major, minor, patch, kind] = self.version.to_be_bytes();
+        let kind = match kind {
+            0 => "dev",
+            64 => "alpha",
+            128 => "beta",
+            192 => "rc",
+            255 => "official",
+            _ => "unknown type",
+        };
+        let git: String = self
+            .git
+            .iter()
+            .take_while(|b| **b != 0)
+            .map(|b| {
+                if b.is_ascii_graphic() {
+                    *b as char
+                } else {
+                    '?'
+                }
+            })
+            .collect();
+        write!(f, "{major}.{minor}.{patch} ({kind}")?;
+        if !git.is_empty() {
+            write!(f, ", git {git}")?;
+        }
+        f.write_str(")")
+    }
 }
 
 /// The guard's report: it applies the bridge's pulses.
@@ -398,6 +442,13 @@ impl Telemetry {
                     .to_str()
                     .map(|n| self.params.insert(n.into(), p.param_value));
                 Update::Param
+            }
+            MavMessage::AUTOPILOT_VERSION(v) => {
+                self.firmware = Some(Firmware {
+                    version: v.flight_sw_version,
+                    git: v.flight_custom_version,
+                });
+                Update::Other
             }
             MavMessage::RC_CHANNELS(c) => {
                 self.rc_channels = Some(Received {

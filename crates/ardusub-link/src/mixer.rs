@@ -19,7 +19,10 @@
 //! configured, dir_i·(the motor's own sense) = 1, and leaves dir_i out. The factors R, P, Y, T, F, L are
 //! [`VECTORED_6DOF`]. The yaw input reaches the mixer multiplied by `ACRO_YAW_P / 4.5` (1 at
 //! ArduSub's default); the throttle channel as the bidirectional throttle (`(norm_input + 1)/2`,
-//! then `2(t − 0.5)`): the pulse 1500 + 400x is the input x on every axis.
+//! then `2(t − 0.5)`): the pulse 1500 + 400x is the input x on every axis. Revisions of ArduSub
+//! that pass `norm_input()` straight need RC3_TRIM at the bottom for that to hold; the session
+//! checks it on the vehicle before a start (ArduSub's motors at rest with the bridge's neutral:
+//! [`crate::session`]).
 //!
 //! **Signs** (ArduSub's own sense of its axes): forward = surge ahead, lateral = to starboard,
 //! throttle = **up**, roll = starboard down, pitch = nose up, yaw = clockwise seen from above. In

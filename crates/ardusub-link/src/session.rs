@@ -217,6 +217,8 @@ pub enum Rule {
     PositiveAtMost(f32),
     /// Greater than this (s) and not −1 (no timeout).
     TimeoutAbove(f32),
+    /// Any value: read for the record (RC3_TRIM, named when the motors are not at rest).
+    Any,
 }
 
 /// What the preflight reads for `output`: the pilot-input failsafe, its timeout, the override's
@@ -246,6 +248,7 @@ pub fn required_parameters(
     ];
     match output {
         Output::Wrench { .. } => {
+            r.push(one("RC3_TRIM", Rule::Any));
             for (name, ch) in [
                 ("RCMAP_PITCH", 1.0),
                 ("RCMAP_ROLL", 2.0),
@@ -282,6 +285,7 @@ pub fn check_parameter(name: &str, value: f32, rule: Rule) -> Result<(), String>
         Rule::PilotFailsafeOn => value == 1.0 || value == 2.0,
         Rule::PositiveAtMost(max) => value > 0.0 && value <= max,
         Rule::TimeoutAbove(min) => value > min,
+        Rule::Any => true,
     };
     if ok {
         return Ok(());
@@ -320,8 +324,9 @@ pub fn check_parameter(name: &str, value: f32, rule: Rule) -> Result<(), String>
     Err(format!("{name} = {value}: {why}"))
 }
 
-/// The message ids the confirmation needs streamed, and the heartbeat's.
+/// The message ids the confirmation needs streamed, the heartbeat's, and AUTOPILOT_VERSION's.
 const HEARTBEAT_ID: u32 = 0;
+const AUTOPILOT_VERSION_ID: u32 = 148;
 const RC_CHANNELS_ID: u32 = 65;
 const SERVO_OUTPUT_RAW_ID: u32 = 36;
 
@@ -358,7 +363,25 @@ pub struct Session {
     last_t: Option<f64>,
     /// An override has gone out on the vehicle's channels (a command, or a neutral).
     overridden: bool,
+    /// ArduSub's own motor output seen at rest (see [`Session::at_rest_check`]), or why not.
+    at_rest: AtRest,
+    /// When the waiting neutral first went out.
+    neutral_since: Option<f64>,
 }
+
+/// The check of ArduSub's own motor output at rest, before a start.
+#[derive(Clone, Debug, PartialEq)]
+enum AtRest {
+    /// Not seen yet.
+    Unknown,
+    /// Every motor at neutral.
+    Neutral,
+    /// A motor that is not: why, in words.
+    Refused(String),
+}
+
+/// How far (µs) ArduSub's motor output at rest may be from 1500 (the T200's dead band is ±25 µs).
+pub const AT_REST_TOLERANCE: u16 = 25;
 
 impl core::fmt::Debug for Session {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -408,6 +431,8 @@ impl Session {
             state_arrivals: (0, None, f64::NEG_INFINITY),
             last_t: None,
             overridden: false,
+            at_rest: AtRest::Unknown,
+            neutral_since: None,
         })
     }
 
@@ -472,6 +497,11 @@ impl Session {
         let record = tick.record;
         self.last_t = record.t;
         self.overridden |= record.channels.is_some() || record.motors.is_some();
+        if matches!(record.phase, Phase::Waiting { .. })
+            && (record.channels.is_some() || record.motors.is_some())
+        {
+            self.neutral_since.get_or_insert(now);
+        }
         if let Some(stop) = self.stopping.as_mut() {
             // The stop sequence: neutral every period, then the release and the exit.
             if stop.left == 0 {
@@ -585,6 +615,13 @@ impl Session {
             && guard_ok
             && self.preflight_missing().is_empty();
         self.bridge.set_permit(permit);
+        self.at_rest_check();
+        let at_rest = self.at_rest == AtRest::Neutral;
+        self.bridge.set_start_permit(at_rest);
+        // The wrench mode sends neutral to see what ArduSub's mixer makes of it; the thruster
+        // mode only once ArduSub's own output was seen at rest (the guard then re-arms on it).
+        let thrusters = matches!(self.bridge.output(), Output::Thrusters(_));
+        self.bridge.set_hold_neutral(!thrusters || at_rest);
         if let Some(f) = fault {
             self.bridge.trip(f);
         }
@@ -605,6 +642,78 @@ impl Session {
         } else {
             self.settings.heartbeat_stale
         }
+    }
+
+    /// ArduSub's own motor output at rest, before a start (a dry run skips it): SERVO_OUTPUT_RAW's
+    /// outputs 1–8 must all be within [`AT_REST_TOLERANCE`] of 1500 µs while the vehicle is armed
+    /// in MANUAL with neutral pilot inputs — in the wrench mode after the bridge's neutral override
+    /// is echoed on channels 1–6 (RC_CHANNELS), in the thruster mode while the guard is neutral
+    /// (the output the guard falls back to). This is what settles the MANUAL throttle mapping on
+    /// the vehicle itself, whatever the revision: most revisions of `ModeManual::run`
+    /// (`ArduSub/mode_manual.cpp`) pass `(norm_input() + 1) / 2` to `set_throttle` (neutral at
+    /// RC3_TRIM = 1500), `Sub::manual_run` (`control_manual.cpp`) and one `mode_manual.cpp`
+    /// revision `norm_input()` (neutral only with RC3_TRIM at the bottom); a mapping that
+    /// disagrees with 1500 µs = no thrust shows here as the vertical motors at 1100 or 1900 µs.
+    fn at_rest_check(&mut self) {
+        if !self.settings.preflight || self.bridge.settings().dry_run {
+            self.at_rest = AtRest::Neutral;
+        }
+        if self.at_rest != AtRest::Unknown {
+            return;
+        }
+        let t = self.bridge.telemetry();
+        if !(t.armed && t.mode == Some(MODE_MANUAL) && self.preflight_missing().is_empty()) {
+            return;
+        }
+        let Some(outputs) = t.servo_outputs else {
+            return;
+        };
+        let since = match self.bridge.output() {
+            Output::Wrench { .. } => {
+                // The bridge's neutral, echoed: an RC_CHANNELS after it went out, 1500 on 1–6.
+                let (Some(sent), Some(echo)) = (self.neutral_since, t.rc_channels) else {
+                    return;
+                };
+                if echo.at <= sent || echo.value[..6].iter().any(|&c| c != 1500) {
+                    return;
+                }
+                echo.at
+            }
+            Output::Thrusters(_) => {
+                if t.guard.is_none_or(|g| g.value != link::GUARD_NEUTRAL) {
+                    return;
+                }
+                t.guard.map_or(f64::INFINITY, |g| g.at) - 1.0
+            }
+        };
+        // The same burst as the echo (ArduSub sends both in its RC_CHANNELS stream), or later.
+        if outputs.at < since {
+            return;
+        }
+        let off: Vec<String> = outputs
+            .value
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.abs_diff(1500) > AT_REST_TOLERANCE)
+            .map(|(i, p)| format!("MOT_{} at {p} µs", i + 1))
+            .collect();
+        self.at_rest = if off.is_empty() {
+            AtRest::Neutral
+        } else {
+            let trim = t
+                .params
+                .get("RC3_TRIM")
+                .map_or("not read".into(), |v| format!("{v}"));
+            AtRest::Refused(format!(
+                "ArduSub's own motor output is not neutral at rest ({}; armed in MANUAL, {}): a pilot input on channels 1–6, or this release's MANUAL throttle mapping and RC3_TRIM = {trim} disagree with the wrench mode's model (1500 µs = no thrust). Disarm the vehicle",
+                off.join(", "),
+                if matches!(self.bridge.output(), Output::Wrench { .. }) {
+                    "the bridge's neutral applied"
+                } else {
+                    "the guard neutral"
+                }
+            ))
+        };
     }
 
     /// The guard's report's age, in the thruster mode (None: no guard needed).
@@ -729,6 +838,9 @@ impl Session {
         if let Some(r) = self.preflight_refusal() {
             return Some(format!("refused by the preflight: {r}"));
         }
+        if let AtRest::Refused(r) = &self.at_rest {
+            return Some(format!("refused by the preflight: {r}"));
+        }
         if self.bridge.mission_started() || now - started < self.settings.wait {
             return None;
         }
@@ -767,6 +879,9 @@ impl Session {
                 "the vehicle is not armed in MANUAL (armed: {}, mode: {:?}; arm it, or pass --arm)",
                 t.armed, t.mode
             );
+        }
+        if self.at_rest == AtRest::Unknown {
+            return "ArduSub's motor output at rest was not seen (SERVO_OUTPUT_RAW, and RC_CHANNELS in the wrench mode: SRn_RC_CHAN)".into();
         }
         let (count, first, last) = self.state_arrivals;
         match first {
@@ -817,6 +932,15 @@ impl Session {
     /// `GCS_MAVLINK::set_ap_message_interval` sets, so armed and mode come ten times as often) until
     /// it comes faster than [`FAST_HEARTBEAT`].
     fn stream_requests(&mut self, vehicle: VehicleId, send: &mut Vec<Vec<u8>>) {
+        if self.bridge.telemetry().firmware.is_none() {
+            // MAV_CMD_REQUEST_MESSAGE (common.xml, 512): the firmware's version, for the record.
+            let m = link::command(
+                vehicle,
+                MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                [AUTOPILOT_VERSION_ID as f32, 0.0, 0.0],
+            );
+            send.extend(self.bridge.message(&m));
+        }
         if !self.fast_heartbeat() {
             let m = link::message_interval(vehicle, HEARTBEAT_ID, 100_000.0);
             send.extend(self.bridge.message(&m));
@@ -826,12 +950,14 @@ impl Session {
             return;
         }
         self.requested_interval = true;
-        let id = match self.bridge.output() {
-            Output::Wrench { .. } => RC_CHANNELS_ID,
-            Output::Thrusters(_) => SERVO_OUTPUT_RAW_ID,
+        let ids: &[u32] = match self.bridge.output() {
+            Output::Wrench { .. } => &[RC_CHANNELS_ID, SERVO_OUTPUT_RAW_ID],
+            Output::Thrusters(_) => &[SERVO_OUTPUT_RAW_ID],
         };
-        let m = link::message_interval(vehicle, id, 100_000.0);
-        send.extend(self.bridge.message(&m));
+        for &id in ids {
+            let m = link::message_interval(vehicle, id, 100_000.0);
+            send.extend(self.bridge.message(&m));
+        }
     }
 
     fn arming(&mut self, vehicle: VehicleId, now: f64, send: &mut Vec<Vec<u8>>) {

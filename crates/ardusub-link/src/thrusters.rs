@@ -1,29 +1,26 @@
 //! The bridge's **thruster mode**: τ → the project's allocator → each T200's thrust → its ESC
-//! pulse at the battery voltage → `RC_CHANNELS_OVERRIDE` of the RC channels that ArduSub passes
-//! straight through to the motors.
+//! pulse at the battery voltage → `RC_CHANNELS_OVERRIDE` channels 9–16 (MOT_1 … MOT_8), which the
+//! vehicle-side guard (`guard/dsa_guard.lua` of the `ardusub-bridge` crate, run by ArduSub's
+//! AP_Scripting) writes to the motor outputs while they keep coming.
 //!
-//! **What ArduSub must be set to** (ArduPilot `libraries/SRV_Channel/SRV_Channel_aux.cpp`,
-//! `SRV_Channel::output_ch`: an output whose `SERVOn_FUNCTION` is `RCINk` (51 + k − 1) writes RC
-//! input channel k's raw pulse, which is the override while one is fresh): `SERVO1_FUNCTION` …
-//! `SERVO8_FUNCTION` (the outputs of MOT_1 … MOT_8) = 59 … 66 (RCIN9 … RCIN16), so that override
-//! channel 8 + i drives motor i. The pulse is copied raw: neither `SERVOn_REVERSED` nor
-//! `MOT_n_DIRECTION` applies to it, so the bridge must know which motors are reversed — those
-//! whose `MOT_n_DIRECTION` is −1 (a pulse above 1500 µs pushes them against the frame's
-//! direction dᵢ): for them it sends the pulse of the opposite thrust, and their strong
-//! (forward) side is against dᵢ. The first channel and the reversed motors are settings
-//! ([`ThrusterMap::bluerov2_heavy`]).
+//! **What ArduSub must be set to**: `SERVO1_FUNCTION` … `SERVO8_FUNCTION` at their defaults
+//! 33 … 40 (Motor1 … Motor8), `SCR_ENABLE` = 1 with the guard installed (the session's preflight
+//! reads them). The guard sets each output with `SRV_Channels:set_output_pwm_chan_timeout`, which
+//! writes the pulse raw: neither `SERVOn_REVERSED` nor `MOT_n_DIRECTION` applies to it, so the
+//! bridge must know which motors are reversed — those whose `MOT_n_DIRECTION` is −1 (a pulse above
+//! 1500 µs pushes them against the frame's direction dᵢ): for them it sends the pulse of the
+//! opposite thrust, and their strong (forward) side is against dᵢ. The first channel (9) and the
+//! reversed motors are settings ([`ThrusterMap::bluerov2_heavy`]).
+//!
+//! **RC passthrough is refused**: with `SERVOn_FUNCTION` = RCIN9 … RCIN16 an output copies RC
+//! input k's `radio_in` (`SRV_Channel::output_ch`, `libraries/SRV_Channel/SRV_Channel_aux.cpp`),
+//! which keeps the last override for ever once it lapses on a vehicle without an RC receiver
+//! (`RC_Channel::update`), whether armed or not: a dead companion would leave the thrusters
+//! running.
 //!
 //! **Channels 9–18 of the override** (MAVLink `RC_CHANNELS_OVERRIDE`; ArduPilot
 //! `GCS_MAVLINK::handle_rc_channels_override`): 0 and 65535 leave a channel as it is, 65534
-//! releases it. Channels 1–8 are left as they are (ArduSub's own mixer drives no motor once the
-//! outputs pass the RC through).
-//!
-//! **Passthrough is not gated by ArduSub's arming**: an RCIN output follows its channel whether
-//! the vehicle is armed or not. The bridge keeps its own rule (commands only while the vehicle is
-//! armed in MANUAL, [`crate::bridge::Settings::require_manual`]) and sends neutral (1500 µs on the
-//! eight channels) on every fault; on exit it sends neutral, then releases the channels, which
-//! then follow the RC radio (on a tethered ROV with none: no pulse, and the T200's ESC stops).
-//! The same happens when the bridge dies: ArduSub's `RC_OVERRIDE_TIME` lapses the override.
+//! releases it (the guard steps aside at once). Channels 1–8 are left as they are.
 //!
 //! **Per period**: f = allocate(τ) inside the T200's limits at the voltage, the pulse of each
 //! fᵢ by [`thruster_allocation::t200_pulse`] rounded to the µs, and the wrench those rounded
@@ -38,7 +35,8 @@ use thruster_allocation::{
 };
 use vehicle_kinematics::Vector6;
 
-/// The first override channel of the eight passthrough channels by default (RCIN9 … RCIN16).
+/// The first override channel of the eight motor channels (MOT_1 on 9 … MOT_8 on 16: what the
+/// guard reads).
 pub const FIRST_CHANNEL_DEFAULT: usize = 9;
 
 /// The voltage changes by less than this (V) keep the map as it is (the battery's reading

@@ -379,3 +379,18 @@ fn the_depth_sensors_pressure_is_read_and_a_nan_one_is_not() {
         Update::Foreign
     );
 }
+
+#[test]
+fn the_firmware_version_reads_as_major_minor_patch_and_type() {
+    // MAVLink common.xml, AUTOPILOT_VERSION.flight_sw_version: major, minor, patch, type bytes.
+    let f = ardusub_link::link::Firmware {
+        version: (4 << 24) | (5 << 16) | (3 << 8) | 255,
+        git: *b"0123abcd",
+    };
+    assert_eq!(f.to_string(), "4.5.3 (official, git 0123abcd)");
+    let dev = ardusub_link::link::Firmware {
+        version: (4 << 24) | (7 << 16),
+        git: [0; 8],
+    };
+    assert_eq!(dev.to_string(), "4.7.0 (dev)");
+}

@@ -8,7 +8,7 @@
 //! PARAM_REQUEST_READ by name; the guard script reports `DSAGUARD` and drives outputs 1–8).
 
 use ardusub_link::bridge::{Bridge, Mission, Settings};
-use ardusub_link::link::{self, GUARD_FOLLOWING, GUARD_NAME};
+use ardusub_link::link::{self, GUARD_FOLLOWING, GUARD_NAME, GUARD_NEUTRAL};
 use ardusub_link::mixer::WrenchMap;
 use ardusub_link::session::{
     Next, Period, Rule, Session, SessionSettings, Source, check_parameter,
@@ -53,6 +53,9 @@ struct Sub {
     echoes: bool,
     /// The guard script runs and reports.
     guard: bool,
+    /// The guard follows (after three neutral commands, as the script).
+    following: bool,
+    neutrals: u32,
     /// Send heartbeats (every `heartbeat_every` periods: 1 is the 10 Hz the bridge asks for).
     heartbeats: bool,
     heartbeat_every: u32,
@@ -71,6 +74,7 @@ impl Sub {
             ("FS_PILOT_TIMEOUT", 3.0),
             ("RC_OVERRIDE_TIME", 3.0),
             ("SYSID_MYGCS", 255.0),
+            ("RC3_TRIM", 1500.0),
             ("RCMAP_PITCH", 1.0),
             ("RCMAP_ROLL", 2.0),
             ("RCMAP_THROTTLE", 3.0),
@@ -98,6 +102,8 @@ impl Sub {
             obeys: true,
             echoes: true,
             guard: thrusters,
+            following: false,
+            neutrals: 0,
             heartbeats: true,
             heartbeat_every: 1,
             position_every: 1,
@@ -139,7 +145,12 @@ impl Sub {
                             self.radio_in[i] = *v;
                         }
                     }
-                    if self.guard && self.armed {
+                    if self.guard && !self.following {
+                        let neutral = self.radio_in[8..16].iter().all(|&p| p == 1500);
+                        self.neutrals = if neutral { self.neutrals + 1 } else { 0 };
+                        self.following = self.neutrals >= 3;
+                    }
+                    if self.guard && self.armed && self.following {
                         self.outputs.copy_from_slice(&self.radio_in[8..16]);
                     }
                 }
@@ -215,7 +226,11 @@ impl Sub {
         if self.guard {
             let g = MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
                 time_boot_ms: self.boot_ms,
-                value: GUARD_FOLLOWING,
+                value: if self.following {
+                    GUARD_FOLLOWING
+                } else {
+                    GUARD_NEUTRAL
+                },
                 name: GUARD_NAME.into(),
             });
             out.push(self.frame(&g));
@@ -509,15 +524,33 @@ fn a_vehicle_that_ignores_the_overrides_is_detected_within_about_a_second() {
     let delay = (neutral - fly) as f64 * H;
     assert!((1.0..=1.25).contains(&delay), "{delay} s");
     assert_safe_stop(&r, false);
-    // Silence (RC_CHANNELS not streamed) is the same.
+    // Silence (RC_CHANNELS not streamed) once flying is the same.
     let mut s = session(false, SessionSettings::default());
     let mut v = Sub::new(false);
-    v.echoes = false;
-    let r = run(&mut s, &mut v, 60, |_, _, _| {});
+    let r = run(&mut s, &mut v, 60, |k, _, v| {
+        if k == 20 {
+            v.echoes = false;
+        }
+    });
     assert_eq!(
         exit_of(&r).fault,
         Some(Fault::NotApplied(CommandPath::Overrides))
     );
+    // Silent from the start, it never starts: the motors at rest are not seen.
+    let mut s = session(
+        false,
+        SessionSettings {
+            wait: 3.0,
+            ..SessionSettings::default()
+        },
+    );
+    let mut v = Sub::new(false);
+    v.echoes = false;
+    let r = run(&mut s, &mut v, 60, |_, _, _| {});
+    let e = exit_of(&r);
+    assert_eq!((e.status, e.fault), (1, None));
+    assert!(e.message.contains("at rest was not seen"), "{}", e.message);
+    assert!(r.periods.iter().all(|p| p.record.phase != Phase::Flying));
 }
 
 #[test]
@@ -786,4 +819,40 @@ fn any_control_law_flies_through_the_session_a_baseline_included() {
     let e = exit_of(&r);
     assert_eq!((e.status, e.fault), (0, Some(Fault::Signal)), "{e:?}");
     assert_safe_stop(&r, false);
+}
+
+#[test]
+fn a_mixer_that_is_not_neutral_at_rest_is_refused_before_any_command() {
+    // ArduSub's MANUAL throttle mapping of another release (or RC3_TRIM) turning the bridge's
+    // neutral into full down thrust: the vertical motors at 1100 µs with every input at 1500.
+    for thrusters in [false, true] {
+        let mut s = session(thrusters, SessionSettings::default());
+        let mut v = Sub::new(thrusters);
+        v.params.insert("RC3_TRIM".into(), 1100.0);
+        v.outputs = [1500, 1500, 1500, 1500, 1100, 1100, 1100, 1100];
+        let r = run(&mut s, &mut v, 60, |_, _, _| {});
+        let e = exit_of(&r);
+        assert_eq!(e.status, 1, "{e:?}");
+        assert!(
+            e.message.contains("MOT_5 at 1100 µs") && e.message.contains("not neutral at rest"),
+            "{}",
+            e.message
+        );
+        if !thrusters {
+            assert!(e.message.contains("RC3_TRIM = 1100"), "{}", e.message);
+        }
+        assert!(r.periods.iter().all(|p| p.record.phase != Phase::Flying));
+        // Nothing but neutral ever went out.
+        for p in &r.periods {
+            for c in overrides(p) {
+                let (first, len) = if thrusters { (8, 8) } else { (0, 6) };
+                assert!(
+                    c[first..first + len]
+                        .iter()
+                        .all(|&x| x == 1500 || x == 0 || x == 65534),
+                    "{c:?}"
+                );
+            }
+        }
+    }
 }

@@ -149,7 +149,8 @@ class Emulator(threading.Thread):
     def __init__(self, bridge_port, armed=True, mode=MANUAL, offset=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                  loss=0.0, jitter=0.0, stop_telemetry_at=None, reboot_at=None, garbage_every=None,
                  duration=30.0, seed=1, transport="udp", heartbeat_from=0.0, passthrough=False,
-                 dvl=False, ekf_velocity=True, guard=False, params=None, sysid=1, mode_at=None):
+                 dvl=False, ekf_velocity=True, guard=False, params=None, sysid=1, mode_at=None,
+                 legacy_throttle=False):
         super().__init__(daemon=True)
         # UDP: the emulator sends to the bridge's port (the bridge replies to its address). TCP:
         # the emulator serves the port and the bridge connects (as SITL's tcp:5760).
@@ -191,7 +192,7 @@ class Emulator(threading.Thread):
         self.sysid = sysid
         # ArduSub's defaults for what the preflight reads; the thruster setup as asked.
         self.params = {"FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 3.0, "RC_OVERRIDE_TIME": 3.0,
-                       "SYSID_MYGCS": 255.0, "RCMAP_PITCH": 1.0, "RCMAP_ROLL": 2.0, "RCMAP_THROTTLE": 3.0,
+                       "SYSID_MYGCS": 255.0, "RC3_TRIM": 1500.0, "RCMAP_PITCH": 1.0, "RCMAP_ROLL": 2.0, "RCMAP_THROTTLE": 3.0,
                        "RCMAP_YAW": 4.0, "RCMAP_FORWARD": 5.0, "RCMAP_LATERAL": 6.0,
                        "SCR_ENABLE": 1.0 if guard else 0.0}
         for i in range(8):
@@ -205,6 +206,9 @@ class Emulator(threading.Thread):
         self.guard_reports = 0
         self.heartbeat_steps = 100  # 1 Hz; MAV_CMD_SET_MESSAGE_INTERVAL on HEARTBEAT changes it
         self.mode_at = mode_at  # (t, mode): the pilot switches the mode then
+        # MANUAL's throttle as releases that pass norm_input() straight to set_throttle (neutral
+        # only with RC3_TRIM at the bottom): with RC3_TRIM = 1500 the neutral stick is full down.
+        self.legacy_throttle = legacy_throttle
 
     def boot_ms(self):
         return int((self.t - self.boot_offset) * 1000) & 0xFFFFFFFF
@@ -275,6 +279,11 @@ class Emulator(threading.Thread):
                     self.armed = msg.param1 == 1.0
                 elif msg.command == mav.MAV_CMD_DO_SET_MODE:
                     self.mode = int(msg.param2)
+                elif msg.command == mav.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 148:
+                    # ArduSub 4.5.3, official (flight_sw_version packs major.minor.patch.type).
+                    self.send(mav.MAVLink_autopilot_version_message(
+                        0, (4 << 24) | (5 << 16) | (3 << 8) | 255, 0, 0, 0, b"0123abcd", b"\0" * 8,
+                        b"\0" * 8, 0, 0, 0), telemetry=False, stream=self.replies)
                 elif msg.command == mav.MAV_CMD_SET_MESSAGE_INTERVAL and int(msg.param1) == 0:
                     # HEARTBEAT is one of GCS_MAVLINK's deferred messages: its interval is set.
                     self.heartbeat_steps = max(1, int(round(msg.param2 / 10_000.0)))
@@ -300,6 +309,8 @@ class Emulator(threading.Thread):
         # it lapses) while armed in MANUAL, else 1500 µs.
         if self.armed and self.mode == MANUAL:
             pitch, roll, throttle, yaw, forward, lateral = [norm_input(c) for c in self.radio_in]
+            if self.legacy_throttle:
+                throttle = max(-1.0, min(1.0, 2.0 * throttle - 1.0))  # get_throttle_bidirectional
             out = mixer(roll, pitch, yaw, throttle, forward, lateral)
         else:
             out = np.zeros(8)

@@ -88,8 +88,9 @@ def held_pose(emu):
 
 
 def first_command(emu):
-    """When the first command (not the thruster mode's waiting neutral) reached the vehicle."""
-    times = [t for t, ch in emu.overrides] + [t for t, m in emu.motor_overrides if m != [1500] * 8]
+    """When the first command (not the waiting neutral) reached the vehicle."""
+    times = [t for t, ch in emu.overrides if not neutral(ch)]
+    times += [t for t, m in emu.motor_overrides if m != [1500] * 8]
     return min(times)
 
 
@@ -126,6 +127,8 @@ def test_station_keeping_holds_the_start_pose_against_the_vehicles_weight(tmp_pa
     local = hold_in_process("wrench", 12.0, idle=t_start)
     print(f"station keeping: RMS position error {rms:.4f} m through MAVLink, {local:.4f} m in process")
     assert rms < 0.05 and rms <= 1.5 * local, (rms, local)
+    # The firmware's version was asked for and reported (AUTOPILOT_VERSION).
+    assert "the vehicle's firmware: 4.5.3 (official, git 0123abcd)" in proc.stderr_text, proc.stderr_text
     # The override went out, and the channels were released at the end.
     assert emu.overrides, "no override received"
     assert emu.channels == [0] * 6
@@ -423,6 +426,18 @@ def test_a_vehicle_whose_gcs_id_differs_is_refused_before_anything_is_sent(tmp_p
     emu, proc = fly(tmp_path, dict(duration=10.0, params={"SYSID_MYGCS": 254.0}), [], timeout=20)
     assert proc.returncode == 1, proc.stderr_text
     assert "SYSID_MYGCS = 254" in proc.stderr_text, proc.stderr_text
+
+
+@pytest.mark.parametrize("mode", ["wrench", "thrusters"])
+def test_a_throttle_mapping_that_is_not_neutral_at_rest_is_refused(tmp_path, mode):
+    # A release whose MANUAL throttle makes the neutral stick full down: seen on SERVO_OUTPUT_RAW
+    # (the vertical motors at 1900 µs: full down) before any command, and refused.
+    emu, proc = fly(tmp_path, dict(duration=8.0, legacy_throttle=True, guard=mode == "thrusters"),
+                    ["--output", mode], timeout=20)
+    assert proc.returncode == 1, proc.stderr_text
+    assert "not neutral at rest" in proc.stderr_text and "MOT_5 at 1900" in proc.stderr_text, proc.stderr_text
+    assert all(neutral(ch) or ch == [0] * 6 for _, ch in emu.overrides)
+    assert all(m in ([1500] * 8, [0] * 8) for _, m in emu.motor_overrides)
 
 
 KILLS = int(os.environ.get("DSA_KILLS", "3"))  # per mode and phase; the README's figures: 20
