@@ -712,8 +712,7 @@ impl Bridge {
         let (measured, state_age, dvl_age) = self.measured(now);
         let ready = self.ready();
         // May start (or go on): the vehicle ready and whoever runs the bridge letting it start.
-        let may_start =
-            ready && (self.start_permit || self.watchdog.phase() == Phase::Flying);
+        let may_start = ready && (self.start_permit || self.watchdog.phase() == Phase::Flying);
         let mut record = Record {
             now,
             t: None,

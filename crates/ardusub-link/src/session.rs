@@ -26,6 +26,12 @@
 //!   PARAM_REQUEST_READ (re-asked every [`SessionSettings::retry`]) and every value checked
 //!   ([`check_parameter`]); the first unsafe one ends the run at once, with its name and value;
 //!   the start waits until all have answered.
+//! - **ArduSub's motors at rest** (not in a dry run): before a start, SERVO_OUTPUT_RAW must show
+//!   every motor within [`AT_REST_TOLERANCE`] of 1500 µs with neutral inputs — the wrench mode's
+//!   own neutral override echoed, or the thruster mode's guard neutral — which settles the MANUAL
+//!   throttle mapping of the vehicle's ArduSub revision on the vehicle itself; otherwise the run
+//!   ends at once naming the motors and RC3_TRIM. The firmware's version (AUTOPILOT_VERSION) is
+//!   asked for and kept for the record.
 //! - **The guard** (thruster mode): the vehicle-side script `dsa_guard.lua` must report
 //!   (NAMED_VALUE_FLOAT `DSAGUARD`, 5 Hz) before a start and keep reporting while flying; silent
 //!   for [`SessionSettings::guard_stale`] is [`Fault::GuardLost`].
