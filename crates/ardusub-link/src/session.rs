@@ -548,13 +548,22 @@ impl Session {
                     next: Next::Exit(exit),
                 };
             }
-            // The thruster mode's waiting neutral went out: end through the same sequence.
+            // The waiting neutral went out: end through the same sequence.
             self.bridge.trip(Fault::VehicleNotReady);
             self.stopping = Some(Stopping {
                 left: self.settings.neutral_periods.saturating_sub(1),
                 exit,
             });
             send.extend(self.bridge.neutral());
+            // ArduSub's own output is not at rest and the bridge armed the vehicle (--arm):
+            // disarm it (its motors then get 1500 µs, `AP_Motors6DOF::output_to_motors`).
+            if matches!(self.at_rest, AtRest::Refused(_))
+                && self.settings.arm
+                && let Some(v) = self.bridge.telemetry().vehicle
+            {
+                let m = link::command(v, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0, 0.0, 0.0]);
+                send.extend(self.bridge.message(&m));
+            }
         }
         Period {
             send,

@@ -856,3 +856,38 @@ fn a_mixer_that_is_not_neutral_at_rest_is_refused_before_any_command() {
         }
     }
 }
+
+#[test]
+fn a_vehicle_the_bridge_armed_is_disarmed_when_its_motors_are_not_at_rest() {
+    let mut s = session(
+        false,
+        SessionSettings {
+            arm: true,
+            ..SessionSettings::default()
+        },
+    );
+    let mut v = Sub::new(false);
+    v.outputs = [1500, 1500, 1500, 1500, 1900, 1900, 1900, 1900];
+    let r = run(&mut s, &mut v, 60, |_, _, _| {});
+    assert_eq!(exit_of(&r).status, 1);
+    let disarms = r
+        .periods
+        .iter()
+        .flat_map(|p| p.send.iter())
+        .filter(|f| {
+            matches!(decode(f).1, MavMessage::COMMAND_LONG(c)
+                if c.command == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM
+                    && c.param1 == 0.0)
+        })
+        .count();
+    assert_eq!(disarms, 1);
+    // Without --arm the pilot armed it: the bridge leaves arming to the pilot.
+    let mut s = session(false, SessionSettings::default());
+    let mut v = Sub::new(false);
+    v.outputs = [1500, 1500, 1500, 1500, 1900, 1900, 1900, 1900];
+    let r = run(&mut s, &mut v, 60, |_, _, _| {});
+    assert!(r.periods.iter().flat_map(|p| p.send.iter()).all(|f| !matches!(
+        decode(f).1,
+        MavMessage::COMMAND_LONG(c) if c.command == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM
+    )));
+}
