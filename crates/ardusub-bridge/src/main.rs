@@ -305,6 +305,13 @@ fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {
         r.steps,
         r.identical
     );
+    if r.steps == 0 {
+        println!(
+            "{}: no controller step to compare (the bridge never had a state with the vehicle armed in MANUAL)",
+            path.display()
+        );
+        return Ok(ExitCode::from(1));
+    }
     if let Some((line, logged, replayed)) = r.first_difference {
         println!("first difference at line {line}: logged {logged:?}, replayed {replayed:?}");
         return Ok(ExitCode::from(1));

@@ -315,3 +315,21 @@ fn every_numeric_flag_is_refused_at_nan_infinity_zero_negative_and_huge_naming_i
         }
     }
 }
+
+#[test]
+fn a_replay_of_a_log_without_a_controller_step_is_a_failure_not_a_pass() {
+    // Issue 35 item 8: "0 controller steps, 0 with the logged τ bit for bit" exited 0.
+    let dir = std::env::temp_dir().join(format!("ardusub-bridge-empty-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let log = dir.join("empty.csv");
+    std::fs::write(&log, format!("{}\n", ardusub_link::log::header())).expect("write");
+    let out = Command::new(EXE)
+        .arg("replay")
+        .arg(&log)
+        .output()
+        .expect("runs");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{said}");
+    assert!(said.contains("no controller step"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

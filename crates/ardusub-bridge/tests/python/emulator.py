@@ -488,3 +488,41 @@ def in_process(controller, reference, duration, start_periods=9, mode="wrench", 
         trace.append((t, emu.eta.copy()))
         emu.step_plant(applied, 0.01)
     return trace
+
+
+def main(argv=None):
+    """The emulator on the desk: an emulated ArduSub (the project's BlueROV2 Heavy behind it)
+    sending to a bridge on this machine's UDP port, until --duration or Ctrl-C; once a second it
+    prints the time, the depth, the armed state and what drives the motors."""
+    import argparse
+    parser = argparse.ArgumentParser(
+        description="An ArduSub emulator for the bridge on the desk: MAVLink over UDP on the loopback, "
+                    "the project's BlueROV2 Heavy as the plant. Start it, then `ardusub-bridge --connect "
+                    "udpin:127.0.0.1:PORT --arm ...` in another terminal.")
+    parser.add_argument("--port", type=int, default=14660, help="the bridge's udpin port (default 14660)")
+    parser.add_argument("--duration", type=float, default=120.0, help="seconds to run (default 120)")
+    parser.add_argument("--thrusters", action="store_true",
+                        help="run the vehicle-side guard (dsa_guard.lua under Lua) for the bridge's --output thrusters")
+    parser.add_argument("--disarmed", action="store_true", help="start disarmed in STABILIZE (pass --arm to the bridge)")
+    a = parser.parse_args(argv)
+    if not (0 < a.port < 65536) or not (a.duration > 0 and math.isfinite(a.duration)):
+        parser.error("--port must be 1-65535 and --duration finite and > 0")
+    emu = Emulator(a.port, duration=a.duration, guard=a.thrusters,
+                   armed=not a.disarmed, mode=STABILIZE if a.disarmed else MANUAL)
+    emu.start()
+    print(f"emulated ArduSub sending to udp 127.0.0.1:{a.port} for {a.duration:.0f} s "
+          f"({'guard' if a.thrusters else 'ArduSub mixer'}); Ctrl-C stops", flush=True)
+    try:
+        while emu.is_alive():
+            emu.join(timeout=1.0)
+            motors = "guard" if emu.guard is not None and any(o is not None for o in emu.guard.override[:8]) else "ArduSub"
+            print(f"t {emu.t:6.1f} s  depth {emu.eta[2]:.3f} m  armed {emu.armed}  mode {emu.mode}  "
+                  f"motors {emu.outputs} ({motors})", flush=True)
+    except KeyboardInterrupt:
+        emu.stopped.set()
+        emu.join(timeout=5)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

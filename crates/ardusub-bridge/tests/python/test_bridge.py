@@ -13,6 +13,7 @@ import os
 import pathlib
 import socket
 import subprocess
+import sys
 import time
 
 import pytest
@@ -502,3 +503,26 @@ def test_killed_in_every_phase_the_thrusters_reach_neutral_within_the_bound(tmp_
         emu.join(timeout=5)
     print(f"kills ({mode}, {KILLS} per phase): worst time to neutral " +
           ", ".join(f"{p} {w:.3f} s" for p, w in worst.items()) + f" (bound {bound:.2f} s)")
+
+
+def test_the_desk_demo_runs_as_the_readme_says(tmp_path):
+    # The README's desk demo: the emulator as a program, the bridge against it.
+    port = free_port()
+    emu = subprocess.Popen([sys.executable, str(HERE / "emulator.py"), "--port", str(port), "--duration", "12"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(0.5)
+        bridge = subprocess.run([binary(), "--connect", f"udpin:127.0.0.1:{port}", "--arm", "--duration", "3",
+                                 "--wait", "8"], capture_output=True, text=True, timeout=30)
+        assert bridge.returncode == 0, bridge.stderr
+        assert "the mission's duration ended" in bridge.stderr, bridge.stderr
+        out, _ = emu.communicate(timeout=20)
+    finally:
+        if emu.poll() is None:
+            emu.kill()
+    assert emu.returncode == 0
+    lines = [line for line in out.splitlines() if line.startswith("t ")]
+    assert lines and "depth" in lines[-1], out
+    bad = subprocess.run([sys.executable, str(HERE / "emulator.py"), "--port", "0"], capture_output=True, text=True,
+                         timeout=20)
+    assert bad.returncode == 2 and "--port" in bad.stderr
