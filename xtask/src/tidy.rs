@@ -451,3 +451,62 @@ fn the_checks_see_what_they_check() {
     assert!(cycles(&dir.join("src")).is_empty());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Where a text names a path outside the repository: the developers' folder beside the
+/// checkout (which a user's clone does not have) — its name and a slash after `../`, a space, a
+/// quote, a backtick or a bracket, or at the start of a line. Returns the 1-based lines.
+fn outside_paths(text: &str) -> Vec<usize> {
+    let folder = ["sha", "red/"].concat();
+    let mut lines = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let hit = line.match_indices(folder.as_str()).any(|(i, _)| {
+            let before = line[..i].chars().next_back();
+            line[..i].ends_with("../")
+                || before.is_none_or(|c| matches!(c, ' ' | '`' | '"' | '\'' | '(' | '[' | '<'))
+        });
+        if hit {
+            lines.push(n + 1);
+        }
+    }
+    lines
+}
+
+#[test]
+fn no_tracked_file_names_a_path_outside_the_repository() {
+    // Issue 35 item 5: files a user reads cited the developers' folder beside the checkout, which
+    // a clone does not have.
+    let out = std::process::Command::new("git")
+        .args(["ls-files", "-z"])
+        .current_dir(workspace())
+        .output()
+        .expect("git runs");
+    assert!(out.status.success(), "git ls-files failed");
+    let mut found = Vec::new();
+    let mut read = 0;
+    for path in out.stdout.split(|b| *b == 0).filter(|p| !p.is_empty()) {
+        let path = workspace().join(String::from_utf8_lossy(path).as_ref());
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue; // binary files (figures) and links
+        };
+        read += 1;
+        for line in outside_paths(&text) {
+            found.push(format!("{}:{line}", path.display()));
+        }
+    }
+    assert!(read > 200, "only {read} text files read");
+    assert!(
+        found.is_empty(),
+        "paths outside the repository:\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_outside_path_check_sees_what_it_checks() {
+    // Built from pieces, so that this file does not name the folder itself.
+    let d = ["sha", "red/"].concat();
+    let text = format!("a\nsee `../{d}vehicles.md` §4\n({d}field/x.py)\n{d}y\n");
+    assert_eq!(outside_paths(&text), vec![2, 3, 4]);
+    assert_eq!(outside_paths(&format!("a {d}exclusive lock")), vec![1]);
+    assert!(outside_paths(&format!("un{d} and pre{d} are words")).is_empty());
+}

@@ -19,7 +19,7 @@ plant starts again. Frames of another magic are ignored.
 The physics: outputs 1–8 are MOT_1…8 (ArduSub's default SERVOn_FUNCTION), each pulse to a T200's
 bollard thrust by Blue Robotics' published readings at 16 V (`T200_PULSES`, `T200_KGF`; a pulse
 of 0, no signal, is no thrust), along the frame's thruster directions at its positions
-(von Benzon et al. 2022, Table A1, as `shared/vehicles.md` §4 gives them), into the package's
+(von Benzon et al. 2022, Table A1), into the package's
 BlueROV2 Heavy (von Benzon 2022) by one RK4 step of 1/frame_rate s per frame.
 
 What this is not: verified against a running SITL (ArduPilot cannot be built on the project's CI

@@ -319,7 +319,7 @@ fn replay(path: &Path, a: &ControllerArgs) -> Result<ExitCode, Fatal> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The estimator of --estimator: the typical sensor suite of `shared/vehicles.md` (position from
+/// The estimator of --estimator: a typical ROV sensor suite (position from
 /// ArduSub's EKF taken at 5 cm), σ_a 1 per DOF (the field scenario's).
 fn estimator_of(kind: EstimatorArg) -> Option<state_estimation::EstimatorConfig> {
     use state_estimation::EstimatorKind;

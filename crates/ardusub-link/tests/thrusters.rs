@@ -1,5 +1,6 @@
 //! The thruster mode against hand-worked cases and the published pure-axis limits of
-//! `shared/vehicles.md` §4 (an LP vertex enumeration done apart from this code).
+//! the Heavy's published pure-axis limits (an exact LP vertex enumeration done apart from this
+//! code: X ±129 N, Z +206 N at 16 V; X ±92 N at 12 V).
 
 use ardusub_link::mixer::MixerError;
 use ardusub_link::rc::{NEUTRAL, NO_CHANGE, RELEASE_ABOVE_8};

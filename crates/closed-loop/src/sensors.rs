@@ -1,7 +1,7 @@
 //! Sensor models for the closed loop: per-channel white noise and a bias random walk, sample
 //! rates below the control rate with the last sample held, per-channel transport latency,
-//! dropouts, and an optional one-period computation delay (`../shared/vehicles.md` §4 for typical
-//! levels).
+//! dropouts, and an optional one-period computation delay (typical ROV levels: depth 1 cm,
+//! attitude 0.5°, DVL body velocity 1 cm/s at 5–10 Hz, gyro 0.5°/s, USBL 0.1–0.5 m at ~1 Hz).
 //!
 //! **Timestamps.** A channel of rate r samples the true state at its own instants s_k = k/r (not
 //! only at the control instants: the loop hands the suite the state at an instant inside a period,
@@ -82,14 +82,14 @@ fn is_zero(v: &[f64; 6]) -> bool {
     v.iter().all(|x| *x == 0.0)
 }
 
-/// The transport latency of a Water Linked A50 DVL's velocity (mean, `../shared/vehicles.md` §4).
+/// The transport latency of a Water Linked A50 DVL's velocity (mean 4 ms; σ 2 ms, max 13 ms).
 pub const DVL_LATENCY: f64 = 0.004;
 
 /// The phase of [`SensorSpec::realistic_stamped`]'s DVL (s): half the paper's period, a sensor
 /// whose clock is not the controller's.
 pub const DVL_PHASE: f64 = 0.05;
 
-/// The typical ROV levels of the report's noise study (`../shared/vehicles.md` §4): 1 cm,
+/// The typical ROV levels of the report's noise study: 1 cm,
 /// 0.5°, 1 cm/s, 0.5°/s on every channel at the control rate.
 pub fn typical_sigmas() -> ([f64; 6], [f64; 6]) {
     let (pos, ang) = (1e-2, 0.5f64.to_radians());

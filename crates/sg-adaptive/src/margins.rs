@@ -339,8 +339,8 @@ mod tests {
         }
     }
 
-    /// The figures of `../shared/field/delay_margin_linear.py` (an independent NumPy
-    /// implementation of the same loop on a 1 ms grid): margins at μ = 1.
+    /// The figures of an independent NumPy implementation of the same linearised loop (written
+    /// apart from this crate, on a 1 ms grid): margins at μ = 1.
     #[test]
     fn the_margins_match_the_independent_numpy_figures() {
         for (k_p, k_v, kappa, expected) in [

@@ -1,6 +1,7 @@
 //! Control allocation: from a commanded wrench τ to thruster forces f inside their boxes.
 //!
-//! Three allocators, as the field uses them (`../shared/vehicles.md` §4):
+//! Three allocators, as the field uses them (firmware, ArduSub, and the QP of mvp_control and
+//! `quta`):
 //! - [`PseudoInverseClamp`]: f = clamp(B⁺τ) — what firmware does; distorts the wrench's
 //!   direction when a thruster saturates;
 //! - [`GroupScaling`]: ArduSub's `SUB_FRAME_VECTORED_6DOF` mixing — the pseudo-inverse split into

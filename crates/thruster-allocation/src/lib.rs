@@ -64,7 +64,7 @@ pub use pulse::{t200_pulse, t200_thrust};
 /// thrust has roll and pitch arms — and the vertical ones at R_z(α)·(0.12, 0.218, 0) m, body frame
 /// forward-starboard-down. Directions: ArduSub's `SUB_FRAME_VECTORED_6DOF` sign pattern, so T1…T8
 /// are ArduSub's MOT_1…8 (Table A1's directions carry the opposite "positive thrust" convention,
-/// not another geometry; `../shared/vehicles.md` §4).
+/// not another geometry).
 pub fn bluerov2_heavy(model: ThrustModel) -> Vec<ThrusterSpec> {
     const S: f64 = 0.707;
     let poses: [([f64; 3], [f64; 3]); 8] = [

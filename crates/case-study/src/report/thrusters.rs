@@ -11,7 +11,7 @@ use serde::Serialize;
 use vehicle_dynamics::thrusters::{AllocatorKind, ThrustModel};
 
 /// The thruster lag of the study's runs (s): the middle of the 0.05–0.1 s that simulators use
-/// (`../shared/vehicles.md` §4) — UUV Simulator's RexROV uses 0.05 s.
+/// (a T200 with its ESC responds in ~0.1 s) — UUV Simulator's RexROV uses 0.05 s.
 pub const STUDY_LAG: f64 = 0.05;
 
 /// The thruster limits of the study.
