@@ -541,3 +541,35 @@ fn every_relative_link_of_the_readme_and_the_docs_resolves() {
     assert!(checked >= 40, "only {checked} links");
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
+
+#[test]
+fn the_slurm_how_tos_by_hand_recipe_runs_as_written() {
+    // Issue 35 item 7: the recipe ran one shard, then the merge refused the set. Run the page's
+    // block as written, `cargo xtask montecarlo` being the montecarlo executable it builds and
+    // runs, in a scratch folder instead of the checkout's out/.
+    let page = std::fs::read_to_string(root().join("docs/how-to/slurm.md")).expect("page");
+    let after = page.split("by hand").nth(1).expect("the by-hand recipe");
+    let (_, block) = fenced(after)
+        .into_iter()
+        .find(|(lang, _)| lang == "sh")
+        .expect("its sh block");
+    assert!(block.contains("merge"), "{block}");
+    let dir = std::env::temp_dir().join(format!("dsa-slurm-recipe-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    let script = block.replace("cargo xtask montecarlo", exe("montecarlo"));
+    let out = Command::new("bash")
+        .arg("-ec")
+        .arg(&script)
+        .current_dir(&dir)
+        .output()
+        .expect("bash runs");
+    assert!(
+        out.status.success(),
+        "{script}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = dir.join("out/mc/merged/summary.json");
+    assert!(summary.exists(), "no {}", summary.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}
