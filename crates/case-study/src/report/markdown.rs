@@ -360,9 +360,10 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
     let _ = writeln!(s, "# {}\n", scenario.spec().name);
     let _ = writeln!(
         s,
-        "Plant: {}. Controller: s = {}, h = {} s, knows M only, U = 0 at start. Residual band for the \
-         transient: ‖η̃‖ < {:e}. Steady state: from the end of the transient. Figures: see the SVG/PNG \
-         files beside this report.\n",
+        "Plant: {}. Controller: Adams–Bashforth order s = {}, period h = {} s, knows M only, U = 0 at \
+         start. Residual band for the transient: ‖η̃‖ < {:e}. Steady state: from the end of the \
+         transient. Figures: see the SVG/PNG files beside this report. Symbols (s, h, η̃, ṽ, τ₂, U, \
+         Γ, K_v, κ, ε): `docs/glossary.md` in the repository.\n",
         scenario.vehicle().name(),
         scenario.spec().controller.order,
         scenario.spec().controller.period,
