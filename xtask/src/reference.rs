@@ -249,7 +249,35 @@ fn cell(s: &str) -> String {
     out
 }
 
-fn render_item(item: &Item, source: &str, out: &mut String) {
+/// The value a default function returns, as a file would write it: the one-line body of
+/// `fn NAME() -> T { BODY }` in `source`, Rust paths to RON (`Method::Dop853 { tolerance: 3e-13 }`
+/// → `Dop853(tolerance: 3e-13)`). None when there is no such function or its body is not one line.
+pub fn default_value(source: &str, name: &str) -> Option<String> {
+    let lines: Vec<&str> = source.lines().collect();
+    let at = lines.iter().position(|l| {
+        let t = l.trim_start();
+        (t.starts_with(&format!("fn {name}() ")) || t.starts_with(&format!("pub fn {name}() ")))
+            && t.trim_end().ends_with('{')
+    })?;
+    let (body, close) = (lines.get(at + 1)?.trim(), lines.get(at + 2)?.trim());
+    if close != "}" || body.is_empty() {
+        return None;
+    }
+    // `Type::Variant` → `Variant`; `{ a: b }` → `(a: b)`.
+    let mut v = body.to_owned();
+    if let Some((path, rest)) = v.split_once("::")
+        && path.chars().all(|c| c.is_alphanumeric() || c == '_')
+        && path.starts_with(|c: char| c.is_uppercase())
+    {
+        v = rest.to_owned();
+    }
+    if let Some((variant, fields)) = v.split_once(" { ") {
+        v = format!("{variant}({})", fields.trim_end_matches(" }"));
+    }
+    Some(v)
+}
+
+fn render_item(item: &Item, source: &str, text: &str, out: &mut String) -> Result<(), String> {
     let kind = if item.is_enum { "one of" } else { "fields" };
     out.push_str(&format!(
         "### `{}` ({kind}; `{source}`)\n\n{}\n\n",
@@ -288,7 +316,13 @@ fn render_item(item: &Item, source: &str, out: &mut String) {
                 f.name,
                 cell(&f.ty),
                 match (&f.default_fn, f.optional) {
-                    (Some(d), _) => format!("no (default: `{d}()`)"),
+                    (Some(d), _) => format!(
+                        "no (default: `{}`)",
+                        default_value(text, d).ok_or_else(|| format!(
+                            "{}.{} in {source}: its default `{d}()` is not a one-line `fn {d}() -> T {{ value }}` in that file",
+                            item.name, f.name
+                        ))?
+                    ),
                     (None, true) => "no".to_owned(),
                     (None, false) => "yes".to_owned(),
                 },
@@ -297,6 +331,7 @@ fn render_item(item: &Item, source: &str, out: &mut String) {
         }
     }
     out.push('\n');
+    Ok(())
 }
 
 /// The page.
@@ -308,8 +343,8 @@ pub fn render(root: &Path) -> Result<String, String> {
          [RON](https://github.com/ron-rs/ron): structs as `(field: value, …)`, enum variants by name\n\
          (`Builtin(\"…\")`, `Uniform(lo: 0.5, hi: 1.5)`), `Some(…)`/`None` for optional values,\n\
          arrays as `(a, b, c)` or `[a, b, c]`. Fields marked *required: no* may be left out: their\n\
-         default is the named function's value, else the one the meaning states, else zero, none,\n\
-         empty or `false`. Unknown fields are refused with the file, line and column.\n\
+         default is the value shown, else the one the meaning states, else zero, none, empty or\n\
+         `false`. Unknown fields are refused with the file, line and column.\n\
          The examples are the shipped files: `crates/vehicle-dynamics/vehicles/`,\n\
          `crates/case-study/scenarios/`, `crates/case-study/benchmark/`.\n\n",
     );
@@ -324,7 +359,7 @@ pub fn render(root: &Path) -> Result<String, String> {
             if item.members.is_empty() {
                 return Err(format!("{name} in {file}: no fields or variants found"));
             }
-            render_item(&item, file, &mut out);
+            render_item(&item, file, &text, &mut out)?;
         }
     }
     Ok(out)
@@ -424,6 +459,25 @@ pub enum Choice {
     },
 }
 "#;
+
+    #[test]
+    fn a_default_function_is_shown_as_its_value_in_ron() {
+        let src = "fn default_runs() -> usize {\n    1000\n}\n\
+                   fn default_plant() -> Method {\n    Method::Dop853 { tolerance: 3e-13 }\n}\n\
+                   fn default_model() -> InputModel {\n    InputModel::ZeroOrderHold\n}\n\
+                   fn computed() -> f64 {\n    let x = 2.0;\n    x\n}\n";
+        assert_eq!(default_value(src, "default_runs").as_deref(), Some("1000"));
+        assert_eq!(
+            default_value(src, "default_plant").as_deref(),
+            Some("Dop853(tolerance: 3e-13)")
+        );
+        assert_eq!(
+            default_value(src, "default_model").as_deref(),
+            Some("ZeroOrderHold")
+        );
+        assert_eq!(default_value(src, "computed"), None);
+        assert_eq!(default_value(src, "missing"), None);
+    }
 
     #[test]
     fn structs_and_enums_are_read_with_their_docs_and_defaults() {

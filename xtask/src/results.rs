@@ -266,11 +266,37 @@ fn write(p: &Path, text: &[u8]) -> Result<(), String> {
     std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
 }
 
-/// The header of `case-study.md` and the report under it.
+/// The header of `case-study.md` and the report under it, its links to the figures beside the
+/// report (`[x.png](x.png)`, not in the repository) as the figures' names; the one figure
+/// `docs/figures/` holds is linked there.
 fn case_study_page(report: &str) -> String {
+    let mut body = String::with_capacity(report.len());
+    let mut rest = report;
+    while let Some(i) = rest.find("](") {
+        let Some(open) = rest[..i].rfind('[') else {
+            break;
+        };
+        let Some(len) = rest[i + 2..].find(')') else {
+            break;
+        };
+        let (text, target) = (&rest[open + 1..i], &rest[i + 2..i + 2 + len]);
+        body.push_str(&rest[..open]);
+        if text == target && target.ends_with(".png") && !target.contains('/') {
+            if root().join(FIGURES).join(target).is_file() {
+                body.push_str(&format!("[{text}](../figures/{target})"));
+            } else {
+                body.push_str(&format!("`{text}`"));
+            }
+        } else {
+            body.push_str(&rest[open..i + 3 + len]);
+        }
+        rest = &rest[i + 3 + len..];
+    }
+    body.push_str(rest);
     format!(
         "<!-- Written by `cargo xtask check-results --update` from the case study's report.md \
-         (`cargo run --release -p case-study`); CI checks that it is the report of this commit. -->\n\n{report}"
+         (`cargo run --release -p case-study`); CI checks that it is the report of this commit, \
+         its figures named (they are beside the report). -->\n\n{body}"
     )
 }
 
@@ -471,6 +497,19 @@ pub fn check_results(args: &[String]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_results_page_names_the_figures_beside_the_report() {
+        let page = case_study_page(
+            "# T\n\n- [The run](#the-run)\n\nFigures: [tau.png](tau.png) (τ), [errors.png](errors.png) (e).\n[x](y.md)\n",
+        );
+        assert!(page.contains("- [The run](#the-run)"), "{page}");
+        assert!(
+            page.contains("Figures: `tau.png` (τ), [errors.png](../figures/errors.png) (e)."),
+            "{page}"
+        );
+        assert!(page.contains("[x](y.md)"), "{page}");
+    }
 
     #[test]
     fn a_changed_or_missing_row_is_reported() {

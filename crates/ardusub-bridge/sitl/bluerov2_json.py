@@ -36,7 +36,7 @@ import numpy as np
 
 import digital_sg_adaptive as dsa
 
-# vehicles.md §4 (von Benzon et al. 2022, Table A1), body FRD, m; directions of positive thrust
+# von Benzon et al. 2022, Table A1, body FRD, m; directions of positive thrust
 # (ArduSub's SUB_FRAME_VECTORED_6DOF sign pattern: T1…T8 are MOT_1…8).
 S = 1.0 / math.sqrt(2.0)
 POSITIONS = np.array([

@@ -66,7 +66,7 @@ fn an_attainable_wrench_is_met_to_the_pulses_rounding() {
 
 #[test]
 fn full_surge_meets_the_published_pure_axis_limits_at_16_and_12_volts() {
-    // vehicles.md §4: X ±129 N at 16 V, ±92 N at 12 V (the four horizontal T200s at their
+    // the BlueROV2 Heavy layout: X ±129 N at 16 V, ±92 N at 12 V (the four horizontal T200s at their
     // limits, forward on two and reverse on two).
     let mut m = map(16.0);
     let c = m.command(&Vector6::new(500.0, 0.0, 0.0, 0.0, 0.0, 0.0));

@@ -19,7 +19,9 @@
 
 pub mod benchmark;
 pub mod error;
+pub mod folders;
 pub mod plots;
+pub mod progress;
 pub mod report;
 
 pub use error::Error;

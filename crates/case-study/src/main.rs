@@ -1,11 +1,12 @@
 //! `cargo run --release -p case-study [-- --scenario FILE --out DIR]`
 use case_study::Error;
+use case_study::folders;
 use case_study::plots;
-use case_study::report::{grid_figure, markdown, run_studies};
+use case_study::report::{grid_figure, markdown, run_studies_with};
 use clap::Parser;
 use closed_loop::{Outcome, RunOptions, Scenario, output, run_scenario, summarise};
 use figures::write_atomic;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Runs the paper's §7 case study (or a scenario file) and writes the samples, the summary, the
@@ -24,13 +25,19 @@ struct Args {
     /// A scenario file (RON). Default: the embedded paper scenario (crates/closed-loop/scenarios/paper.ron).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
-    /// The output folder (created if missing).
-    #[arg(long, value_name = "DIR", default_value = "out/case-study")]
-    out: PathBuf,
+    /// The output folder (created if missing). Default: `out/case-study` for the embedded
+    /// scenario, `out/<FILE's stem>` for `--scenario FILE`. A folder holding another run's
+    /// results is moved aside to `DIR.previous` first (said on stderr); nothing is deleted.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// Only the main run: skip the studies of the report (baselines, ablation, grid, noise, RexROV,
     /// sensors and estimation, thrusters; they take most of the ≈ 25 s).
     #[arg(long)]
     no_studies: bool,
+    /// No progress on stderr (a line per study when stderr is not a terminal, a spinner when it
+    /// is); the outputs are the same either way.
+    #[arg(long, short)]
+    quiet: bool,
     /// Skip the figures (SVG and PNG): the samples, summary, studies and report are written as
     /// usual. For headless batch runs and CI (the figures take a few seconds to draw).
     #[arg(long)]
@@ -58,11 +65,26 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if let Err(e) = std::fs::create_dir_all(&args.out) {
-        eprintln!("error: cannot create {}: {e}", args.out.display());
-        return ExitCode::from(2);
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| folders::default_out("case-study", args.scenario.as_deref()));
+    match folders::claim(&out, &folders::identity("case-study", &scenario)) {
+        Ok(folders::Claim::MovedAside(aside)) => eprintln!(
+            "{} held another run's results: moved to {}",
+            out.display(),
+            aside.display()
+        ),
+        Ok(_) => {}
+        Err(e) => {
+            eprintln!(
+                "error: cannot use {} as the output folder: {e}",
+                out.display()
+            );
+            return ExitCode::from(2);
+        }
     }
-    match run(&scenario, &args) {
+    match run(&scenario, &args, &out) {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err(e) => {
@@ -72,35 +94,41 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(scenario: &Scenario, args: &Args) -> Result<bool, Error> {
+fn run(scenario: &Scenario, args: &Args, out: &Path) -> Result<bool, Error> {
     let started = std::time::Instant::now();
     let result = run_scenario(scenario, RunOptions::default())?;
-    let summary = summarise(&result, scenario.spec().residual_band);
+    let summary = summarise(&result, scenario.residual_band().band);
     write_atomic(
-        &args.out.join("samples.csv"),
+        &out.join("samples.csv"),
         output::records_csv(&result.records).as_bytes(),
     )?;
     if !result.actuation.is_empty() {
         write_atomic(
-            &args.out.join("thrusters.csv"),
+            &out.join("thrusters.csv"),
             output::actuation_csv(&result.actuation, result.thrusters).as_bytes(),
         )?;
     }
     let json = serde_json::to_string_pretty(&summary)?;
-    write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
+    write_atomic(&out.join("summary.json"), json.as_bytes())?;
     tell(scenario, &result, &summary, started);
     if !args.no_figures {
-        plots::run_figures(&args.out, &result.records, "case study")?;
+        // The figures' titles name the scenario (the embedded one is "the case study").
+        let title = if args.scenario.is_some() {
+            scenario.spec().name.as_str()
+        } else {
+            "case study"
+        };
+        plots::run_figures(out, &result.records, title)?;
         if let Some(a) = scenario.actuation() {
-            plots::thruster_figures(&args.out, &result, &a.layout, "case study", 20.0)?;
+            plots::thruster_figures(out, &result, &a.layout, title, 20.0)?;
         }
     }
     if !args.no_studies {
-        studies(scenario, &summary, args)?;
+        studies(scenario, &summary, args, out)?;
     }
     say!(
         "  wrote {} in {:.2} s",
-        args.out.display(),
+        out.display(),
         started.elapsed().as_secs_f64()
     );
     Ok(matches!(summary.outcome, Outcome::Completed))
@@ -132,11 +160,19 @@ fn tell(
             t.wrench_error_rms
         );
     }
-    if let Some(t) = summary.transient {
-        say!(
-            "  transient (‖η̃‖ enters and stays below {:e}): {t:.1} s",
-            summary.residual_band
-        );
+    let band = scenario.residual_band();
+    match summary.transient {
+        Some(t) => say!(
+            "  transient (‖η̃‖, its 1 s median, enters and stays below the band {}): {t:.1} s",
+            band.describe()
+        ),
+        None => {
+            if let Some(cause) = summary.settling.cause(band.band)
+                && matches!(summary.outcome, Outcome::Completed)
+            {
+                say!("  not settled: {cause}; the band: {}", band.describe());
+            }
+        }
     }
     if let Some(s) = &summary.steady {
         say!(
@@ -170,22 +206,26 @@ fn studies(
     scenario: &Scenario,
     summary: &closed_loop::summary::Summary,
     args: &Args,
+    out: &Path,
 ) -> Result<(), Error> {
-    let studies = run_studies(scenario)?;
+    let studies = run_studies_with(
+        scenario,
+        &case_study::progress::Progress::new("case-study", args.quiet),
+    )?;
     write_atomic(
-        &args.out.join("report.md"),
-        markdown(scenario, summary, &studies).as_bytes(),
+        &out.join("report.md"),
+        markdown(scenario, summary, &studies, !args.no_figures).as_bytes(),
     )?;
     let json = serde_json::to_string_pretty(&studies)?;
-    write_atomic(&args.out.join("studies.json"), json.as_bytes())?;
+    write_atomic(&out.join("studies.json"), json.as_bytes())?;
     if !args.no_figures {
-        grid_figure(&args.out, &studies)?;
-        case_study::report::sensors::sensor_figures(&args.out, &studies.sensors)?;
+        grid_figure(out, &studies)?;
+        case_study::report::sensors::sensor_figures(out, &studies.sensors)?;
         if scenario.actuation().is_none()
             && let Some((run, layout)) = &studies.thruster_figure_run
         {
             plots::thruster_figures(
-                &args.out,
+                out,
                 run,
                 layout,
                 "thruster study (T200 16 V, exact allocator, told)",

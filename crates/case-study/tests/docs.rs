@@ -386,6 +386,17 @@ fn the_tutorial_runs_as_written() {
         !runs.contains("diverged"),
         "a tutorial sweep run diverged:\n{runs}"
     );
+    // What the page's figures show: every run falls to its sensors' floor within ~5 s and stays
+    // there; the sweep says so (it said 0.75 against a fixed band below the noise).
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("out/inspect_sweep/summary.json")).expect("summary"),
+    )
+    .expect("json");
+    assert_eq!(summary["success_rate"], 1.0, "{summary}");
+    let p95 = summary["transient"]["p95"]
+        .as_f64()
+        .expect("a p95 transient");
+    assert!(p95 < 8.0, "transient p95 {p95} s");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -240,17 +240,27 @@ fn the_field_sweep_draws_the_input_delay_per_run_and_is_deterministic() {
         "{csv}"
     );
     // The robust preset flies every drawn delay of 0–0.15 s with the realistic sensors: no run
-    // diverges, and the median path error stays at the USBL's noise level (0.3 m σ), not the
-    // paper's residual band (so "not_settled").
+    // diverges, and the median path error stays at the estimator's floor (the USBL's 0.3 m σ
+    // fused with the DVL). Judged against the band that floor gives (not the paper's 1e-2,
+    // below the noise), a run with up to 0.1 s of delay settles; beyond, the attitude error
+    // grows and a run may end `not_settled`, with its cause.
     let header: Vec<&str> = csv.lines().next().expect("a header").split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
-    let (outcome, median) = (col("outcome"), col("residual_median"));
+    let (outcome, median, delay, cause) = (
+        col("outcome"),
+        col("residual_median"),
+        col("input_delay"),
+        col("cause"),
+    );
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
-        assert!(
-            f[outcome] == "completed" || f[outcome] == "not_settled",
-            "{line}"
-        );
+        assert_eq!(f.len(), header.len(), "a cause without a comma: {line}");
+        let d: f64 = f[delay].parse().expect("a delay");
+        match f[outcome] {
+            "converged" => assert!(f[cause].is_empty(), "{line}"),
+            "not_settled" if d > 0.1 => assert!(f[cause].contains("band"), "{line}"),
+            other => panic!("{other} with a delay of {d} s: {line}"),
+        }
         let m: f64 = f[median].parse().expect("a median");
         assert!(m < 0.15, "median ‖η̃‖ {m}: {line}");
     }

@@ -58,7 +58,7 @@ fn snapshot_case_study_trajectory_and_summary() {
     }
     insta::assert_snapshot!("case_study_trajectory", out);
 
-    let m = summarise(&run, s.spec().residual_band);
+    let m = summarise(&run, s.residual_band().band);
     let st = m.steady.expect("steady window");
     let summary = format!(
         "outcome: {:?}\nsamples: {}\ntransient (s): {:?}\nfirst below 1e-2/1e-3/1e-4 (s): {:?}\nsteady median ‖η̃‖: {}\nsteady max ‖η̃‖: {}\nsteady median ‖ṽ‖: {}\noptimal share transient/steady: {}/{}\npeak ‖τ‖: {}\ncontrol energy: {}\n",

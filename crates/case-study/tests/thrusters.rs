@@ -256,7 +256,7 @@ fn the_shipped_thruster_scenario_is_the_paper_through_t200_thrusters_and_meets_i
     let a = s.actuation().expect("actuators");
     assert_eq!((a.layout.upper()[0], a.layout.lower()[0]), (51.5, -39.9));
     let run = run_scenario(&s, RunOptions::default()).expect("valid");
-    let summary = closed_loop::summarise(&run, s.spec().residual_band);
+    let summary = closed_loop::summarise(&run, s.residual_band().band);
     // The target: completes, steady median ‖η̃‖ ≤ 5e-4 (ideal actuation: 2.4e-4).
     assert!(matches!(summary.outcome, closed_loop::Outcome::Completed));
     let median = summary.steady.expect("steady window").eta_err.median;

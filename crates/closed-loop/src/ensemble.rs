@@ -64,7 +64,10 @@ pub enum RunOutcome {
     /// Completed, and ‖η̃‖ settled into the scenario's residual band.
     Converged,
     /// Completed without settling into the band.
-    NotSettled,
+    NotSettled {
+        /// Why: never entered, or outside at the end (with the values).
+        cause: String,
+    },
     /// Completed with the actuator limits active.
     Saturated {
         /// The first saturated sample (s).
@@ -114,7 +117,12 @@ impl RunOutcome {
                 } else if summary.transient.is_some() {
                     Self::Converged
                 } else {
-                    Self::NotSettled
+                    Self::NotSettled {
+                        cause: summary
+                            .settling
+                            .cause(summary.residual_band)
+                            .unwrap_or_default(),
+                    }
                 }
             }
         }
@@ -133,7 +141,7 @@ impl RunOutcome {
     pub fn name(&self) -> &'static str {
         match self {
             Self::Converged => "converged",
-            Self::NotSettled => "not_settled",
+            Self::NotSettled { .. } => "not_settled",
             Self::Saturated { .. } => "saturated",
             Self::Diverged { .. } => "diverged",
             Self::Failed { .. } => "failed",
@@ -145,14 +153,15 @@ impl RunOutcome {
         match self {
             Self::Saturated { first, .. } => Some(*first),
             Self::Diverged { t, .. } | Self::Failed { t, .. } => Some(*t),
-            Self::Converged | Self::NotSettled => None,
+            Self::Converged | Self::NotSettled { .. } => None,
         }
     }
 
     /// The `cause` column.
     pub fn cause(&self) -> String {
         match self {
-            Self::Converged | Self::NotSettled => String::new(),
+            Self::Converged => String::new(),
+            Self::NotSettled { cause } => cause.clone(),
             Self::Saturated { periods, of, .. } => {
                 format!("actuator limits active in {periods} of {of} periods")
             }

@@ -39,6 +39,7 @@
 #![deny(missing_docs)]
 
 pub mod actuation;
+pub mod band;
 pub mod baselines;
 pub mod ensemble;
 pub mod law;

@@ -8,6 +8,7 @@
 //! oscillation (e.g. of roll and pitch) on top of a held pose, tapered in and out so the chain stays
 //! C².
 
+use crate::band::{ResidualBand, measurement_floor};
 use crate::law::{ControlLaw, SgLaw};
 use crate::records::{Outcome, RunResult};
 use crate::simulation::{ClosedLoop, LoopSettings};
@@ -124,11 +125,12 @@ pub struct EstimatorSpec {
     /// levels — what the filter is told to expect).
     #[serde(default)]
     pub measurement_sigma: Option<[f64; 12]>,
-    /// σ of the unmodelled acceleration per DOF (default: [`default_acceleration_sigma`]).
+    /// σ of the unmodelled acceleration per DOF (default: 0.25 per DOF for `Kinematic`, 0.1 for
+    /// `Model` and `ForceInput`: [`default_acceleration_sigma`]).
     #[serde(default)]
     pub acceleration_sigma: Option<[f64; 6]>,
     /// `ForceInput` only: the random walk of the unknown acceleration per DOF (σ per √s;
-    /// default [`DEFAULT_BIAS_WALK`]).
+    /// default 0.05 per DOF: [`DEFAULT_BIAS_WALK`]).
     #[serde(default)]
     pub bias_walk: Option<[f64; 6]>,
 }
@@ -148,8 +150,16 @@ fn is_default_timing(t: &TimingSpec) -> bool {
     *t == TimingSpec::default()
 }
 
-fn default_band() -> f64 {
-    1e-2
+/// `residual_band` is written as a bare number (or left out).
+fn band_number<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    f64::deserialize(d).map(Some)
+}
+
+fn write_band<S: serde::Serializer>(band: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    match band {
+        Some(b) => s.serialize_f64(*b),
+        None => s.serialize_none(),
+    }
 }
 
 /// A scenario's `controller`: a `ControllerConfig` written out, or a preset's name.
@@ -236,9 +246,19 @@ pub struct ScenarioSpec {
     /// The loop's timing: input delay and jitter (default: none).
     #[serde(default, skip_serializing_if = "is_default_timing")]
     pub timing: TimingSpec,
-    /// The residual band of ‖η̃‖ whose entry ends the transient.
-    #[serde(default = "default_band")]
-    pub residual_band: f64,
+    /// The residual band of ‖η̃‖ (m and rad together, a number > 0): the transient ends when
+    /// ‖η̃‖, smoothed by a 1 s running median, enters it for good, and a completed run that does
+    /// is `converged`. Default: 1e-2 without measurement noise; with noise, max(1e-2, 3 σ_η̂),
+    /// σ_η̂ = √(Σᵢ σᵢ²) the measurement floor of ‖η̃‖ over the six pose DOF — the sensors' σ, or
+    /// with an estimator its steady-state pose variance — plus any bias walk's variance at the
+    /// run's end (`closed_loop::band`). The report prints the band and its rule.
+    #[serde(
+        default,
+        deserialize_with = "band_number",
+        serialize_with = "write_band",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub residual_band: Option<f64>,
     /// How the plant is integrated over each period (`ab_sampled::Method`).
     #[serde(default)]
     pub plant: Method,
@@ -295,6 +315,7 @@ pub struct Scenario {
     base_dir: Option<PathBuf>,
     inputs: Vec<InputFile>,
     actuation: Option<Actuation>,
+    band: ResidualBand,
 }
 
 fn load_vehicle(
@@ -440,7 +461,21 @@ impl Scenario {
             .transpose()
             .map_err(|problem| invalid("actuators", problem.to_string()))?;
         let reference = Reference::new(&spec.path);
+        let band = match spec.residual_band {
+            Some(b) => ResidualBand::given(b),
+            None => ResidualBand::from_floor(measurement_floor(
+                h,
+                reference.duration(),
+                spec.sensors.as_ref(),
+                spec.noise.as_ref(),
+                spec.estimator
+                    .as_ref()
+                    .map(|e| estimator_config(&spec, e))
+                    .as_ref(),
+            )),
+        };
         Ok(Self {
+            band,
             actuation,
             spec,
             vehicle,
@@ -475,6 +510,11 @@ impl Scenario {
     /// The files (and embedded texts) the scenario was built from, with content hashes.
     pub fn inputs(&self) -> &[InputFile] {
         &self.inputs
+    }
+    /// The residual band its runs are judged against: `residual_band`, or the rule of
+    /// [`crate::band`] from its sensors and estimator.
+    pub fn residual_band(&self) -> ResidualBand {
+        self.band
     }
     /// The thrusters and allocator, when the scenario has `actuators`.
     pub fn actuation(&self) -> Option<&Actuation> {
@@ -731,10 +771,12 @@ fn check_measurement(spec: &ScenarioSpec, h: f64) -> Result<(), (String, String)
         state_estimation::Filter::new(&estimator_config(spec, e), h)
             .map_err(|err| invalid("estimator", err.to_string()))?;
     }
-    if !(spec.residual_band.is_finite() && spec.residual_band > 0.0) {
+    if let Some(b) = spec.residual_band
+        && !(b.is_finite() && b > 0.0)
+    {
         return Err(invalid(
             "residual_band",
-            format!("must be > 0, got {}", spec.residual_band),
+            format!("must be finite and > 0, got {b}"),
         ));
     }
     spec.plant

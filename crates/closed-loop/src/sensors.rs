@@ -120,7 +120,7 @@ impl SensorSpec {
         }
     }
 
-    /// A realistic suite (vehicles.md §4): USBL x, y 0.3 m at 1 Hz; depth 1 cm at 10 Hz; attitude
+    /// A realistic suite (the grades a BlueROV2 Heavy carries): USBL x, y 0.3 m at 1 Hz; depth 1 cm at 10 Hz; attitude
     /// 0.5° (roll, pitch) and 1° (heading) at 10 Hz; DVL 1 cm/s at 5 Hz; gyro 0.5°/s every period;
     /// 1 % dropouts.
     pub fn realistic(seed: u64) -> Self {

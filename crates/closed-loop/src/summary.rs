@@ -1,5 +1,6 @@
 //! The figures of merit of a run (`summary.json`).
 
+use crate::band::{Settling, settling};
 use crate::records::{ActuationRecord, Outcome, Record, RunResult};
 use serde::Serialize;
 use sg_adaptive::Branch;
@@ -172,8 +173,11 @@ pub struct Summary {
     pub samples: usize,
     /// The residual band of ‖η̃‖ used for the transient.
     pub residual_band: f64,
-    /// The time after which ‖η̃‖ enters the band and stays in it (None: it never does).
+    /// The time after which ‖η̃‖, smoothed by a 1 s running median, enters the band and stays in
+    /// it (None: it does not, or the run did not complete; see `settling`).
     pub transient: Option<f64>,
+    /// When the smoothed ‖η̃‖ settled into the band, or why not ([`crate::band::settling`]).
+    pub settling: Settling,
     /// The first time ‖η̃‖ < 1e-2, 1e-3 and 1e-4.
     pub first_below: [Option<f64>; 3],
     /// Steady-state figures (None if the run ended before the window).
@@ -200,15 +204,12 @@ pub fn summarise(run: &RunResult, band: f64) -> Summary {
     let r = &run.records;
     let h = run.h;
     let completed = matches!(run.outcome, Outcome::Completed);
-    // Last index outside the band; the transient ends at the next sample.
-    let transient = if completed {
-        match r.iter().rposition(|x| x.eta_err >= band) {
-            None => Some(0.0),
-            Some(k) if k + 1 < r.len() => Some(r[k + 1].t),
-            Some(_) => None,
-        }
-    } else {
-        None
+    let times: Vec<f64> = r.iter().map(|x| x.t).collect();
+    let errors: Vec<f64> = r.iter().map(|x| x.eta_err).collect();
+    let settled = settling(&times, &errors, h, band);
+    let transient = match settled {
+        Settling::Settled { at } if completed => Some(at),
+        _ => None,
     };
     let first_below = [1e-2, 1e-3, 1e-4].map(|b| r.iter().find(|x| x.eta_err < b).map(|x| x.t));
     let from = transient.unwrap_or(10.0);
@@ -239,6 +240,7 @@ pub fn summarise(run: &RunResult, band: f64) -> Summary {
         samples: r.len(),
         residual_band: band,
         transient,
+        settling: settled,
         first_below,
         steady,
         branches_transient: BranchStats::of(head, h),

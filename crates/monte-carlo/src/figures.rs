@@ -42,7 +42,12 @@ fn residuals_figure(spec: &SweepSpec, cols: &Columns) -> Figure {
         let pts = cols.scatter.iter().map(|(f, r)| (f[i], *r)).collect();
         panels.push(Panel {
             title: format!("residual against {name} (≤ {MAX_SCATTER} runs shown)"),
-            x_label: format!("{name} factor"),
+            // Every draw is a factor on the nominal value but the delay, drawn in seconds.
+            x_label: if name == "input_delay" {
+                "input delay (s)".to_owned()
+            } else {
+                format!("{name} factor")
+            },
             y_label: "median ‖η̃‖".into(),
             series: vec![Series {
                 name: name.clone(),

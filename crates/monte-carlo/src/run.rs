@@ -313,7 +313,7 @@ pub(crate) fn run_one(
         }
         Ok(Ok(run)) => run,
     };
-    let sum = summarise(&run, base.spec().residual_band);
+    let sum = summarise(&run, base.residual_band().band);
     row.transient = sum.transient;
     row.residual_median = sum.steady.map(|s| s.eta_err.median);
     row.residual_max = sum.steady.map(|s| s.eta_err.max);

@@ -320,7 +320,7 @@ pub fn run_noise_seed(seed: u64, index: u64) -> u64 {
 }
 
 fn default_sweep_plant() -> Method {
-    Method::default()
+    Method::Dop853 { tolerance: 3e-13 }
 }
 
 impl SweepSpec {

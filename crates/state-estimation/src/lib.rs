@@ -638,6 +638,15 @@ impl Filter {
         }
     }
 
+    /// The variance of each DOF's pose estimate η̂ᵢ after the last step (the filter's own
+    /// covariance: what its model says the estimation error is).
+    pub fn pose_variances(&self) -> [f64; 6] {
+        match self {
+            Self::ConstantVelocity(f) => f.pose_variances(),
+            Self::ForceInput(f) => f.pose_variances(),
+        }
+    }
+
     /// One period: the reading into the estimate, with what the controller knows (each kind
     /// uses its own part of `known`, and falls back to its kinematic prediction without it).
     ///
@@ -733,6 +742,11 @@ impl ForceInputFilter {
             p: [[[0.0; 3]; 3]; 6],
             started: false,
         })
+    }
+
+    /// The variance of each DOF's pose estimate η̂ᵢ after the last step.
+    pub fn pose_variances(&self) -> [f64; 6] {
+        core::array::from_fn(|i| self.p[i][0][0])
     }
 
     /// The first reading starts the estimate: the pose and its rate as read, no disturbance,

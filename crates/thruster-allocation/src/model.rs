@@ -161,7 +161,7 @@ mod tests {
     fn t200_table_points_are_returned_exactly_and_interpolated_between() {
         assert_eq!(t200_limits(16.0), Ok((51.5, 39.9)));
         assert_eq!(t200_limits(12.0), Ok((36.4, 28.6)));
-        // The 4S battery's nominal 14.8 V: vehicles.md gives ≈ 47.2 / 36.7 N.
+        // The 4S battery's nominal 14.8 V: the T200 datasheet gives ≈ 47.2 / 36.7 N.
         let (f, r) = t200_limits(14.8).expect("in range");
         assert!(
             (f - 47.24).abs() < 0.01 && (r - 36.66).abs() < 0.01,
@@ -185,7 +185,7 @@ mod tests {
 
     #[test]
     fn von_benzon_curve_peaks_near_30_6_newtons() {
-        // vehicles.md §4: "peaks at ≈ ±30.6 N". F(1) = 30.4 N, below the interior peak.
+        // the T200 datasheet: "peaks at ≈ ±30.6 N". F(1) = 30.4 N, below the interior peak.
         let p = von_benzon_peak();
         assert!((p - 30.6).abs() < 0.05, "{p}");
         assert!((von_benzon_thrust(1.0) - 30.4).abs() < 1e-9);

@@ -6,7 +6,9 @@
 //! ```
 //!
 //! Prints, once a second, the kinetic energy ½νᵀMν, the attitude (degrees), the depth and the
-//! sink rate.
+//! sink rate. The kinetic energy alone is not conserved: damping removes it, and the restoring
+//! forces (gravity and buoyancy, whose potential energy is not counted) trade with it — a vehicle
+//! released tilted or heavier than neutral gains kinetic energy as it rights itself or sinks.
 
 use rk_integrators::rk4_step;
 use std::path::PathBuf;
@@ -38,7 +40,7 @@ fn main() -> ExitCode {
     let tau = Tau::zeros();
     println!(
         "{:>6} {:>12} {:>9} {:>9} {:>9} {:>9} {:>10}",
-        "t (s)", "energy (J)", "φ (°)", "θ (°)", "ψ (°)", "z (m)", "w (m/s)"
+        "t (s)", "kinetic (J)", "φ (°)", "θ (°)", "ψ (°)", "z (m)", "w (m/s)"
     );
     for k in 0..=3000 {
         let t = k as f64 * h;

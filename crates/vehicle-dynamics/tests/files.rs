@@ -290,7 +290,7 @@ fn bluerov2_heavy_fixtures_carry_the_eight_thruster_frame_and_others_are_ideal()
         match v.thrusters() {
             Some(layout) => {
                 assert!(file.starts_with("bluerov2_heavy"), "{file}");
-                // The same poses as vehicles.md §4 (the crate's preset), whatever the limits.
+                // The same poses as the crate's BlueROV2 Heavy preset, whatever the limits.
                 let preset = ThrusterLayout::new(&bluerov2_heavy(ThrustModel::VonBenzon))
                     .expect("valid preset");
                 assert_eq!(layout.len(), 8, "{file}");

@@ -848,6 +848,20 @@ fn run_job(
 /// # Errors
 /// The thread pool cannot be built.
 pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult, Error> {
+    run_with(p, threads, pareto, &crate::progress::Progress::quiet())
+}
+
+/// [`run`], its three stages (the table runs, the robustness searches, the front) shown on
+/// `progress`.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_with(
+    p: &Prepared,
+    threads: usize,
+    pareto: bool,
+    progress: &crate::progress::Progress,
+) -> Result<BenchmarkResult, Error> {
     let start = std::time::Instant::now();
     let spec = &p.spec;
     let kinds = &spec.controllers;
@@ -855,25 +869,38 @@ pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
+    let stage = progress.stage("table runs", jobs.len(), "runs");
     let results: Vec<(Metrics, Option<Trace>)> = pool.install(|| {
         jobs.par_iter()
             .map(|(kind, traj, job)| {
                 let (m, run) = run_job(p, *kind, *traj, *job);
                 let keep = matches!(job, Job::Single(Condition::Nominal | Condition::Thrusters));
+                stage.inc();
                 (m, if keep { run.as_ref().map(trace) } else { None })
             })
             .collect()
     });
+    drop(stage);
     let pairs: Vec<(ControllerKind, usize)> = kinds
         .iter()
         .flat_map(|k| (0..spec.trajectories.len()).map(move |t| (*k, t)))
         .collect();
+    let stage = progress.stage(
+        "delay-margin and initial-offset searches",
+        pairs.len(),
+        "searches",
+    );
     let robustness: Vec<RobustnessRow> = pool.install(|| {
         pairs
             .par_iter()
-            .map(|(kind, traj)| robustness_row(p, *kind, *traj))
+            .map(|(kind, traj)| {
+                let row = robustness_row(p, *kind, *traj);
+                stage.inc();
+                row
+            })
             .collect()
     });
+    drop(stage);
     let fronts: Vec<(ControllerKind, f64)> = if pareto {
         kinds
             .iter()
@@ -883,12 +910,20 @@ pub fn run(p: &Prepared, threads: usize, pareto: bool) -> Result<BenchmarkResult
     } else {
         Vec::new()
     };
+    let stage = (!fronts.is_empty()).then(|| progress.stage("the front", fronts.len(), "points"));
     let pareto: Vec<ParetoPoint> = pool.install(|| {
         fronts
             .par_iter()
-            .map(|(kind, w)| pareto_point(p, *kind, *w))
+            .map(|(kind, w)| {
+                let point = pareto_point(p, *kind, *w);
+                if let Some(s) = &stage {
+                    s.inc();
+                }
+                point
+            })
             .collect()
     });
+    drop(stage);
     let (rows, mass_ranges, traces) = tabulate(spec, &results)?;
     Ok(BenchmarkResult {
         rows,

@@ -2,7 +2,7 @@
 use case_study::Error;
 use case_study::benchmark::{
     BenchmarkSpec, DEFAULT_FIELD_GAINS, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective, Prepared,
-    output, run, tune,
+    output, run_with, tune,
 };
 use clap::Parser;
 use std::path::PathBuf;
@@ -59,6 +59,10 @@ struct Args {
     /// grid, the most expensive part).
     #[arg(long)]
     no_pareto: bool,
+    /// No progress on stderr (a bar on a terminal, a line per stage otherwise); the tables and
+    /// files are the same either way.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 fn read(path: &PathBuf) -> Result<String, Error> {
@@ -107,12 +111,23 @@ fn go(args: &Args) -> Result<(), Error> {
     let ideal = load(&gains_path, DEFAULT_GAINS, "builtin benchmark gains.ron")?;
     let mut total = 0;
     let mut seconds = 0.0;
-    for (gains, dir, front) in [
-        (field, args.out.clone(), !args.no_pareto),
-        (ideal, args.out.join("ideal_loop_tuned"), false),
+    for (gains, dir, front, name) in [
+        (
+            field,
+            args.out.clone(),
+            !args.no_pareto,
+            "benchmark, field-tuned gains",
+        ),
+        (
+            ideal,
+            args.out.join("ideal_loop_tuned"),
+            false,
+            "benchmark, ideal-loop-tuned gains",
+        ),
     ] {
         let prepared = Prepared::new(spec.clone(), gains, base.as_deref())?;
-        let result = run(&prepared, args.threads, front)?;
+        let progress = case_study::progress::Progress::new(name, args.quiet);
+        let result = run_with(&prepared, args.threads, front, &progress)?;
         output::write(&dir, &prepared, &result, !args.no_figures)?;
         total += result.total_runs;
         seconds += result.seconds;

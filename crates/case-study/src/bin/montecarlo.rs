@@ -43,9 +43,10 @@ struct RunArgs {
         allow_negative_numbers = true
     )]
     threads: usize,
-    /// Output folder; an interrupted sweep in it is resumed.
-    #[arg(long, value_name = "DIR", default_value = "out/montecarlo")]
-    out: PathBuf,
+    /// Output folder; an interrupted sweep in it is resumed, a folder of another sweep refused.
+    /// Default: `out/montecarlo` for the embedded sweep, `out/<FILE's stem>` for `--spec FILE`.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// Run only the runs whose index ≡ K (mod N); combine the shards with `merge`.
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
@@ -156,6 +157,10 @@ fn run(a: RunArgs) -> Result<(), Error> {
             )
         }
     };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| case_study::folders::default_out("montecarlo", a.spec.as_deref()));
     let runs = a.runs.unwrap_or(spec.runs);
     let seed = a.seed.unwrap_or(spec.seed);
     let shard = a
@@ -167,7 +172,7 @@ fn run(a: RunArgs) -> Result<(), Error> {
     let options = SweepOptions {
         threads: a.threads,
         shard,
-        out: a.out.clone(),
+        out: out.clone(),
     };
     let mut bar = Bar {
         bar: None,
@@ -202,10 +207,14 @@ fn run(a: RunArgs) -> Result<(), Error> {
             "shard {}/{} complete in {}",
             shard.0,
             shard.1,
-            a.out.display()
+            out.display()
         );
-    } else if let Ok(s) = std::fs::read_to_string(a.out.join("summary.json")) {
+    } else if let Ok(s) = std::fs::read_to_string(out.join("summary.json")) {
         say!("{s}");
+        say!(
+            "wrote {} (runs.csv, summary.json, residuals.png, envelope.png)",
+            out.display()
+        );
     }
     Ok(())
 }

@@ -35,7 +35,7 @@ fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| run | outcome | transient (s) | median ‖η̃‖ | max ‖η̃‖ | median ‖ṽ‖ | peak ‖τ‖ | ∫τᵀτ dt | optimal share (transient / steady) |"
+        "| run | outcome | transient (s) | median ‖η̃‖ (m, rad) | max ‖η̃‖ (m, rad) | median ‖ṽ‖ (m/s, rad/s) | peak ‖τ‖ (N, N·m) | ∫τᵀτ dt (N² s) | optimal share (transient / steady) |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for r in rows {
@@ -79,7 +79,7 @@ pub fn thruster_table(rows: &[super::thrusters::ThrusterRow]) -> String {
     );
     let _ = writeln!(
         s,
-        "| path speed | limits | allocator | controller | lag (s) | deadband (N) | outcome | transient (s) | median ‖η̃‖ | max ‖η̃‖ | ‖η̃‖ after 10 s (median / max) | at a limit | peak / RMS thrust (N) | wrench error RMS | max |"
+        "| path speed | limits | allocator | controller | lag (s) | deadband (N) | outcome | transient (s) | median ‖η̃‖ (m, rad) | max ‖η̃‖ (m, rad) | ‖η̃‖ after 10 s, median / max (m, rad) | at a limit (share of periods) | peak / RMS thrust (N) | wrench error RMS (N, N·m) | max (N, N·m) |"
     );
     let _ = writeln!(
         s,
@@ -178,7 +178,7 @@ fn claim_transient(s: &mut String, scenario: &Scenario, main: &Summary) {
     let _ = writeln!(
         s,
         "| transient of about 5 s | ‖η̃‖ enters and stays below {:e} {transient}; first below 1e-3 at {} s, below 1e-4 at {} s (initial offset {pos:.2} m / {ang:.2} rad, ν = 0) | {verdict} |",
-        scenario.spec().residual_band,
+        scenario.residual_band().band,
         fmt_opt(main.first_below[1]),
         fmt_opt(main.first_below[2]),
     );
@@ -346,7 +346,7 @@ fn claim_order(s: &mut String, st: &Studies) {
         };
         let _ = writeln!(
             s,
-            "| the residual depends on the model error ε ∈ O(h^s) | with Γ × (h₀/h)², s = 1: {} (slope of log median against log h: {}); {} (— : diverged or never settled) | {verdict} |",
+            "| the residual depends on the model error ε ∈ O(h^s) | with Γ × (h₀/h)², s = 1: {} (slope of log median against log h: {}); {} (— : diverged, or not settled within the first half of the run) | {verdict} |",
             list(&first),
             slope.map_or("—".into(), |k| format!("{k:.2}")),
             higher.join("; ")
@@ -354,26 +354,55 @@ fn claim_order(s: &mut String, st: &Studies) {
     }
 }
 
-/// The report as Markdown.
-pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "# {}\n", scenario.spec().name);
-    let _ = writeln!(
-        s,
-        "Plant: {}. Controller: Adams–Bashforth order s = {}, period h = {} s, knows M only, U = 0 at \
-         start. Residual band for the transient: ‖η̃‖ < {:e}. Steady state: from the end of the \
-         transient. Figures: see the SVG/PNG files beside this report. Symbols (s, h, η̃, ṽ, τ₂, U, \
-         Γ, K_v, κ, ε): `docs/glossary.md` in the repository.\n",
-        scenario.vehicle().name(),
-        scenario.spec().controller.order,
-        scenario.spec().controller.period,
-        scenario.spec().residual_band
-    );
-    let _ = writeln!(
-        s,
-        "## Reproduction of the paper's claims\n\n{}",
-        claims(scenario, main, st)
-    );
+/// GitHub's anchor of a heading: lower case, spaces to `-`, punctuation dropped.
+pub fn anchor(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter_map(|c| match c {
+            ' ' => Some('-'),
+            c if c.is_alphanumeric() || c == '-' || c == '_' => Some(c),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A "Figures:" line linking the PNGs beside the report (each with its SVG), or nothing when the
+/// figures were not drawn.
+fn figure_links(s: &mut String, figures: bool, names: &[(&str, &str)]) {
+    if !figures || names.is_empty() {
+        return;
+    }
+    let links: Vec<String> = names
+        .iter()
+        .map(|(file, what)| format!("[{file}.png]({file}.png) ({what})"))
+        .collect();
+    let _ = writeln!(s, "Figures: {}.\n", links.join(", "));
+}
+
+/// The contents list of a Markdown text's `## ` headings, linked to their anchors.
+fn contents(text: &str) -> String {
+    let mut s = String::from("Contents:\n\n");
+    for line in text.lines() {
+        if let Some(h) = line.strip_prefix("## ") {
+            let _ = writeln!(s, "- [{h}](#{})", anchor(h));
+        }
+    }
+    s
+}
+
+/// The report as Markdown. `figures`: the figures were drawn beside it (linked from their
+/// sections).
+pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies, figures: bool) -> String {
+    let body = report_body(scenario, main, st, figures);
+    // The title and the first paragraph, then the contents, then the sections.
+    let split = body.find("\n## ").map_or(body.len(), |i| i + 1);
+    format!("{}{}\n{}", &body[..split], contents(&body), &body[split..])
+}
+
+/// The main run's section: its row and its figures.
+fn run_section(s: &mut String, main: &Summary, figures: bool) {
     let _ = writeln!(s, "## The run\n");
     let _ = writeln!(
         s,
@@ -383,21 +412,92 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies) -> String {
             summary: main.clone()
         }])
     );
+    figure_links(
+        s,
+        figures,
+        &[
+            ("fig2_path", "the path, the paper's Fig. 2"),
+            ("fig3_eta", "η and η_r, Fig. 3"),
+            ("fig4_nu", "ν and ν_r, Fig. 4"),
+            ("tau", "τ"),
+            ("errors", "‖η̃‖ and ‖ṽ‖"),
+        ],
+    );
+}
+
+/// The noise study's section: the bands its levels are judged against, and its table.
+fn noise_section(s: &mut String, st: &Studies) {
+    let _ = writeln!(
+        s,
+        "\n## Measurement noise\n\nEach level's transient is judged against its own residual band, max(1e-2, 3 σ_η̂) with σ_η̂ = √(Σσᵢ²) over the six pose channels (the controller measures raw values): {}.\n\n{}",
+        st.noise
+            .iter()
+            .map(|r| closed_loop::band::sig3(r.summary.residual_band))
+            .collect::<Vec<_>>()
+            .join(", "),
+        table(&st.noise)
+    );
+}
+
+fn report_body(scenario: &Scenario, main: &Summary, st: &Studies, figures: bool) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}\n", scenario.spec().name);
+    let _ = writeln!(
+        s,
+        "Plant: {}. Controller: Adams–Bashforth order s = {}, period h = {} s, knows M only, U = 0 at \
+         start. Residual band for the transient: ‖η̃‖ (its 1 s running median) < {}. Steady \
+         state: from the end of the transient. Figures: see the SVG/PNG files beside this report. Symbols (s, h, η̃, ṽ, τ₂, U, \
+         Γ, K_v, κ, ε): `docs/glossary.md` in the repository.\n",
+        scenario.vehicle().name(),
+        scenario.spec().controller.order,
+        scenario.spec().controller.period,
+        scenario.residual_band().describe()
+    );
+    let _ = writeln!(
+        s,
+        "## Reproduction of the paper's claims\n\n{}",
+        claims(scenario, main, st)
+    );
+    run_section(&mut s, main, figures);
     steady_section(&mut s, main);
     let _ = writeln!(s, "## Baselines\n\n{}", table(&st.baselines));
     let _ = writeln!(s, "## Ablation\n\n{}", table(&st.ablation));
     grid_section(&mut s, st);
-    let _ = writeln!(s, "\n## Measurement noise\n\n{}", table(&st.noise));
+    let _ = writeln!(s);
+    figure_links(
+        &mut s,
+        figures,
+        &[(
+            "residual_vs_h",
+            "the median residual against h, per order s",
+        )],
+    );
+    noise_section(&mut s, st);
     let _ = writeln!(s, "## A second vehicle\n\n{}", table(&st.second_vehicle));
     identifiability_section(&mut s, &st.identifiability);
     branches_section(&mut s, st);
-    let _ = writeln!(
-        s,
-        "\n## Sensors and estimation\n\n{}",
-        super::sensors::sensor_markdown(&st.sensors)
+    let _ = writeln!(s, "\n## Sensors and estimation\n");
+    figure_links(
+        &mut s,
+        figures,
+        &[
+            ("noise_sweep", "the residual against the noise level"),
+            ("station_keeping_u", "an hour of station keeping"),
+        ],
     );
+    let _ = writeln!(s, "{}", super::sensors::sensor_markdown(&st.sensors));
     if !st.thrusters.is_empty() {
         let _ = writeln!(s, "\n## Thrusters\n");
+        let thruster_figures: &[(&str, &str)] =
+            if st.thruster_figure_run.is_some() || scenario.actuation().is_some() {
+                &[
+                    ("thrusters", "each thruster's force"),
+                    ("wrench", "commanded against applied wrench"),
+                ]
+            } else {
+                &[]
+            };
+        figure_links(&mut s, figures, thruster_figures);
         let _ = writeln!(s, "{}", thruster_table(&st.thrusters));
     }
     if !st.skipped.is_empty() {
@@ -417,11 +517,11 @@ fn grid_section(s: &mut String, st: &Studies) {
     let _ = writeln!(s, "## Residual against (h, s)\n");
     let _ = writeln!(
         s,
-        "ZOH-consistent model; the scenario's K_p and K_v, each clipped to at most 1/a₁ to stay well inside (38)–(39); Γ scaled by (h₀/h)² (h₀ = the scenario's h) so that one update moves the prediction by the same fraction per period. Median steady ‖η̃‖ (— : the run diverged or never settled):\n"
+        "ZOH-consistent model; the scenario's K_p and K_v, each clipped to at most 1/a₁ to stay well inside (38)–(39); Γ scaled by (h₀/h)² (h₀ = the scenario's h) so that one update moves the prediction by the same fraction per period. Median steady ‖η̃‖ (m, rad; a run settles when its 1 s median ‖η̃‖ enters the band for good within the first half of the run):\n"
     );
     let _ = writeln!(
         s,
-        "| s \\ h | 0.2 | 0.1 | 0.05 | 0.025 |\n|---|---|---|---|---|"
+        "| s \\ h (s) | 0.2 | 0.1 | 0.05 | 0.025 |\n|---|---|---|---|---|"
     );
     for order in 1..=4 {
         let cells: Vec<String> = st
@@ -433,7 +533,13 @@ fn grid_section(s: &mut String, st: &Studies) {
                     format!("{:.2e}", x.eta_err.median)
                 }
                 (Outcome::Diverged { t, .. }, _) => format!("diverged at {t:.1} s"),
-                _ => "never settled".into(),
+                _ => match c.summary.settling {
+                    closed_loop::band::Settling::Late { at, peak, .. } => format!(
+                        "not settled (back in the band for good at {at:.0} s after a {} excursion)",
+                        closed_loop::band::sig3(peak)
+                    ),
+                    _ => "never settled".into(),
+                },
             })
             .collect();
         let _ = writeln!(s, "| {order} | {} |", cells.join(" | "));
@@ -478,7 +584,7 @@ fn branches_section(s: &mut String, st: &Studies) {
     );
     let _ = writeln!(
         s,
-        "| K_v | optimal share, first 10 s | optimal share, after 10 s | switches/s, first 10 s | switches/s, after 10 s | median ‖η̃‖ |\n|---|---|---|---|---|---|"
+        "| K_v (1/s) | optimal share, first 10 s | optimal share, after 10 s | switches/s, first 10 s | switches/s, after 10 s | median ‖η̃‖ (m, rad) |\n|---|---|---|---|---|---|"
     );
     for r in &st.branches_vs_k_v {
         let m = &r.summary;
@@ -527,7 +633,7 @@ fn settled(c: &super::studies::GridCell) -> Option<f64> {
 }
 
 /// The series of the grid figure: per s, a line through the cells that settled, and — for the
-/// cells that did not (diverged, or never settled) — hollow markers on a row above every
+/// cells that did not (diverged, or not settled in the first half of the run) — hollow markers on a row above every
 /// residual, named with the h they failed at, so that no s is listed without a trace.
 pub fn grid_series(grid: &[super::studies::GridCell]) -> Vec<Series> {
     let mut series = Vec::new();

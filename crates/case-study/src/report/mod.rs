@@ -14,5 +14,5 @@ pub mod thrusters;
 pub use identifiability::{Identifiability, identifiability};
 pub use markdown::{grid_figure, markdown};
 pub use row::Row;
-pub use studies::{GridCell, Studies, run_studies};
+pub use studies::{GridCell, Studies, run_studies, run_studies_with};
 pub use thrusters::{ThrusterRow, ThrusterStudy, thruster_study};

@@ -773,7 +773,7 @@ fn row_line(r: &NoiseRow) -> String {
 pub fn sensor_markdown(st: &SensorStudy) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
-    let head = "| run | completed | median ‖η̃‖ after 10 s (range over seeds) | peak ‖τ‖ after 1 s | RMS ‖τ‖ after 1 s | chatter RMS ‖Δτ‖ | τ outside the 16 V envelope |\n|---|---|---|---|---|---|---|";
+    let head = "| run | completed | median ‖η̃‖ after 10 s, range over seeds (m, rad) | peak ‖τ‖ after 1 s (N, N·m) | RMS ‖τ‖ after 1 s (N, N·m) | chatter RMS ‖Δτ‖ (N, N·m) | τ outside the 16 V envelope (share of periods) |\n|---|---|---|---|---|---|---|";
     let _ = writeln!(
         s,
         "White noise on every channel at the control rate, σ × the typical ROV's (1 cm, 0.5°, 1 cm/s, \
@@ -804,7 +804,7 @@ pub fn sensor_markdown(st: &SensorStudy) -> String {
     );
     let _ = writeln!(
         s,
-        "| run | outcome | max ‖U‖, first 10 min | max ‖U‖, last 10 min | ratio | median ‖η̃‖ after 1 min |\n|---|---|---|---|---|---|"
+        "| run | outcome | max ‖U‖, first 10 min (Frobenius, mixed units) | max ‖U‖, last 10 min (Frobenius, mixed units) | ratio | median ‖η̃‖ after 1 min (m, rad) |\n|---|---|---|---|---|---|"
     );
     for h in &st.hour {
         let outcome = match &h.outcome {

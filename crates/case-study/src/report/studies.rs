@@ -90,28 +90,56 @@ impl Collect<'_> {
 /// # Errors
 /// A configuration error of a study (not a diverging run: those are recorded).
 pub fn run_studies(scenario: &Scenario) -> Result<Studies, Error> {
+    run_studies_with(scenario, &crate::progress::Progress::quiet())
+}
+
+/// [`run_studies`], each study a stage on `progress`.
+///
+/// # Errors
+/// As [`run_studies`].
+pub fn run_studies_with(
+    scenario: &Scenario,
+    progress: &crate::progress::Progress,
+) -> Result<Studies, Error> {
     let cfg = &scenario.spec().controller;
     let mass = scenario.controller_mass();
     let mut collect = Collect {
         scenario,
-        band: scenario.spec().residual_band,
+        band: scenario.residual_band().band,
         skipped: Vec::new(),
     };
+    let stage = |name: &str| progress.stage(name, 0, "");
+    let s = stage("baselines");
     let baselines = baselines(&mut collect)?;
+    drop(s);
+    let s = stage("ablation");
     let ablation = ablation(&mut collect);
+    drop(s);
+    let s = stage("the (h, s) grid");
     let grid = grid(&mut collect)?;
+    drop(s);
+    let s = stage("measurement noise");
     let noise = noise(&mut collect);
+    drop(s);
+    let s = stage("a second vehicle");
     let second_vehicle = second_vehicle(&mut collect);
+    drop(s);
+    let s = stage("τ₂ branches against K_v, identifiability");
     let branches_vs_k_v = branches_vs_k_v(&mut collect)?;
     let main = collect.go(cfg, mass)?;
     let identifiability = identifiability(&main.records, mass, 2)?;
+    drop(s);
     let mut skipped = collect.skipped;
+    let s = stage("thrusters");
     let thruster = super::thrusters::thruster_study(scenario);
+    drop(s);
     skipped.extend(thruster.skipped);
     let thruster_figure_run = thruster
         .figure_run
         .and_then(|(s, run)| s.actuation().map(|a| (run, a.layout.clone())));
+    let s = stage("sensors and estimation (an hour of station keeping)");
     let sensors = super::sensors::sensor_study(scenario);
+    drop(s);
     skipped.extend(sensors.skipped.iter().cloned());
     Ok(Studies {
         sensors,
@@ -287,10 +315,17 @@ fn noise(collect: &mut Collect<'_>) -> Vec<Row> {
             nu_sigma: [lin, lin, lin, rate, rate, rate],
             seed: 7,
         });
-        let run = collect
-            .variant(spec, "noise study")
-            .and_then(|noisy| Ok(run_config(&noisy, cfg, mass, RunOptions::default())?));
-        collect.push(&mut noise, name, run);
+        // Each noise level judged against its own band (its measurement floor, `closed_loop::band`).
+        let run = collect.variant(spec, "noise study").and_then(|noisy| {
+            Ok((
+                run_config(&noisy, cfg, mass, RunOptions::default())?,
+                noisy.residual_band().band,
+            ))
+        });
+        match run {
+            Ok((run, band)) => noise.push(row(name, &run, band)),
+            Err(e) => collect.skipped.push(format!("{name}: skipped, {e}")),
+        }
     }
     noise
 }

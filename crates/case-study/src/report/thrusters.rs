@@ -220,7 +220,7 @@ fn study_cells() -> Vec<Cell> {
 
 /// The ideal actuation at each path speed (the rows the thrusters are measured against).
 fn ideal_rows(study: &mut ThrusterStudy, scenario: &Scenario) {
-    let band = scenario.spec().residual_band;
+    let band = scenario.residual_band().band;
     for speed in std::iter::once(1.0).chain(STUDY_SPEEDS) {
         let run = variant(scenario, None, speed)
             .and_then(|s| run_scenario(&s, RunOptions::default()).map_err(Error::from));
@@ -245,7 +245,7 @@ fn ideal_rows(study: &mut ThrusterStudy, scenario: &Scenario) {
 /// One cell with thrusters, run; the figure's run is kept (the first thrust model, box least squares, told
 /// the measured wrench, the study's lag, at speed ×1).
 fn thruster_cell(study: &mut ThrusterStudy, scenario: &Scenario, cell: Cell) {
-    let band = scenario.spec().residual_band;
+    let band = scenario.residual_band().band;
     let (limits, model, allocator, feedback, lag, deadband, speed, lag_compensation) = cell;
     let spec = ActuatorSpec {
         allocator,
