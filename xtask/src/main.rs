@@ -6,6 +6,7 @@ mod reference;
 mod results;
 #[cfg(test)]
 mod tidy;
+mod times;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -50,6 +51,10 @@ Commands:
                       docs/figures/*.png the case study's figures, and every number in
                       scientific notation in their prose occurs in an output (--update: rewrite
                       the pages, blocks and figures from the folders)
+  build-times         the README's run and test commands timed from an empty target folder
+                      (target/build-times/, removed after), written to docs/build-times.md
+                      with the machine named (takes as long as a cold build: 15+ min on 2
+                      cores); the README's block of it is checked by check-results
   help                this text
 
 Exit status: 0 on success; 2 if a command fails (for montecarlo: the binary refused its input or
@@ -410,7 +415,8 @@ fn route(args: &[String]) -> Result<Route<'_>, String> {
         "help" | "--help" | "-h" => Ok(Route::Help(HELP.to_owned())),
         // The montecarlo binary has its own --help.
         "montecarlo" => Ok(Route::Run(command, rest)),
-        "regen-snapshots" | "bench" | "package" | "docs" | "reference" | "check-results" => {
+        "regen-snapshots" | "bench" | "package" | "docs" | "reference" | "check-results"
+        | "build-times" => {
             if rest.iter().any(|a| a == "--help" || a == "-h") {
                 let help =
                     command_help(command).ok_or_else(|| format!("no help text for `{command}`"))?;
@@ -443,6 +449,7 @@ fn main() -> ExitCode {
         Route::Run("docs", rest) => docs::docs(rest),
         Route::Run("reference", rest) => reference::reference(rest),
         Route::Run("check-results", rest) => results::check_results(rest),
+        Route::Run("build-times", rest) => times::build_times(rest),
         Route::Run(other, _) => Err(format!("unknown command `{other}`")),
     });
     match result {

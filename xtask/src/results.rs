@@ -12,7 +12,8 @@
 //!   --example convergence`.
 //! - **Generated blocks** in the README and the hand-written pages of `docs/`: the text between
 //!   `<!-- generated: SOURCE FILE, section "HEADING" -->` and `<!-- end generated -->` is that section
-//!   of that output file (SOURCE `case-study` or `benchmark`).
+//!   of that output file (SOURCE `case-study` or `benchmark`; `repository` for a page of the
+//!   repository an xtask writes from its measurements, `docs/build-times.md`).
 //! - **Figures**: `docs/figures/NAME.png` is the case study's `NAME.png`, byte for byte.
 //! - **Numbers in prose**: every number in scientific notation (`2.5e-3`) in the README and the
 //!   hand-written pages, outside generated blocks, occurs in some output file (a result quoted in
@@ -319,6 +320,7 @@ fn benchmark_page(field: &str, ideal: &str) -> String {
 struct Sources {
     case_study: PathBuf,
     benchmark: PathBuf,
+    repository: PathBuf,
 }
 
 impl Sources {
@@ -326,8 +328,10 @@ impl Sources {
         match source {
             "case-study" => Ok(&self.case_study),
             "benchmark" => Ok(&self.benchmark),
+            // A page of measurements written by an xtask (`docs/build-times.md`).
+            "repository" => Ok(&self.repository),
             other => Err(format!(
-                "unknown source `{other}` (case-study or benchmark)"
+                "unknown source `{other}` (case-study, benchmark or repository)"
             )),
         }
     }
@@ -352,6 +356,7 @@ pub fn check_results(args: &[String]) -> Result<(), String> {
     let src = Sources {
         case_study,
         benchmark,
+        repository: root(),
     };
     let mut problems = Vec::new();
     let mut checked = 0usize;

@@ -31,7 +31,7 @@ struct Args {
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Only the main run: skip the studies of the report (baselines, ablation, grid, noise, RexROV,
-    /// sensors and estimation, thrusters; they take most of the ≈ 25 s).
+    /// sensors and estimation, thrusters; they take most of the run's time).
     #[arg(long)]
     no_studies: bool,
     /// No progress on stderr (a line per study when stderr is not a terminal, a spinner when it

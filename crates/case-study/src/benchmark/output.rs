@@ -240,7 +240,8 @@ pub fn preset_table(p: &Prepared, r: &BenchmarkResult) -> String {
     }
     let _ = writeln!(
         s,
-        "On the {first} (position / attitude RMSE over t ≥ 10 s, m / °; every trajectory and condition: the benchmark's tables *Position and attitude RMSE* and *Delay margin and largest initial offset*, docs/results/benchmark.md).\n\n| condition | {} (ω = {}) | {} (ω = {}) |\n|---|---|---|",
+        "On the {first} (position / attitude RMSE over t ≥ 10 s, m / °; every trajectory and condition: the benchmark's tables *Position and attitude RMSE* and *Delay margin and largest initial offset*, docs/results/benchmark.md). {}\n\n| condition | {}, benchmark gains (ω = {}) | {}, benchmark gains (ω = {}) |\n|---|---|---|",
+        success_test(p),
         SgField.label(),
         omega(p, SgField),
         SgPaper.label(),
@@ -266,7 +267,8 @@ pub fn preset_table(p: &Prepared, r: &BenchmarkResult) -> String {
         .collect();
     let _ = writeln!(
         s,
-        "| simulated delay margin (s) / largest initial offset (m) | {} |",
+        "| simulated delay margin (s) / largest initial offset (m): runs that fly (complete, max ‖η̃‖ ≤ {} over the second half) | {} |",
+        closed_loop::robustness::SETTLED_ERROR,
         margins.join(" | ")
     );
     let ranges: Vec<String> = kinds.iter().map(|k| mass_range_cell(r, *k)).collect();
@@ -340,6 +342,7 @@ pub fn compact(p: &Prepared, r: &BenchmarkResult) -> String {
         let _ = writeln!(s, "| {} | {} |", kind.label(), mass_range_cell(r, *kind));
     }
     let _ = writeln!(s, "\n### Delay margin and largest initial offset\n");
+    let _ = writeln!(s, "{}\n", success_test(p));
     s.push_str(&robustness_table(p, r));
     let table = preset_table(p, r);
     if !table.is_empty() {
@@ -357,6 +360,24 @@ fn margin_cell(m: Option<f64>, limit: f64, digits: usize) -> String {
         Some(x) if x >= limit => format!("≥ {limit}"),
         Some(x) => format!("{x:.digits$}"),
     }
+}
+
+/// What a stated margin was measured with: the vehicle, the success test, the search's limits,
+/// and which gains each controller flew.
+fn success_test(p: &Prepared) -> String {
+    let vehicle = p
+        .scenarios
+        .first()
+        .and_then(|t| t.first())
+        .map_or("the spec's vehicle".to_owned(), |s| {
+            s.vehicle().name().to_owned()
+        });
+    format!(
+        "Simulated on the {vehicle}, on each path of the benchmark: the delay margin is the largest input delay (searched up to {} s) for which every delay up to it *flies* — the run completes its path and max ‖η̃‖ over its second half is ≤ {} (m and rad together); the largest initial offset likewise (1 m at 45° with 10° of heading per unit, up to {} units). Each controller flies the benchmark's gains for it (its ω in the tables): the *SG digital (paper)* row is the paper's law at its tuned ω, not the shipped `paper` preset. The linear model's margin (`Controller::margins()`) is beside the simulated one.",
+        super::MARGIN_LIMIT,
+        closed_loop::robustness::SETTLED_ERROR,
+        super::OFFSET_LIMIT
+    )
 }
 
 /// Per controller and trajectory: the simulated delay margin (the linear one beside it for the
@@ -427,8 +448,9 @@ pub fn field_front_table(r: &BenchmarkResult) -> String {
         .collect();
     let _ = writeln!(
         s,
-        "\nField targets (on the sea-bottom manoeuvre, over each controller's ω grid): simulated delay margin ≥ {} s; the realistic sensors on all {} seeds with a position RMSE < {} m; the {} Hz DVL with < {} m; recovery from 2 m / 20°. No ω meets them: {}.",
+        "\nField targets (on the sea-bottom manoeuvre, over each controller's ω grid): simulated delay margin ≥ {} s (every delay up to it flies: the run completes and max ‖η̃‖ ≤ {} over its second half); the realistic sensors on all {} seeds with a position RMSE < {} m; the {} Hz DVL with < {} m; recovery from 2 m / 20°. No ω meets them: {}.",
         super::FIELD_MARGIN_TARGET,
+        closed_loop::robustness::SETTLED_ERROR,
         super::REALISTIC_SEEDS.len(),
         super::FIELD_REALISTIC_RMSE,
         super::DVL_RATE,
