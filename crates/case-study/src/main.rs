@@ -11,8 +11,9 @@ use std::process::ExitCode;
 
 /// Runs the paper's §7 case study (or a scenario file) and writes the samples, the summary, the
 /// figures and the report of baselines, ablation, (h, s) grid, noise, a second vehicle, sensors
-/// and estimation (with an hour of station keeping), and thrusters. With `actuators` in the
-/// scenario it also writes `thrusters.csv` and the thruster figures.
+/// and estimation (with an hour of station keeping), and thrusters (`report.md`, and with the
+/// figures `report.html`: the same report with its figures inline, self-contained). With
+/// `actuators` in the scenario it also writes `thrusters.csv` and the thruster figures.
 ///
 /// Exit status: 0 on success; 1 if the main run diverged (the outputs and the cause are still
 /// written); 2 if the scenario or an argument is invalid, or the output folder cannot be created
@@ -201,7 +202,8 @@ fn tell(
     }
 }
 
-/// The report's studies: `report.md`, `studies.json` and (unless `--no-figures`) their figures.
+/// The report's studies: `report.md`, `studies.json` and (unless `--no-figures`) their figures
+/// and `report.html`, the report with its figures inline.
 fn studies(
     scenario: &Scenario,
     summary: &closed_loop::summary::Summary,
@@ -212,10 +214,8 @@ fn studies(
         scenario,
         &case_study::progress::Progress::new("case-study", args.quiet),
     )?;
-    write_atomic(
-        &out.join("report.md"),
-        markdown(scenario, summary, &studies, !args.no_figures).as_bytes(),
-    )?;
+    let report = markdown(scenario, summary, &studies, !args.no_figures);
+    write_atomic(&out.join("report.md"), report.as_bytes())?;
     let json = serde_json::to_string_pretty(&studies)?;
     write_atomic(&out.join("studies.json"), json.as_bytes())?;
     if !args.no_figures {
@@ -232,6 +232,9 @@ fn studies(
                 20.0,
             )?;
         }
+        // The same report with its figures inline, for a browser (the figures are drawn now).
+        let html = case_study::report::report_html(&report, &scenario.spec().name, out);
+        write_atomic(&out.join("report.html"), html.as_bytes())?;
     }
     Ok(())
 }

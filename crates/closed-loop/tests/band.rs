@@ -113,16 +113,40 @@ fn the_estimators_floor_scales_with_its_noise_and_is_below_the_raw_sensors() {
     assert_eq!(one.rule, BandRule::Sensors);
 }
 
+/// The case-study crate's field scenario, built here (a published crate's tests carry no other
+/// crate's files): the paper's path flown by the robust preset with 50 ms of input delay and 20 ms
+/// of jitter, a 1.3 m / 11° initial error, the realistic sensors (USBL x, y 0.3 m at 1 Hz, a 5 Hz
+/// DVL on its own clock with 4 ms latency, 1 % dropouts) behind the kinematic filter.
+fn field() -> Scenario {
+    let mut sensors = SensorSpec::realistic(11);
+    sensors.nu_latency = [0.004, 0.004, 0.004, 0.0, 0.0, 0.0];
+    sensors.nu_phase = [0.05, 0.05, 0.05, 0.0, 0.0, 0.0];
+    Scenario::paper()
+        .expect("valid")
+        .with_spec(|spec| {
+            spec.controller = sg_adaptive::ControllerConfig::robust();
+            spec.initial_offset = [1.0, -0.8, 0.3, 0.0, 0.0, 0.2];
+            spec.timing = closed_loop::TimingSpec {
+                input_delay: 0.05,
+                jitter: 0.02,
+                seed: 3,
+            };
+            spec.sensors = Some(sensors);
+            spec.estimator = Some(EstimatorSpec {
+                kind: EstimatorKind::Kinematic,
+                measurement_sigma: None,
+                acceleration_sigma: Some([1.0; 6]),
+                bias_walk: None,
+            });
+        })
+        .expect("valid")
+}
+
 #[test]
 fn a_noisy_run_that_settles_in_about_5_s_reports_about_5_s() {
-    // The field scenario (realistic sensors behind the kinematic filter, 50 ms delay, 1.3 m /
-    // 11° initial error): its plot falls from 1.3 m to the ~0.1 m floor within ~5 s and stays
-    // there. A fixed 1e-2 band, below the USBL's noise, called it "not settled".
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../case-study/scenarios/field.ron"
-    );
-    let s = Scenario::from_file(std::path::Path::new(path)).expect("valid");
+    // Its plot falls from 1.3 m to the ~0.1 m floor within ~5 s and stays there. A fixed 1e-2
+    // band, below the USBL's noise, called it "not settled".
+    let s = field();
     let band = s.residual_band();
     assert_eq!(band.rule, BandRule::Sensors, "{band:?}");
     let run = run_scenario(&s, RunOptions::default()).expect("runs");

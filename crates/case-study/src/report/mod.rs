@@ -2,8 +2,10 @@
 //! residual against (h, s), measurement noise, a second vehicle, the thrusters.
 //!
 //! [`studies`] runs them ([`run_studies`]), [`identifiability`](mod@identifiability) holds the regressor-excitation
-//! maths, [`markdown`](mod@markdown) renders the report and the grid figure.
+//! maths, [`markdown`](mod@markdown) renders the report and the grid figure, [`html`](mod@html) the
+//! report as a self-contained page with its figures inline.
 
+pub mod html;
 pub mod identifiability;
 pub mod markdown;
 pub mod row;
@@ -11,6 +13,7 @@ pub mod sensors;
 pub mod studies;
 pub mod thrusters;
 
+pub use html::report_html;
 pub use identifiability::{Identifiability, identifiability};
 pub use markdown::{grid_figure, markdown};
 pub use row::Row;
