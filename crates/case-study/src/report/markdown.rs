@@ -401,8 +401,30 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies, figures: bool
     format!("{}{}\n{}", &body[..split], contents(&body), &body[split..])
 }
 
+/// The intervals (s) over which the scenario's path holds still (its `Hold` segments), as text.
+fn holds(scenario: &Scenario) -> String {
+    let mut t = 0.0;
+    let mut out = Vec::new();
+    for seg in &scenario.spec().path.segments {
+        let d = seg.duration();
+        if matches!(seg, closed_loop::Segment::Hold { .. }) {
+            out.push(format!("{t:.0}–{:.0} s", t + d));
+        }
+        t += d;
+    }
+    out.join(", ")
+}
+
 /// The main run's section: its row and its figures.
-fn run_section(s: &mut String, main: &Summary, figures: bool) {
+fn run_section(s: &mut String, scenario: &Scenario, main: &Summary, figures: bool) {
+    let held = holds(scenario);
+    let errors_caption = if held.is_empty() {
+        "‖η̃‖ and ‖ṽ‖".to_owned()
+    } else {
+        format!(
+            "‖η̃‖ and ‖ṽ‖; the path holds still over {held}, where the error of a noise-free run keeps falling, towards rounding level (the dips)"
+        )
+    };
     let _ = writeln!(s, "## The run\n");
     let _ = writeln!(
         s,
@@ -420,7 +442,7 @@ fn run_section(s: &mut String, main: &Summary, figures: bool) {
             ("fig3_eta", "η and η_r, Fig. 3"),
             ("fig4_nu", "ν and ν_r, Fig. 4"),
             ("tau", "τ"),
-            ("errors", "‖η̃‖ and ‖ṽ‖"),
+            ("errors", errors_caption.as_str()),
         ],
     );
 }
@@ -458,7 +480,7 @@ fn report_body(scenario: &Scenario, main: &Summary, st: &Studies, figures: bool)
         "## Reproduction of the paper's claims\n\n{}",
         claims(scenario, main, st)
     );
-    run_section(&mut s, main, figures);
+    run_section(&mut s, scenario, main, figures);
     steady_section(&mut s, main);
     let _ = writeln!(s, "## Baselines\n\n{}", table(&st.baselines));
     let _ = writeln!(s, "## Ablation\n\n{}", table(&st.ablation));
@@ -644,7 +666,7 @@ pub fn grid_series(grid: &[super::studies::GridCell]) -> Vec<Series> {
         }
         let points: Vec<(f64, f64)> = cells
             .iter()
-            .filter_map(|c| settled(c).map(|r| (c.h.log10(), r)))
+            .filter_map(|c| settled(c).map(|r| (c.h, r)))
             .collect();
         let failed: Vec<_> = cells.iter().filter(|c| settled(c).is_none()).collect();
         // A cell without a residual is not a result: it is named in the legend, not drawn at a
@@ -690,7 +712,7 @@ pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), Error> {
             grid: (1, 1),
             panels: vec![Panel {
                 title: "median ‖η̃‖ after the transient".into(),
-                x_label: "log₁₀ h (s)".into(),
+                x_label: "sampling period h (s)".into(),
                 y_label: "median ‖η̃‖ (m and rad together, as in (13))".into(),
                 series,
                 log_y: true,
