@@ -426,7 +426,7 @@ impl Scenario {
                 *vehicle_dynamics::VehicleModel::mass_matrix(&load_vehicle(src, base, &mut inputs)?)
             }
         };
-        Self::build(spec, vehicle, controller_mass, origin, base, inputs)
+        Self::build(spec, vehicle, controller_mass, origin, base, inputs, None)
     }
 
     /// Validates `spec` with this plant and controller M (already loaded) and builds what the run
@@ -438,6 +438,7 @@ impl Scenario {
         origin: &str,
         base: Option<&Path>,
         inputs: Vec<InputFile>,
+        band: Option<ResidualBand>,
     ) -> Result<Self, SetupError> {
         let invalid = |field: &str, problem: String| SetupError::Invalid {
             origin: origin.to_owned(),
@@ -461,9 +462,11 @@ impl Scenario {
             .transpose()
             .map_err(|problem| invalid("actuators", problem.to_string()))?;
         let reference = Reference::new(&spec.path);
-        let band = match spec.residual_band {
-            Some(b) => ResidualBand::given(b),
-            None => ResidualBand::from_floor(measurement_floor(
+        // The band depends on the spec alone: a copy with another plant keeps it.
+        let band = match (band, spec.residual_band) {
+            (Some(known), _) => known,
+            (None, Some(b)) => ResidualBand::given(b),
+            (None, None) => ResidualBand::from_floor(measurement_floor(
                 h,
                 reference.duration(),
                 spec.sensors.as_ref(),
@@ -542,6 +545,7 @@ impl Scenario {
             &self.origin,
             self.base_dir(),
             self.inputs.clone(),
+            None,
         )
     }
 
@@ -563,6 +567,7 @@ impl Scenario {
             &self.origin,
             self.base_dir(),
             self.inputs.clone(),
+            Some(self.band),
         )
     }
 
