@@ -280,6 +280,8 @@ fn callgrind(binary: &Path, mode: &str) -> Result<(u64, u64), String> {
 
 const BUDGET: &str = "xtask/instruction-budget.txt";
 
+// Long by design: one measurement script in order (build, run callgrind per workload, parse,
+// compare or rewrite the budget); each stage is a few lines and is read top to bottom.
 fn instructions(update: bool) -> Result<(), String> {
     let built = build_case_study(&[("example", "plant_cost"), ("example", "controller_cost")])?;
     let (plant_cost, controller_cost) = (&built[0], &built[1]);

@@ -110,6 +110,8 @@ fn build_without_default_features(
     )
 }
 
+// Long by design: the release checklist in the order it runs (dry-run publish, unpack, test,
+// no_std build, the std-feature audit, lints); splitting it would scatter one sequence.
 pub fn package(args: &[String]) -> Result<(), String> {
     if let Some(a) = args.first() {
         return Err(format!(

@@ -152,6 +152,8 @@ fn first_paragraph(doc: &[String]) -> String {
 }
 
 /// The members at indentation `at` of a body: fields (`pub name: Type,`) or variants.
+// Long by design: one line-by-line parser of a struct or enum body (doc comments, attributes,
+// defaults, nested braces) whose states share the same locals.
 fn members(body: &[&str], at: usize, container_default: bool, variants: bool) -> Vec<Member> {
     let mut out = Vec::new();
     let mut doc: Vec<String> = Vec::new();

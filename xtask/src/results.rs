@@ -337,6 +337,8 @@ impl Sources {
     }
 }
 
+// Long by design: the list of every check of the results pages, one short block per page or
+// figure, in the order the docs present them.
 pub fn check_results(args: &[String]) -> Result<(), String> {
     let usage = "usage: cargo xtask check-results --case-study DIR --benchmark DIR [--sampled-data FILE] [--update]";
     let (mut case_study, mut benchmark, mut sampled, mut update) = (None, None, None, false);

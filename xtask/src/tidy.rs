@@ -19,7 +19,7 @@ fn workspace() -> PathBuf {
         .to_path_buf()
 }
 
-/// Every crate's `src/` folder.
+/// Every crate's `src/` folder, the xtask's and the firmware skeleton's.
 fn source_dirs() -> Vec<(String, PathBuf)> {
     let mut dirs = Vec::new();
     let crates = workspace().join("crates");
@@ -34,6 +34,13 @@ fn source_dirs() -> Vec<(String, PathBuf)> {
                 .into_owned();
             dirs.push((name, src));
         }
+    }
+    // The repository's own tasks and the firmware skeleton are code a contributor reads too.
+    for (name, src) in [
+        ("xtask", "xtask/src"),
+        ("dsa-firmware", "examples/no-std-firmware/src"),
+    ] {
+        dirs.push((name.to_owned(), workspace().join(src)));
     }
     dirs.sort();
     dirs
@@ -53,6 +60,8 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 /// The text with comments, string and character literals replaced by spaces (newlines kept,
 /// so that line numbers and brace depths stay those of the source).
+// Long by design: one lexer state machine (comments, nested block comments, strings, raw
+// strings, byte and char literals, lifetimes) over shared state.
 fn blank(text: &str) -> String {
     let c: Vec<char> = text.chars().collect();
     let mut out = String::with_capacity(text.len());

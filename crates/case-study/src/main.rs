@@ -119,7 +119,7 @@ fn run(scenario: &Scenario, args: &Args, out: &Path) -> Result<bool, Error> {
         } else {
             "case study"
         };
-        plots::run_figures(out, &result.records, title)?;
+        plots::run_figures(out, &result.records, title, &scenario.spec().path.holds())?;
         if let Some(a) = scenario.actuation() {
             plots::thruster_figures(out, &result, &a.layout, title, 20.0)?;
         }

@@ -41,15 +41,24 @@ fn panel(title: &str, y: &str, series: Vec<Series>, log_y: bool) -> Panel {
         series,
         log_y,
         equal_axes: false,
+        spans: Vec::new(),
     }
 }
 
 /// The figures of one run: path projections (paper Fig. 2), η vs η_r (Fig. 3), ν vs ν_r (Fig. 4),
 /// the error norms on a log scale, τ, and the optimal/suboptimal timeline.
 ///
+/// `holds` are the path's still intervals ([`closed_loop::PathSpec::holds`]), shaded on the
+/// error figure: there η̇_r = 0 and a noise-free error keeps falling towards rounding level.
+///
 /// # Errors
 /// A drawing or I/O error.
-pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), Error> {
+pub fn run_figures(
+    dir: &Path,
+    records: &[Record],
+    title: &str,
+    holds: &[(f64, f64)],
+) -> Result<(), Error> {
     save(dir, "fig2_path", &path_figure(records, title))?;
     let eta_names = ["x (m)", "y (m)", "z (m)", "φ (rad)", "θ (rad)", "ψ (rad)"];
     let nu_names = [
@@ -80,7 +89,7 @@ pub fn run_figures(dir: &Path, records: &[Record], title: &str) -> Result<(), Er
             size: (1300, 1000),
         },
     )?;
-    save(dir, "errors", &errors_figure(records, title))?;
+    save(dir, "errors", &errors_figure(records, title, holds))?;
     save(dir, "tau", &tau_figure(records, title))?;
     branches_figure(dir, records, title)
 }
@@ -113,6 +122,7 @@ fn path_figure(records: &[Record], title: &str) -> Figure {
         ],
         log_y: false,
         equal_axes: true,
+        spans: Vec::new(),
     };
     Figure {
         title: format!("{title}: path (Fig. 2)"),
@@ -149,16 +159,25 @@ fn six_against_reference(
         .collect()
 }
 
-/// The position and attitude errors and ‖ṽ‖, on log scales.
-fn errors_figure(records: &[Record], title: &str) -> Figure {
-    Figure {
+/// The position and attitude errors and ‖ṽ‖, on log scales, the path's holds shaded.
+fn errors_figure(records: &[Record], title: &str, holds: &[(f64, f64)]) -> Figure {
+    let shaded = |mut p: Panel| {
+        p.spans = holds.to_vec();
+        p
+    };
+    let first = if holds.is_empty() {
+        "position error ‖(η − η_r)₁…₃‖".to_owned()
+    } else {
+        "position error ‖(η − η_r)₁…₃‖ (shaded: the path holds still)".to_owned()
+    };
+    let mut fig = Figure {
         title: format!("{title}: path errors"),
         grid: (3, 1),
         // Position and attitude apart (metres and radians do not add); ṽ is the paper's
         // 6-vector of (14), whose norm mixes m/s and rad/s, and is labelled so.
         panels: vec![
             panel(
-                "position error ‖(η − η_r)₁…₃‖",
+                &first,
                 "position error (m)",
                 vec![series("position", records, COLORS[0], |r| {
                     pose_error(r, 0..3)
@@ -181,7 +200,9 @@ fn errors_figure(records: &[Record], title: &str) -> Figure {
             ),
         ],
         size: (1300, 1100),
-    }
+    };
+    fig.panels = fig.panels.into_iter().map(shaded).collect();
+    fig
 }
 
 /// The wrench's names and units, in the order of τ.
@@ -255,6 +276,7 @@ fn branches_figure(dir: &Path, records: &[Record], title: &str) -> Result<(), Er
                 ],
                 log_y: true,
                 equal_axes: false,
+                spans: Vec::new(),
             }],
             size: (1300, 500),
         },

@@ -96,12 +96,7 @@ fn a_diverged_order_is_marked_not_silently_empty() {
 /// first on `fig2_path`: 112 px of the side view's z = −12 m trace were blank.)
 #[test]
 fn every_case_study_png_shows_its_svgs_lines_and_nothing_else() {
-    let scenario = closed_loop::Scenario::paper().expect("valid");
-    let run =
-        closed_loop::run_scenario(&scenario, closed_loop::RunOptions::default()).expect("runs");
-    let dir = std::env::temp_dir().join(format!("figures-case-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    case_study::plots::run_figures(&dir, &run.records, "case study").expect("figures");
+    let (_, _, dir) = paper_figures("figures-case");
     let mut checked = 0;
     for entry in std::fs::read_dir(&dir).expect("dir") {
         let path = entry.expect("entry").path();
@@ -132,17 +127,30 @@ fn every_case_study_png_shows_its_svgs_lines_and_nothing_else() {
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
+/// The paper's run and its figures, drawn into a fresh temporary folder named `name`.
+fn paper_figures(
+    name: &str,
+) -> (
+    closed_loop::Scenario,
+    closed_loop::RunResult,
+    std::path::PathBuf,
+) {
+    let scenario = closed_loop::Scenario::paper().expect("valid");
+    let run =
+        closed_loop::run_scenario(&scenario, closed_loop::RunOptions::default()).expect("runs");
+    let dir = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let holds = scenario.spec().path.holds();
+    case_study::plots::run_figures(&dir, &run.records, "case study", &holds).expect("figures");
+    (scenario, run, dir)
+}
+
 /// What the case study's figures show, read back from the SVGs: τ as the stairs of the
 /// zero-order hold actually applied, the reference drawn over the response (visible where they
 /// coincide), position and attitude errors apart, each axis with its unit.
 #[test]
 fn the_case_study_figures_show_stairs_the_reference_and_units() {
-    let scenario = closed_loop::Scenario::paper().expect("valid");
-    let run =
-        closed_loop::run_scenario(&scenario, closed_loop::RunOptions::default()).expect("runs");
-    let dir = std::env::temp_dir().join(format!("figures-content-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    case_study::plots::run_figures(&dir, &run.records, "case study").expect("figures");
+    let (scenario, run, dir) = paper_figures("figures-content");
     let svg = |name: &str| std::fs::read_to_string(dir.join(name)).expect(name);
     let long = |text: &str| -> Vec<(figures::Rgb, Vec<(f64, f64)>)> {
         figures::polylines(text)
@@ -195,5 +203,41 @@ fn the_case_study_figures_show_stairs_the_reference_and_units() {
             "errors.svg lacks the axis label {label:?}"
         );
     }
+    // The path's holds shaded in each of its three panels, spanning the hold's share of the
+    // time axis (the paper's path holds 0–2 s, …).
+    let holds = scenario.spec().path.holds();
+    assert!(!holds.is_empty());
+    let shaded: Vec<f64> = errors
+        .split("<rect")
+        .skip(1)
+        .filter(|r| {
+            r.contains(&format!(
+                "fill=\"#{:02X}{:02X}{:02X}\"",
+                figures::SPAN.0,
+                figures::SPAN.1,
+                figures::SPAN.2
+            ))
+        })
+        .filter_map(|r| {
+            let attr = |name: &str| -> Option<f64> {
+                let at = r.find(&format!(" {name}=\""))? + name.len() + 3;
+                r[at..].split('"').next()?.parse().ok()
+            };
+            attr("width")
+        })
+        .collect();
+    assert_eq!(shaded.len(), 3 * holds.len(), "shaded spans {shaded:?}");
+    let duration = run.records.last().expect("records").t;
+    let total: f64 = shaded.iter().sum::<f64>() / 3.0;
+    let held: f64 = holds.iter().map(|(a, b)| b - a).sum();
+    // Widths in pixels: their share of the sum over one panel against the holds' share of time,
+    // measured against the plot width implied by the first hold.
+    let px_per_s = shaded[0] / (holds[0].1 - holds[0].0);
+    assert!(
+        (total / px_per_s - held).abs() < 0.02 * duration,
+        "shaded {:.1} s of {held:.1} s held",
+        total / px_per_s
+    );
+    assert!(errors.contains("shaded: the path holds still"));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -148,6 +148,24 @@ pub struct PathSpec {
     pub segments: Vec<Segment>,
 }
 
+impl PathSpec {
+    /// The intervals `(from, to)` in seconds over which the path holds still (its
+    /// [`Segment::Hold`]s), in order: where η̇_r = 0, so a noise-free run's error keeps falling.
+    #[must_use]
+    pub fn holds(&self) -> Vec<(f64, f64)> {
+        let mut t = 0.0;
+        let mut out = Vec::new();
+        for seg in &self.segments {
+            let d = seg.duration();
+            if matches!(seg, Segment::Hold { .. }) {
+                out.push((t, t + d));
+            }
+            t += d;
+        }
+        out
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 struct Piece {
     t0: f64,
@@ -321,6 +339,34 @@ mod tests {
                 Segment::Hold { duration: 2.0 },
             ],
         })
+    }
+
+    #[test]
+    fn holds_are_where_the_reference_stands_still() {
+        let spec = PathSpec {
+            start: [0.0; 6],
+            segments: vec![
+                Segment::Hold { duration: 2.0 },
+                Segment::Circle {
+                    radius: 2.0,
+                    turns: 1.0,
+                    rise: 0.0,
+                    heading: CircleHeading::Along,
+                    duration: 10.0,
+                },
+                Segment::Hold { duration: 3.0 },
+            ],
+        };
+        assert_eq!(spec.holds(), vec![(0.0, 2.0), (12.0, 15.0)]);
+        let r = Reference::new(&spec);
+        for (from, to) in spec.holds() {
+            for k in 1..10 {
+                let t = from + (to - from) * f64::from(k) / 10.0;
+                assert_eq!(r.at(t).eta_dot.amax(), 0.0, "t = {t}");
+            }
+        }
+        // Between the holds the reference moves.
+        assert!(r.at(7.0).eta_dot.amax() > 0.1);
     }
 
     #[test]

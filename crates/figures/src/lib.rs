@@ -129,7 +129,13 @@ pub struct Panel {
     pub log_y: bool,
     /// Equal scales on both axes (maps).
     pub equal_axes: bool,
+    /// Shaded intervals of the x axis, drawn behind the curves (e.g. where a path holds
+    /// still); the panel's title should say what the shading means.
+    pub spans: Vec<(f64, f64)>,
 }
+
+/// The colour of a [`Panel`]'s shaded spans.
+pub const SPAN: RGBColor = RGBColor(222, 230, 242);
 
 /// A figure: panels on a grid.
 #[derive(Clone, Debug)]
@@ -173,7 +179,11 @@ fn range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
         y = if panel.log_y { (1e-6, 1.0) } else { (0.0, 1.0) };
     }
     if panel.log_y {
-        y = (y.0.max(y.1 * 1e-14).max(1e-300) * 0.5, y.1 * 2.0);
+        // A margin of 5 % of the decades shown each side, between 0.05 and 0.3 decade: a
+        // narrow range (a sweep's residuals) keeps its spread, a wide one its ends in view.
+        let lo = y.0.max(y.1 * 1e-14).max(1e-300);
+        let pad = 10f64.powf((0.05 * (y.1.log10() - lo.log10())).clamp(0.05, 0.3));
+        y = (lo / pad, y.1 * pad);
     } else {
         let pad = ((y.1 - y.0) * 0.05).max(1e-9 * (1.0 + y.1.abs()));
         y = (y.0 - pad, y.1 + pad);
@@ -359,9 +369,46 @@ fn linear_label(v: &f64) -> String {
     }
 }
 
-/// A logarithmic axis's tick label: its power of ten.
+/// A logarithmic axis's tick label: `1e-2`, `2e-2`, … (the ticks of [`log_ticks`] are integer
+/// multiples of a power of ten).
 fn log_label(v: &f64) -> String {
     format!("{v:.0e}")
+}
+
+/// The ticks of a logarithmic axis over `[lo, hi]`: (labelled, light). Over many decades every
+/// first, second, … power of ten is labelled so that at most eight are; over 2.5 to six decades
+/// every power of ten, with light lines at 2…9 × 10ᵏ; over less, 1, 2 and 5 × 10ᵏ are labelled
+/// and, over less than one decade, every integer multiple 1…9 × 10ᵏ, so that a narrow axis
+/// (a sweep's residuals within a factor of two) still carries at least two labels.
+pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return (Vec::new(), Vec::new());
+    }
+    let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let decades = hi.log10() - lo.log10();
+    let within = |v: &f64| (lo * (1.0 - 1e-12)..=hi * (1.0 + 1e-12)).contains(v);
+    let multiples = |m: &[u32]| -> Vec<f64> {
+        (k0..=k1)
+            .flat_map(|k| m.iter().map(move |&m| f64::from(m) * 10f64.powi(k)))
+            .filter(within)
+            .collect()
+    };
+    let all: Vec<u32> = (1..=9).collect();
+    if decades > 6.0 {
+        let step = (decades / 8.0).ceil().max(1.0) as i32;
+        let bold = (k0..=k1)
+            .filter(|k| k.rem_euclid(step) == 0)
+            .map(|k| 10f64.powi(k))
+            .filter(within)
+            .collect();
+        (bold, multiples(&[1]))
+    } else if decades > 2.5 {
+        (multiples(&[1]), multiples(&all))
+    } else if decades > 0.9 {
+        (multiples(&[1, 2, 5]), multiples(&all))
+    } else {
+        (multiples(&all), multiples(&all))
+    }
 }
 
 /// One panel: axes, mesh, series, legend (the body is written once for the linear and the
@@ -376,7 +423,9 @@ fn draw_panel<DB: DrawingBackend>(
     let pw = area.dim_in_pixel().0;
     let with_legend = named(panel).count() > 1;
     let (area, corner) = place_legend(area, panel)?;
-    let x_labels = ((f64::from(pw) - 104.0) / 110.0).clamp(3.0, 12.0) as usize;
+    // At most one label per ~110 px, and at least five (plotters picks a round step giving at
+    // most that many: with three, a 0.55–1.45 axis showed only "1").
+    let x_labels = ((f64::from(pw) - 104.0) / 110.0).clamp(5.0, 12.0) as usize;
     let mut builder = ChartBuilder::on(&area);
     builder
         .caption(&panel.title, ("sans-serif", CAPTION_PX))
@@ -387,6 +436,18 @@ fn draw_panel<DB: DrawingBackend>(
     macro_rules! body {
         ($chart:expr, $fmt:expr) => {{
             let mut chart = $chart;
+            // The shaded spans first, behind the mesh and the curves.
+            for &(a, b) in &panel.spans {
+                let (a, b) = (a.max(x0), b.min(x1));
+                if a < b {
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [(a, y0), (b, y1)],
+                            SPAN.filled(),
+                        )))
+                        .map_err(err)?;
+                }
+            }
             chart
                 .configure_mesh()
                 .x_desc(panel.x_label.as_str())
@@ -442,9 +503,16 @@ fn draw_panel<DB: DrawingBackend>(
         }};
     }
     if panel.log_y {
+        let (bold, light) = log_ticks(y0, y1);
         body!(
             builder
-                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .build_cartesian_2d(
+                    x0..x1,
+                    (y0..y1)
+                        .log_scale()
+                        .with_key_points(bold)
+                        .with_light_points(light)
+                )
                 .map_err(err)?,
             &log_label
         );

@@ -19,6 +19,7 @@ fn figure(series: Vec<Series>) -> Figure {
             series,
             log_y: false,
             equal_axes: false,
+            spans: Vec::new(),
         }],
         size: (900, 600),
     }
@@ -144,6 +145,7 @@ fn lines_stay_inside_their_panel() {
         series: vec![],
         log_y: false,
         equal_axes: false,
+        spans: Vec::new(),
     });
     let px = line_pixels(&rasterise(&svg(&fig).expect("svg")).expect("png"));
     assert!(!px.is_empty());
@@ -189,6 +191,7 @@ fn the_legend_goes_to_an_empty_corner_or_beside_the_plot() {
         series: vec![line(pts.clone()), line(pts)],
         log_y: false,
         equal_axes: false,
+        spans: Vec::new(),
     };
     let (r, px) = ((0.0, 100.0), (800.0, 500.0));
     let corner = |p: LegendPlacement| match p {
@@ -253,4 +256,42 @@ fn the_fidelity_oracle_catches_a_blank_stretch_and_a_stray_stroke() {
         }
     }
     assert!(audit(&text, &stray).1 > 0.01);
+}
+
+/// A logarithmic axis is labelled however narrow or wide its range: at least two labels within
+/// a factor of 1.5 (a sweep's residuals), one per decade over a few decades, at most eight over
+/// many; every tick inside the range and an integer multiple of a power of ten.
+#[test]
+fn log_axes_carry_readable_ticks_over_any_range() {
+    for (lo, hi) in [
+        (4.1e-2, 6.0e-2),
+        (3e-2, 2e-1),
+        (1e-3, 5e-1),
+        (2e-7, 3e-3),
+        (1e-14, 2.0),
+        (1e-300, 1e10),
+    ] {
+        let (bold, light) = figures::log_ticks(lo, hi);
+        let decades = hi.log10() - lo.log10();
+        assert!(bold.len() >= 2, "[{lo:e}, {hi:e}]: labels {bold:?}");
+        assert!(bold.len() <= 9, "[{lo:e}, {hi:e}]: {} labels", bold.len());
+        if (2.0..=6.0).contains(&decades) {
+            assert!(bold.len() >= decades.floor() as usize);
+        }
+        for v in bold.iter().chain(&light) {
+            assert!(
+                (lo * 0.999_999..=hi * 1.000_001).contains(v),
+                "{v:e} outside"
+            );
+            let k = v.log10().floor();
+            let m = v / 10f64.powf(k);
+            assert!(
+                (m - m.round()).abs() < 1e-9,
+                "{v:e} not a multiple of 10^{k}"
+            );
+        }
+        assert!(bold.windows(2).all(|w| w[0] < w[1]), "{bold:?} unordered");
+    }
+    assert_eq!(figures::log_ticks(0.0, 1.0), (Vec::new(), Vec::new()));
+    assert_eq!(figures::log_ticks(1.0, f64::NAN), (Vec::new(), Vec::new()));
 }

@@ -37,6 +37,7 @@ fn residuals_figure(spec: &SweepSpec, cols: &Columns) -> Figure {
         }],
         log_y: false,
         equal_axes: false,
+        spans: Vec::new(),
     }];
     for (i, name) in spec.factor_names().iter().enumerate() {
         let pts = cols.scatter.iter().map(|(f, r)| (f[i], *r)).collect();
@@ -57,6 +58,7 @@ fn residuals_figure(spec: &SweepSpec, cols: &Columns) -> Figure {
             }],
             log_y: true,
             equal_axes: false,
+            spans: Vec::new(),
         });
     }
     let per_row = 3;
@@ -123,6 +125,7 @@ fn envelope_figure(env: &Envelope) -> Figure {
             ],
             log_y: true,
             equal_axes: false,
+            spans: Vec::new(),
         }],
         size: (1300, 550),
     }

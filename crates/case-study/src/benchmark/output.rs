@@ -501,6 +501,7 @@ fn pareto_figure(p: &Prepared, r: &BenchmarkResult) -> Figure {
             series,
             log_y: true,
             equal_axes: false,
+            spans: Vec::new(),
         }],
         size: (1100, 750),
     }
@@ -688,6 +689,7 @@ fn trajectory_figure(p: &Prepared, r: &BenchmarkResult, ti: usize) -> Figure {
             .collect(),
         log_y: true,
         equal_axes: false,
+        spans: Vec::new(),
     };
     Figure {
         title: format!("{} — every controller", p.spec.trajectories[ti].name),

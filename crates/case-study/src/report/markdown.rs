@@ -403,16 +403,14 @@ pub fn markdown(scenario: &Scenario, main: &Summary, st: &Studies, figures: bool
 
 /// The intervals (s) over which the scenario's path holds still (its `Hold` segments), as text.
 fn holds(scenario: &Scenario) -> String {
-    let mut t = 0.0;
-    let mut out = Vec::new();
-    for seg in &scenario.spec().path.segments {
-        let d = seg.duration();
-        if matches!(seg, closed_loop::Segment::Hold { .. }) {
-            out.push(format!("{t:.0}–{:.0} s", t + d));
-        }
-        t += d;
-    }
-    out.join(", ")
+    scenario
+        .spec()
+        .path
+        .holds()
+        .iter()
+        .map(|(from, to)| format!("{from:.0}–{to:.0} s"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The main run's section: its row and its figures.
@@ -422,7 +420,7 @@ fn run_section(s: &mut String, scenario: &Scenario, main: &Summary, figures: boo
         "‖η̃‖ and ‖ṽ‖".to_owned()
     } else {
         format!(
-            "‖η̃‖ and ‖ṽ‖; the path holds still over {held}, where the error of a noise-free run keeps falling, towards rounding level (the dips)"
+            "‖η̃‖ and ‖ṽ‖; the path holds still over {held}, shaded in the figure, where the error of a noise-free run keeps falling, towards rounding level (the dips)"
         )
     };
     let _ = writeln!(s, "## The run\n");
@@ -717,6 +715,7 @@ pub fn grid_figure(dir: &Path, st: &Studies) -> Result<(), Error> {
                 series,
                 log_y: true,
                 equal_axes: false,
+                spans: Vec::new(),
             }],
             size: (1100, 700),
         },

@@ -681,6 +681,7 @@ pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), Error> {
             .collect(),
         log_y,
         equal_axes: false,
+        spans: Vec::new(),
     };
     save(
         dir,
@@ -729,6 +730,7 @@ pub fn sensor_figures(dir: &Path, st: &SensorStudy) -> Result<(), Error> {
                     .collect(),
                 log_y: false,
                 equal_axes: false,
+                spans: Vec::new(),
             }],
             size: (1300, 600),
         },
