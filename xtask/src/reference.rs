@@ -218,7 +218,9 @@ fn members(body: &[&str], at: usize, container_default: bool, variants: bool) ->
                 fields,
             });
         } else if let Some((name, ty)) = t.strip_prefix("pub ").unwrap_or(t).split_once(':') {
-            {
+            // A field serde never reads (`serde(skip)`) is not part of the file format.
+            let skipped = attrs.contains("serde(skip)") || attrs.contains("serde(skip,");
+            if !skipped {
                 let ty = ty.trim().trim_end_matches(',').to_owned();
                 // serde's derive reads a missing Option field as None.
                 let optional = optional || ty.starts_with("Option<");
@@ -444,6 +446,9 @@ pub struct Thing {
         serde(default)
     )]
     pub tags: Vec<String>,
+    /// Not in the file (set by the loader).
+    #[serde(skip)]
+    pub origin: String,
 }
 
 /// A choice.

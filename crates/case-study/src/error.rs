@@ -14,6 +14,12 @@ pub enum Error {
     /// A controller configuration was refused (the gains and the condition they broke).
     #[error(transparent)]
     Config(#[from] sg_adaptive::ConfigError),
+    /// A loop could not be built for a law (its period against the timing or the sensors, …).
+    #[error(transparent)]
+    Loop(#[from] closed_loop::LoopError),
+    /// A speed-gradient run could not start (its configuration or its loop).
+    #[error(transparent)]
+    Fly(#[from] closed_loop::FlyError),
     /// A baseline's gains or nominal model were refused.
     #[error(transparent)]
     Baseline(#[from] closed_loop::baselines::BaselineError),

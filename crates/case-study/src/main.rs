@@ -4,7 +4,7 @@ use case_study::folders;
 use case_study::plots;
 use case_study::report::{grid_figure, markdown, run_studies_with};
 use clap::Parser;
-use closed_loop::{Outcome, RunOptions, Scenario, output, run_scenario, summarise};
+use closed_loop::{RunOptions, Scenario, Stop, output, run_scenario, summarise};
 use figures::write_atomic;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -132,7 +132,7 @@ fn run(scenario: &Scenario, args: &Args, out: &Path) -> Result<bool, Error> {
         out.display(),
         started.elapsed().as_secs_f64()
     );
-    Ok(matches!(summary.outcome, Outcome::Completed))
+    Ok(matches!(summary.outcome, Stop::Completed))
 }
 
 /// What the run did, on standard output: its outcome, transient, steady state, τ₂ branches.
@@ -149,9 +149,9 @@ fn tell(
         started.elapsed().as_secs_f64()
     );
     match &summary.outcome {
-        Outcome::Completed => say!("  completed"),
-        Outcome::Diverged { t, cause } => say!("  DIVERGED at t = {t:.2} s: {cause}"),
-        Outcome::Interrupted { t } => say!("  interrupted at t = {t:.2} s"),
+        Stop::Completed => say!("  completed"),
+        Stop::Failed { t, cause } => say!("  DIVERGED at t = {t:.2} s: {cause}"),
+        Stop::Interrupted { t } => say!("  interrupted at t = {t:.2} s"),
     }
     if let Some(t) = &summary.thrust {
         say!(
@@ -169,7 +169,7 @@ fn tell(
         ),
         None => {
             if let Some(cause) = summary.settling.cause(band.band)
-                && matches!(summary.outcome, Outcome::Completed)
+                && matches!(summary.outcome, Stop::Completed)
             {
                 say!("  not settled: {cause}; the band: {}", band.describe());
             }

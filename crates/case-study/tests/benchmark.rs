@@ -4,15 +4,15 @@
 
 use case_study::Error;
 use case_study::benchmark::{
-    self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, Objective,
-    Prepared, SpecError,
+    self, BenchmarkSpec, Condition, ControllerKind, DEFAULT_GAINS, DEFAULT_SPEC, Gains, LawGains,
+    Objective, Prepared, SpecError,
 };
 use closed_loop::baselines::{
     AdaptiveSmc, CascadeGains, CascadePid, ComputedTorque, NominalSource, PidGains, PidLaw,
     SmcGains, nominal_model,
 };
 use closed_loop::scenario::{PathSpec, Scenario, Segment, VehicleSource};
-use closed_loop::{ControlLaw, Outcome, RunOptions, run_law};
+use closed_loop::{ControlLaw, RunOptions, Stop, run_law};
 use vehicle_dynamics::VehicleModel;
 
 fn paper() -> Scenario {
@@ -77,8 +77,8 @@ fn every_baseline_flies_the_paper_manoeuvre_on_the_nominal_model_of_another_publ
         ),
     ];
     for (name, mut law, bound) in laws {
-        let run = run_law(&s, law.as_mut(), RunOptions::default());
-        assert_eq!(run.outcome, Outcome::Completed, "{name}");
+        let run = run_law(&s, law.as_mut(), RunOptions::default()).expect("the loop builds");
+        assert_eq!(run.outcome, Stop::Completed, "{name}");
         let e = steady_rmse(&run, 10.0);
         eprintln!("{name}: RMSE {e:.2e}");
         assert!(e < bound, "{name}: RMSE {e} ≥ {bound}");
@@ -94,8 +94,8 @@ fn computed_torque_with_the_exact_model_gives_the_linear_error_dynamics() {
     let g = PidGains::from_bandwidth(2.0);
     let mut law =
         ComputedTorque::new(s.vehicle(), *s.vehicle().mass_matrix(), 0.002, &g).expect("valid");
-    let run = run_law(&s, &mut law, RunOptions::default());
-    assert_eq!(run.outcome, Outcome::Completed);
+    let run = run_law(&s, &mut law, RunOptions::default()).expect("the loop builds");
+    assert_eq!(run.outcome, Stop::Completed);
     let (kp, kd, ki) = g.kp_kd_ki();
     // x = [∫e, e, ė], e(0) = 0.2, ė(0) = 0.
     let f = |x: [f64; 3]| [x[1], x[2], -ki * x[0] - kp * x[1] - kd * x[2]];
@@ -134,8 +134,8 @@ fn the_adaptive_smc_gain_is_bounded_and_the_state_reaches_the_boundary_layer() {
     let g = SmcGains::from_bandwidth(3.0);
     let mut law =
         AdaptiveSmc::new(&nominal.vehicle, *nominal.vehicle.mass_matrix(), 0.1, &g).expect("valid");
-    let run = run_law(&s, &mut law, RunOptions::default());
-    assert_eq!(run.outcome, Outcome::Completed);
+    let run = run_law(&s, &mut law, RunOptions::default()).expect("the loop builds");
+    assert_eq!(run.outcome, Stop::Completed);
     let k = law.switching_gain();
     assert!(k.iter().all(|x| (0.0..=g.k_max).contains(x)), "{k}");
     let last = run.records.last().expect("records");
@@ -163,8 +163,8 @@ fn on_another_vehicle_the_baselines_get_that_vehicles_nominal_model_and_settle()
         &PidGains::from_bandwidth(1.0),
     )
     .expect("valid");
-    let run = run_law(&s, &mut pid, RunOptions::default());
-    assert_eq!(run.outcome, Outcome::Completed);
+    let run = run_law(&s, &mut pid, RunOptions::default()).expect("the loop builds");
+    assert_eq!(run.outcome, Stop::Completed);
     let e = steady_rmse(&run, 40.0);
     eprintln!("RexROV PID: {e:.2e}");
     assert!(
@@ -305,6 +305,60 @@ fn refused_field(e: &Error) -> &str {
     }
 }
 
+/// What the benchmark once ran and exited 0 on, with a table of failed cells: each refused
+/// before anything runs, the error naming the file the value was written in, the field and the
+/// value (the executable exits 2 on these).
+#[test]
+fn specs_and_gains_that_cannot_fly_are_refused_naming_their_file() {
+    let spec = || {
+        let mut s = small_spec();
+        s.origin = "my_bench.ron".into();
+        s
+    };
+    // A warm-up as long as the trajectory (17 s): no sample to measure.
+    let mut s = spec();
+    s.warmup = 17.0;
+    let e = Prepared::new(s, gains(), None)
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.starts_with("my_bench.ron: field `warmup`") && e.contains("17 s long"),
+        "{e}"
+    );
+    // A reversed range, which montecarlo refuses: refused here by the same rule.
+    let mut s = spec();
+    s.uncertainty.added_mass = Some(monte_carlo::spec::Distribution::Uniform { lo: 1.3, hi: 0.7 });
+    let e = Prepared::new(s, gains(), None)
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("my_bench.ron") && e.contains("uncertainty.added_mass"),
+        "{e}"
+    );
+    // An RK4 plant with a zero substep.
+    let mut s = spec();
+    s.fast_plant = Some(closed_loop::scenario::Method::Rk4 { max_substep: 0.0 });
+    let e = Prepared::new(s, gains(), None)
+        .expect_err("refused")
+        .to_string();
+    assert!(e.starts_with("my_bench.ron: field `fast_plant`"), "{e}");
+    // A NaN K_p, and a K_p beyond (38), in a gains file: the file and the controller named.
+    for (k_p, needle) in [("NaN", "non-finite"), ("1e9", "(38)")] {
+        let mut g = gains();
+        g.origin = "my_gains.ron".into();
+        for l in &mut g.laws {
+            if let LawGains::SpeedGradient(sg) = &mut l.gains {
+                sg.k_p = k_p.parse().expect("a number");
+            }
+        }
+        let e = Prepared::new(small_spec(), g, None)
+            .expect_err("refused")
+            .to_string();
+        assert!(e.starts_with("my_gains.ron: the gains of Sg"), "{e}");
+        assert!(e.contains(needle), "{k_p}: {e}");
+    }
+}
+
 #[test]
 fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
     let base = small_spec();
@@ -427,8 +481,8 @@ fn the_continuous_analogue_is_the_paper_law_at_a_tenth_of_the_period() {
     let s = paper();
     let rmse = |kind| {
         let mut law = build(kind);
-        let run = run_law(&s, law.as_mut(), RunOptions::default());
-        assert_eq!(run.outcome, Outcome::Completed, "{kind:?}");
+        let run = run_law(&s, law.as_mut(), RunOptions::default()).expect("the loop builds");
+        assert_eq!(run.outcome, Stop::Completed, "{kind:?}");
         steady_rmse(&run, 10.0)
     };
     let (slow, fast) = (rmse(ControllerKind::SgPaper), rmse(ControllerKind::SgFast));

@@ -192,7 +192,7 @@ fn the_field_scenario_file_flies() {
         },
     )
     .expect("runs");
-    assert_eq!(run.outcome, closed_loop::Outcome::Completed);
+    assert_eq!(run.outcome, closed_loop::Stop::Completed);
     assert!(run.records[0].eta_err > 1.2, "the start is off the path");
     let after = |t0: f64| {
         run.records

@@ -4,7 +4,7 @@
 
 use case_study::report::markdown::grid_series;
 use case_study::report::studies::GridCell;
-use closed_loop::{Outcome, Record, RunResult, summarise};
+use closed_loop::{Record, RunResult, Stop, summarise};
 use figures::audit;
 
 fn record(t: f64, err: f64) -> Record {
@@ -31,12 +31,12 @@ fn cell(h: f64, order: usize, diverged: bool) -> GridCell {
         .map(|k| record(k as f64 * h, 1e-2 * (-(k as f64) / 10.0).exp() + 1e-5))
         .collect();
     let outcome = if diverged {
-        Outcome::Diverged {
+        Stop::Failed {
             t: 3.0,
             cause: closed_loop::StopReason::NonFinite,
         }
     } else {
-        Outcome::Completed
+        Stop::Completed
     };
     let run = RunResult {
         records,

@@ -2,7 +2,7 @@
 //! command line.
 
 use closed_loop::run_config;
-use closed_loop::{Outcome, RunOptions, Scenario, StopReason, run_scenario, summarise};
+use closed_loop::{RunOptions, Scenario, Stop, StopReason, run_scenario, summarise};
 use std::process::Command;
 
 #[test]
@@ -12,7 +12,7 @@ fn the_paper_case_study_settles_fast_into_a_residual_of_order_1e_4() {
     // and a steady median within [1e-5, 1e-3].
     let s = Scenario::paper().expect("valid");
     let run = run_scenario(&s, RunOptions::default()).expect("valid");
-    assert_eq!(run.outcome, Outcome::Completed);
+    assert_eq!(run.outcome, Stop::Completed);
     let sum = summarise(&run, 1e-2);
     let t = sum.transient.expect("settles");
     assert!(t <= 5.0, "transient {t} s");
@@ -30,7 +30,7 @@ fn a_diverging_run_ends_with_the_time_and_the_cause() {
     let run =
         run_config(&s, &cfg, s.controller_mass(), RunOptions::default()).expect("valid config");
     match &run.outcome {
-        Outcome::Diverged { t, cause } => {
+        Stop::Failed { t, cause } => {
             assert!(*t > 0.0 && *t < 10.0, "{t}");
             assert!(
                 matches!(
@@ -277,7 +277,8 @@ fn records_use_the_gains_the_controller_used_not_the_scenarios() {
             duration: Some(3.0),
             ..RunOptions::default()
         },
-    );
+    )
+    .expect("the loop builds");
     assert_eq!(run.records.len(), law.1.len());
     for (r, (v, q)) in run.records.iter().zip(&law.1) {
         assert!(

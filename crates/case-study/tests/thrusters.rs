@@ -181,7 +181,7 @@ fn the_adaptation_told_the_applied_wrench_tracks_and_the_one_not_told_winds_up()
         v[v.len() / 2]
     };
     let (a, b) = (late(&told), late(&not_told));
-    assert!(matches!(told.outcome, closed_loop::Outcome::Completed));
+    assert!(matches!(told.outcome, closed_loop::Stop::Completed));
     assert!(a < 5e-4, "told: median ‖η̃‖ after 10 s = {a:e}");
     assert!(b > 100.0 * a, "not told: {b:e} against told {a:e}");
     // Told, the thrusters are rarely at a limit after the first second; not told, nearly always.
@@ -258,7 +258,7 @@ fn the_shipped_thruster_scenario_is_the_paper_through_t200_thrusters_and_meets_i
     let run = run_scenario(&s, RunOptions::default()).expect("valid");
     let summary = closed_loop::summarise(&run, s.residual_band().band);
     // The target: completes, steady median ‖η̃‖ ≤ 5e-4 (ideal actuation: 2.4e-4).
-    assert!(matches!(summary.outcome, closed_loop::Outcome::Completed));
+    assert!(matches!(summary.outcome, closed_loop::Stop::Completed));
     let median = summary.steady.expect("steady window").eta_err.median;
     assert!(median <= 5e-4, "{median:e}");
 }

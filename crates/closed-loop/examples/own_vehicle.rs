@@ -9,8 +9,7 @@
 
 use closed_loop::ensemble::{ModelSweep, sweep_model};
 use closed_loop::{
-    Actuation, Feedback, LoopSettings, Outcome, PathSpec, Reference, Segment, SensorSpec, SgLaw,
-    fly,
+    Actuation, Feedback, LoopSettings, PathSpec, Reference, Segment, SensorSpec, SgLaw, Stop, fly,
 };
 use rand::RngExt;
 use sg_adaptive::{Controller, ControllerConfig};
@@ -103,6 +102,10 @@ pub fn settings(sensor_seed: u64) -> Result<LoopSettings, Box<dyn std::error::Er
 }
 
 /// The path: a 20 s move of 2.4 m and 0.5 rad, then a 10 s hold.
+///
+/// # Panics
+/// Never: the path keeps every rule of `PathSpec::validate` (a path read from a user would be
+/// checked with `?` instead).
 pub fn path() -> Reference {
     Reference::new(&PathSpec {
         start: [0.0; 6],
@@ -114,6 +117,7 @@ pub fn path() -> Reference {
             Segment::Hold { duration: 10.0 },
         ],
     })
+    .expect("a valid path")
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -152,7 +156,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .filter(|r| {
             r.summary
                 .as_ref()
-                .is_some_and(|s| s.outcome == Outcome::Completed)
+                .is_some_and(|s| s.outcome == Stop::Completed)
         })
         .count();
     println!(

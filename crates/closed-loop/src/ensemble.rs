@@ -19,7 +19,8 @@
 //! let path = Reference::new(&PathSpec {
 //!     start: [0.0; 6],
 //!     segments: vec![Segment::Hold { duration: 8.0 }],
-//! });
+//! })
+//! .expect("a valid path");
 //! let sweep = ModelSweep { runs: 4, seed: 7, threads: 2, residual_band: 0.05 };
 //! let result = sweep_model(&sweep, |_, rng| -> Result<_, Box<dyn std::error::Error>> {
 //!     // Each run starts up to 0.3 m off in x and y.
@@ -32,7 +33,7 @@
 //! # Ok::<(), closed_loop::ensemble::EnsembleError>(())
 //! ```
 
-use crate::records::{Outcome, RunResult};
+use crate::records::{RunResult, Stop};
 use crate::summary::{Summary, summarise};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -84,8 +85,14 @@ pub enum RunOutcome {
         /// Why.
         cause: String,
     },
-    /// Could not run: the perturbed vehicle is not physical (at t = 0), or the run panicked
-    /// (at the last sampling instant it reached).
+    /// An observer ended the run at `t` (not a failure of the loop).
+    Interrupted {
+        /// When (s).
+        t: f64,
+    },
+    /// Could not run (at t = 0: the perturbed vehicle is not physical, the loop could not be
+    /// built), or a part failed at `t`: the law refused a step, the estimator a reading, or the
+    /// law, plant or allocator panicked (caught by the loop at that period).
     Failed {
         /// When (s).
         t: f64,
@@ -99,15 +106,16 @@ impl RunOutcome {
     /// actuator limit active), converged (entered the residual band) or not settled.
     pub fn of(run: &RunResult, summary: &Summary) -> Self {
         match &run.outcome {
-            Outcome::Diverged { t, cause } => Self::Diverged {
+            Stop::Failed { t, cause } if cause.is_divergence() => Self::Diverged {
                 t: *t,
                 cause: cause.to_string(),
             },
-            Outcome::Interrupted { t } => Self::Failed {
+            Stop::Failed { t, cause } => Self::Failed {
                 t: *t,
-                cause: "interrupted".into(),
+                cause: cause.to_string(),
             },
-            Outcome::Completed => {
+            Stop::Interrupted { t } => Self::Interrupted { t: *t },
+            Stop::Completed => {
                 if let Some(first) = run.records.iter().find(|r| r.saturated) {
                     Self::Saturated {
                         first: first.t,
@@ -129,11 +137,12 @@ impl RunOutcome {
     }
 
     /// The names written in the `outcome` column of `runs.csv`, in this order.
-    pub const NAMES: [&'static str; 5] = [
+    pub const NAMES: [&'static str; 6] = [
         "converged",
         "not_settled",
         "saturated",
         "diverged",
+        "interrupted",
         "failed",
     ];
 
@@ -144,6 +153,7 @@ impl RunOutcome {
             Self::NotSettled { .. } => "not_settled",
             Self::Saturated { .. } => "saturated",
             Self::Diverged { .. } => "diverged",
+            Self::Interrupted { .. } => "interrupted",
             Self::Failed { .. } => "failed",
         }
     }
@@ -152,7 +162,7 @@ impl RunOutcome {
     pub fn time(&self) -> Option<f64> {
         match self {
             Self::Saturated { first, .. } => Some(*first),
-            Self::Diverged { t, .. } | Self::Failed { t, .. } => Some(*t),
+            Self::Diverged { t, .. } | Self::Failed { t, .. } | Self::Interrupted { t } => Some(*t),
             Self::Converged | Self::NotSettled { .. } => None,
         }
     }
@@ -166,17 +176,14 @@ impl RunOutcome {
                 format!("actuator limits active in {periods} of {of} periods")
             }
             Self::Diverged { cause, .. } | Self::Failed { cause, .. } => cause.clone(),
+            Self::Interrupted { .. } => "ended by an observer".to_owned(),
         }
     }
 }
 
 /// The cause recorded for a run that panicked: `panic: ` and its message.
 pub fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
-    panic
-        .downcast_ref::<&str>()
-        .map(|s| (*s).to_owned())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .map_or("panic".into(), |m| format!("panic: {m}"))
+    format!("panic: {}", crate::simulation::panic_text(panic))
 }
 
 /// p5, p50, p95 and max of a figure over the runs that have it.
@@ -280,7 +287,6 @@ where
     let one = |index: u64| -> ModelRun {
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
         rng.set_stream(index);
-        crate::simulation::set_last_time(0.0);
         let flown = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(index, &mut rng)));
         let failed = |t: f64, cause: String| ModelRun {
             index,
@@ -288,7 +294,8 @@ where
             summary: None,
         };
         match flown {
-            Err(panic) => failed(crate::simulation::last_time(), panic_message(&*panic)),
+            // A panic outside the loop (the loop catches its own): before the first period.
+            Err(panic) => failed(0.0, panic_message(&*panic)),
             Ok(Err(e)) => failed(0.0, e.to_string()),
             Ok(Ok(result)) => {
                 let summary = summarise(&result, spec.residual_band);

@@ -9,10 +9,12 @@
 //!
 //! [`ClosedLoop`] is the loop: built once from the plant, the law, a reference
 //! ([`ReferencePath`]; [`Reference`] builds one from [`PathSpec`] segments) and
-//! [`LoopSettings`]; [`ClosedLoop::step`] flies one period and returns its [`Record`];
-//! [`ClosedLoop::run`] flies to the end telling an [`Observer`] every period (records, progress,
-//! early stop). A run never panics on divergence: it ends with an [`Outcome`] whose
-//! [`StopReason`] says when and why.
+//! [`LoopSettings`] (a [`Scenario`] builds it: [`Scenario::closed_loop`]); [`ClosedLoop::step`]
+//! flies one period and returns its [`Period`], or how the run ended, a [`Stop`];
+//! [`ClosedLoop::run`] flies to the end telling one or several [`Observer`]s every period
+//! (records, progress, early stop). A run never panics: it ends with a [`Stop`] — completed,
+//! interrupted by an observer, or failed with the typed [`StopReason`] saying when and why. A
+//! loop that cannot be built is an error of its constructor, never a run's end.
 //!
 //! ```
 //! use closed_loop::{LoopSettings, PathSpec, Reference, Segment, SgLaw, fly};
@@ -24,7 +26,7 @@
 //! let path = Reference::new(&PathSpec {
 //!     start: [0.0; 6],
 //!     segments: vec![Segment::Move { to: [1.0, 0.0, 0.5, 0.0, 0.0, 0.0], duration: 10.0 }],
-//! });
+//! })?;
 //! // The controller is told M and nothing else of the vehicle.
 //! let controller = Controller::new(&ControllerConfig::robust(), vehicle.mass_matrix())?;
 //! let run = fly(&vehicle, &mut SgLaw::new(controller), &path, LoopSettings::new())?;
@@ -75,15 +77,15 @@ pub const BUILTIN_VEHICLES: &[(&str, &str)] = &[
 pub use actuation::{Actuation, ActuationError, ActuatorSpec, Feedback};
 pub use law::{ControlLaw, LawError, LawOutput, SgLaw, plain_output};
 pub use path::{CircleHeading, PathSpec, Reference, Segment};
-pub use records::{ActuationRecord, Outcome, Record, RunResult, StopReason};
+pub use records::{ActuationRecord, Record, RunResult, Stop, StopReason};
 #[cfg(feature = "scenario")]
 pub use scenario::{
     RunOptions, Scenario, ScenarioSpec, SetupError, plant_mass, run_config, run_law, run_scenario,
 };
 pub use sensors::{NoiseSpec, SensorSpec, SensorSuite};
 pub use simulation::{
-    ClosedLoop, Collect, End, FlyError, Limits, LoopError, LoopSettings, Observer, ReferencePath,
-    Step, fly, fly_controller, last_time, set_last_time,
+    ClosedLoop, Collect, FlyError, Limits, LoopError, LoopSettings, MAX_PERIODS, Observer, Period,
+    ReferencePath, fly, fly_controller, period_count,
 };
 pub use summary::{Summary, summarise};
 pub use timing::{MAX_INPUT_DELAY_PERIODS, TimingSpec};

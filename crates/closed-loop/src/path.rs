@@ -166,6 +166,134 @@ impl PathSpec {
     }
 }
 
+impl PathSpec {
+    /// Checks the path by its own rules: at least one segment; a finite start; every duration
+    /// finite and > 0; every target finite and away from the Euler singularity (|θ| <
+    /// [`MAX_PITCH`]); a finite circle of radius > 0 and non-zero turns; a finite sway whose
+    /// period is > 0 and, given the controller's period `h`, at least 4h (to be tracked).
+    /// [`Reference::new`] applies it without `h`; a scenario with its controller's period.
+    ///
+    /// # Errors
+    /// The first rule broken: the field (`segments[2].duration`) and the value.
+    pub fn validate(&self, h: Option<f64>) -> Result<(), PathError> {
+        check_path(self, h).map_err(|(field, problem)| PathError { field, problem })
+    }
+}
+
+/// A path that breaks a rule of [`PathSpec::validate`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {problem}")]
+#[non_exhaustive]
+pub struct PathError {
+    /// The field, relative to the path (`start`, `segments[2].duration`).
+    pub field: String,
+    /// What is wrong, with the value.
+    pub problem: String,
+}
+
+/// Pitch beyond which a pose is refused (rad): the Euler kinematics are singular at ±90°.
+pub const MAX_PITCH: f64 = 1.4;
+
+fn check_path(path: &PathSpec, h: Option<f64>) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    if path.segments.is_empty() {
+        return Err(invalid("segments", "at least one segment is needed".into()));
+    }
+    if path.start.iter().any(|x| !x.is_finite()) {
+        return Err(invalid(
+            "start",
+            format!("non-finite entry in {:?}", path.start),
+        ));
+    }
+    for (i, seg) in path.segments.iter().enumerate() {
+        let d = seg.duration();
+        if !(d.is_finite() && d > 0.0) {
+            return Err(invalid(
+                &format!("segments[{i}].duration"),
+                format!("must be finite and > 0, got {d}"),
+            ));
+        }
+        check_segment(i, seg, h)?;
+    }
+    Ok(())
+}
+
+/// Segment `i`'s own fields (its duration is checked by [`check_path`]): a finite target away
+/// from the Euler singularity, a sway period of at least 4h, a finite circle.
+fn check_segment(i: usize, seg: &Segment, h: Option<f64>) -> Result<(), (String, String)> {
+    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
+    match seg {
+        Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
+            return Err(invalid(
+                &format!("segments[{i}].to"),
+                format!("non-finite entry in {to:?}"),
+            ));
+        }
+        Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
+            return Err(invalid(
+                &format!("segments[{i}].to"),
+                format!(
+                    "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
+                    to[4]
+                ),
+            ));
+        }
+        Segment::Sway {
+            period, amplitude, ..
+        } => {
+            if !(period.is_finite() && *period > 0.0) {
+                return Err(invalid(
+                    &format!("segments[{i}].period"),
+                    format!("must be finite and > 0, got {period}"),
+                ));
+            }
+            if let Some(h) = h.filter(|h| *period < 4.0 * h) {
+                return Err(invalid(
+                    &format!("segments[{i}].period"),
+                    format!(
+                        "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
+                        4.0 * h
+                    ),
+                ));
+            }
+            if amplitude.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(
+                    &format!("segments[{i}].amplitude"),
+                    "non-finite entry".into(),
+                ));
+            }
+        }
+        Segment::Circle {
+            radius,
+            turns,
+            rise,
+            ..
+        } => {
+            for (name, v, ok) in [
+                ("radius", *radius, radius.is_finite() && *radius > 0.0),
+                ("turns", *turns, turns.is_finite() && *turns != 0.0),
+                ("rise", *rise, rise.is_finite()),
+            ] {
+                if !ok {
+                    return Err(invalid(
+                        &format!("segments[{i}].{name}"),
+                        format!(
+                            "must be finite{}, got {v}",
+                            match name {
+                                "radius" => " and > 0",
+                                "turns" => " and non-zero",
+                                _ => "",
+                            }
+                        ),
+                    ));
+                }
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
 #[derive(Clone, Debug, PartialEq)]
 struct Piece {
     t0: f64,
@@ -191,8 +319,13 @@ pub struct Reference {
 }
 
 impl Reference {
-    /// Builds the reference (the spec is assumed valid).
-    pub fn new(path: &PathSpec) -> Self {
+    /// Builds the reference of a path that keeps the rules of [`PathSpec::validate`].
+    ///
+    /// # Errors
+    /// The first rule the path breaks (an empty path, a negative, zero or non-finite duration,
+    /// a non-finite target, …), with its field and value.
+    pub fn new(path: &PathSpec) -> Result<Self, PathError> {
+        path.validate(None)?;
         let mut t = 0.0;
         let mut pose = Vector6::from(path.start);
         let mut pieces = Vec::with_capacity(path.segments.len());
@@ -231,11 +364,11 @@ impl Reference {
             t += seg.duration();
             pose = next;
         }
-        Self {
+        Ok(Self {
             pieces,
             end: pose,
             duration: t,
-        }
+        })
     }
 
     /// The length of the path (s).
@@ -339,6 +472,90 @@ mod tests {
                 Segment::Hold { duration: 2.0 },
             ],
         })
+        .expect("a valid path")
+    }
+
+    /// Every path rule refuses its broken path with the field and the value, before anything
+    /// flies (an empty path once "completed" with 0 records; a negative duration was shortened).
+    #[test]
+    fn a_broken_path_is_refused_when_its_reference_is_built() {
+        let hold = |d: f64| Segment::Hold { duration: d };
+        let path = |segments: Vec<Segment>| PathSpec {
+            start: [0.0; 6],
+            segments,
+        };
+        let cases: Vec<(PathSpec, &str, &str)> = vec![
+            (path(vec![]), "segments", "at least one"),
+            (path(vec![hold(-1.0)]), "segments[0].duration", "-1"),
+            (
+                path(vec![hold(2.0), hold(0.0)]),
+                "segments[1].duration",
+                "> 0",
+            ),
+            (
+                path(vec![hold(f64::INFINITY)]),
+                "segments[0].duration",
+                "inf",
+            ),
+            (
+                PathSpec {
+                    start: [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0],
+                    segments: vec![hold(1.0)],
+                },
+                "start",
+                "NaN",
+            ),
+            (
+                path(vec![Segment::Move {
+                    to: [1.0, 0.0, f64::NAN, 0.0, 0.0, 0.0],
+                    duration: 5.0,
+                }]),
+                "segments[0].to",
+                "NaN",
+            ),
+            (
+                path(vec![Segment::Move {
+                    to: [0.0, 0.0, 0.0, 0.0, 1.5, 0.0],
+                    duration: 5.0,
+                }]),
+                "segments[0].to",
+                "1.5",
+            ),
+            (
+                path(vec![Segment::Sway {
+                    amplitude: [0.1; 6],
+                    period: -2.0,
+                    duration: 5.0,
+                }]),
+                "segments[0].period",
+                "-2",
+            ),
+            (
+                path(vec![Segment::Circle {
+                    radius: 0.0,
+                    turns: 1.0,
+                    rise: 0.0,
+                    heading: CircleHeading::Along,
+                    duration: 5.0,
+                }]),
+                "segments[0].radius",
+                "0",
+            ),
+        ];
+        for (spec, field, value) in cases {
+            let e = Reference::new(&spec).expect_err(field);
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.problem.contains(value), "{field}: {e}");
+        }
+        // The sway rule that needs the controller's period: refused at h = 1 s, not without h.
+        let sway = path(vec![Segment::Sway {
+            amplitude: [0.1; 6],
+            period: 2.0,
+            duration: 5.0,
+        }]);
+        assert!(Reference::new(&sway).is_ok());
+        let e = sway.validate(Some(1.0)).expect_err("period < 4h");
+        assert!(e.problem.contains("4h = 4 s"), "{e}");
     }
 
     #[test]
@@ -358,7 +575,7 @@ mod tests {
             ],
         };
         assert_eq!(spec.holds(), vec![(0.0, 2.0), (12.0, 15.0)]);
-        let r = Reference::new(&spec);
+        let r = Reference::new(&spec).expect("a valid path");
         for (from, to) in spec.holds() {
             for k in 1..10 {
                 let t = from + (to - from) * f64::from(k) / 10.0;

@@ -1,5 +1,5 @@
 //! What a run produces: one [`Record`] per period (and an [`ActuationRecord`] with thrusters), how
-//! it ended ([`Outcome`], with a typed [`StopReason`]) and the whole run ([`RunResult`]).
+//! it ended ([`Stop`], with a typed [`StopReason`]) and the whole run ([`RunResult`]).
 
 use crate::law::LawError;
 use ab_sampled::SampledError;
@@ -45,13 +45,26 @@ pub enum StopReason {
     /// The sampled plant could not be integrated over the period.
     #[error("plant: {0}")]
     Plant(SampledError),
-    /// A setting the loop could not be built with (a run reported as stopped at t = 0).
-    #[error("{field}: {problem}")]
-    Setup {
-        /// The setting.
-        field: String,
-        /// What is wrong, with the value.
-        problem: String,
+    /// The control law returned a τ with a NaN or infinite component (the law's fault, not the
+    /// plant's).
+    #[error("the control law returned a non-finite τ = {tau:?}")]
+    NonFiniteCommand {
+        /// The τ it returned.
+        tau: [f64; 6],
+    },
+    /// The reference path gave a NaN or infinite η_r or η̇_r (a [`crate::ReferencePath`] of the
+    /// user's own: a [`crate::Reference`] is validated when it is built).
+    #[error("the reference is non-finite at t = {t} s")]
+    NonFiniteReference {
+        /// The instant asked for (s).
+        t: f64,
+    },
+    /// The law, the plant or the allocator panicked during the period (caught by the loop; the
+    /// run ends there and nothing of it is used again).
+    #[error("panicked: {message}")]
+    Panicked {
+        /// The panic's message.
+        message: String,
     },
     /// The plant at a sensor's own instant inside the period reached the Euler singularity.
     #[error("plant: {0}")]
@@ -115,22 +128,45 @@ pub struct ActuationRecord {
     pub at_limit: u32,
 }
 
-/// How a run ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum Outcome {
+impl StopReason {
+    /// The plant left the region the run may fly in (non-finite, beyond a limit, at the Euler
+    /// singularity, not integrable): a divergence of the closed loop. The others are failures
+    /// of a part (the law, the estimator, the reference, a panic).
+    pub fn is_divergence(&self) -> bool {
+        matches!(
+            self,
+            Self::NonFinite
+                | Self::PathError { .. }
+                | Self::Speed { .. }
+                | Self::Kinematics(_)
+                | Self::Plant(_)
+                | Self::SensorInstant(_)
+        )
+    }
+}
+
+/// How a run ended — the one vocabulary of [`crate::ClosedLoop::step`],
+/// [`crate::ClosedLoop::run`] and [`RunResult`]. A loop that cannot be built is an `Err` of its
+/// constructor, never a `Stop`.
+///
+/// Serialised (`summary.json`) as `"Completed"`, `{"Interrupted": {"t": …}}`, and a failure as
+/// `{"Diverged": {"t": …, "cause": "…"}}` when the plant diverged, else `{"Failed": …}`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
     /// The whole path was flown.
     Completed,
-    /// The run was stopped at `t` for `cause`.
-    Diverged {
-        /// When (s).
-        t: f64,
-        /// Why.
-        cause: StopReason,
-    },
-    /// The observer ended the run at `t` ([`crate::Observer`]; not a failure of the loop).
+    /// An observer ended the run at `t` ([`crate::Observer`]; not a failure of the loop).
     Interrupted {
         /// When (s).
         t: f64,
+    },
+    /// The run failed at `t`: the plant diverged ([`StopReason::is_divergence`]) or a part
+    /// failed.
+    Failed {
+        /// When (s): the sampling instant of the period that failed.
+        t: f64,
+        /// Why.
+        cause: StopReason,
     },
 }
 
@@ -140,7 +176,7 @@ pub struct RunResult {
     /// Every sample up to the end (or the divergence).
     pub records: Vec<Record>,
     /// How it ended.
-    pub outcome: Outcome,
+    pub outcome: Stop,
     /// The sampling period.
     pub h: f64,
     /// One entry per record with thrusters; empty for ideal actuation.
@@ -149,13 +185,38 @@ pub struct RunResult {
     pub thrusters: usize,
 }
 
-impl Outcome {
-    /// The time and cause of a stop before the path's end; `None` for a completed run.
-    pub fn stop(&self) -> Option<(f64, String)> {
+impl Serialize for Stop {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStructVariant as _;
+        match self {
+            Self::Completed => s.serialize_unit_variant("Stop", 0, "Completed"),
+            Self::Interrupted { t } => {
+                let mut v = s.serialize_struct_variant("Stop", 1, "Interrupted", 1)?;
+                v.serialize_field("t", t)?;
+                v.end()
+            }
+            Self::Failed { t, cause } => {
+                let (index, name) = if cause.is_divergence() {
+                    (2, "Diverged")
+                } else {
+                    (3, "Failed")
+                };
+                let mut v = s.serialize_struct_variant("Stop", index, name, 2)?;
+                v.serialize_field("t", t)?;
+                v.serialize_field("cause", cause)?;
+                v.end()
+            }
+        }
+    }
+}
+
+impl Stop {
+    /// The time and cause of an end before the path's end; `None` for a completed run.
+    pub fn early(&self) -> Option<(f64, String)> {
         match self {
             Self::Completed => None,
-            Self::Diverged { t, cause } => Some((*t, cause.to_string())),
-            Self::Interrupted { t } => Some((*t, "interrupted by the observer".to_owned())),
+            Self::Failed { t, cause } => Some((*t, cause.to_string())),
+            Self::Interrupted { t } => Some((*t, "interrupted by an observer".to_owned())),
         }
     }
 }

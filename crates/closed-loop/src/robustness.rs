@@ -7,7 +7,7 @@
 //! by [`completed`] and its RMSE instead: the noise alone can exceed the bound.)
 
 use crate::law::ControlLaw;
-use crate::records::{Outcome, RunResult};
+use crate::records::{RunResult, Stop};
 use crate::scenario::{RunOptions, Scenario, ScenarioSpec, run_law};
 use crate::timing::TimingSpec;
 
@@ -23,7 +23,7 @@ pub type LawFactory<'a> = dyn Fn() -> Result<Box<dyn ControlLaw>, FactoryError> 
 
 /// Whether a run completed its path (no divergence limit hit).
 pub fn completed(run: &RunResult) -> bool {
-    run.outcome == Outcome::Completed && !run.records.is_empty()
+    run.outcome == Stop::Completed && !run.records.is_empty()
 }
 
 /// Whether a run flew (see the module docs).
@@ -40,7 +40,7 @@ pub fn flies(run: &RunResult) -> bool {
 /// Runs a fresh law of `make` on `scenario` (lean).
 ///
 /// # Errors
-/// The law cannot be built.
+/// The law cannot be built, or the loop cannot be built for it.
 pub fn run_fresh(scenario: &Scenario, make: &LawFactory<'_>) -> Result<RunResult, FactoryError> {
     let mut law = make()?;
     Ok(run_law(
@@ -50,7 +50,7 @@ pub fn run_fresh(scenario: &Scenario, make: &LawFactory<'_>) -> Result<RunResult
             lean: true,
             ..RunOptions::default()
         },
-    ))
+    )?)
 }
 
 /// Whether the law flies the scenario edited by `edit` (an edit the scenario refuses does not fly).

@@ -10,8 +10,8 @@
 
 use crate::band::{ResidualBand, measurement_floor};
 use crate::law::{ControlLaw, SgLaw};
-use crate::records::{Outcome, RunResult};
-use crate::simulation::{ClosedLoop, LoopSettings};
+use crate::records::RunResult;
+use crate::simulation::{ClosedLoop, FlyError, LoopError, LoopSettings};
 use ab_sampled::ExactSampler;
 use serde::{Deserialize, Serialize};
 use sg_adaptive::{Controller, ControllerConfig};
@@ -84,8 +84,7 @@ pub const MAX_PERIODS: usize = 1_000_000;
 pub use ab_sampled::Method;
 pub use ab_sampled::exact::{MAX_RK4_SUBSTEPS, MIN_TOLERANCE};
 
-/// Pitch beyond which a pose is refused (rad): the Euler kinematics are singular at ±90°.
-pub const MAX_PITCH: f64 = 1.4;
+pub use crate::path::MAX_PITCH;
 
 /// A 64-bit FNV-1a hash of bytes, as 16 hex digits: the content hash recorded for input files.
 pub fn content_hash(bytes: &[u8]) -> String {
@@ -461,7 +460,10 @@ impl Scenario {
             .map(|a| Actuation::new(a, &vehicle))
             .transpose()
             .map_err(|problem| invalid("actuators", problem.to_string()))?;
-        let reference = Reference::new(&spec.path);
+        // Validated above (with the controller's period), so this cannot fail; the error is
+        // still reported, never unwrapped.
+        let reference = Reference::new(&spec.path)
+            .map_err(|e| invalid(&format!("path.{}", e.field), e.problem))?;
         // The band depends on the spec alone: a copy with another plant keeps it.
         let band = match (band, spec.residual_band) {
             (Some(known), _) => known,
@@ -589,9 +591,10 @@ impl Scenario {
         Ok(self)
     }
 
-    /// The number of sampling periods of a run.
+    /// The number of sampling periods of a run: [`crate::period_count`], the count the loop
+    /// flies.
     pub fn steps(&self) -> usize {
-        (self.reference.duration() / self.spec.controller.period).floor() as usize
+        crate::simulation::period_count(self.reference.duration(), self.spec.controller.period)
     }
 
     /// The vehicle's parameters (for studies that perturb them).
@@ -627,102 +630,11 @@ impl Scenario {
     }
 }
 
-/// The reference path: segments, durations, targets, circles and sways.
+/// The reference path, by its own rules ([`PathSpec::validate`] at the controller's period).
 fn check_path(spec: &ScenarioSpec, h: f64) -> Result<(), (String, String)> {
-    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
-    if spec.path.segments.is_empty() {
-        return Err(invalid(
-            "path.segments",
-            "at least one segment is needed".into(),
-        ));
-    }
-    if spec.path.start.iter().any(|x| !x.is_finite()) {
-        return Err(invalid(
-            "path.start",
-            format!("non-finite entry in {:?}", spec.path.start),
-        ));
-    }
-    for (i, seg) in spec.path.segments.iter().enumerate() {
-        let d = seg.duration();
-        if !(d.is_finite() && d > 0.0) {
-            return Err(invalid(
-                &format!("path.segments[{i}].duration"),
-                format!("must be finite and > 0, got {d}"),
-            ));
-        }
-        check_segment(i, seg, h)?;
-    }
-    Ok(())
-}
-
-/// Segment `i`'s own fields (its duration is checked by [`check_path`]): a finite target away
-/// from the Euler singularity, a sway period of at least 4h, a finite circle.
-fn check_segment(i: usize, seg: &Segment, h: f64) -> Result<(), (String, String)> {
-    let invalid = |field: &str, problem: String| (field.to_owned(), problem);
-    match seg {
-        Segment::Move { to, .. } if to.iter().any(|x| !x.is_finite()) => {
-            return Err(invalid(
-                &format!("path.segments[{i}].to"),
-                format!("non-finite entry in {to:?}"),
-            ));
-        }
-        Segment::Move { to, .. } if to[4].abs() >= MAX_PITCH => {
-            return Err(invalid(
-                &format!("path.segments[{i}].to"),
-                format!(
-                    "pitch θ = {} rad is too close to ±90° (Euler singularity); keep |θ| < {MAX_PITCH}",
-                    to[4]
-                ),
-            ));
-        }
-        Segment::Sway {
-            period, amplitude, ..
-        } => {
-            if !(period.is_finite() && *period >= 4.0 * h) {
-                return Err(invalid(
-                    &format!("path.segments[{i}].period"),
-                    format!(
-                        "must be ≥ 4h = {} s to be tracked by a controller sampled at h = {h}, got {period}",
-                        4.0 * h
-                    ),
-                ));
-            }
-            if amplitude.iter().any(|x| !x.is_finite()) {
-                return Err(invalid(
-                    &format!("path.segments[{i}].amplitude"),
-                    "non-finite entry".into(),
-                ));
-            }
-        }
-        Segment::Circle {
-            radius,
-            turns,
-            rise,
-            ..
-        } => {
-            for (name, v, ok) in [
-                ("radius", *radius, radius.is_finite() && *radius > 0.0),
-                ("turns", *turns, turns.is_finite() && *turns != 0.0),
-                ("rise", *rise, rise.is_finite()),
-            ] {
-                if !ok {
-                    return Err(invalid(
-                        &format!("path.segments[{i}].{name}"),
-                        format!(
-                            "must be finite{}, got {v}",
-                            match name {
-                                "radius" => " and > 0",
-                                "turns" => " and non-zero",
-                                _ => "",
-                            }
-                        ),
-                    ));
-                }
-            }
-        }
-        _ => {}
-    }
-    Ok(())
+    spec.path
+        .validate(Some(h))
+        .map_err(|e| (format!("path.{}", e.field), e.problem))
 }
 
 /// The initial state, the noise or sensors, the currents, the estimator, the band, the
@@ -870,63 +782,87 @@ pub struct RunOptions {
     pub lean: bool,
 }
 
-/// Runs `law` on the scenario's plant ([`ClosedLoop`] with [`Scenario::loop_settings`]). Never
-/// panics on a diverging run: the result says when and why it stopped.
-pub fn run_law(scenario: &Scenario, law: &mut dyn ControlLaw, options: RunOptions) -> RunResult {
-    let h = law.period();
-    match ClosedLoop::new(
-        &scenario.vehicle,
-        law,
-        &scenario.reference,
-        scenario.loop_settings(options),
-    ) {
-        Ok(l) => l.run_to_end(),
-        Err(e) => RunResult {
-            records: Vec::new(),
-            outcome: Outcome::Diverged {
-                t: 0.0,
-                cause: e.into(),
-            },
-            h,
-            actuation: Vec::new(),
-            thrusters: 0,
-        },
+impl Scenario {
+    /// The closed loop of `law` on the scenario's plant along its path, with its settings
+    /// ([`Scenario::loop_settings`]): what every run of the scenario flies. Step it
+    /// ([`ClosedLoop::step`]), run it with observers ([`ClosedLoop::run`]) or to the end
+    /// ([`ClosedLoop::run_to_end`]).
+    ///
+    /// # Errors
+    /// A setting the loop refuses for this law (its period against the timing or the sensors,
+    /// a run of more than [`crate::MAX_PERIODS`] periods).
+    pub fn closed_loop<'a, L: ControlLaw + ?Sized>(
+        &'a self,
+        law: &'a mut L,
+        options: RunOptions,
+    ) -> Result<ClosedLoop<'a, Vehicle, L, Reference>, LoopError> {
+        ClosedLoop::new(
+            &self.vehicle,
+            law,
+            &self.reference,
+            self.loop_settings(options),
+        )
     }
+
+    /// The scenario's own speed-gradient controller (its configuration, knowing only the
+    /// scenario's controller M), as a law: lean for sweeps ([`RunOptions::lean`]).
+    ///
+    /// # Errors
+    /// Only if the configuration is invalid, which the scenario's validation already excludes.
+    pub fn law(&self, options: RunOptions) -> Result<SgLaw, sg_adaptive::ConfigError> {
+        sg_law(&self.spec.controller, &self.controller_mass, options)
+    }
+}
+
+/// The speed-gradient law of `config` knowing `mass`, lean or not.
+fn sg_law(
+    config: &ControllerConfig,
+    mass: &Matrix6,
+    options: RunOptions,
+) -> Result<SgLaw, sg_adaptive::ConfigError> {
+    let controller = Controller::new(config, mass)?;
+    Ok(if options.lean {
+        SgLaw::lean(controller)
+    } else {
+        SgLaw::new(controller)
+    })
+}
+
+/// Runs `law` on the scenario's plant to the end ([`Scenario::closed_loop`]). Never panics on a
+/// diverging or failing run: the result says when and why it stopped.
+///
+/// # Errors
+/// The loop could not be built for this law ([`Scenario::closed_loop`]).
+pub fn run_law(
+    scenario: &Scenario,
+    law: &mut dyn ControlLaw,
+    options: RunOptions,
+) -> Result<RunResult, LoopError> {
+    Ok(scenario.closed_loop(law, options)?.run_to_end())
 }
 
 /// Runs the scenario's own speed-gradient controller (knowing only the scenario's controller M).
 ///
 /// # Errors
-/// Only if the configuration is invalid, which [`Scenario`] validation already excludes.
-pub fn run_scenario(
-    scenario: &Scenario,
-    options: RunOptions,
-) -> Result<RunResult, sg_adaptive::ConfigError> {
-    run_config(
-        scenario,
-        &scenario.spec.controller,
-        &scenario.controller_mass,
-        options,
-    )
+/// Only if the configuration or the loop is invalid, which [`Scenario`] validation already
+/// excludes.
+pub fn run_scenario(scenario: &Scenario, options: RunOptions) -> Result<RunResult, FlyError> {
+    let mut law = scenario.law(options)?;
+    Ok(run_law(scenario, &mut law, options)?)
 }
 
 /// Runs the speed-gradient controller with another configuration or M on the scenario's plant.
 ///
 /// # Errors
-/// An invalid configuration.
+/// An invalid configuration, or a loop it cannot be flown in.
 pub fn run_config(
     scenario: &Scenario,
     config: &ControllerConfig,
     mass: &Matrix6,
     options: RunOptions,
-) -> Result<RunResult, sg_adaptive::ConfigError> {
-    let controller = Controller::new(config, mass)?;
-    let mut law = if options.lean {
-        SgLaw::lean(controller)
-    } else {
-        SgLaw::new(controller)
-    };
-    Ok(run_law(scenario, &mut law, options))
+) -> Result<RunResult, FlyError> {
+    let mut law = sg_law(config, mass, options)?;
+    Ok(run_law(scenario, &mut law, options)?)
 }
 
 /// The plant's M (for the records of a study).

@@ -20,7 +20,7 @@
 use crate::actuation::{Actuation, Feedback};
 use crate::law::{ControlLaw, SgLaw};
 use crate::path::Reference;
-use crate::records::{ActuationRecord, Outcome, Record, RunResult, StopReason};
+use crate::records::{ActuationRecord, Record, RunResult, Stop, StopReason};
 use crate::sensors::{NoiseSpec, SensorSpec, SensorSuite};
 use crate::timing::{InFlight, MAX_LOOP_DELAY_PERIODS, TimingSpec};
 use ab_sampled::{ExactSampler, SamplerWarm};
@@ -221,15 +221,6 @@ pub enum LoopError {
     Estimator(#[from] EstimatorError),
 }
 
-impl From<LoopError> for StopReason {
-    fn from(e: LoopError) -> Self {
-        match e {
-            LoopError::Estimator(e) => Self::Estimator(e),
-            LoopError::Invalid { field, problem } => Self::Setup { field, problem },
-        }
-    }
-}
-
 fn invalid(field: impl Into<String>, problem: impl Into<String>) -> LoopError {
     LoopError::Invalid {
         field: field.into(),
@@ -237,7 +228,7 @@ fn invalid(field: impl Into<String>, problem: impl Into<String>) -> LoopError {
     }
 }
 
-/// Sees every period of a run; may end it early ([`ControlFlow::Break`] → [`Outcome::Interrupted`]).
+/// Sees every period of a run; may end it early ([`ControlFlow::Break`] → [`Stop::Interrupted`]).
 pub trait Observer {
     /// Period `n` of `steps` has been flown: its record (and its thrusters' when the loop has
     /// them).
@@ -275,45 +266,85 @@ impl Observer for Collect {
     }
 }
 
-/// What one [`ClosedLoop::step`] did.
+/// One period flown by [`ClosedLoop::step`]: its record, and its thrusters' when the loop has
+/// them.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[allow(
-    clippy::large_enum_variant,
-    reason = "returned by value once a period: boxing the record would allocate every period"
-)]
-pub enum Step {
-    /// Period n was flown: its record, and its thrusters' when the loop has them.
-    Flown(Record, Option<ActuationRecord>),
-    /// The run has ended (every later call says the same).
-    Finished(End),
+pub struct Period {
+    /// The sample at t_n.
+    pub record: Record,
+    /// What the thrusters did over [t_n, t_{n+1}) (a loop with [`crate::Actuation`]).
+    pub actuation: Option<ActuationRecord>,
 }
 
-/// The end of a run as [`Step::Finished`] carries it (`Copy`; [`ClosedLoop::run`] returns the
-/// [`Outcome`] with the cause).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum End {
-    /// The path's end was reached.
-    Completed,
-    /// The run stopped at `t` ([`ClosedLoop::stop_reason`] says why).
-    Stopped {
-        /// When (s).
-        t: f64,
-    },
+impl<T: Observer + ?Sized> Observer for &mut T {
+    fn period(
+        &mut self,
+        n: usize,
+        steps: usize,
+        record: &Record,
+        actuation: Option<&ActuationRecord>,
+    ) -> ControlFlow<()> {
+        (**self).period(n, steps, record, actuation)
+    }
 }
 
-thread_local! {
-    static LAST_TIME: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
+/// Several observers of one run, as a tuple: `loop.run(&mut (&mut records, &mut progress))`.
+/// Each sees every period, in order; any that breaks ends the run as [`Stop::Interrupted`]
+/// (the others still see that period).
+macro_rules! observer_tuple {
+    ($($name:ident)+) => {
+        impl<$($name: Observer),+> Observer for ($($name,)+) {
+            #[allow(non_snake_case)]
+            fn period(
+                &mut self,
+                n: usize,
+                steps: usize,
+                record: &Record,
+                actuation: Option<&ActuationRecord>,
+            ) -> ControlFlow<()> {
+                let ($($name,)+) = self;
+                let mut flow = ControlFlow::Continue(());
+                $(
+                    if $name.period(n, steps, record, actuation).is_break() {
+                        flow = ControlFlow::Break(());
+                    }
+                )+
+                flow
+            }
+        }
+    };
+}
+observer_tuple!(A B);
+observer_tuple!(A B C);
+observer_tuple!(A B C D);
+
+/// The most periods one loop flies: a run's duration over h beyond this is refused when the
+/// loop is built (10⁸ periods of 0.1 s are 116 days; h = 1e-9 s over 200 s would be 2·10¹¹).
+pub const MAX_PERIODS: usize = 100_000_000;
+
+/// The records [`ClosedLoop::run_to_end`] reserves up front at most (more grow as needed).
+const RESERVE_RECORDS: usize = 1 << 16;
+
+/// How many periods a run of `duration` seconds at period `h` flies: ⌊d/h⌋, with d/h within
+/// 1e-9 of an integer counted as that integer (2.3 s at 0.1 s is 23 periods, although
+/// 2.3 / 0.1 = 22.999999999999996 in floating point). The one count of the crate:
+/// [`ClosedLoop::steps`] and [`crate::Scenario::steps`] both are this.
+pub fn period_count(duration: f64, h: f64) -> usize {
+    let q = duration / h;
+    if q.is_finite() && q >= 0.0 {
+        (q + 1e-9).floor() as usize
+    } else {
+        0
+    }
 }
 
-/// The last sampling instant a loop reached on this thread: the time of a run that panicked
-/// (the Monte Carlo sweep records it).
-pub fn last_time() -> f64 {
-    LAST_TIME.with(std::cell::Cell::get)
-}
-
-/// Resets [`last_time`].
-pub fn set_last_time(t: f64) {
-    LAST_TIME.with(|c| c.set(t));
+/// A caught panic's message (`&str` or `String` payloads), or "no message".
+pub fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "no message".to_owned())
 }
 
 /// What the law knows, for the estimator: its prediction and the acceleration of its input.
@@ -348,7 +379,7 @@ pub struct ClosedLoop<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferenceP
     pieces: Vec<(f64, f64, Vector6)>,
     jitter_rng: ChaCha8Rng,
     pending: Option<(f64, StopReason)>,
-    end: Option<(End, Option<StopReason>)>,
+    end: Option<Stop>,
 }
 
 impl<V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> core::fmt::Debug
@@ -388,6 +419,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         }
         let duration = settings.duration.unwrap_or(reference.duration());
         check_settings(&settings, h, duration)?;
+        let steps = check_run(vehicle, duration, h)?;
         let in_flight = settings.timing.in_flight_capacity(h);
         let filter = settings
             .estimator
@@ -419,7 +451,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             plant,
             reference,
             h,
-            steps: (duration / h + 1e-9).floor() as usize,
+            steps,
             n: 0,
             x,
             lead,
@@ -470,39 +502,51 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     pub fn settings(&self) -> &LoopSettings {
         &self.settings
     }
-    /// Why the run stopped, once [`Step::Finished`] said [`End::Stopped`].
-    pub fn stop_reason(&self) -> Option<&StopReason> {
-        self.end.as_ref().and_then(|(_, r)| r.as_ref())
+    /// How the run ended, once [`ClosedLoop::step`] has said so (`None` while it flies).
+    pub fn stopped(&self) -> Option<&Stop> {
+        self.end.as_ref()
     }
 
-    fn finish(&mut self, end: End, reason: Option<StopReason>) -> Step {
-        self.end = Some((end, reason));
-        Step::Finished(end)
+    fn finish(&mut self, stop: Stop) -> Stop {
+        self.end = Some(stop.clone());
+        stop
     }
 
     /// Flies one sampling period [t_n, t_{n+1}): sensors → estimator → law → timing → allocator
-    /// and thrusters → plant. Never panics on a diverging run: [`Step::Finished`] with
-    /// [`End::Stopped`], the reason in [`ClosedLoop::stop_reason`].
-    pub fn step(&mut self) -> Step {
-        if let Some((end, _)) = &self.end {
-            return Step::Finished(*end);
+    /// and thrusters → plant. `Err` is how the run ended — [`Stop::Completed`] after the last
+    /// period, [`Stop::Failed`] with its typed cause — and every later call returns the same.
+    /// Never panics: a panic of the law, the plant or the allocator during the period is caught
+    /// and ends the run as [`StopReason::Panicked`] at the period's t_n.
+    ///
+    /// # Errors
+    /// The end of the run, as above.
+    pub fn step(&mut self) -> Result<Period, Stop> {
+        if let Some(stop) = &self.end {
+            return Err(stop.clone());
         }
-        if let Some((t, reason)) = self.pending.take() {
-            return self.finish(End::Stopped { t }, Some(reason));
+        if let Some((t, cause)) = self.pending.take() {
+            return Err(self.finish(Stop::Failed { t, cause }));
         }
         if self.n >= self.steps {
-            return self.finish(End::Completed, None);
+            return Err(self.finish(Stop::Completed));
         }
-        let h = self.h;
-        let t = self.n as f64 * h;
-        set_last_time(t);
-        match self.period_at(t) {
-            Ok((record, actuation, pending)) => {
+        let t = self.n as f64 * self.h;
+        // The loop's state is not used again after a panic (the run ends here), so no broken
+        // invariant can be observed.
+        let flown = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.period_at(t)));
+        match flown {
+            Ok(Ok((record, actuation, pending))) => {
                 self.n += 1;
                 self.pending = pending.map(|r| (t, r));
-                Step::Flown(record, actuation)
+                Ok(Period { record, actuation })
             }
-            Err(reason) => self.finish(End::Stopped { t }, Some(reason)),
+            Ok(Err(cause)) => Err(self.finish(Stop::Failed { t, cause })),
+            Err(panic) => Err(self.finish(Stop::Failed {
+                t,
+                cause: StopReason::Panicked {
+                    message: panic_text(&*panic),
+                },
+            })),
         }
     }
 
@@ -517,6 +561,13 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         let x = self.x;
         let now = self.reference.at(t);
         let next = self.reference.at(t + h);
+        for (at, p) in [(t, &now), (t + h, &next)] {
+            if !(p.eta.as_vector().iter().all(|v| v.is_finite())
+                && p.eta_dot.iter().all(|v| v.is_finite()))
+            {
+                return Err(StopReason::NonFiniteReference { t: at });
+            }
+        }
         let eta_tilde = self.check_limits(&x, &now)?;
         let j_inv = j_inverse(&x.eta)?;
         let measurement = self.measure(t, &x, &j_inv)?;
@@ -529,6 +580,11 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             )
         };
         let out = self.law.step(t, &measurement, &law_now, &law_next)?;
+        if !out.tau.as_vector().iter().all(|v| v.is_finite()) {
+            return Err(StopReason::NonFiniteCommand {
+                tau: (*out.tau.as_vector()).into(),
+            });
+        }
         let record = record_of(t, &x, &now, &j_inv, &eta_tilde, &self.k_p, &out);
         // The pieces of constant command over the period: one, [0, h) with τ_n, without delay.
         let arrival = self.arrival();
@@ -725,40 +781,35 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         Ok((y, Some(record)))
     }
 
-    /// Flies to the end (or until the observer breaks), telling `observer` every period.
-    pub fn run(&mut self, observer: &mut dyn Observer) -> Outcome {
+    /// Flies to the end (or until an observer breaks), telling `observer` every period (several:
+    /// `&mut (&mut a, &mut b)`). Returns how the run ended.
+    pub fn run(&mut self, observer: &mut dyn Observer) -> Stop {
         loop {
             match self.step() {
-                Step::Flown(record, actuation) => {
+                Ok(Period { record, actuation }) => {
                     if observer
                         .period(self.n - 1, self.steps, &record, actuation.as_ref())
                         .is_break()
                     {
-                        let t = record.t + self.h;
-                        self.end = Some((End::Stopped { t }, None));
-                        return Outcome::Interrupted { t };
+                        return self.finish(Stop::Interrupted {
+                            t: record.t + self.h,
+                        });
                     }
                 }
-                Step::Finished(End::Completed) => return Outcome::Completed,
-                Step::Finished(End::Stopped { t }) => {
-                    return match self.stop_reason() {
-                        Some(cause) => Outcome::Diverged {
-                            t,
-                            cause: cause.clone(),
-                        },
-                        None => Outcome::Interrupted { t },
-                    };
-                }
+                Err(stop) => return stop,
             }
         }
     }
 
     /// Flies to the end and keeps every record.
     pub fn run_to_end(mut self) -> RunResult {
+        // Reserved up to a bound: a long run grows its vectors instead of asking for all of its
+        // memory at once.
+        let reserve = self.steps.min(RESERVE_RECORDS);
         let mut collect = Collect {
-            records: Vec::with_capacity(self.steps),
+            records: Vec::with_capacity(reserve),
             actuation: Vec::with_capacity(if self.settings.actuation.is_some() {
-                self.steps
+                reserve
             } else {
                 0
             }),
@@ -776,6 +827,30 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
                 .map_or(0, |a| a.layout.len()),
         }
     }
+}
+
+/// The run's period count, refused beyond [`MAX_PERIODS`]; and the model's M and M⁻¹ inverses
+/// of each other (a model whose M⁻¹ is wrong — zero, say — would fly a vehicle that never
+/// moves to a "completed" run).
+fn check_run<V: VehicleModel>(vehicle: &V, duration: f64, h: f64) -> Result<usize, LoopError> {
+    let steps = period_count(duration, h);
+    if steps > MAX_PERIODS {
+        return Err(invalid(
+            "duration",
+            format!(
+                "{duration} s at h = {h} s is {:.3e} periods, more than {MAX_PERIODS:.0e} (a longer period, or a shorter run)",
+                duration / h
+            ),
+        ));
+    }
+    let off = (vehicle.mass_matrix() * vehicle.inverse_mass_matrix() - Matrix6::identity()).amax();
+    if off.is_nan() || off >= 1e-6 {
+        return Err(invalid(
+            "vehicle",
+            format!("the model's M·M⁻¹ is not the identity: max |M·M⁻¹ − I| = {off:.3e}"),
+        ));
+    }
+    Ok(steps)
 }
 
 /// Every setting of a loop at the law's period `h` and the run's `duration`: finite, in range,

@@ -1,7 +1,7 @@
 //! The figures of merit of a run (`summary.json`).
 
 use crate::band::{Settling, settling};
-use crate::records::{ActuationRecord, Outcome, Record, RunResult};
+use crate::records::{ActuationRecord, Record, RunResult, Stop};
 use serde::Serialize;
 use sg_adaptive::Branch;
 
@@ -168,7 +168,7 @@ impl ThrustStats {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
     /// How the run ended.
-    pub outcome: Outcome,
+    pub outcome: Stop,
     /// Samples recorded.
     pub samples: usize,
     /// The residual band of ‖η̃‖ used for the transient.
@@ -203,7 +203,7 @@ pub struct Summary {
 pub fn summarise(run: &RunResult, band: f64) -> Summary {
     let r = &run.records;
     let h = run.h;
-    let completed = matches!(run.outcome, Outcome::Completed);
+    let completed = matches!(run.outcome, Stop::Completed);
     let times: Vec<f64> = r.iter().map(|x| x.t).collect();
     let errors: Vec<f64> = r.iter().map(|x| x.eta_err).collect();
     let settled = settling(&times, &errors, h, band);

@@ -10,8 +10,8 @@ mod own_vehicle;
 use closed_loop::ensemble::RunOutcome;
 use closed_loop::ensemble::{ModelSweep, sweep_model};
 use closed_loop::{
-    ClosedLoop, ControlLaw, End, LawError, LawOutput, LoopSettings, Observer, Outcome, PathSpec,
-    Record, Reference, Segment, SgLaw, Step, TimingSpec, fly, plain_output,
+    ClosedLoop, ControlLaw, LawError, LawOutput, LoopSettings, Observer, PathSpec, Record,
+    Reference, Segment, SgLaw, Stop, TimingSpec, fly, plain_output,
 };
 use core::ops::ControlFlow;
 use own_vehicle::BoxRov;
@@ -68,6 +68,7 @@ fn hold(seconds: f64) -> Reference {
         start: [0.0; 6],
         segments: vec![Segment::Hold { duration: seconds }],
     })
+    .expect("a valid path")
 }
 
 #[test]
@@ -88,7 +89,7 @@ fn the_loop_integrates_a_users_model_as_its_closed_form_with_and_without_input_d
     for delay in [0.0, 0.05, 0.23] {
         let settings = LoopSettings::new().with_timing(TimingSpec::delay(delay));
         let run = fly(&vehicle, &mut Constant(tau), &hold(10.0), settings).expect("flies");
-        assert_eq!(run.outcome, Outcome::Completed);
+        assert_eq!(run.outcome, Stop::Completed);
         assert_eq!(run.records.len(), 100);
         for r in &run.records {
             let want = x(r.t - delay);
@@ -115,7 +116,7 @@ fn a_users_model_flies_through_thrusters_sensors_and_an_estimator_under_the_robu
         own_vehicle::settings(1).expect("settings"),
     )
     .expect("flies");
-    assert_eq!(run.outcome, Outcome::Completed);
+    assert_eq!(run.outcome, Stop::Completed);
     assert_eq!((run.thrusters, run.actuation.len()), (8, run.records.len()));
     // Converges from the 0.4 m / 0.1 rad initial error and holds the end pose within the
     // sensors' noise (1–2 cm position σ).
@@ -178,21 +179,18 @@ fn stepping_by_hand_is_the_run_and_an_observer_can_end_it() {
     let mut records = Vec::new();
     loop {
         match lp.step() {
-            Step::Flown(r, a) => {
-                assert!(a.is_some());
-                records.push(r);
+            Ok(period) => {
+                assert!(period.actuation.is_some());
+                records.push(period.record);
             }
-            Step::Finished(end) => {
-                assert_eq!(end, End::Completed);
+            Err(stop) => {
+                assert_eq!(stop, Stop::Completed);
                 break;
             }
         }
     }
-    assert_eq!(
-        lp.step(),
-        Step::Finished(End::Completed),
-        "finished stays finished"
-    );
+    assert_eq!(lp.step(), Err(Stop::Completed), "finished stays finished");
+    assert_eq!(lp.stopped(), Some(&Stop::Completed));
     assert_eq!(records, whole.records, "bit for bit");
     let mut law = make();
     let mut lp = ClosedLoop::new(
@@ -205,7 +203,7 @@ fn stepping_by_hand_is_the_run_and_an_observer_can_end_it() {
     let outcome = lp.run(&mut StopAt(25));
     assert_eq!(lp.periods_flown(), 25);
     assert!(
-        matches!(outcome, Outcome::Interrupted { t } if (t - 2.5).abs() < 1e-12),
+        matches!(outcome, Stop::Interrupted { t } if (t - 2.5).abs() < 1e-12),
         "{outcome:?}"
     );
 }

@@ -4,7 +4,7 @@
 
 use closed_loop::scenario::TimingSpec;
 use closed_loop::{ControlLaw, LawOutput, RunOptions, run_law};
-use closed_loop::{Outcome, Scenario};
+use closed_loop::{Scenario, Stop};
 use sg_adaptive::{Measurement, ReferencePoint};
 use vehicle_dynamics::{Constant, Plant, State, Tau, Vector6, Zero};
 
@@ -78,8 +78,9 @@ fn run(s: &Scenario, held_back: bool, duration: f64) -> closed_loop::RunResult {
             duration: Some(duration),
             lean: true,
         },
-    );
-    assert_eq!(r.outcome, Outcome::Completed);
+    )
+    .expect("the loop builds");
+    assert_eq!(r.outcome, Stop::Completed);
     r
 }
 
@@ -288,8 +289,9 @@ fn sensors_sample_at_their_own_instants_and_deliver_after_their_latency() {
             duration: Some(periods as f64 * h),
             lean: true,
         },
-    );
-    assert_eq!(r.outcome, Outcome::Completed);
+    )
+    .expect("the loop builds");
+    assert_eq!(r.outcome, Stop::Completed);
     // The oracle: a fine RK4 through every switch and every sample instant.
     let end = periods as f64 * h;
     let x_samples: Vec<f64> = (1..)

@@ -280,7 +280,6 @@ pub(crate) fn run_one(
         residual_max: None,
         peak_tau: None,
     };
-    closed_loop::set_last_time(0.0);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         started(index);
         let s = perturbed(base, spec, &factors, index)?;
@@ -298,10 +297,9 @@ pub(crate) fn run_one(
     let run = match result {
         Err(panic) => {
             let cause = closed_loop::ensemble::panic_message(&*panic);
-            row.outcome = RunOutcome::Failed {
-                t: closed_loop::last_time(),
-                cause,
-            };
+            // A panic outside the loop (which catches its own, at the period it happened in):
+            // building the perturbed run, before its first period.
+            row.outcome = RunOutcome::Failed { t: 0.0, cause };
             return (row, Vec::new());
         }
         Ok(Err(e)) => {

@@ -629,11 +629,11 @@ fn records_dict<'py>(
         numpy.call_method1("array", (PyList::new(py, branches)?,))?,
     )?;
     let outcome = match &run.outcome {
-        closed_loop::Outcome::Completed => "completed",
-        closed_loop::Outcome::Interrupted { .. } => "interrupted",
+        closed_loop::Stop::Completed => "completed",
+        closed_loop::Stop::Interrupted { .. } => "interrupted",
         _ => "diverged",
     };
-    let (t, cause) = run.outcome.stop().unzip();
+    let (t, cause) = run.outcome.early().unzip();
     out.set_item("outcome", outcome)?;
     out.set_item("diverged_at", t)?;
     out.set_item("cause", cause)?;
@@ -875,6 +875,16 @@ fn montecarlo<'py>(
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use monte_carlo::{SweepOptions, SweepSpec};
+    // Every argument is checked before anything is written: a progress that is not callable
+    // would otherwise fail at the first chunk, with the sweep's files already on disk.
+    if let Some(p) = &progress
+        && !p.is_callable()
+    {
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "montecarlo: `progress` must be callable as progress(done, total), got {}",
+            describe(p)
+        )));
+    }
     let mc_error = |e: monte_carlo::MonteCarloError| MonteCarloError::new_err(e.to_string());
     let (sweep_spec, dir) = match &spec {
         None => (SweepSpec::paper(), None),

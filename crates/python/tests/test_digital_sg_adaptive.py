@@ -181,6 +181,12 @@ def test_missing_files_and_invalid_numbers_are_refused_with_what_and_where(tmp_p
         s.reference(float("nan"))
     with pytest.raises(OverflowError):
         dsa.montecarlo(tmp_path / "neg", runs=10, threads=-1)
+    # A progress that cannot be called is refused before anything is written (it once wrote
+    # .lock, checkpoint.json, manifest.json and runs.csv, then raised "'int' object is not
+    # callable").
+    with pytest.raises(TypeError, match="`progress` must be callable"):
+        dsa.montecarlo(tmp_path / "progress", runs=2, progress=5)
+    assert not (tmp_path / "progress").exists()
 
 
 def test_arrays_of_the_wrong_shape_or_dtype_are_refused_clearly():

@@ -226,7 +226,7 @@ pub fn metrics(run: &RunResult, warmup: f64, layout: &ThrusterLayout) -> Metrics
         ((sq / (periods * k as f64)).sqrt(), limited as f64 / periods)
     };
     Metrics {
-        diverged: run.outcome.stop(),
+        diverged: run.outcome.early(),
         rmse_position,
         rmse_attitude,
         max_error,
@@ -324,6 +324,27 @@ impl Prepared {
             plant: spec.plant.unwrap_or_default(),
             ..SweepSpec::paper()
         };
+        // The distributions by montecarlo's own rules (a reversed range, a negative factor…),
+        // named in the benchmark spec's file.
+        sweep.validate(spec.origin())?;
+        // Every controller's gains by its own law's rules (NaN, out of range, (38)–(39)),
+        // before anything runs: a refused law would otherwise be a table of failed cells.
+        for kind in &spec.controllers {
+            let h = spec.sg.period;
+            build_law(
+                *kind,
+                &gains.of(*kind)?,
+                &nominal.vehicle,
+                nominal.vehicle.mass_matrix(),
+                &spec.sg,
+                h,
+            )
+            .map_err(|e| SpecError::Gains {
+                origin: gains.origin().to_owned(),
+                controller: *kind,
+                problem: e.to_string(),
+            })?;
+        }
         Ok(Self {
             spec,
             gains,
@@ -823,11 +844,13 @@ fn run_job(
                 lean: true,
                 ..RunOptions::default()
             },
-        );
+        )?;
         Ok::<_, Error>(run)
     }));
+    // A job that fails outside the loop (the loop ends its own failures, panics included, as a
+    // run's `Stop` with their time) fails before its first period: at t = 0.
     let failed = |cause: String| Metrics {
-        diverged: Some((closed_loop::last_time(), cause)),
+        diverged: Some((0.0, cause)),
         rmse_position: f64::NAN,
         rmse_attitude: f64::NAN,
         max_error: f64::NAN,
@@ -838,7 +861,7 @@ fn run_job(
     match result {
         Ok(Ok(run)) => (metrics(&run, spec.warmup, &p.layout), Some(run)),
         Ok(Err(cause)) => (failed(cause.to_string()), None),
-        Err(_) => (failed("panic".into()), None),
+        Err(panic) => (failed(closed_loop::ensemble::panic_message(&*panic)), None),
     }
 }
 

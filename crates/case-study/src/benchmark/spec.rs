@@ -33,11 +33,23 @@ pub enum SpecError {
         message: String,
     },
     /// A field of the benchmark spec with a value out of range.
-    #[error("benchmark spec: field `{field}`: {problem}")]
+    #[error("{origin}: field `{field}`: {problem}")]
     Field {
+        /// The spec file (`benchmark spec` for one built in code).
+        origin: String,
         /// The field.
         field: String,
         /// What is wrong, with the value.
+        problem: String,
+    },
+    /// A controller's gains that its law refuses (NaN, out of range, K_p beyond (38)).
+    #[error("{origin}: the gains of {controller:?}: {problem}")]
+    Gains {
+        /// The gains file (`gains` for gains built in code).
+        origin: String,
+        /// The controller.
+        controller: ControllerKind,
+        /// What its law said, with the values.
         problem: String,
     },
     /// A controller's entry in the gains file holds another controller's gains.
@@ -229,6 +241,10 @@ pub struct Gains {
     pub objective: Objective,
     /// Each controller's gains.
     pub laws: Vec<TunedLaw>,
+    /// Where the gains were read from (set by [`Gains::from_ron_str`]; empty for gains built in
+    /// code): errors name it.
+    #[serde(skip)]
+    pub origin: String,
     /// The costs of the grid.
     #[serde(default)]
     pub costs: Vec<TuningCost>,
@@ -252,7 +268,18 @@ impl Gains {
     /// # Errors
     /// Malformed RON.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, SpecError> {
-        ron::from_str(text).map_err(|e| SpecError::parse(origin, &e))
+        let mut g: Self = ron::from_str(text).map_err(|e| SpecError::parse(origin, &e))?;
+        origin.clone_into(&mut g.origin);
+        Ok(g)
+    }
+
+    /// The file the gains came from, for errors.
+    pub fn origin(&self) -> &str {
+        if self.origin.is_empty() {
+            "gains"
+        } else {
+            &self.origin
+        }
     }
 
     pub(crate) fn validate(&self) -> Result<(), SpecError> {
@@ -349,6 +376,10 @@ pub struct BenchmarkSpec {
     /// (`Rk4(max_substep: 0.01)`) is within 1e-10 of it and several times cheaper.
     #[serde(default)]
     pub fast_plant: Option<closed_loop::scenario::Method>,
+    /// Where the spec was read from (set by [`BenchmarkSpec::from_ron_str`]; empty for a spec
+    /// built in code): errors name it.
+    #[serde(skip)]
+    pub origin: String,
 }
 
 impl BenchmarkSpec {
@@ -357,20 +388,36 @@ impl BenchmarkSpec {
     /// # Errors
     /// Malformed RON (values are checked by [`BenchmarkSpec::validate`]).
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, SpecError> {
-        ron::from_str(text).map_err(|e| SpecError::parse(origin, &e))
+        let mut s: Self = ron::from_str(text).map_err(|e| SpecError::parse(origin, &e))?;
+        origin.clone_into(&mut s.origin);
+        Ok(s)
     }
 
-    /// Checks the values.
+    /// The file the spec came from, for errors.
+    pub fn origin(&self) -> &str {
+        if self.origin.is_empty() {
+            "benchmark spec"
+        } else {
+            &self.origin
+        }
+    }
+
+    /// The error of `field` of this spec.
+    pub(crate) fn field_error(&self, field: &str, problem: String) -> SpecError {
+        SpecError::Field {
+            origin: self.origin().to_owned(),
+            field: field.to_owned(),
+            problem,
+        }
+    }
+
+    /// Checks the values (the trajectories, the controller and the distributions are checked
+    /// again, by their own rules, when [`super::Prepared::new`] builds them).
     ///
     /// # Errors
-    /// The first problem, naming the field and the value.
+    /// The first problem, naming the file, the field and the value.
     pub fn validate(&self) -> Result<(), SpecError> {
-        let field = |f: &str, p: String| {
-            Err(SpecError::Field {
-                field: f.to_owned(),
-                problem: p,
-            })
-        };
+        let field = |f: &str, p: String| Err(self.field_error(f, p));
         if self.controllers.is_empty() {
             return field("controllers", "is empty".into());
         }
@@ -437,6 +484,39 @@ impl BenchmarkSpec {
         for (name, v) in [("tolerance", self.tolerance), ("warmup", self.warmup)] {
             if !(v.is_finite() && v >= 0.0) {
                 return field(name, format!("must be finite and ≥ 0, got {v}"));
+            }
+        }
+        self.validate_runs()
+    }
+
+    /// The rules between fields: a metrics window with samples on every trajectory, plant
+    /// integrators valid at their periods.
+    fn validate_runs(&self) -> Result<(), SpecError> {
+        let field = |f: &str, p: String| Err(self.field_error(f, p));
+        for t in &self.trajectories {
+            let d: f64 = t
+                .path
+                .segments
+                .iter()
+                .map(closed_loop::Segment::duration)
+                .sum();
+            if self.warmup >= d {
+                return field(
+                    "warmup",
+                    format!(
+                        "{} s leaves no sample of trajectory `{}` ({d} s long) to measure",
+                        self.warmup, t.name
+                    ),
+                );
+            }
+        }
+        for (name, plant, h) in [
+            ("plant", self.plant, self.sg.period),
+            ("fast_plant", self.fast_plant, super::FAST_PERIOD),
+        ] {
+            if let Some(m) = plant {
+                m.validate(h)
+                    .map_err(|e| self.field_error(name, e.to_string()))?;
             }
         }
         Ok(())

@@ -63,6 +63,7 @@ pub fn tune(
         objective,
         laws: best_laws(spec, &costs)?,
         costs,
+        origin: String::new(),
     })
 }
 
@@ -122,7 +123,8 @@ fn worst_cost(
                     lean: true,
                     ..RunOptions::default()
                 },
-            );
+            )
+            .ok()?;
             let c = metrics(&run, spec.warmup, layout).cost();
             if !c.is_finite() {
                 return None;
@@ -153,10 +155,7 @@ fn best_laws(spec: &BenchmarkSpec, costs: &[TuningCost]) -> Result<Vec<TunedLaw>
                     .min_by(f64::total_cmp)
                     .map(|w| (w, f64::INFINITY))
             })
-            .ok_or(crate::benchmark::SpecError::Field {
-                field: "bandwidths".into(),
-                problem: "is empty".into(),
-            })?;
+            .ok_or_else(|| spec.field_error("bandwidths", "is empty".into()))?;
         laws.push(TunedLaw {
             controller: *kind,
             bandwidth: best.0,

@@ -4,7 +4,7 @@ use super::identifiability::Identifiability;
 use super::row::Row;
 use super::studies::Studies;
 use crate::Error;
-use closed_loop::Outcome;
+use closed_loop::Stop;
 use closed_loop::scenario::Scenario;
 use closed_loop::summary::Summary;
 use figures::{COLORS, Figure, Panel, Series, save};
@@ -25,9 +25,9 @@ fn share(x: f64) -> String {
 
 fn outcome(s: &Summary) -> String {
     match &s.outcome {
-        Outcome::Completed => "completed".into(),
-        Outcome::Diverged { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
-        Outcome::Interrupted { t } => format!("**interrupted** at {t:.1} s"),
+        Stop::Completed => "completed".into(),
+        Stop::Failed { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
+        Stop::Interrupted { t } => format!("**interrupted** at {t:.1} s"),
     }
 }
 
@@ -134,7 +134,7 @@ pub fn thruster_table(rows: &[super::thrusters::ThrusterRow]) -> String {
 /// A median steady ‖η̃‖, or None when the run did not complete and settle.
 fn settled_median(m: &Summary) -> Option<f64> {
     match (&m.outcome, m.steady) {
-        (Outcome::Completed, Some(x)) if m.transient.is_some() => Some(x.eta_err.median),
+        (Stop::Completed, Some(x)) if m.transient.is_some() => Some(x.eta_err.median),
         _ => None,
     }
 }
@@ -549,10 +549,10 @@ fn grid_section(s: &mut String, st: &Studies) {
             .iter()
             .filter(|c| c.order == order)
             .map(|c| match (&c.summary.outcome, c.summary.steady) {
-                (Outcome::Completed, Some(x)) if c.summary.transient.is_some() => {
+                (Stop::Completed, Some(x)) if c.summary.transient.is_some() => {
                     format!("{:.2e}", x.eta_err.median)
                 }
-                (Outcome::Diverged { t, .. }, _) => format!("diverged at {t:.1} s"),
+                (Stop::Failed { t, .. }, _) => format!("diverged at {t:.1} s"),
                 _ => match c.summary.settling {
                     closed_loop::band::Settling::Late { at, peak, .. } => format!(
                         "not settled (back in the band for good at {at:.0} s after a {} excursion)",
@@ -645,7 +645,7 @@ fn steady_section(s: &mut String, main: &Summary) {
 /// Whether a grid cell has a steady-state residual to plot (it flew the path and settled).
 fn settled(c: &super::studies::GridCell) -> Option<f64> {
     match c.summary.outcome {
-        Outcome::Completed if c.summary.transient.is_some() => {
+        Stop::Completed if c.summary.transient.is_some() => {
             c.summary.steady.map(|x| x.eta_err.median)
         }
         _ => None,
@@ -674,7 +674,7 @@ pub fn grid_series(grid: &[super::studies::GridCell]) -> Vec<Series> {
         } else {
             let what = if failed
                 .iter()
-                .all(|c| matches!(c.summary.outcome, Outcome::Diverged { .. }))
+                .all(|c| matches!(c.summary.outcome, Stop::Failed { .. }))
             {
                 "diverged"
             } else {

@@ -6,7 +6,7 @@
 use crate::Error;
 use closed_loop::scenario::{EstimatorSpec, PathSpec, Scenario, Segment};
 use closed_loop::sensors::SensorSpec;
-use closed_loop::{Outcome, RunOptions, RunResult, run_scenario};
+use closed_loop::{RunOptions, RunResult, Stop, run_scenario};
 use figures::{COLORS, Figure, Panel, Series, save};
 use serde::Serialize;
 use sg_adaptive::Robust;
@@ -122,7 +122,7 @@ pub struct HourRow {
     /// What was run.
     pub name: String,
     /// How it ended.
-    pub outcome: Outcome,
+    pub outcome: Stop,
     /// max ‖U‖ over the first 10 minutes.
     pub u_max_first_10min: f64,
     /// max ‖U‖ over the last 10 minutes.
@@ -213,8 +213,8 @@ fn figures(run: &RunResult, envelope: Option<&ThrusterLayout>) -> Figures {
         chatter,
         outside,
         diverged: match run.outcome {
-            Outcome::Completed => None,
-            Outcome::Diverged { t, .. } | Outcome::Interrupted { t } => Some(t),
+            Stop::Completed => None,
+            Stop::Failed { t, .. } | Stop::Interrupted { t } => Some(t),
         },
     }
 }
@@ -341,7 +341,7 @@ fn hour_series(h: &HourRow, color: plotters::style::RGBColor) -> Vec<Series> {
         color,
         markers: false,
     }];
-    if let (Outcome::Diverged { t, .. }, Some(last)) = (&h.outcome, h.u_norm.last()) {
+    if let (Stop::Failed { t, .. }, Some(last)) = (&h.outcome, h.u_norm.last()) {
         out[0].name = format!("{} (diverged at {t:.0} s)", h.name);
         out.push(Series {
             name: String::new(),
@@ -810,9 +810,9 @@ pub fn sensor_markdown(st: &SensorStudy) -> String {
     );
     for h in &st.hour {
         let outcome = match &h.outcome {
-            Outcome::Completed => "completed".to_owned(),
-            Outcome::Diverged { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
-            Outcome::Interrupted { t } => format!("**interrupted** at {t:.1} s"),
+            Stop::Completed => "completed".to_owned(),
+            Stop::Failed { t, cause } => format!("**diverged** at {t:.1} s: {cause}"),
+            Stop::Interrupted { t } => format!("**interrupted** at {t:.1} s"),
         };
         let _ = writeln!(
             s,
@@ -869,7 +869,7 @@ mod tests {
     fn a_diverged_hour_ends_in_a_marker_named_with_the_time() {
         let h = HourRow {
             name: "raw".into(),
-            outcome: Outcome::Diverged {
+            outcome: Stop::Failed {
                 t: 2205.4,
                 cause: closed_loop::StopReason::PathError {
                     value: 21.0,
@@ -887,7 +887,7 @@ mod tests {
         assert_eq!(s[0].name, "raw (diverged at 2205 s)");
         assert!(s[1].markers && s[1].points == vec![(2205.0, 3.0)] && s[1].name.is_empty());
         let mut done = h.clone();
-        done.outcome = Outcome::Completed;
+        done.outcome = Stop::Completed;
         assert_eq!(
             hour_series(&done, plotters::style::RGBColor(1, 2, 3)).len(),
             1

@@ -208,7 +208,7 @@ fn baselines(collect: &mut Collect<'_>) -> Result<Vec<Row>, Error> {
         &format!(
             "(b) PID + restoring compensation (nominal M, g: {nominal_name}; ω = 3 rad/s, ζ = 1)"
         ),
-        Ok(run_law(scenario, &mut pid, RunOptions::default())),
+        run_law(scenario, &mut pid, RunOptions::default()).map_err(Error::from),
     );
     let run = collect.go(&small_h, mass);
     collect.push(
