@@ -414,7 +414,18 @@ fn bad_benchmark_specs_and_gains_are_refused_with_the_field() {
         ),
         "{e:?}"
     );
-    assert!(e.to_string().contains("another controller"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("g.ron: SgPaper has gains of another controller"),
+        "the gains file named: {e}"
+    );
+    // A controller of the spec the gains file has no entry for: the file named.
+    let mut none = gains();
+    none.origin = "g.ron".into();
+    none.laws
+        .retain(|l| l.controller != ControllerKind::CascadePid);
+    let e = Prepared::new(small_spec(), none, None).expect_err("refused");
+    assert!(e.to_string() == "g.ron has no entry for CascadePid", "{e}");
     let e = BenchmarkSpec::from_ron_str("(name: 3)", "b.ron").expect_err("refused");
     assert!(matches!(&e, SpecError::Parse { line: 1, .. }), "{e:?}");
     assert!(e.to_string().starts_with("b.ron:1:"), "{e}");

@@ -977,10 +977,12 @@ pub enum ConfigError {
     /// The linearised closed loop (`crate::margins`) is unstable at the declared delay: the
     /// configuration cannot fly the loop it declares.
     #[error(
-        "the configuration is unstable at its declared delay D = {delay} s: the linearised closed loop of DOF {dof} (K_p = {k_p}, K_v = {k_v}, κ = {kappa}) has spectral radius {radius:.4} ≥ 1 (see docs/derivation.md, Margins)"
+        "the configuration declares a delay of {declared} s but is unstable at a true delay of {delay} s within it: the linearised closed loop of DOF {dof} (K_p = {k_p}, K_v = {k_v}, κ = {kappa}) has spectral radius {radius:.4} ≥ 1 (see docs/derivation.md, Margins)"
     )]
     UnstableAtDelay {
-        /// The declared delay (s), measurement age included.
+        /// The declared delay L (s): delay + measurement age.
+        declared: f64,
+        /// The true delay in [0, L] at which the loop is unstable (s).
         delay: f64,
         /// 0-based DOF.
         dof: usize,

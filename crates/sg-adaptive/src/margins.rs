@@ -312,6 +312,7 @@ pub(crate) fn check_declared(laws: &[LinearLaw; 6], lead: f64) -> Option<ConfigE
             let radius = spectral_radius(law, d, 1.0);
             if radius >= 1.0 {
                 return Some(ConfigError::UnstableAtDelay {
+                    declared: lead,
                     delay: d,
                     dof,
                     k_p: law.k_p,

@@ -436,11 +436,25 @@ fn a_declared_delay_the_loop_cannot_fly_is_refused_with_the_numbers() {
         config
     };
     match Controller::new(&c, &mass()) {
-        Err(e @ ConfigError::UnstableAtDelay { radius, .. }) => {
+        Err(
+            e @ ConfigError::UnstableAtDelay {
+                radius,
+                declared,
+                delay,
+                ..
+            },
+        ) => {
             assert!(radius >= 1.0);
+            // The declared delay and the true one it fails at, each said as what it is (the
+            // message once called the failing delay, 0 s here, "its declared delay").
+            assert_eq!(declared, 0.1);
+            assert!((0.0..=declared).contains(&delay), "{delay}");
             let msg = e.to_string();
             assert!(
-                msg.contains("spectral radius") && msg.contains("K_p = 5"),
+                msg.contains("spectral radius")
+                    && msg.contains("K_p = 5")
+                    && msg.contains("declares a delay of 0.1 s")
+                    && msg.contains(&format!("true delay of {delay} s")),
                 "{msg}"
             );
         }

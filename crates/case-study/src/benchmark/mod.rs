@@ -387,6 +387,7 @@ pub fn build_law(
     h: f64,
 ) -> Result<Box<dyn ControlLaw>, Error> {
     let wrong = || SpecError::WrongGains {
+        origin: "gains".to_owned(),
         controller: kind,
         gains: format!("{gains:?}"),
     };

@@ -53,16 +53,23 @@ pub enum SpecError {
         problem: String,
     },
     /// A controller's entry in the gains file holds another controller's gains.
-    #[error("gains: {controller:?} has gains of another controller: {gains}")]
+    #[error("{origin}: {controller:?} has gains of another controller: {gains}")]
     WrongGains {
+        /// The gains file (`gains` for gains built in code).
+        origin: String,
         /// The controller.
         controller: ControllerKind,
         /// The gains found (as RON's debug form).
         gains: String,
     },
     /// The gains file has no entry for a controller of the spec.
-    #[error("the gains file has no entry for {0:?}")]
-    NoGains(ControllerKind),
+    #[error("{origin} has no entry for {controller:?}")]
+    NoGains {
+        /// The gains file (`gains` for gains built in code).
+        origin: String,
+        /// The controller of the spec.
+        controller: ControllerKind,
+    },
 }
 
 impl SpecError {
@@ -260,7 +267,10 @@ impl Gains {
             .iter()
             .find(|l| l.controller == kind)
             .map(|l| l.gains)
-            .ok_or(SpecError::NoGains(kind))
+            .ok_or_else(|| SpecError::NoGains {
+                origin: self.origin().to_owned(),
+                controller: kind,
+            })
     }
 
     /// Parses a gains file; `origin` names it in errors (with line and column).
@@ -302,6 +312,7 @@ impl Gains {
             );
             if !ok {
                 return Err(SpecError::WrongGains {
+                    origin: self.origin().to_owned(),
                     controller: l.controller,
                     gains: format!("{:?}", l.gains),
                 });
