@@ -13,8 +13,15 @@
 //! 6. the **sampled plant** — any [`VehicleModel`], integrated exactly over each piece of constant
 //!    input ([`ExactSampler`], the exact sampled model (6)) — moves to t_{n+1}.
 //!
-//! Settings ([`LoopSettings`]) are apart from the loop's state; an [`Observer`] sees every period
-//! (records, progress) and may end the run early. Nothing is allocated per period: the buffers
+//! Settings ([`LoopSettings`]) are apart from the loop's state; an [`Observer`] (or several, as
+//! a tuple) sees every period (records, progress) and may end the run early.
+//!
+//! **Between periods the world may change** — the way to script payloads, currents, tether pulls
+//! and faults: [`ClosedLoop::set_vehicle`] (another model: a payload, ballast),
+//! [`ClosedLoop::set_current`] (body- and earth-fixed currents), [`ClosedLoop::set_disturbance`]
+//! (a body-frame force τ_c of eq 1), [`ClosedLoop::set_thruster_health`] (a thruster producing a
+//! fraction of its thrust, or none), and [`ClosedLoop::law_mut`] (a gain schedule, a re-arm). Each
+//! is validated, acts from the next period on, keeps the plant's state and tells the law nothing. Nothing is allocated per period: the buffers
 //! are sized once in [`ClosedLoop::new`].
 
 use crate::actuation::{Actuation, Feedback};
@@ -31,8 +38,8 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use sg_adaptive::{Controller, ControllerConfig, Measurement, ReferencePoint};
 use state_estimation::{EstimatorConfig, EstimatorError, Filter, Knowledge, Reading};
+use vehicle_dynamics::Constant;
 use vehicle_dynamics::thrusters::{Allocator, MAX_THRUSTERS, ThrusterBank};
-use vehicle_dynamics::{Constant, Zero};
 use vehicle_dynamics::{
     Eta, Matrix6, Nu, Plant, State, Tau, Vector3, Vector6, VehicleModel, j_inverse,
 };
@@ -358,7 +365,8 @@ fn knowledge<L: ControlLaw + ?Sized>(law: &L) -> Knowledge {
 /// A closed loop ready to fly: plant `V`, law `L`, reference `R`. Built once by
 /// [`ClosedLoop::new`]; [`ClosedLoop::step`] flies one period, [`ClosedLoop::run`] to the end.
 pub struct ClosedLoop<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> {
-    plant: Plant<&'a V, Zero, Constant>,
+    plant: Plant<&'a V, Constant, Constant>,
+    health: vehicle_dynamics::thrusters::Thrusts,
     law: &'a mut L,
     reference: &'a R,
     settings: LoopSettings,
@@ -426,8 +434,12 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             .as_ref()
             .map(|e| Filter::new(e, h))
             .transpose()?;
-        let plant = Plant::with_disturbances(vehicle, Zero, Constant(settings.current))
-            .with_earth_current(settings.earth_current);
+        let plant = Plant::with_disturbances(
+            vehicle,
+            Constant(Vector6::zeros()),
+            Constant(settings.current),
+        )
+        .with_earth_current(settings.earth_current);
         let e = settings.earth_current;
         let earth_current = Vector6::new(e[0], e[1], e[2], 0.0, 0.0, 0.0);
         let r0 = reference.at(0.0);
@@ -449,6 +461,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
             .is_some_and(|a| a.layout.lag().iter().any(|l| *l > 0.0));
         Ok(Self {
             plant,
+            health: vehicle_dynamics::thrusters::Thrusts::repeat(1.0),
             reference,
             h,
             steps,
@@ -505,6 +518,98 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     /// How the run ended, once [`ClosedLoop::step`] has said so (`None` while it flies).
     pub fn stopped(&self) -> Option<&Stop> {
         self.end.as_ref()
+    }
+
+    /// The law, to change between periods (a gain schedule, a re-arm): the next
+    /// [`ClosedLoop::step`] calls it as it is then.
+    pub fn law_mut(&mut self) -> &mut L {
+        self.law
+    }
+
+    /// Between periods: the water current from the next period on — ν_c in the body frame, as
+    /// in (2), and V_c fixed in the earth frame (NED) — the plant's state kept (a current
+    /// switched on, a step, a ramp sampled period by period). The law is told nothing.
+    ///
+    /// # Errors
+    /// A non-finite component, named.
+    pub fn set_current(&mut self, body: Vector6, earth: Vector3) -> Result<(), LoopError> {
+        check_finite("current", body.as_slice())?;
+        check_finite("earth_current", earth.as_slice())?;
+        self.plant.nu_c = Constant(body);
+        self.plant.earth_current = earth;
+        self.earth_current = Vector6::new(earth[0], earth[1], earth[2], 0.0, 0.0, 0.0);
+        self.settings.current = body;
+        self.settings.earth_current = earth;
+        self.world_changed();
+        Ok(())
+    }
+
+    /// Between periods: a disturbance force τ_c in the body frame (N, N m), added to the
+    /// applied τ from the next period on (eq 1's τ_c: a tether's pull, a payload's weight off
+    /// the centre). Zero until set. The law is told nothing.
+    ///
+    /// # Errors
+    /// A non-finite component, named.
+    pub fn set_disturbance(&mut self, force: Vector6) -> Result<(), LoopError> {
+        check_finite("disturbance", force.as_slice())?;
+        self.plant.tau_c = Constant(force);
+        self.world_changed();
+        Ok(())
+    }
+
+    /// Between periods: another vehicle model from the next period on (a payload picked up or
+    /// dropped, ballast changed: mass, weight, buoyancy, centre of gravity), the state kept.
+    /// The law is told nothing: it keeps the M it was built with.
+    ///
+    /// # Errors
+    /// A model whose M·M⁻¹ is not the identity.
+    pub fn set_vehicle(&mut self, vehicle: &'a V) -> Result<(), LoopError> {
+        check_run(vehicle, 0.0, self.h)?;
+        self.plant.vehicle = vehicle;
+        self.world_changed();
+        Ok(())
+    }
+
+    /// Between periods: each thruster's health from the next period on, the fraction of its
+    /// thrust it still produces (1 healthy, 0 failed, between: a fouled propeller). The
+    /// allocator is told nothing: it still counts on every thruster.
+    ///
+    /// # Errors
+    /// A loop without thrusters, a count other than the layout's, a value outside [0, 1].
+    pub fn set_thruster_health(&mut self, health: &[f64]) -> Result<(), LoopError> {
+        let Some(act) = self.settings.actuation.as_ref() else {
+            return Err(invalid(
+                "thruster_health",
+                "the loop has no thrusters (LoopSettings::with_actuation)",
+            ));
+        };
+        if health.len() != act.layout.len() {
+            return Err(invalid(
+                "thruster_health",
+                format!("{} values for {} thrusters", health.len(), act.layout.len()),
+            ));
+        }
+        if let Some((i, v)) = health
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(0.0..=1.0).contains(*v))
+        {
+            return Err(invalid(
+                format!("thruster_health[{i}]"),
+                format!("must lie in [0, 1], got {v}"),
+            ));
+        }
+        for (k, v) in health.iter().enumerate() {
+            self.health[k] = *v;
+        }
+        self.world_changed();
+        Ok(())
+    }
+
+    /// The plant's right-hand side changed: the sampler's warm start (f at the last end point)
+    /// no longer holds.
+    fn world_changed(&mut self) {
+        self.warm = SamplerWarm::with_damping_kinks();
     }
 
     fn finish(&mut self, stop: Stop) -> Stop {
@@ -747,12 +852,15 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
                 alloc.thrust
             };
             let period = bank.period(&command, dt);
-            let applied = act.layout.wrench(&period.mean);
-            means.add(dt / h, &applied, &period.mean, &alloc);
+            // What the thrusters produce: their thrust times their health (1 unless set).
+            let produced = period.mean.component_mul(&self.health);
+            let applied = act.layout.wrench(&produced);
+            means.add(dt / h, &applied, &produced, &alloc);
             let piece = Piece {
                 t: t + a,
                 layout: &act.layout,
                 period: &period,
+                health: &self.health,
                 applied: &applied,
                 lagged,
             };
@@ -829,6 +937,14 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     }
 }
 
+/// Every component of `field` finite, or the first that is not, named.
+fn check_finite(field: &str, v: &[f64]) -> Result<(), LoopError> {
+    match v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        Some((i, x)) => Err(invalid(format!("{field}[{i}]"), format!("not finite: {x}"))),
+        None => Ok(()),
+    }
+}
+
 /// The run's period count, refused beyond [`MAX_PERIODS`]; and the model's M and M⁻¹ inverses
 /// of each other (a model whose M⁻¹ is wrong — zero, say — would fly a vehicle that never
 /// moves to a "completed" run).
@@ -863,24 +979,12 @@ fn check_settings(settings: &LoopSettings, h: f64, duration: f64) -> Result<(), 
         ));
     }
     for (field, v) in [
-        ("initial_offset", &settings.initial_offset),
-        ("initial_velocity", &settings.initial_velocity),
-        ("current", &settings.current),
+        ("initial_offset", settings.initial_offset.as_slice()),
+        ("initial_velocity", settings.initial_velocity.as_slice()),
+        ("current", settings.current.as_slice()),
+        ("earth_current", settings.earth_current.as_slice()),
     ] {
-        if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-            return Err(invalid(format!("{field}[{i}]"), format!("not finite: {x}")));
-        }
-    }
-    if let Some((i, x)) = settings
-        .earth_current
-        .iter()
-        .enumerate()
-        .find(|(_, x)| !x.is_finite())
-    {
-        return Err(invalid(
-            format!("earth_current[{i}]"),
-            format!("not finite: {x}"),
-        ));
+        check_finite(field, v)?;
     }
     for (field, v) in [
         ("limits.max_path_error", settings.limits.max_path_error),
@@ -1024,6 +1128,7 @@ struct Piece<'p> {
     t: f64,
     layout: &'p vehicle_dynamics::thrusters::ThrusterLayout,
     period: &'p vehicle_dynamics::thrusters::PeriodThrust,
+    health: &'p vehicle_dynamics::thrusters::Thrusts,
     applied: &'p Vector6,
     lagged: bool,
 }
@@ -1033,19 +1138,19 @@ impl Piece<'_> {
     fn advance<V: VehicleModel>(
         &self,
         sampler: &ExactSampler,
-        plant: &Plant<&V, Zero, Constant>,
+        plant: &Plant<&V, Constant, Constant>,
         xs: &State,
         dt: f64,
         warm: Option<&mut SamplerWarm>,
     ) -> Result<State, ab_sampled::SampledError> {
         let ts = self.t;
         if self.lagged {
-            let (layout, period) = (self.layout, self.period);
+            let (layout, period, health) = (self.layout, self.period, self.health);
             sampler.advance_with_input(
                 plant,
                 ts,
                 xs,
-                |s| Tau::from_vector(layout.wrench(&period.at(s - ts))),
+                |s| Tau::from_vector(layout.wrench(&period.at(s - ts).component_mul(health))),
                 dt,
             )
         } else if let Some(warm) = warm {

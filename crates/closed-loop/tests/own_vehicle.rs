@@ -7,78 +7,22 @@
 #[allow(dead_code)]
 mod own_vehicle;
 
+mod common;
+
 use closed_loop::ensemble::RunOutcome;
 use closed_loop::ensemble::{ModelSweep, sweep_model};
-use closed_loop::{
-    ClosedLoop, ControlLaw, LawError, LawOutput, LoopSettings, Observer, PathSpec, Record,
-    Reference, Segment, SgLaw, Stop, TimingSpec, fly, plain_output,
-};
+use closed_loop::{ClosedLoop, LoopSettings, Observer, Record, SgLaw, Stop, TimingSpec, fly};
+use common::{Linear, Push, hold};
 use core::ops::ControlFlow;
 use own_vehicle::BoxRov;
 use rand::RngExt;
-use sg_adaptive::{Controller, ControllerConfig, Measurement, ReferencePoint};
-use vehicle_dynamics::{Eta, Matrix6, Nu, Vector6, VehicleModel};
-
-/// Surge only, M = m, D = d constant, no restoring: under a constant τ from rest,
-/// u(t) = (τ/d)(1 − e^{−dt/m}), x(t) = (τ/d)(t − (m/d)(1 − e^{−dt/m})).
-struct LinearSurge {
-    m: Matrix6,
-    m_inv: Matrix6,
-    d: f64,
-}
-
-impl VehicleModel for LinearSurge {
-    fn mass_matrix(&self) -> &Matrix6 {
-        &self.m
-    }
-    fn inverse_mass_matrix(&self) -> &Matrix6 {
-        &self.m_inv
-    }
-    fn coriolis(&self, _nu: &Nu) -> Matrix6 {
-        Matrix6::zeros()
-    }
-    fn damping(&self, _nu: &Nu) -> Matrix6 {
-        Matrix6::identity() * self.d
-    }
-    fn restoring(&self, _eta: &Eta) -> Vector6 {
-        Vector6::zeros()
-    }
-}
-
-/// A law that holds τ = (τ₀, 0, …) from the start (and 0 before its first command arrives).
-struct Constant(f64);
-
-impl ControlLaw for Constant {
-    fn period(&self) -> f64 {
-        0.1
-    }
-    fn step(
-        &mut self,
-        _t: f64,
-        _m: &Measurement,
-        _now: &ReferencePoint,
-        _next: &ReferencePoint,
-    ) -> Result<LawOutput, LawError> {
-        Ok(plain_output(Vector6::new(self.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
-    }
-}
-
-fn hold(seconds: f64) -> Reference {
-    Reference::new(&PathSpec {
-        start: [0.0; 6],
-        segments: vec![Segment::Hold { duration: seconds }],
-    })
-    .expect("a valid path")
-}
+use sg_adaptive::{Controller, ControllerConfig};
+use vehicle_dynamics::{Vector6, VehicleModel};
 
 #[test]
 fn the_loop_integrates_a_users_model_as_its_closed_form_with_and_without_input_delay() {
     let (m, d, tau) = (20.0, 8.0, 10.0);
-    let vehicle = LinearSurge {
-        m: Matrix6::identity() * m,
-        m_inv: Matrix6::identity() / m,
-        d,
-    };
+    let vehicle = Linear::new(m, d);
     let x = |t: f64| {
         if t <= 0.0 {
             0.0
@@ -88,7 +32,7 @@ fn the_loop_integrates_a_users_model_as_its_closed_form_with_and_without_input_d
     };
     for delay in [0.0, 0.05, 0.23] {
         let settings = LoopSettings::new().with_timing(TimingSpec::delay(delay));
-        let run = fly(&vehicle, &mut Constant(tau), &hold(10.0), settings).expect("flies");
+        let run = fly(&vehicle, &mut Push(tau), &hold(10.0), settings).expect("flies");
         assert_eq!(run.outcome, Stop::Completed);
         assert_eq!(run.records.len(), 100);
         for r in &run.records {
@@ -212,7 +156,7 @@ fn stepping_by_hand_is_the_run_and_an_observer_can_end_it() {
 fn bad_settings_are_refused_with_the_field_and_the_value() {
     let vehicle = BoxRov::new(1.0, 1.0);
     let path = own_vehicle::path();
-    let mut law = Constant(0.0);
+    let mut law = Push(0.0);
     let e = ClosedLoop::new(
         &vehicle,
         &mut law,

@@ -1,5 +1,7 @@
-//! Snapshot tests (insta, `.snap` files under `tests/snapshots/`) of the case study: the trajectory
-//! decimated to one sample per second and its summary figures. The trajectory is rounded to a fixed
+//! Snapshot tests (insta, `.snap` files under `tests/snapshots/`) of the loop flying the paper's
+//! case study: the trajectory decimated to one sample per second and its summary figures, and
+//! the loop's invariants beside them (a zero delay, zero jitter and no sensors are the plain loop
+//! bit for bit). The trajectory is rounded to a fixed
 //! absolute precision — η and ν to 1e-5 (m, rad, m/s, rad/s), τ to 1e-2 (N, N m), ‖η̃‖ to 2
 //! significant digits above 1e-7 — and the summary figures to 2–3 significant digits. Relative
 //! rounding would not do: while the vehicle hovers, the errors fall to ~1e-13, where they are
@@ -75,4 +77,38 @@ fn snapshot_case_study_trajectory_and_summary() {
         sig(m.control_energy, 3),
     );
     insta::assert_snapshot!("case_study_summary", summary);
+}
+
+/// The scenario's loop, every optional stage absent (no delay, no jitter, no sensors, no
+/// estimator, ideal actuation, as the paper's case study), is the plain loop bit for bit: the
+/// loop built by hand from the same vehicle, controller, path, initial state and integrator
+/// (`closed_loop::fly` with nothing else set). The stages' machinery reduces exactly when a
+/// stage is absent; it does not approximate.
+#[test]
+fn the_scenario_without_its_optional_stages_is_the_plain_loop_bit_for_bit() {
+    use vehicle_dynamics::Vector6;
+    let s = Scenario::paper().expect("valid");
+    let spec = s.spec();
+    assert!(spec.sensors.is_none() && spec.noise.is_none() && spec.estimator.is_none());
+    assert!(spec.actuators.is_none() && spec.timing == closed_loop::TimingSpec::default());
+    let scenario_run = run_scenario(&s, RunOptions::default()).expect("valid");
+    let controller =
+        sg_adaptive::Controller::new(&spec.controller, s.controller_mass()).expect("valid");
+    let settings = closed_loop::LoopSettings::new()
+        .with_initial(
+            Vector6::from(spec.initial_offset),
+            Vector6::from(spec.initial_velocity),
+        )
+        .with_sampler(ab_sampled::ExactSampler { method: spec.plant })
+        .with_limits(spec.limits.clone());
+    let plain = closed_loop::fly(
+        s.vehicle(),
+        &mut closed_loop::SgLaw::new(controller),
+        s.reference(),
+        settings,
+    )
+    .expect("flies");
+    assert_eq!(plain.outcome, scenario_run.outcome);
+    assert_eq!(plain.records.len(), scenario_run.records.len());
+    assert_eq!(plain.records, scenario_run.records, "bit for bit");
 }
