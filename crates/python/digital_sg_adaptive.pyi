@@ -131,8 +131,26 @@ class Scenario:
     def plant(self) -> Plant:
         """The scenario's plant (a fresh one, warm-started from its first period)."""
     def run(self) -> Dict[str, Any]:
-        """The closed loop; the columns of samples.csv as 1-D arrays, plus `outcome`,
-        `diverged_at`, `cause`. Releases the GIL."""
+        """The closed loop; the columns of samples.csv as 1-D arrays, plus `outcome`
+        ("completed", "interrupted", "diverged" or "failed"), `diverged_at`, `cause`. Releases
+        the GIL."""
+    def closed_loop(self) -> "ClosedLoop":
+        """The same closed loop as `run`, to step period by period (bit for bit)."""
+
+class ClosedLoop:
+    """A scenario's closed loop, one sampling period per `step()`."""
+
+    def step(self) -> Optional[Dict[str, Any]]:
+        """Flies one period: its record (`t`, `eta`, `eta_r`, `nu`, `nu_r`, `tau` as arrays of 6,
+        `eta_err`, `v_err`, `Q`, `branch`), or None once the run has ended."""
+    @property
+    def stopped(self) -> Optional[Dict[str, Any]]:
+        """None while flying; then {"outcome", "t", "cause"}."""
+    @property
+    def steps(self) -> int:
+        """Periods of a complete run."""
+    @property
+    def periods_flown(self) -> int: ...
 
 def run_scenario(path: Optional[StrPath] = None) -> Dict[str, Any]:
     """Runs a scenario file, or the paper case when `path` is None (see `Scenario.run`)."""

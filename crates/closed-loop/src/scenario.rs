@@ -795,11 +795,30 @@ impl Scenario {
         &'a self,
         law: &'a mut L,
         options: RunOptions,
-    ) -> Result<ClosedLoop<'a, Vehicle, L, Reference>, LoopError> {
+    ) -> Result<ClosedLoop<&'a Vehicle, &'a mut L, &'a Reference>, LoopError> {
         ClosedLoop::new(
             &self.vehicle,
             law,
             &self.reference,
+            self.loop_settings(options),
+        )
+    }
+
+    /// [`Scenario::closed_loop`] owning its parts — a copy of the scenario's plant and path and
+    /// the law — for a loop that outlives the scenario (kept in a struct, handed to Python).
+    /// The same loop, bit for bit.
+    ///
+    /// # Errors
+    /// As [`Scenario::closed_loop`].
+    pub fn owned_closed_loop<L: ControlLaw>(
+        &self,
+        law: L,
+        options: RunOptions,
+    ) -> Result<ClosedLoop<Vehicle, L, Reference>, LoopError> {
+        ClosedLoop::new(
+            self.vehicle.clone(),
+            law,
+            self.reference.clone(),
             self.loop_settings(options),
         )
     }

@@ -71,6 +71,16 @@ pub trait ReferencePath {
     fn duration(&self) -> f64;
 }
 
+/// A borrowed reference is a reference (a loop may own its path or borrow it).
+impl<R: ReferencePath + ?Sized> ReferencePath for &R {
+    fn at(&self, t: f64) -> ReferencePoint {
+        (**self).at(t)
+    }
+    fn duration(&self) -> f64 {
+        (**self).duration()
+    }
+}
+
 impl ReferencePath for Reference {
     fn at(&self, t: f64) -> ReferencePoint {
         Reference::at(self, t)
@@ -362,13 +372,14 @@ fn knowledge<L: ControlLaw + ?Sized>(law: &L) -> Knowledge {
     }
 }
 
-/// A closed loop ready to fly: plant `V`, law `L`, reference `R`. Built once by
+/// A closed loop ready to fly: plant `V`, law `L`, reference `R` — each owned or borrowed
+/// (`&vehicle`, `&mut law`, `&path` are a model, a law and a path too). Built once by
 /// [`ClosedLoop::new`]; [`ClosedLoop::step`] flies one period, [`ClosedLoop::run`] to the end.
-pub struct ClosedLoop<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> {
-    plant: Plant<&'a V, Constant, Constant>,
+pub struct ClosedLoop<V: VehicleModel, L: ControlLaw, R: ReferencePath> {
+    plant: Plant<V, Constant, Constant>,
     health: vehicle_dynamics::thrusters::Thrusts,
-    law: &'a mut L,
-    reference: &'a R,
+    law: L,
+    reference: R,
     settings: LoopSettings,
     h: f64,
     steps: usize,
@@ -390,9 +401,7 @@ pub struct ClosedLoop<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferenceP
     end: Option<Stop>,
 }
 
-impl<V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> core::fmt::Debug
-    for ClosedLoop<'_, V, L, R>
-{
+impl<V: VehicleModel, L: ControlLaw, R: ReferencePath> core::fmt::Debug for ClosedLoop<V, L, R> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("ClosedLoop")
             .field("h", &self.h)
@@ -403,9 +412,7 @@ impl<V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized> core::f
     }
 }
 
-impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
-    ClosedLoop<'a, V, L, R>
-{
+impl<V: VehicleModel, L: ControlLaw, R: ReferencePath> ClosedLoop<V, L, R> {
     /// The loop of `law` flying `vehicle` along `reference`, set up by `settings`, at the law's
     /// period h.
     ///
@@ -413,9 +420,9 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     /// A setting out of range (named, with its value): h, the duration, the initial state,
     /// the limits, the timing, the sensors or the estimator.
     pub fn new(
-        vehicle: &'a V,
-        law: &'a mut L,
-        reference: &'a R,
+        vehicle: V,
+        law: L,
+        reference: R,
         settings: LoopSettings,
     ) -> Result<Self, LoopError> {
         let h = law.period();
@@ -427,7 +434,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         }
         let duration = settings.duration.unwrap_or(reference.duration());
         check_settings(&settings, h, duration)?;
-        let steps = check_run(vehicle, duration, h)?;
+        let steps = check_run(&vehicle, duration, h)?;
         let in_flight = settings.timing.in_flight_capacity(h);
         let filter = settings
             .estimator
@@ -509,7 +516,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     }
     /// The law (e.g. to read its adaptive state between periods).
     pub fn law(&self) -> &L {
-        self.law
+        &self.law
     }
     /// The settings the loop was built with.
     pub fn settings(&self) -> &LoopSettings {
@@ -523,7 +530,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     /// The law, to change between periods (a gain schedule, a re-arm): the next
     /// [`ClosedLoop::step`] calls it as it is then.
     pub fn law_mut(&mut self) -> &mut L {
-        self.law
+        &mut self.law
     }
 
     /// Between periods: the water current from the next period on — ν_c in the body frame, as
@@ -563,8 +570,8 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
     ///
     /// # Errors
     /// A model whose M·M⁻¹ is not the identity.
-    pub fn set_vehicle(&mut self, vehicle: &'a V) -> Result<(), LoopError> {
-        check_run(vehicle, 0.0, self.h)?;
+    pub fn set_vehicle(&mut self, vehicle: V) -> Result<(), LoopError> {
+        check_run(&vehicle, 0.0, self.h)?;
         self.plant.vehicle = vehicle;
         self.world_changed();
         Ok(())
@@ -783,7 +790,7 @@ impl<'a, V: VehicleModel, L: ControlLaw + ?Sized, R: ReferencePath + ?Sized>
         }
         if let Some(f) = self.filter.as_mut() {
             let r = reading.unwrap_or(Reading::all_fresh(measurement.eta, measurement.nu));
-            measurement = f.estimate(&r, &knowledge(&*self.law))?;
+            measurement = f.estimate(&r, &knowledge(&self.law))?;
         }
         Ok(measurement)
     }
@@ -1138,7 +1145,7 @@ impl Piece<'_> {
     fn advance<V: VehicleModel>(
         &self,
         sampler: &ExactSampler,
-        plant: &Plant<&V, Constant, Constant>,
+        plant: &Plant<V, Constant, Constant>,
         xs: &State,
         dt: f64,
         warm: Option<&mut SamplerWarm>,

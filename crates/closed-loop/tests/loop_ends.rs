@@ -72,7 +72,7 @@ fn vehicle() -> Vehicle {
 
 /// Flies to the end by `step`, returning the periods flown and how it ended.
 fn fly_steps<V: VehicleModel, L: ControlLaw, R: ReferencePath>(
-    l: &mut ClosedLoop<'_, V, L, R>,
+    l: &mut ClosedLoop<V, L, R>,
 ) -> (Vec<Record>, Stop) {
     let mut records = Vec::new();
     loop {

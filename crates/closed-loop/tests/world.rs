@@ -9,15 +9,15 @@ mod own_vehicle;
 
 mod common;
 
-use closed_loop::{ClosedLoop, ControlLaw, LoopSettings, Reference};
+use closed_loop::{ClosedLoop, ControlLaw, LoopSettings, ReferencePath};
 use common::{Linear, Push, hold, surge};
 use own_vehicle::BoxRov;
 use sg_adaptive::{Controller, ControllerConfig};
 use vehicle_dynamics::{Matrix6, Vector3, Vector6, VehicleModel};
 
 /// Flies `n` periods; returns the plant's (x, u) after them.
-fn fly_for<V: VehicleModel, L: ControlLaw>(
-    l: &mut ClosedLoop<'_, V, L, Reference>,
+fn fly_for<V: VehicleModel, L: ControlLaw, R: ReferencePath>(
+    l: &mut ClosedLoop<V, L, R>,
     n: usize,
 ) -> (f64, f64) {
     for _ in 0..n {

@@ -122,6 +122,38 @@ pub trait ControlLaw {
     }
 }
 
+/// A law borrowed mutably is a law (a loop may own its law or borrow it): every method,
+/// the defaulted ones included, forwards to the law itself.
+impl<L: ControlLaw + ?Sized> ControlLaw for &mut L {
+    fn period(&self) -> f64 {
+        (**self).period()
+    }
+    fn velocity_error_gain(&self) -> Option<Matrix6> {
+        (**self).velocity_error_gain()
+    }
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        now: &ReferencePoint,
+        next: &ReferencePoint,
+    ) -> Result<LawOutput, LawError> {
+        (**self).step(t, m, now, next)
+    }
+    fn report_applied(&mut self, applied: &Tau) -> Result<(), LawError> {
+        (**self).report_applied(applied)
+    }
+    fn predicted_state(&self) -> Option<(Eta, Nu)> {
+        (**self).predicted_state()
+    }
+    fn last_input_acceleration(&self) -> Option<Vector6> {
+        (**self).last_input_acceleration()
+    }
+    fn reference_lead(&self) -> f64 {
+        (**self).reference_lead()
+    }
+}
+
 /// The speed-gradient controller as a [`ControlLaw`].
 #[derive(Debug)]
 pub struct SgLaw {

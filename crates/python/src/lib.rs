@@ -628,11 +628,7 @@ fn records_dict<'py>(
         "branch",
         numpy.call_method1("array", (PyList::new(py, branches)?,))?,
     )?;
-    let outcome = match &run.outcome {
-        closed_loop::Stop::Completed => "completed",
-        closed_loop::Stop::Interrupted { .. } => "interrupted",
-        _ => "diverged",
-    };
+    let outcome = outcome_name(&run.outcome);
     let (t, cause) = run.outcome.early().unzip();
     out.set_item("outcome", outcome)?;
     out.set_item("diverged_at", t)?;
@@ -640,8 +636,108 @@ fn records_dict<'py>(
     Ok(out)
 }
 
+/// How a run ended, as the records' `outcome` says it.
+fn outcome_name(stop: &closed_loop::Stop) -> &'static str {
+    match stop {
+        closed_loop::Stop::Completed => "completed",
+        closed_loop::Stop::Interrupted { .. } => "interrupted",
+        closed_loop::Stop::Failed { cause, .. } if cause.is_divergence() => "diverged",
+        closed_loop::Stop::Failed { .. } => "failed",
+    }
+}
+
+/// A scenario's closed loop, stepped from Python: the same loop `Scenario.run` flies (the
+/// scenario's own controller, knowing only M), one period per `step()`.
+#[pyclass(module = "digital_sg_adaptive")]
+struct ClosedLoop {
+    inner: closed_loop::ClosedLoop<
+        vehicle_dynamics::Vehicle,
+        closed_loop::SgLaw,
+        closed_loop::Reference,
+    >,
+}
+
+#[pymethods]
+impl ClosedLoop {
+    /// Flies one sampling period and returns its record — a dict of `t`, `eta`, `eta_r`, `nu`,
+    /// `nu_r`, `tau` (arrays of 6), `eta_err`, `v_err`, `Q` and `branch` — or None once the run
+    /// has ended (`stopped` says how).
+    fn step<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Ok(period) = self.inner.step() else {
+            return Ok(None);
+        };
+        let r = period.record;
+        let out = PyDict::new(py);
+        out.set_item("t", r.t)?;
+        for (name, v) in [
+            ("eta", r.eta),
+            ("eta_r", r.eta_r),
+            ("nu", r.nu),
+            ("nu_r", r.nu_r),
+            ("tau", r.tau),
+        ] {
+            out.set_item(name, PyArray1::from_slice(py, &v))?;
+        }
+        out.set_item("eta_err", r.eta_err)?;
+        out.set_item("v_err", r.v_err)?;
+        out.set_item("Q", r.q)?;
+        out.set_item("branch", branch_name(r.branch))?;
+        Ok(Some(out))
+    }
+
+    /// None while the run flies; then how it ended: a dict of `outcome` ("completed",
+    /// "interrupted", "diverged" or "failed"), `t` and `cause` (None for a completed run).
+    #[getter]
+    fn stopped<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(stop) = self.inner.stopped() else {
+            return Ok(None);
+        };
+        let out = PyDict::new(py);
+        let (t, cause) = stop.early().unzip();
+        out.set_item("outcome", outcome_name(stop))?;
+        out.set_item("t", t)?;
+        out.set_item("cause", cause)?;
+        Ok(Some(out))
+    }
+
+    /// How many periods a complete run flies.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.steps()
+    }
+
+    /// Periods flown so far.
+    #[getter]
+    fn periods_flown(&self) -> usize {
+        self.inner.periods_flown()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "ClosedLoop(periods_flown={}, steps={})",
+            self.inner.periods_flown(),
+            self.inner.steps()
+        )
+    }
+}
+
 #[pymethods]
 impl Scenario {
+    /// The scenario's closed loop, to step period by period (`ClosedLoop.step()`): the same
+    /// loop as `run`, bit for bit.
+    fn closed_loop(&self) -> PyResult<ClosedLoop> {
+        let options = closed_loop::RunOptions::default();
+        let law = self
+            .inner
+            .law(options)
+            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let inner = self
+            .inner
+            .owned_closed_loop(law, options)
+            .map_err(setup_error)?;
+        Ok(ClosedLoop { inner })
+    }
+
     /// The paper's §7 case study, embedded (the BlueROV2 Heavy on the sea-bottom manoeuvre).
     #[staticmethod]
     fn paper() -> PyResult<Self> {
@@ -988,6 +1084,7 @@ fn digital_sg_adaptive(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Controller>()?;
     m.add_class::<Scenario>()?;
     m.add_class::<Plant>()?;
+    m.add_class::<ClosedLoop>()?;
     m.add_function(wrap_pyfunction!(j_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;

@@ -440,3 +440,24 @@ def test_a_vehicle_and_a_controller_configuration_from_dicts(tmp_path):
         dsa.Controller(m, preset="robust", config={"k_p": {"Scalar": float("inf")}})
     with pytest.raises(dsa.ConfigError, match="no controller preset named"):
         dsa.Controller(m, preset="fast", config={})
+
+
+def test_a_closed_loop_stepped_from_python_is_the_run_bit_for_bit():
+    s = dsa.Scenario.paper()
+    whole = s.run()
+    loop = s.closed_loop()
+    assert loop.stopped is None and loop.steps == len(whole["t"])
+    records = []
+    while (r := loop.step()) is not None:
+        records.append(r)
+    assert loop.stopped == {"outcome": "completed", "t": None, "cause": None}
+    assert loop.step() is None and loop.periods_flown == loop.steps  # ended stays ended
+    assert len(records) == len(whole["t"])
+    t = np.array([r["t"] for r in records])
+    assert np.array_equal(t, whole["t"])
+    for i, name in enumerate(["x", "y", "z", "phi", "theta", "psi"]):
+        assert np.array_equal(np.array([r["eta"][i] for r in records]), whole[name]), name
+    for i, name in enumerate(["X", "Y", "Z", "K", "M", "N"]):
+        assert np.array_equal(np.array([r["tau"][i] for r in records]), whole["tau_" + name]), name
+    assert np.array_equal(np.array([r["eta_err"] for r in records]), whole["eta_err"])
+    assert [r["branch"] for r in records] == list(whole["branch"])
