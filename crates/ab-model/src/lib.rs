@@ -49,6 +49,7 @@ pub use model::{
 
 /// Why an Adams-Bashforth model could not be built.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum AbError {
     /// The Adams-Bashforth order is outside 1 ≤ s ≤ [`MAX_ORDER`].
     #[error("Adams-Bashforth order s = {order} is not supported (1 ≤ s ≤ {max})")]

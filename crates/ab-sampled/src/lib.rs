@@ -88,12 +88,14 @@ impl From<AbError> for SampledError {
         match e {
             AbError::InvalidOrder { order, max } => Self::InvalidOrder { order, max },
             AbError::InvalidStep { h } => Self::InvalidStep { h },
+            other => Self::Model(other),
         }
     }
 }
 
 /// Why a sampled-data computation could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SampledError {
     /// The Adams-Bashforth order is outside 1 ≤ s ≤ [`MAX_ORDER`].
     #[error("Adams-Bashforth order s = {order} is not supported (1 ≤ s ≤ {max})")]
@@ -109,6 +111,9 @@ pub enum SampledError {
         /// The value given.
         h: f64,
     },
+    /// Another refusal of the Adams-Bashforth model (`ab-model`).
+    #[error(transparent)]
+    Model(AbError),
     /// The kinematics failed (Euler singularity) at time `t`.
     #[error("at t = {t} s: {source}")]
     Kinematics {

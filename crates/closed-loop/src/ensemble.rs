@@ -201,13 +201,30 @@ pub struct Quantiles {
     pub max: f64,
 }
 
-/// The p5, p50, p95 and max of `v` (nearest rank; `None` for no values).
+/// The p-quantile of `v` by nearest rank, the value at rank round(p (n − 1)) of the sorted
+/// values (`None` for no values; p clamped to [0, 1]): the one quantile rule of the toolkit's
+/// tables.
+pub fn quantile(mut v: Vec<f64>, p: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(nearest_rank(&v, p))
+}
+
+/// [`quantile`] of values already sorted (non-empty).
+fn nearest_rank(sorted: &[f64], p: f64) -> f64 {
+    let last = sorted.len() - 1;
+    sorted[((p.clamp(0.0, 1.0) * last as f64).round() as usize).min(last)]
+}
+
+/// The p5, p50, p95 and max of `v` (nearest rank, [`quantile`]; `None` for no values).
 pub fn quantiles(mut v: Vec<f64>) -> Option<Quantiles> {
     if v.is_empty() {
         return None;
     }
     v.sort_by(f64::total_cmp);
-    let q = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+    let q = |p: f64| nearest_rank(&v, p);
     Some(Quantiles {
         n: v.len(),
         p5: q(0.05),
@@ -327,4 +344,35 @@ where
         ),
         runs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Nearest rank on 1, 2, …, 101 (sorted or not): the p-quantile is 1 + 100 p exactly;
+    /// the quantiles agree with the single quantile; no values, no quantile.
+    #[test]
+    fn the_nearest_rank_quantile_of_a_known_sample() {
+        let v: Vec<f64> = (0..=100).rev().map(|k| f64::from(k) + 1.0).collect();
+        for (p, want) in [
+            (0.0, 1.0),
+            (0.05, 6.0),
+            (0.5, 51.0),
+            (0.95, 96.0),
+            (1.0, 101.0),
+        ] {
+            assert_eq!(quantile(v.clone(), p), Some(want), "p = {p}");
+        }
+        let q = quantiles(v.clone()).expect("values");
+        assert_eq!(
+            (q.n, q.p5, q.p50, q.p95, q.max),
+            (101, 6.0, 51.0, 96.0, 101.0)
+        );
+        assert_eq!(quantile(vec![3.0, 1.0, 2.0], 0.5), Some(2.0));
+        assert_eq!(quantile(Vec::new(), 0.5), None);
+        assert!(quantiles(Vec::new()).is_none());
+        // Out-of-range p is clamped, not an index out of bounds.
+        assert_eq!(quantile(v, 1.5), Some(101.0));
+    }
 }

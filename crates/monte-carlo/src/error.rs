@@ -6,6 +6,7 @@ use thiserror::Error;
 /// Why a sweep, a merge or a summary could not be made. A failed *run* is not an error: it is a
 /// row with [`super::RunOutcome::Failed`] and its cause, and the sweep goes on.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum MonteCarloError {
     /// A spec, manifest or checkpoint that is not valid RON or JSON.
     #[error("{origin}:{line}:{column}: {message}")]

@@ -268,6 +268,18 @@ fn default_chunk() -> usize {
     256
 }
 
+/// Where a spec was read from, for its errors — not part of the spec's identity: two specs
+/// with the same fields are equal whatever files they came from (a sweep resumed from another
+/// path is the same sweep).
+#[derive(Clone, Debug, Default)]
+pub struct Origin(pub String);
+
+impl PartialEq for Origin {
+    fn eq(&self, _other: &Self) -> bool {
+        true
+    }
+}
+
 /// A sweep specification (RON).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -308,6 +320,10 @@ pub struct SweepSpec {
     /// its own jitter: the seed is mixed with the run index.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<closed_loop::TimingSpec>,
+    /// Where the spec was read from (set by [`SweepSpec::from_ron_str`]; empty for a spec built
+    /// in code): its errors name it.
+    #[serde(skip)]
+    pub origin: Origin,
 }
 
 /// The noise seed of run `index` for a base seed: distinct per run, the same for any thread
@@ -367,6 +383,7 @@ impl SweepSpec {
             estimator: None,
             robust: None,
             timing: None,
+            origin: Origin::default(),
         }
     }
 
@@ -375,14 +392,24 @@ impl SweepSpec {
     /// # Errors
     /// Malformed RON (with line:column) or invalid values.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, MonteCarloError> {
-        let s: Self = ron::from_str(text).map_err(|e| MonteCarloError::Parse {
+        let mut s: Self = ron::from_str(text).map_err(|e| MonteCarloError::Parse {
             origin: origin.to_owned(),
             line: e.span.start.line,
             column: e.span.start.col,
             message: e.code.to_string(),
         })?;
         s.validate(origin)?;
+        s.origin = Origin(origin.to_owned());
         Ok(s)
+    }
+
+    /// The file the spec came from, for errors (`the sweep spec` for one built in code).
+    pub fn origin(&self) -> &str {
+        if self.origin.0.is_empty() {
+            "the sweep spec"
+        } else {
+            &self.origin.0
+        }
     }
 
     /// Checks every value; `origin` names the spec in the error.

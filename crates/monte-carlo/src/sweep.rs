@@ -174,14 +174,24 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
                 s.timing = t.clone();
             }
         })
-        .map_err(scenario)?
+        .map_err(|e| match e {
+            // A value the spec's overrides wrote: named in the spec's file.
+            closed_loop::SetupError::Invalid { field, problem, .. } => {
+                MonteCarloError::InvalidSpec {
+                    origin: spec.origin().into(),
+                    field,
+                    message: problem,
+                }
+            }
+            other => scenario(other),
+        })?
     } else {
         base
     };
     let u = &spec.uncertainty;
     if base.actuation().is_none() && (u.thrust_limits.is_some() || u.thruster_lag.is_some()) {
         return Err(MonteCarloError::InvalidSpec {
-            origin: "the sweep spec".into(),
+            origin: spec.origin().into(),
             field: "uncertainty".into(),
             message: "`thrust_limits` and `thruster_lag` need thruster-limited runs: set `actuators` (in the sweep spec or the base scenario)".into(),
         });
@@ -192,7 +202,7 @@ fn load_base(spec: &SweepSpec, spec_dir: Option<&Path>) -> Result<Scenario, Mont
         let most = closed_loop::MAX_INPUT_DELAY_PERIODS * h - base.spec().timing.jitter;
         if hi > most + 1e-12 {
             return Err(MonteCarloError::InvalidSpec {
-                origin: "the sweep spec".into(),
+                origin: spec.origin().into(),
                 field: "uncertainty.input_delay".into(),
                 message: format!(
                     "the bound hi = {hi} s with the jitter {} s exceeds {} periods of h = {h} s",
@@ -398,7 +408,7 @@ fn check_sweep(
     spec_dir: Option<&Path>,
     options: &SweepOptions,
 ) -> Result<Scenario, MonteCarloError> {
-    spec.validate("the sweep spec")?;
+    spec.validate(spec.origin())?;
     // Library words, not command-line flags: Python and Rust callers see these too.
     check_runs(runs).map_err(|m| MonteCarloError::InvalidOptions(format!("runs {m}")))?;
     let (k, n) = options.shard;
@@ -411,7 +421,7 @@ fn check_sweep(
     spec.plant
         .validate(base.spec().controller.period)
         .map_err(|message| MonteCarloError::InvalidSpec {
-            origin: "the sweep spec".into(),
+            origin: spec.origin().into(),
             field: "plant".into(),
             message: message.to_string(),
         })?;

@@ -334,6 +334,31 @@ fn zero_runs_and_unvalidated_fields_are_refused_before_anything_is_written() {
     let e = sweep(&fine, 1, 3, None, &options(&d, 1, (0, 1))).expect_err("1e6 substeps");
     assert!(e.to_string().contains("substeps per period"), "{e}");
     assert!(!d.exists());
+    // Values the spec's own fields wrote are named in the spec's file, not in the base
+    // scenario's (an override of the timing, an input-delay bound, the plant integrator).
+    for (text, field) in [
+        (
+            "(scenario: Paper, timing: Some((input_delay: -0.5)), uncertainty: ())",
+            "timing.input_delay",
+        ),
+        (
+            "(scenario: Paper, uncertainty: (input_delay: Some(Uniform(lo: 0.0, hi: 50.0))))",
+            "uncertainty.input_delay",
+        ),
+        (
+            "(scenario: Paper, plant: Rk4(max_substep: 1e-7), uncertainty: ())",
+            "plant",
+        ),
+    ] {
+        let spec = SweepSpec::from_ron_str(text, "my_sweep.ron").expect("parses");
+        let e = sweep(&spec, 1, 2, None, &options(&d, 1, (0, 1))).expect_err(text);
+        assert!(
+            matches!(&e, MonteCarloError::InvalidSpec { origin, field: f, .. } if origin == "my_sweep.ron" && f == field),
+            "{text}: {e}"
+        );
+        assert!(e.to_string().starts_with("my_sweep.ron"), "{e}");
+        assert!(!d.exists());
+    }
 }
 
 #[test]

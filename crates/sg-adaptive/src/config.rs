@@ -846,6 +846,7 @@ fn check_stability_gain(
 
 /// Why a configuration was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ConfigError {
     /// The file could not be read.
     #[error("cannot read controller configuration {path}: {message}")]

@@ -126,6 +126,7 @@ pub struct ControlOutput {
 
 /// Why a step could not be computed. The controller state is unchanged by a failed step.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ControlError {
     /// A NaN or infinite measurement or reference.
     #[error("non-finite {what}")]

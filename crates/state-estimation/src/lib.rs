@@ -171,6 +171,7 @@ pub const DEFAULT_BIAS_WALK: [f64; 6] = [0.05; 6];
 
 /// Why an estimator could not be built or stepped.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum EstimatorError {
     /// A σ that is negative or not finite.
     #[error("estimator: {field}[{index}] must be finite and ≥ 0, got {value}")]

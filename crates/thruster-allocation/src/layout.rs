@@ -75,6 +75,7 @@ impl ThrusterSpec {
 /// value that broke it.
 #[derive(Clone, Debug, PartialEq, Error)]
 #[error("field `{field}`: {problem}")]
+#[non_exhaustive]
 pub struct ThrusterError {
     /// The field, with the thruster's index from 0.
     pub field: String,

@@ -136,6 +136,7 @@ impl fmt::Display for Location {
 
 /// Why a vehicle file or parameter set was refused.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum VehicleError {
     /// The file could not be read.
     #[error("cannot read vehicle file {}: {source}", path.display())]
@@ -175,6 +176,7 @@ pub enum VehicleError {
 
 /// A physically invalid parameter: which field, and the number that broke it.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum PhysicalError {
     /// A NaN or infinite entry.
     #[error("field `{field}` has a non-finite value {value}")]

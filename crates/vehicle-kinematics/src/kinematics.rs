@@ -32,6 +32,7 @@ pub const EULER_SINGULARITY_COS_MIN: f64 = 1e-6;
 
 /// Why a kinematic transform could not be formed.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
+#[non_exhaustive]
 pub enum KinematicsError {
     /// θ is at (or within the margin of) ±90°, where T_zyx(φ, θ) has no finite value.
     #[error(

@@ -322,6 +322,7 @@ impl Prepared {
             runs: spec.runs,
             seed: spec.seed,
             plant: spec.plant.unwrap_or_default(),
+            origin: monte_carlo::spec::Origin(spec.origin().to_owned()),
             ..SweepSpec::paper()
         };
         // The distributions by montecarlo's own rules (a reversed range, a negative factor…),
@@ -774,13 +775,10 @@ fn trace(run: &RunResult) -> Trace {
         .collect()
 }
 
-fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let i = ((v.len() - 1) as f64 * q).round() as usize;
-    v[i]
+/// The nearest-rank quantile of the toolkit ([`closed_loop::ensemble::quantile`]), NaN for no
+/// values (a table cell).
+fn quantile(v: Vec<f64>, q: f64) -> f64 {
+    closed_loop::ensemble::quantile(v, q).unwrap_or(f64::NAN)
 }
 
 /// The Monte Carlo row from its runs' metrics.
