@@ -571,7 +571,7 @@ impl<V: VehicleModel, L: ControlLaw, R: ReferencePath> ClosedLoop<V, L, R> {
     /// # Errors
     /// A model whose M·M⁻¹ is not the identity.
     pub fn set_vehicle(&mut self, vehicle: V) -> Result<(), LoopError> {
-        check_run(&vehicle, 0.0, self.h)?;
+        check_mass_inverse(&vehicle)?;
         self.plant.vehicle = vehicle;
         self.world_changed();
         Ok(())
@@ -966,6 +966,12 @@ fn check_run<V: VehicleModel>(vehicle: &V, duration: f64, h: f64) -> Result<usiz
             ),
         ));
     }
+    check_mass_inverse(vehicle)?;
+    Ok(steps)
+}
+
+/// The model's M and M⁻¹ inverses of each other.
+fn check_mass_inverse<V: VehicleModel>(vehicle: &V) -> Result<(), LoopError> {
     let off = (vehicle.mass_matrix() * vehicle.inverse_mass_matrix() - Matrix6::identity()).amax();
     if off.is_nan() || off >= 1e-6 {
         return Err(invalid(
@@ -973,7 +979,7 @@ fn check_run<V: VehicleModel>(vehicle: &V, duration: f64, h: f64) -> Result<usiz
             format!("the model's M·M⁻¹ is not the identity: max |M·M⁻¹ − I| = {off:.3e}"),
         ));
     }
-    Ok(steps)
+    Ok(())
 }
 
 /// Every setting of a loop at the law's period `h` and the run's `duration`: finite, in range,

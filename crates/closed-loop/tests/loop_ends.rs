@@ -4,10 +4,12 @@
 //! inverse), one period count for the scenario and the loop, and several observers.
 
 use closed_loop::{
-    ClosedLoop, ControlLaw, LawError, LawOutput, LoopSettings, MAX_PERIODS, Observer, PathSpec,
-    Record, Reference, ReferencePath, Scenario, Segment, Stop, StopReason, period_count,
-    plain_output,
+    ClosedLoop, ControlLaw, LawError, LawOutput, LoopSettings, MAX_PERIODS, Observer, Record,
+    ReferencePath, Scenario, Segment, Stop, StopReason, period_count, plain_output,
 };
+mod common;
+
+use common::hold;
 use core::ops::ControlFlow;
 use proptest::prelude::*;
 use sg_adaptive::{Measurement, ReferencePoint};
@@ -56,14 +58,6 @@ fn law(h: f64) -> Faulty {
         from: usize::MAX,
         panics: false,
     }
-}
-
-fn hold(seconds: f64) -> Reference {
-    Reference::new(&PathSpec {
-        start: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
-        segments: vec![Segment::Hold { duration: seconds }],
-    })
-    .expect("a valid path")
 }
 
 fn vehicle() -> Vehicle {

@@ -77,6 +77,11 @@ int main(void) {
     check(dsa_init(h, 0.0, NULL) == DSA_NULL, "dsa_init(NULL) is refused");
     check(dsa_init(h, 0.0, bad) == DSA_INVALID, "an M that is not positive definite is refused");
     check(dsa_init(-h, 0.0, mass) == DSA_INVALID, "a period h <= 0 is refused");
+    check(dsa_init(0.0, 0.0, mass) == DSA_INVALID, "a period h = 0 is refused");
+    check(dsa_init(NAN, 0.0, mass) == DSA_INVALID, "a NaN period is refused");
+    check(dsa_init(h, -0.05, mass) == DSA_INVALID, "a negative declared delay is refused");
+    check(dsa_init(h, NAN, mass) == DSA_INVALID, "a NaN declared delay is refused");
+    check(dsa_init(h, 1e9, mass) == DSA_INVALID, "a huge declared delay is refused");
     check(dsa_init(h, 0.0, mass) == DSA_OK, "dsa_init with the vehicle's M");
     printf("     arena in use after dsa_init: %zu bytes\n", dsa_arena_used());
 
